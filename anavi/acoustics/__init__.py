@@ -1,0 +1,1 @@
+"""Acoustic simulation: backends, the material database, labels and acoustic parameters."""

@@ -1,0 +1,29 @@
+"""Parquet I/O: the single writer and reader of anavi tables (see :mod:`anavi.io.parquet`)."""
+
+from anavi.io.parquet import (
+    SchemaError,
+    atomic_write_bytes,
+    conform,
+    partition_path,
+    read_dataset,
+    read_params_meta,
+    read_table,
+    staged_dir,
+    write_dataset,
+    write_partition,
+    write_table,
+)
+
+__all__ = [
+    "SchemaError",
+    "atomic_write_bytes",
+    "conform",
+    "partition_path",
+    "read_dataset",
+    "read_params_meta",
+    "read_table",
+    "staged_dir",
+    "write_dataset",
+    "write_partition",
+    "write_table",
+]

@@ -1,0 +1,297 @@
+"""The one Parquet writer and reader of anavi.
+
+Every table is validated against its schema in :mod:`anavi.schemas` before it is written and when it
+is read.  Files are written atomically (a temporary file in the same folder, then ``os.replace``) and
+carry in their key-value metadata the schema version, the table name, the producing params block
+(JSON) and the anavi version.
+
+Partitioned tables are hive datasets ``ROOT/split=S/scene_id=ID/part-N.parquet``; the partition
+columns live in the paths only and are restored as strings on read.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import uuid
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.dataset as ds
+import pyarrow.parquet as pq
+
+from anavi import __version__
+from anavi.schemas import PARTITIONED, SCHEMA_VERSION, table_name
+
+META_SCHEMA_VERSION = b"anavi.schema_version"
+META_TABLE = b"anavi.table"
+META_PARAMS = b"anavi.params"
+META_VERSION = b"anavi.version"
+
+
+class SchemaError(ValueError):
+    """A table that does not match its schema; the message names the file and the column."""
+
+
+def _to_table(data: pa.Table | Any) -> pa.Table:
+    if isinstance(data, pa.Table):
+        return data
+    if isinstance(data, Mapping):
+        return pa.table(dict(data))
+    return pa.Table.from_pandas(data, preserve_index=False)
+
+
+def conform(data: pa.Table | Any, schema: pa.Schema, where: str = "table") -> pa.Table:
+    """Cast ``data`` (Arrow table, pandas DataFrame or column mapping) to exactly ``schema``.
+
+    Columns are reordered to the schema's order.  Missing or extra columns, values that do not cast
+    safely, and nulls in non-nullable columns are errors naming ``where`` and the column.
+    """
+    table = _to_table(data)
+    names = set(table.column_names)
+    missing = [f.name for f in schema if f.name not in names]
+    if missing:
+        raise SchemaError(f"{where}: missing column {missing[0]!r} (schema {table_name(schema)})")
+    extra = [n for n in table.column_names if n not in schema.names]
+    if extra:
+        raise SchemaError(f"{where}: unexpected column {extra[0]!r} (schema {table_name(schema)})")
+    arrays = []
+    for field in schema:
+        col = table.column(field.name)
+        if isinstance(col.type, pa.DictionaryType):
+            col = col.cast(col.type.value_type)
+        if not col.type.equals(field.type):
+            try:
+                col = col.cast(field.type, safe=True)
+            except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as err:
+                raise SchemaError(
+                    f"{where}: column {field.name!r} has type {col.type}, expected {field.type} ({err})"
+                ) from None
+        if not field.nullable and col.null_count:
+            raise SchemaError(f"{where}: column {field.name!r} has {col.null_count} null value(s)")
+        arrays.append(col)
+    return pa.Table.from_arrays(arrays, schema=schema)
+
+
+def _metadata(schema: pa.Schema, params: Any) -> dict[bytes, bytes]:
+    meta = dict(schema.metadata or {})
+    meta[META_SCHEMA_VERSION] = SCHEMA_VERSION.encode()
+    meta[META_TABLE] = table_name(schema).encode()
+    meta[META_VERSION] = __version__.encode()
+    meta[META_PARAMS] = json.dumps(params if params is not None else {}, sort_keys=True).encode()
+    return meta
+
+
+def _atomic_write(table: pa.Table, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:8]}.tmp"
+    try:
+        pq.write_table(table, tmp, compression="zstd")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def write_table(data: pa.Table | Any, path: str | Path, schema: pa.Schema, params: Any = None) -> Path:
+    """Validate ``data`` against ``schema`` and write it atomically as one Parquet file.
+
+    Parameters
+    ----------
+    data : pyarrow.Table, pandas.DataFrame or mapping of columns
+    path : file to write (its folder is created)
+    schema : the table's schema from :mod:`anavi.schemas`
+    params : JSON-able producing config (a params block), stored in the file metadata
+    """
+    path = Path(path)
+    table = conform(data, schema, str(path))
+    table = table.replace_schema_metadata(_metadata(schema, params))
+    _atomic_write(table, path)
+    return path
+
+
+def _check_meta(meta: Mapping[bytes, bytes] | None, schema: pa.Schema, where: str) -> None:
+    meta = meta or {}
+    version = meta.get(META_SCHEMA_VERSION)
+    if version is None:
+        raise SchemaError(f"{where}: not an anavi table (no {META_SCHEMA_VERSION.decode()} metadata)")
+    if version.decode() != SCHEMA_VERSION:
+        raise SchemaError(
+            f"{where}: schema version {version.decode()}, this anavi reads version {SCHEMA_VERSION}; "
+            "re-run the stage that wrote it"
+        )
+    got, want = meta.get(META_TABLE, b"?").decode(), table_name(schema)
+    if got != want:
+        raise SchemaError(f"{where}: holds table {got!r}, expected {want!r}")
+
+
+def read_table(path: str | Path, schema: pa.Schema) -> pa.Table:
+    """Read one Parquet file written by :func:`write_table` and validate it.
+
+    Raises
+    ------
+    FileNotFoundError
+        When ``path`` does not exist (the message names it).
+    SchemaError
+        When the file is not a Parquet file, has another schema version, or its columns differ.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such table (run the stage that writes it)")
+    try:
+        pf = pq.ParquetFile(path)
+        _check_meta(pf.schema_arrow.metadata, schema, str(path))
+        table = pf.read()
+    except pa.ArrowException as err:
+        raise SchemaError(f"{path}: not a readable Parquet file ({err})") from None
+    return conform(table, schema, str(path))
+
+
+def read_params_meta(path: str | Path) -> dict[str, Any]:
+    """The producing params block stored in a Parquet file's metadata."""
+    meta = pq.read_schema(path).metadata or {}
+    return json.loads(meta.get(META_PARAMS, b"{}"))
+
+
+def partition_path(root: str | Path, schema: pa.Schema, keys: Mapping[str, str], part: int = 0) -> Path:
+    """``ROOT/split=S/scene_id=ID/part-N.parquet`` for a partitioned table."""
+    cols = PARTITIONED[table_name(schema)]
+    sub = Path(root)
+    for col in cols:
+        value = str(keys[col])
+        if not value or "/" in value or "=" in value or value.startswith("."):
+            raise SchemaError(f"partition value {col}={value!r} cannot be a folder name")
+        sub = sub / f"{col}={value}"
+    return sub / f"part-{part}.parquet"
+
+
+def write_partition(
+    data: pa.Table | Any, root: str | Path, schema: pa.Schema, part: int = 0, params: Any = None
+) -> Path:
+    """Validate rows of one partition and write them atomically as ``part-N.parquet``.
+
+    All rows must share the partition columns' values (e.g. one split and one scene).
+    """
+    table = conform(data, schema, f"{root} (partition)")
+    cols = PARTITIONED[table_name(schema)]
+    keys = {}
+    for col in cols:
+        values = table.column(col).unique().to_pylist()
+        if len(values) != 1:
+            raise SchemaError(f"{root}: one partition must hold a single {col}, got {values[:5]}")
+        keys[col] = values[0]
+    path = partition_path(root, schema, keys, part)
+    file_table = table.drop_columns(list(cols)).replace_schema_metadata(_metadata(schema, params))
+    _atomic_write(file_table, path)
+    return path
+
+
+def write_dataset(
+    data: pa.Table | Any, root: str | Path, schema: pa.Schema, params: Any = None
+) -> list[Path]:
+    """Write a partitioned table, one ``part-0.parquet`` per partition (sorted for determinism)."""
+    table = conform(data, schema, str(root))
+    cols = list(PARTITIONED[table_name(schema)])
+    if table.num_rows == 0:
+        return []
+    keys = table.select(cols).group_by(cols).aggregate([]).sort_by([(c, "ascending") for c in cols])
+    paths = []
+    for row in keys.to_pylist():
+        mask = None
+        for col in cols:
+            m = pa.compute.equal(table.column(col), row[col])
+            mask = m if mask is None else pa.compute.and_(mask, m)
+        paths.append(write_partition(table.filter(mask), root, schema, 0, params))
+    return paths
+
+
+def read_dataset(root: str | Path, schema: pa.Schema, filter: Any = None) -> pa.Table:
+    """Read a hive-partitioned table written by :func:`write_partition` and validate every file.
+
+    Parameters
+    ----------
+    root : the dataset folder
+    schema : the table's schema
+    filter : optional ``pyarrow.dataset`` expression, e.g. ``ds.field("split") == "test"``
+
+    Returns
+    -------
+    pyarrow.Table with exactly ``schema``'s columns; an empty table when the folder has no files.
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: no such dataset (run the stage that writes it)")
+    cols = PARTITIONED[table_name(schema)]
+    files = sorted(p for p in root.rglob("*.parquet") if not p.name.startswith("."))
+    if not files:
+        return schema.empty_table()
+    for f in files:
+        try:
+            _check_meta(pq.read_schema(f).metadata, schema, str(f))
+        except pa.ArrowException as err:
+            raise SchemaError(f"{f}: not a readable Parquet file ({err})") from None
+    part_schema = pa.schema([pa.field(c, pa.string()) for c in cols])
+    dataset = ds.dataset(
+        [str(f) for f in files],
+        format="parquet",
+        partitioning=ds.partitioning(part_schema, flavor="hive"),
+        partition_base_dir=str(root),
+    )
+    table = dataset.to_table(filter=filter)
+    return conform(table, schema, str(root))
+
+
+@contextmanager
+def staged_dir(final: str | Path) -> Iterator[Path]:
+    """Build a stage's output folder in a temporary sibling and swap it in only on success.
+
+    Yields the temporary folder; if the body raises, it is removed and ``final`` is left as it was,
+    so a failed stage never leaves partial output behind.
+    """
+    final = Path(final)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = final.parent / f".{final.name}.{uuid.uuid4().hex[:8]}.old"
+    if final.exists():
+        os.replace(final, old)
+    os.replace(tmp, final)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def atomic_write_bytes(path: str | Path, payload: bytes) -> Path:
+    """Write bytes to ``path`` through a temporary file and ``os.replace``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:8]}.tmp"
+    try:
+        tmp.write_bytes(payload)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+__all__: Sequence[str] = (
+    "SchemaError",
+    "atomic_write_bytes",
+    "conform",
+    "partition_path",
+    "read_dataset",
+    "read_params_meta",
+    "read_table",
+    "staged_dir",
+    "write_dataset",
+    "write_partition",
+    "write_table",
+)

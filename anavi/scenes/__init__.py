@@ -1,0 +1,1 @@
+"""Scenes: procedural generation, mesh import, face semantics, navigability and pose sampling."""
