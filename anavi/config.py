@@ -158,11 +158,94 @@ class PosesParams(_Block):
         return self
 
 
+class RlrParams(_Block):
+    """Settings of the SoundSpaces 2.0 engine (RLRAudioPropagation); defaults as SoundSpaces.
+
+    ``global_volume`` 0.25 is habitat-sim's default (the PyPI ``Config()`` default is 1.0, ~12 dB
+    louder).  ``thread_count`` 1 makes IRs bit-reproducible.
+    """
+
+    sample_rate: PositiveInt = 44100
+    frequency_bands: PositiveInt = 4
+    indirect_ray_count: PositiveInt = 5000
+    indirect_ray_depth: PositiveInt = 200
+    source_ray_count: PositiveInt = 200
+    source_ray_depth: PositiveInt = 10
+    direct_ray_count: PositiveInt = 500
+    max_diffraction_order: NonNegInt = 10
+    max_ir_length_s: PositiveFloat = 4.0
+    direct: bool = True
+    indirect: bool = True
+    diffraction: bool = True
+    transmission: bool = True
+    thread_count: PositiveInt = 1
+    unit_scale: PositiveFloat = 1.0
+    global_volume: PositiveFloat = 0.25
+
+
+class PyroomacousticsParams(_Block):
+    """Settings of the pyroomacoustics backend (image sources + ray tracing, no transmission)."""
+
+    sample_rate: PositiveInt = 44100
+    max_order: NonNegInt = 3
+    ray_tracing: bool = True
+    n_rays: PositiveInt = 10000
+    receiver_radius_m: PositiveFloat = 0.5
+    energy_thres: PositiveFloat = 1e-7
+    time_thres_s: PositiveFloat = 4.0
+    air_absorption: bool = True
+
+
+class MaterialRandomisation(_Block):
+    """Per-scene domain randomisation of materials (as SoundSpaces): off by default."""
+
+    enabled: bool = False
+    choose_among_candidates: bool = True
+    coefficient_noise_std: NonNegFloat = 0.05
+    seed: NonNegInt = 0
+
+
+class RirParams(_Block):
+    """The ``rir`` block: room impulse responses for every (robot, listener) pair."""
+
+    backend: Literal["rlr", "pyroomacoustics"] = "rlr"
+    rlr: RlrParams = RlrParams()
+    pyroomacoustics: PyroomacousticsParams = PyroomacousticsParams()
+    calls_per_sample: PositiveInt = 1
+    reciprocity: bool = False
+    trim_floor_db: Annotated[float, Field(lt=0, allow_inf_nan=False)] = -90.0
+    allow_default_material: bool = True
+    materials: MaterialRandomisation = MaterialRandomisation()
+    chunk_poses: PositiveInt = 8
+    task_runner: TaskRunnerParams = TaskRunnerParams(kind="dask")
+
+
+class LabelsParams(_Block):
+    """The ``labels`` block: the paper's max-dB label and acoustic parameters of each IR."""
+
+    rho_kg_m3: PositiveFloat = 1.225
+    c_m_s: PositiveFloat = 343.0
+    intensity_clip: tuple[PositiveFloat, PositiveFloat] = (1e-12, 10**0.8)
+    db_offset: float = 120.0
+    db_norm: PositiveFloat = 128.0
+    audible_band_hz: tuple[PositiveFloat, PositiveFloat] = (20.0, 20000.0)
+    octave_bands_hz: list[PositiveFloat] = [125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0]
+    c50_ms: PositiveFloat = 50.0
+    direct_window_ms: PositiveFloat = 2.5
+
+    @field_validator("intensity_clip", "audible_band_hz")
+    @classmethod
+    def _range(cls, v, info):
+        return _ordered_range(v, info.field_name)
+
+
 class Params(_Block):
     """The whole ``params.yaml``: one block per stage."""
 
     scenes: ScenesParams = ScenesParams()
     poses: PosesParams = PosesParams()
+    rir: RirParams = RirParams()
+    labels: LabelsParams = LabelsParams()
 
 
 def _format_error(source: str, err: ValidationError, prefix: str = "") -> str:

@@ -227,7 +227,8 @@ def read_dataset(root: str | Path, schema: pa.Schema, filter: Any = None) -> pa.
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such dataset (run the stage that writes it)")
     cols = PARTITIONED[table_name(schema)]
-    files = sorted(p for p in root.rglob("*.parquet") if not p.name.startswith("."))
+    pattern = "/".join(f"{c}=*" for c in cols) + "/part-*.parquet"
+    files = sorted(p for p in root.glob(pattern) if not p.name.startswith("."))
     if not files:
         return schema.empty_table()
     for f in files:

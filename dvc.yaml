@@ -1,0 +1,35 @@
+# One stage per pipeline step; each runs one `anavi <stage>` command, lists the params block it
+# reads, the code it depends on and the folder it writes (data/<stage>).
+stages:
+  scenes:
+    cmd: anavi scenes
+    deps:
+      - anavi/scenes/procedural.py
+      - anavi/scenes/importer.py
+      - anavi/scenes/mesh.py
+      - anavi/scenes/layout.py
+      - anavi/scenes/categories.py
+      - anavi/scenes/plan_preview.py
+      - anavi/acoustics/materials
+      - anavi/stages.py
+      - flows/scenes.py
+      - data/imports
+    params:
+      - scenes
+    outs:
+      - data/scenes
+  poses:
+    cmd: anavi poses
+    deps:
+      - data/scenes
+      - anavi/scenes/navigability.py
+      - anavi/scenes/sampling.py
+      - anavi/scenes/pose_preview.py
+      - anavi/scenes/mesh.py
+      - anavi/scenes/layout.py
+      - anavi/stages.py
+      - flows/scenes.py
+    params:
+      - poses
+    outs:
+      - data/poses

@@ -1,0 +1,88 @@
+"""Task runners from params and a progress-reporting map shared by every flow."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from prefect import Task
+from prefect.futures import as_completed
+from prefect.task_runners import ThreadPoolTaskRunner
+from tqdm.auto import tqdm
+
+from anavi.config import TaskRunnerParams
+
+log = logging.getLogger("anavi")
+
+
+def make_task_runner(cfg: TaskRunnerParams):
+    """The Prefect task runner a ``task_runner`` params block asks for.
+
+    ``sequential`` and ``threads`` use Prefect's thread pool (1 or ``workers`` threads); ``dask``
+    uses prefect-dask: a local cluster of ``workers`` single-threaded processes, or the running
+    cluster at ``address`` (``tcp://host:8786``) for many machines.
+    """
+    if cfg.kind == "sequential":
+        return ThreadPoolTaskRunner(max_workers=1)
+    if cfg.kind == "threads":
+        return ThreadPoolTaskRunner(max_workers=cfg.workers)
+    from prefect_dask import DaskTaskRunner
+
+    if cfg.address:
+        return DaskTaskRunner(address=cfg.address)
+    return DaskTaskRunner(
+        cluster_kwargs={"n_workers": cfg.workers, "threads_per_worker": 1, "processes": True,
+                        "dashboard_address": None},
+    )
+
+
+DETERMINISTIC_ERRORS: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, NotImplementedError)
+
+
+def retry_if_transient(task: Task, task_run: Any, state: Any) -> bool:
+    """Prefect ``retry_condition_fn``: retry crashes and I/O hiccups, never bad input.
+
+    Bad input (``ValueError`` and its kin: config, schema, mesh and navigability errors) fails fast;
+    anything else (an engine crash, an ``OSError``, a dead worker) is retried with back-off.
+    """
+    try:
+        state.result()
+    except DETERMINISTIC_ERRORS:
+        return False
+    except BaseException:
+        return True
+    return False
+
+
+def retrying(t: Task, cfg: TaskRunnerParams) -> Task:
+    """``t`` with the retries and back-off of a ``task_runner`` block, only on transient errors."""
+    delays = [cfg.retry_delay_s * 2**k for k in range(cfg.retries)] or 0
+    return t.with_options(retries=cfg.retries, retry_delay_seconds=delays, retry_condition_fn=retry_if_transient)
+
+
+def map_with_progress(task: Task, items: Sequence[Any], desc: str, unit: str,
+                      key: Callable[[Any], str] = str, **kwargs: Any) -> list[Any]:
+    """Submit ``task(item, **kwargs)`` for every item, show a progress bar, return results in order.
+
+    A unit that still fails after its retries raises here, naming the unit.
+    """
+    futures = [task.submit(item, **kwargs) for item in items]
+    index = {f.task_run_id: i for i, f in enumerate(futures)}
+    results: list[Any] = [None] * len(items)
+    with tqdm(total=len(items), desc=desc, unit=unit, leave=True) as bar:
+        for fut in as_completed(futures):
+            i = index[fut.task_run_id]
+            try:
+                results[i] = fut.result()
+            except Exception as err:
+                name = key(items[i])
+                if name in str(err):
+                    raise
+                try:
+                    wrapped = type(err)(f"{desc} {name}: {err}")
+                except Exception:
+                    raise err from None
+                raise wrapped from err
+            bar.update(1)
+    return results

@@ -1,0 +1,49 @@
+# anavi pipeline parameters: one block per DVC stage (same names as the stages and data/ folders).
+# Validated by anavi/config.py (unknown keys and wrong types are errors naming the key).
+# This is the embedded default: small enough to run end to end on a 2-core laptop in minutes.
+# params-paper.yaml holds the paper's sizes.
+
+scenes:
+  seed: 0
+  n_scenes: 12                 # procedural scenes, split by split_ratios (paper: 59/11/15)
+  split_ratios: {train: 59, val: 11, test: 15}
+  office_fraction: 0.25        # share of offices among procedural scenes (the rest are homes)
+  n_spaces: [2, 12]            # rooms, corridors and halls per scene
+  home_area_m2: [30, 200]
+  office_area_m2: [150, 600]
+  ceiling_height_m: [2.4, 3.5]
+  wall_thickness_m: [0.1, 0.25]
+  door_width_m: [0.8, 1.0]
+  door_height_m: 2.1
+  closed_door_fraction: 0.2
+  window_probability: 0.7
+  furniture: true
+  imports:                     # real meshes (anavi scenes import PATH adds entries here)
+    - path: data/imports/pffdtd_living_room/pffdtd_living_room.obj
+      scene_id: pffdtd_living_room
+      split: test
+      units: m
+      up_axis: z
+      mapping: data/imports/pffdtd_living_room/mapping.yaml
+      default_category: auto
+  task_runner: {kind: threads, workers: 2, retries: 2, retry_delay_s: 1.0}
+
+poses:
+  seed: 0
+  cell_size_m: 0.1
+  robot_radius_m: 0.25
+  robot_height_m: 1.0
+  floor_clearance_m: 0.05
+  max_step_m: 0.2
+  n_centres: 100               # the paper's grid of circle centres over the navigable area
+  robot_radius_from_centre_m: 20.0
+  listener_radius_m: 10.0
+  min_distance_m: 0.5
+  listeners_per_robot: 10
+  max_height_diff_m: 2.0
+  source_height_m: 0.3         # robot noise source above the floor (paper: 0.0)
+  listener_height_m: 1.5
+  camera_height_m: 1.5
+  samples_per_scene: {train: 300, val: 150, test: 150}   # paper: 5000 / 500 / 500
+  preview_pairs: 12
+  task_runner: {kind: threads, workers: 2, retries: 2, retry_delay_s: 1.0}

@@ -1,0 +1,127 @@
+"""The Parquet writer/reader: schema validation, atomic writes, metadata, hive partitions."""
+
+import json
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from anavi import __version__
+from anavi.io import (
+    SchemaError,
+    conform,
+    read_dataset,
+    read_params_meta,
+    read_table,
+    staged_dir,
+    write_partition,
+    write_table,
+)
+from anavi.schemas import NAVIGABILITY, POSES, SCHEMA_VERSION
+
+
+def nav_row(**over):
+    row = dict(scene_id="s1", split="train", grid_path="g.npz", preview_path="p.png", cell_size_m=0.1,
+               origin_x=0.0, origin_y=0.0, n_rows=10, n_cols=20, n_floor_cells=150, n_navigable_cells=100,
+               navigable_area_m2=1.0, n_components=1, largest_component_m2=1.0, n_samples=5)
+    row.update(over)
+    return row
+
+
+def pose_rows(scene="s1", split="train", n=3):
+    rows = []
+    for i in range(n):
+        rows.append(dict(
+            sample_id=f"{scene}-p00000-l{i:02d}", scene_id=scene, split=split, pose_id=f"{scene}-p00000",
+            centre_index=0, source_x=1.0, source_y=1.0, source_z=0.3, listener_x=2.0 + i, listener_y=1.0,
+            listener_z=1.5, camera_z=1.5, source_floor_z=0.0, listener_floor_z=0.0, source_row=10,
+            source_col=10, listener_row=10, listener_col=20 + i, component_id=0, distance_m=1.0 + i,
+            direction_deg=0.0, height_diff_m=1.2, geodesic_m=1.0 + i, line_of_sight=True,
+            source_room_id=0, listener_room_id=0, same_room=True))
+    return rows
+
+
+def test_roundtrip_with_metadata(tmp_path):
+    path = write_table(pa.Table.from_pylist([nav_row()]), tmp_path / "nav.parquet", NAVIGABILITY,
+                       params={"cell_size_m": 0.1})
+    table = read_table(path, NAVIGABILITY)
+    assert table.schema.equals(NAVIGABILITY, check_metadata=False)
+    meta = pq.read_schema(path).metadata
+    assert meta[b"anavi.schema_version"].decode() == SCHEMA_VERSION
+    assert meta[b"anavi.version"].decode() == __version__
+    assert json.loads(meta[b"anavi.params"]) == {"cell_size_m": 0.1}
+    assert read_params_meta(path) == {"cell_size_m": 0.1}
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_conform_names_the_column():
+    with pytest.raises(SchemaError, match="missing column 'n_samples'"):
+        conform(pa.Table.from_pylist([{k: v for k, v in nav_row().items() if k != "n_samples"}]), NAVIGABILITY)
+    with pytest.raises(SchemaError, match="unexpected column 'extra'"):
+        conform(pa.Table.from_pylist([nav_row(extra=1)]), NAVIGABILITY)
+    with pytest.raises(SchemaError, match="column 'n_rows'"):
+        conform(pa.Table.from_pylist([nav_row(n_rows="ten")]), NAVIGABILITY)
+    with pytest.raises(SchemaError, match="'scene_id' has 1 null"):
+        conform(pa.Table.from_pylist([nav_row(scene_id=None)]), NAVIGABILITY)
+
+
+def test_failed_write_keeps_the_old_file(tmp_path):
+    path = write_table(pa.Table.from_pylist([nav_row()]), tmp_path / "nav.parquet", NAVIGABILITY)
+    before = path.read_bytes()
+    with pytest.raises(SchemaError):
+        write_table(pa.Table.from_pylist([nav_row(n_rows="x")]), path, NAVIGABILITY)
+    assert path.read_bytes() == before
+
+
+def test_reader_rejects_other_versions_and_tables(tmp_path):
+    plain = tmp_path / "plain.parquet"
+    pq.write_table(pa.Table.from_pylist([nav_row()]), plain)
+    with pytest.raises(SchemaError, match="not an anavi table"):
+        read_table(plain, NAVIGABILITY)
+    old = tmp_path / "old.parquet"
+    t = pa.Table.from_pylist([nav_row()]).replace_schema_metadata(
+        {b"anavi.schema_version": b"0", b"anavi.table": b"navigability"})
+    pq.write_table(t, old)
+    with pytest.raises(SchemaError, match="schema version 0"):
+        read_table(old, NAVIGABILITY)
+    corrupt = tmp_path / "corrupt.parquet"
+    corrupt.write_bytes(b"PAR1 this is not parquet")
+    with pytest.raises(SchemaError, match="corrupt.parquet"):
+        read_table(corrupt, NAVIGABILITY)
+    with pytest.raises(FileNotFoundError, match="missing.parquet"):
+        read_table(tmp_path / "missing.parquet", NAVIGABILITY)
+
+
+def test_hive_partitions_roundtrip(tmp_path):
+    root = tmp_path / "poses"
+    write_partition(pa.Table.from_pylist(pose_rows("a", "train")), root, POSES)
+    write_partition(pa.Table.from_pylist(pose_rows("b", "test", 2)), root, POSES)
+    assert (root / "split=train" / "scene_id=a" / "part-0.parquet").is_file()
+    inside = pq.read_schema(root / "split=train" / "scene_id=a" / "part-0.parquet")
+    assert "scene_id" not in inside.names and "split" not in inside.names
+    table = read_dataset(root, POSES)
+    assert table.num_rows == 5
+    assert table.schema.equals(POSES, check_metadata=False)
+    assert sorted(set(table.column("scene_id").to_pylist())) == ["a", "b"]
+    import pyarrow.dataset as ds
+    only = read_dataset(root, POSES, filter=ds.field("split") == "test")
+    assert only.num_rows == 2
+
+
+def test_partition_must_be_single(tmp_path):
+    rows = pose_rows("a") + pose_rows("b")
+    with pytest.raises(SchemaError, match="single scene_id"):
+        write_partition(pa.Table.from_pylist(rows), tmp_path, POSES)
+
+
+def test_staged_dir_is_all_or_nothing(tmp_path):
+    final = tmp_path / "out"
+    with staged_dir(final) as tmp:
+        (tmp / "a.txt").write_text("first")
+    assert (final / "a.txt").read_text() == "first"
+    with pytest.raises(RuntimeError):
+        with staged_dir(final) as tmp:
+            (tmp / "a.txt").write_text("second")
+            raise RuntimeError("unit failed")
+    assert (final / "a.txt").read_text() == "first"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]

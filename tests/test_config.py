@@ -1,0 +1,65 @@
+"""params.yaml validation: defaults, unknown keys, wrong types, bad ranges name the key."""
+
+import pytest
+
+from anavi.config import ConfigError, Params, block_hash, load_params, parse_params
+
+
+def test_repository_params_validate():
+    params = load_params("params.yaml")
+    assert params.scenes.n_scenes > 0
+    assert params.poses.cell_size_m == pytest.approx(0.1)
+
+
+def test_defaults_follow_the_paper():
+    p = Params()
+    assert p.poses.n_centres == 100
+    assert p.poses.listener_radius_m == 10.0
+    assert p.poses.robot_radius_from_centre_m == 20.0
+    assert p.poses.samples_per_scene.model_dump() == {"train": 5000, "val": 500, "test": 500}
+    assert p.scenes.split_ratios.model_dump() == {"train": 59, "val": 11, "test": 15}
+    assert p.rir.rlr.global_volume == 0.25 and p.rir.rlr.thread_count == 1
+    assert p.labels.rho_kg_m3 == 1.225 and p.labels.c_m_s == 343.0
+
+
+@pytest.mark.parametrize(
+    "data, key",
+    [
+        ({"poses": {"robot_radius": 0.3}}, "poses.robot_radius: unknown key"),
+        ({"bogus": {}}, "bogus: unknown key"),
+        ({"scenes": {"n_scenes": "many"}}, "scenes.n_scenes:"),
+        ({"poses": {"robot_radius_m": -0.25}}, "poses.robot_radius_m:"),
+        ({"poses": {"listeners_per_robot": 0}}, "poses.listeners_per_robot:"),
+        ({"poses": {"samples_per_scene": {"train": -1, "val": 1, "test": 1}}}, "poses.samples_per_scene.train:"),
+        ({"scenes": {"ceiling_height_m": [3.5, 2.4]}}, "scenes.ceiling_height_m:"),
+        ({"scenes": {"imports": [{"path": "x.obj", "up_axis": "w"}]}}, "scenes.imports.0.up_axis:"),
+        ({"scenes": {"imports": [{"path": "x.obj", "units": "mm", "unit_scale": 0.001}]}}, "scenes.imports.0:"),
+        ({"poses": {"cell_size_m": float("nan")}}, "poses.cell_size_m:"),
+    ],
+)
+def test_bad_params_name_the_key(data, key):
+    with pytest.raises(ConfigError) as err:
+        parse_params(data, "params.yaml")
+    msg = str(err.value)
+    assert msg.startswith("params.yaml: ")
+    assert key in msg
+    assert "\n" not in msg
+
+
+def test_missing_and_malformed_files(tmp_path):
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_params(tmp_path / "nope.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("scenes: [unclosed\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_params(bad)
+    top = tmp_path / "list.yaml"
+    top.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="mapping"):
+        load_params(top)
+
+
+def test_block_hash_changes_with_values_only():
+    a, b = Params().poses, Params().poses.model_copy(update={"cell_size_m": 0.2})
+    assert block_hash(a) == block_hash(Params().poses)
+    assert block_hash(a) != block_hash(b)
