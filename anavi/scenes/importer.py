@@ -1,0 +1,744 @@
+"""Import a real mesh (OBJ, PLY, GLB/GLTF, STL) as an anavi scene.
+
+The file is read with trimesh as a scene; every geometry instance (an OBJ ``g``/``usemtl`` group, a
+glTF node, the single body of an STL/PLY) is a *group*.  A group's names (glTF node name, mesh name,
+OBJ group name, material name) are looked up, case-insensitively, in a category mapping (see
+:func:`load_mapping`); unmapped groups get the default category and are reported.  The default
+``auto`` classifies each face of an unmapped group by its normal and height (floor, ceiling or wall,
+see :func:`classify_auto`).
+
+The geometry is scaled to metres, rotated so that the file's up axis becomes +Z, re-oriented so that
+every face normal points into the air volume (anavi's convention, see :func:`orient_faces`) and
+translated so that the lowest floor lies at z = 0 and the xy bounding box starts at (0, 0).  Each
+face gets a material from :func:`anavi.acoustics.materials.candidates` of its category.
+
+Everything here is pure: file bytes are read with trimesh from the path given, nothing is written.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import trimesh
+import yaml
+from trimesh.ray.ray_pyembree import RayMeshIntersector
+
+from anavi.acoustics.materials import MATERIAL_NAMES, MaterialError, candidates, material_id
+from anavi.scenes.categories import MPCAT40, category_id
+from anavi.scenes.layout import FurnitureItem, SceneLayout
+from anavi.scenes.mesh import MeshError, SceneMesh
+
+if TYPE_CHECKING:
+    from anavi.config import ImportSpec
+
+__all__ = [
+    "AUTO",
+    "DEFAULT_KEY",
+    "SUPPORTED_EXTENSIONS",
+    "UNIT_SCALES",
+    "GroupReport",
+    "ImportReport",
+    "MeshImportError",
+    "classify_auto",
+    "import_mesh",
+    "load_mapping",
+    "orient_faces",
+    "up_axis_rotation",
+]
+
+#: File extensions the importer reads (lower case, without the dot).
+SUPPORTED_EXTENSIONS: tuple[str, ...] = ("obj", "ply", "glb", "gltf", "stl")
+#: Metres per file unit.
+UNIT_SCALES: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
+#: The default category that classifies faces by geometry.
+AUTO = "auto"
+#: Key under which :func:`load_mapping` stores the mapping file's ``default`` category.
+DEFAULT_KEY = "*"
+
+# Geometry thresholds of the auto classification and the floor search (m, or |cos| for normals).
+_HORIZONTAL_NZ = 0.7  # |nz| above this: a horizontal face (within ~45 deg)
+_FLOOR_STEP_M = 1.2  # upward faces up to this far above the floor level are floor (steps, platforms)
+_CEILING_MIN_M = 1.5  # downward faces must be at least this far above the floor to be ceiling
+_LEVEL_WINDOW_M = 0.05  # faces within this height of each other form one level
+_LEVEL_AREA_FRACTION = 0.05  # a level is significant when it holds this share of the candidate area
+_SEED_HEIGHT_M = 1.0  # air seed points are lifted this far above the floor (or half-way to what is above)
+_N_SEEDS = 64
+_N_DIRECTIONS = 128
+_STRUCTURAL = frozenset({"void", "unlabeled", "misc", "wall", "floor", "ceiling", "door", "window",
+                         "stairs", "column", "beam", "railing"})
+
+
+#: Bump when the same file and options would give a different mesh.
+IMPORTER_VERSION = "1"
+
+
+class MeshImportError(ValueError):
+    """A mesh file, option or mapping that cannot be imported; the one-line message names the file."""
+
+
+# ----------------------------------------------------------------------------------------- reports
+@dataclass(frozen=True)
+class GroupReport:
+    """One group of the source file (an OBJ group, a glTF node, a whole STL/PLY).
+
+    Attributes
+    ----------
+    name : the group's display name (OBJ group name, glTF node name, or the file's geometry name)
+    names : every name tried against the mapping, in order (node, mesh, OBJ group, material)
+    n_faces : triangles in the group
+    category : the mapped category, the default category, or ``"auto"``
+    matched_key : the mapping key that matched, ``None`` when the group fell back to the default
+    face_categories : faces per final category (several only for ``auto``)
+    """
+
+    name: str
+    names: tuple[str, ...]
+    n_faces: int
+    category: str
+    matched_key: str | None
+    face_categories: dict[str, int]
+
+
+@dataclass(frozen=True)
+class ImportReport:
+    """What :func:`import_mesh` did to a file.
+
+    The vertex transform is ``v_scene = rotation @ (scale * v_file) + translation`` (m).
+
+    Attributes
+    ----------
+    source : path of the imported file
+    scene_id : id given to the scene
+    n_faces, n_vertices : triangles and vertices of the imported mesh
+    groups : one :class:`GroupReport` per group, in file order
+    unmapped_names : display names of the groups that matched no mapping key (sorted)
+    unused_mapping_keys : mapping keys that matched no group (typos show up here; sorted)
+    default_category : the category (or ``auto``) used for unmapped groups
+    watertight : whether the whole mesh (vertices merged) is watertight
+    inverted : whether more than half of the surface area had its normals flipped
+    n_faces_flipped : faces whose winding was reversed to face the air
+    orientation : ``"signed_volume"`` (one closed room) or ``"components_and_rays"``
+    n_enclosures : closed components found to enclose the air (rooms modelled as one closed surface)
+    n_air_seeds : air points whose rays voted on the orientation of open surfaces
+    scale : metres per file unit
+    rotation : (3, 3) rotation taking the file's up axis to +Z
+    translation : (3,) m, applied last
+    floor_z_m : the lowest floor level before the translation, m
+    bounds_m : (2, 3) min and max corner of the imported mesh, m
+    category_faces : faces per category over the whole mesh
+    n_degenerate_faces : zero-area faces (kept, classified as the group says)
+    """
+
+    source: str
+    scene_id: str
+    n_faces: int
+    n_vertices: int
+    groups: tuple[GroupReport, ...]
+    unmapped_names: tuple[str, ...]
+    unused_mapping_keys: tuple[str, ...]
+    default_category: str
+    watertight: bool
+    inverted: bool
+    n_faces_flipped: int
+    orientation: str
+    n_enclosures: int
+    n_air_seeds: int
+    scale: float
+    rotation: tuple[tuple[float, float, float], ...]
+    translation: tuple[float, float, float]
+    floor_z_m: float
+    bounds_m: tuple[tuple[float, float, float], tuple[float, float, float]]
+    category_faces: dict[str, int]
+    n_degenerate_faces: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-serialisable dict of the report."""
+        return asdict(self)
+
+
+# ----------------------------------------------------------------------------------------- mapping
+def load_mapping(path: str | Path | None) -> dict[str, str]:
+    """Read a category mapping YAML.
+
+    The file holds ``names: {FileName: category, ...}`` and optionally ``default: category`` (an
+    MPCAT40 name or ``auto``).  ``FileName`` is a material, OBJ group or glTF node/mesh name; matching
+    is case-insensitive.
+
+    Parameters
+    ----------
+    path : the YAML file, or ``None`` for no mapping
+
+    Returns
+    -------
+    dict
+        ``{name: category}`` with the keys as written; the file's ``default`` (if any) is stored under
+        :data:`DEFAULT_KEY` (``"*"``).
+
+    Raises
+    ------
+    MeshImportError
+        Missing or malformed file, an unknown top-level key, a category outside MPCAT40 (the message
+        names the key), or two keys equal up to case with different categories.
+    """
+    if path is None:
+        return {}
+    path = Path(path)
+    if not path.is_file():
+        raise MeshImportError(f"{path}: mapping file not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
+        raise MeshImportError(f"{path}: malformed mapping YAML ({_one_line(err)})") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise MeshImportError(f"{path}: mapping must be a YAML mapping with 'names' (and 'default'), "
+                              f"got {type(data).__name__}")
+    extra = sorted(set(map(str, data)) - {"names", "default"})
+    if extra:
+        raise MeshImportError(f"{path}: unknown key {extra[0]!r} in mapping (expected 'names', 'default')")
+    names = data.get("names") or {}
+    if not isinstance(names, dict):
+        raise MeshImportError(f"{path}: 'names' must map file names to categories, got {type(names).__name__}")
+    out: dict[str, str] = {}
+    folded: dict[str, tuple[str, str]] = {}
+    for key, cat in names.items():
+        key_s = str(key)
+        if not isinstance(cat, str) or cat not in MPCAT40:
+            raise MeshImportError(f"{path}: names.{key_s}: unknown category {cat!r} (expected an mpcat40 name)")
+        prev = folded.get(key_s.casefold())
+        if prev is not None and prev[1] != cat:
+            raise MeshImportError(f"{path}: names.{key_s}: clashes with {prev[0]!r} (keys are case-insensitive)")
+        folded[key_s.casefold()] = (key_s, cat)
+        out[key_s] = cat
+    if "default" in data and data["default"] is not None:
+        default = data["default"]
+        if not isinstance(default, str) or (default != AUTO and default not in MPCAT40):
+            raise MeshImportError(f"{path}: default: unknown category {default!r} (expected an mpcat40 name "
+                                  "or 'auto')")
+        out[DEFAULT_KEY] = default
+    return out
+
+
+# -------------------------------------------------------------------------------------- transforms
+def up_axis_rotation(up_axis: str) -> np.ndarray:
+    """(3, 3) proper rotation that takes the file's ``up_axis`` to +Z.
+
+    ``y`` is the glTF convention: ``(x, y, z) -> (x, -z, y)`` (a +90 deg turn about X), as Blender
+    imports glTF.  Raises :class:`ValueError` for an unknown axis.
+    """
+    table = {
+        "z": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+        "-z": [[1, 0, 0], [0, -1, 0], [0, 0, -1]],
+        "y": [[1, 0, 0], [0, 0, -1], [0, 1, 0]],
+        "-y": [[1, 0, 0], [0, 0, 1], [0, -1, 0]],
+        "x": [[0, 0, -1], [0, 1, 0], [1, 0, 0]],
+        "-x": [[0, 0, 1], [0, 1, 0], [-1, 0, 0]],
+    }
+    if up_axis not in table:
+        raise ValueError(f"unknown up_axis {up_axis!r}; expected one of {', '.join(table)}")
+    return np.asarray(table[up_axis], dtype=np.float64)
+
+
+def _face_normals(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F, 3) unit normals (zero when degenerate) and (F,) areas, m^2."""
+    tri = v[f]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(n, axis=1)
+    unit = np.divide(n, norm[:, None], out=np.zeros_like(n), where=norm[:, None] > 0)
+    return unit, 0.5 * norm
+
+
+def _lowest_level(z: np.ndarray, area: np.ndarray) -> float | None:
+    """Lowest height (m) holding a significant share of the area, ``None`` for no faces.
+
+    A level at face height ``z_i`` is significant when the faces within ``_LEVEL_WINDOW_M`` above it
+    hold at least ``_LEVEL_AREA_FRACTION`` of ``area.sum()``; this ignores slivers and small ledges
+    below the real floor.  Falls back to the lowest height.
+    """
+    if len(z) == 0:
+        return None
+    order = np.argsort(z, kind="stable")
+    zs, cum = z[order], np.concatenate([[0.0], np.cumsum(area[order])])
+    total = cum[-1]
+    if total <= 0:
+        return float(zs[0])
+    end = np.searchsorted(zs, zs + _LEVEL_WINDOW_M, side="right")
+    ok = (cum[end] - cum[np.arange(len(zs))]) >= _LEVEL_AREA_FRACTION * total
+    return float(zs[np.argmax(ok)] if ok.any() else zs[0])
+
+
+# ------------------------------------------------------------------------------- classification
+def classify_auto(normals: np.ndarray, centroids: np.ndarray, areas: np.ndarray,
+                  floor_z: float | None = None) -> np.ndarray:
+    """Classify faces by geometry as floor, wall or ceiling.
+
+    Rules (faces already oriented into the air):
+
+    * floor level ``z0``: ``floor_z`` if given, else the lowest significant level of the upward faces
+      (``nz > 0.7``; "significant": 5 % of the upward area within 5 cm, so slivers below the floor are
+      ignored);
+    * floor: ``nz > 0.7`` and centroid at most 1.2 m above ``z0`` (a step or platform is floor at its
+      own level);
+    * ceiling: ``nz < -0.7`` and centroid at least ``max(1.5 m, half the height from z0 to the highest
+      downward face)`` above ``z0``;
+    * wall: everything else (vertical faces, high tops of cupboards, undersides of tables).
+
+    Parameters
+    ----------
+    normals : (F, 3) unit face normals pointing into the air
+    centroids : (F, 3) face centroids, m, Z up
+    areas : (F,) face areas, m^2
+    floor_z : known floor level, m (e.g. from mapped floor faces), or ``None``
+
+    Returns
+    -------
+    (F,) array of category names (``"floor"``, ``"wall"``, ``"ceiling"``)
+    """
+    nz, z = normals[:, 2], centroids[:, 2]
+    up, down = nz > _HORIZONTAL_NZ, nz < -_HORIZONTAL_NZ
+    out = np.full(len(nz), "wall", dtype=object)
+    z0 = floor_z if floor_z is not None else _lowest_level(z[up], areas[up])
+    if z0 is None:
+        return out
+    out[up & (z <= z0 + _FLOOR_STEP_M)] = "floor"
+    if down.any():
+        z_top = float(z[down].max())
+        out[down & (z >= z0 + max(_CEILING_MIN_M, 0.5 * (z_top - z0)))] = "ceiling"
+    return out
+
+
+# ----------------------------------------------------------------------------------- orientation
+def _fibonacci_sphere(n: int) -> np.ndarray:
+    """(n, 3) unit vectors spread evenly over the sphere."""
+    i = np.arange(n) + 0.5
+    phi = np.arccos(1 - 2 * i / n)
+    theta = math.pi * (1 + 5**0.5) * i
+    return np.stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)], axis=1)
+
+
+def _merge_ids(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Merged vertices (1 um grid) and the (V,) map from the original vertex ids."""
+    key = np.round(v / 1e-6).astype(np.int64)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return v[first], inverse.ravel()
+
+
+def _components(fm: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """(F,) connected-component label of each face; components never cross groups."""
+    labels = np.empty(len(fm), dtype=np.int64)
+    base = 0
+    for g in np.unique(groups):
+        idx = np.flatnonzero(groups == g)
+        adj = trimesh.graph.face_adjacency(faces=fm[idx])
+        lab = trimesh.graph.connected_component_labels(adj, node_count=len(idx))
+        labels[idx] = lab + base
+        base += int(lab.max()) + 1
+    return labels
+
+
+def _is_watertight(faces: np.ndarray) -> bool:
+    """Every undirected edge shared by exactly two faces."""
+    edges = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    return bool(len(counts)) and bool((counts == 2).all())
+
+
+def orient_faces(vertices: np.ndarray, faces: np.ndarray, groups: np.ndarray,
+                 locked_up: np.ndarray, locked_down: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
+    """Decide, per face, whether its winding must be reversed so that its normal faces the air.
+
+    Method (vertices merged on a 1 um grid; components are face-connected parts of one group):
+
+    1. The whole mesh is one closed component (a room as a closed surface, e.g. the STL): make the
+       winding consistent and flip everything if the signed volume is positive, so that the normals
+       face the enclosed air (the signed volume is then negative).
+    2. Otherwise each closed (watertight) component is made consistent and given positive volume
+       (outward normals: a solid wall slab, floor slab or piece of furniture), unless it *encloses*
+       the rest (at least half of the other faces' centroids lie inside it): then it is a room
+       shell and gets inward normals.
+    3. Open components: faces marked ``locked_up``/``locked_down`` (horizontal faces of mapped floor /
+       ceiling groups) are turned to face +Z / -Z.  Every other face is oriented by a vote of
+       Embree rays cast in 128 directions from up to 64 air points (floor points lifted by 1 m, or
+       half-way to what is above them; points inside closed solids or outside every enclosure are
+       dropped): a face hit first by a ray must face the ray's origin.  Faces no ray reaches follow
+       their component's summed vote, or keep the file's winding when no face of the component is
+       reached.
+
+    Limits: surfaces seen from the air on both sides (single-sheet partitions, open boxes) follow
+    the majority of the rays; a scene whose floor cannot be found (no floor group and no horizontal
+    faces) gets no air points and keeps the file's winding for open parts.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float64, m, Z up
+    faces : (F, 3) int vertex ids
+    groups : (F,) int group id of each face
+    locked_up, locked_down : (F,) bool, faces that must face +Z / -Z
+
+    Returns
+    -------
+    flip : (F,) bool, faces whose winding must be reversed
+    info : dict with ``orientation``, ``n_enclosures``, ``n_air_seeds``
+    """
+    n_faces = len(faces)
+    vm, vid = _merge_ids(vertices)
+    fm = vid[faces]
+    labels = _components(fm, groups)
+    n_comp = int(labels.max()) + 1
+    normals, areas = _face_normals(vertices, faces)
+    centroids = vertices[faces].mean(axis=1)
+    flip = np.zeros(n_faces, dtype=bool)
+
+    comp_faces = [np.flatnonzero(labels == c) for c in range(n_comp)]
+    closed = np.array([_is_watertight(fm[idx]) for idx in comp_faces])
+
+    def consistent_flip(idx: np.ndarray, outward: bool) -> np.ndarray:
+        mesh = trimesh.Trimesh(vm, fm[idx], process=False, validate=False)
+        trimesh.repair.fix_winding(mesh)
+        new_n, _ = _face_normals(vm, np.asarray(mesh.faces))
+        f = np.einsum("ij,ij->i", new_n, normals[idx]) < 0
+        if (mesh.volume > 0) != outward:
+            f = ~f
+        return f
+
+    if n_comp == 1 and closed[0]:
+        flip[:] = consistent_flip(comp_faces[0], outward=False)
+        return flip, {"orientation": "signed_volume", "n_enclosures": 1, "n_air_seeds": 0}
+
+    # 2. closed components: solids (outward) or enclosures (inward)
+    solids: list[trimesh.Trimesh] = []
+    enclosures: list[trimesh.Trimesh] = []
+    stride = max(1, n_faces // 2000)
+    for c in np.flatnonzero(closed):
+        idx = comp_faces[c]
+        flip[idx] = consistent_flip(idx, outward=True)
+        f_out = faces[idx].copy()
+        f_out[flip[idx]] = f_out[flip[idx]][:, ::-1]
+        body = trimesh.Trimesh(vertices, f_out, process=False, validate=False)
+        others = centroids[labels != c][::stride]
+        lo, hi = vertices[faces[idx]].reshape(-1, 3).min(0), vertices[faces[idx]].reshape(-1, 3).max(0)
+        in_box = np.all((others >= lo) & (others <= hi), axis=1)
+        encloses = len(others) > 0 and in_box.mean() >= 0.5 and \
+            RayMeshIntersector(body).contains_points(others[in_box]).sum() >= 0.5 * len(others)
+        if encloses:
+            flip[idx] = ~flip[idx]
+            enclosures.append(body)
+        else:
+            solids.append(body)
+
+    # 3a. locked horizontal faces of open components
+    open_face = ~closed[labels]
+    lock = open_face & (locked_up | locked_down)
+    flip[open_face & locked_up] = normals[open_face & locked_up, 2] < 0
+    flip[open_face & locked_down] = normals[open_face & locked_down, 2] > 0
+    cur_n = np.where(flip[:, None], -normals, normals)
+
+    free = open_face & ~lock
+    n_seeds = 0
+    if free.any():
+        seeds = _air_seeds(vertices, faces, cur_n, centroids, areas, locked_up, closed[labels],
+                           solids, enclosures)
+        n_seeds = len(seeds)
+        vote = np.zeros(n_faces)
+        if n_seeds:
+            dirs = _fibonacci_sphere(_N_DIRECTIONS)
+            origins = np.repeat(seeds, len(dirs), axis=0)
+            dir_all = np.tile(dirs, (len(seeds), 1))
+            hit = RayMeshIntersector(trimesh.Trimesh(vertices, faces, process=False, validate=False)) \
+                .intersects_first(origins, dir_all)
+            ok = hit >= 0
+            np.add.at(vote, hit[ok], -np.einsum("ij,ij->i", cur_n[hit[ok]], dir_all[ok]))
+        comp_vote = np.bincount(labels, weights=vote, minlength=n_comp)
+        decided = np.where(np.abs(vote) > 1e-9, vote, comp_vote[labels])
+        flip[free] = decided[free] < 0
+    info = {"orientation": "components_and_rays", "n_enclosures": len(enclosures), "n_air_seeds": n_seeds}
+    return flip, info
+
+
+def _air_seeds(vertices, faces, cur_n, centroids, areas, floor_up, face_closed, solids, enclosures):
+    """(S, 3) points in the air: above floor faces, out of solids, inside an enclosure if any."""
+    up = cur_n[:, 2] > _HORIZONTAL_NZ
+    cand = floor_up & up
+    if not cand.any():
+        # no mapped floor: the lowest significant level of the horizontal faces (open parts either way up)
+        horiz = np.where(face_closed, up, np.abs(cur_n[:, 2]) > _HORIZONTAL_NZ)
+        level = _lowest_level(centroids[horiz, 2], areas[horiz])
+        if level is None:
+            return np.empty((0, 3))
+        cand = horiz & (np.abs(centroids[:, 2] - level) <= _LEVEL_WINDOW_M)
+    idx = np.flatnonzero(cand & (areas > 0))
+    if len(idx) == 0:
+        return np.empty((0, 3))
+    rng = np.random.default_rng(0)  # geometry must not depend on the material seed
+    pick = rng.choice(idx, size=4 * _N_SEEDS, p=areas[idx] / areas[idx].sum())
+    r1, r2 = np.sqrt(rng.random(len(pick))), rng.random(len(pick))
+    tri = vertices[faces[pick]]
+    pts = (1 - r1)[:, None] * tri[:, 0] + (r1 * (1 - r2))[:, None] * tri[:, 1] + (r1 * r2)[:, None] * tri[:, 2]
+    base = pts + np.array([0.0, 0.0, 1e-3])
+    ray = RayMeshIntersector(trimesh.Trimesh(vertices, faces, process=False, validate=False))
+    loc, index_ray, _ = ray.intersects_location(base, np.tile([0.0, 0.0, 1.0], (len(base), 1)),
+                                                multiple_hits=False)
+    dist = np.full(len(base), np.inf)
+    dist[index_ray] = loc[:, 2] - base[index_ray, 2]
+    keep = dist > 0.02
+    seeds = base + np.minimum(_SEED_HEIGHT_M, 0.5 * dist)[:, None] * np.array([0.0, 0.0, 1.0])
+    seeds = seeds[keep]
+    for body in solids:
+        if len(seeds):
+            seeds = seeds[~RayMeshIntersector(body).contains_points(seeds)]
+    if enclosures and len(seeds):
+        inside = np.zeros(len(seeds), dtype=bool)
+        for body in enclosures:  # enclosures face inward: test against an outward copy
+            inside |= RayMeshIntersector(trimesh.Trimesh(body.vertices, body.faces[:, ::-1], process=False,
+                                                         validate=False)).contains_points(seeds)
+        seeds = seeds[inside]
+    return seeds[:_N_SEEDS]
+
+
+# ------------------------------------------------------------------------------------------ import
+def _one_line(err: BaseException) -> str:
+    text = " ".join(str(err).split())
+    return f"{type(err).__name__}: {text[:200]}" if text else type(err).__name__
+
+
+def _spec_options(path: Path, spec: Any) -> tuple[float, str, str | None, bool]:
+    """(scale, up_axis, default_category, default_given) from an ImportSpec, checked."""
+    units, unit_scale = getattr(spec, "units", None), getattr(spec, "unit_scale", None)
+    if units is not None and unit_scale is not None:
+        raise MeshImportError(f"{path}: give either units or unit_scale, not both")
+    if units is not None:
+        if units not in UNIT_SCALES:
+            raise MeshImportError(f"{path}: unknown units {units!r}; expected one of {', '.join(UNIT_SCALES)}")
+        scale = UNIT_SCALES[units]
+    elif unit_scale is not None:
+        try:
+            scale = float(unit_scale)
+        except (TypeError, ValueError):
+            scale = float("nan")
+        if not (math.isfinite(scale) and scale > 0):
+            raise MeshImportError(f"{path}: unit_scale must be a positive number, got {unit_scale!r}")
+    else:
+        scale = 1.0
+    up_axis = getattr(spec, "up_axis", "z")
+    try:
+        up_axis_rotation(up_axis)
+    except ValueError as err:
+        raise MeshImportError(f"{path}: {err}") from None
+    default = getattr(spec, "default_category", AUTO)
+    fields_set = getattr(spec, "model_fields_set", None)
+    given = fields_set is None or "default_category" in fields_set
+    if default != AUTO and default not in MPCAT40:
+        raise MeshImportError(f"{path}: default_category {default!r} is neither 'auto' nor an mpcat40 name")
+    return scale, up_axis, default, given
+
+
+def _load_groups(path: Path) -> list[tuple[str, tuple[str, ...], np.ndarray, np.ndarray]]:
+    """[(display name, names, vertices (V,3), faces (F,3))] per geometry instance, in the file's frame."""
+    ext = path.suffix.lower().lstrip(".")
+    kwargs = {"split_groups": True} if ext == "obj" else {}
+    try:
+        scene = trimesh.load(str(path), force="scene", process=False, **kwargs)
+    except Exception as err:  # noqa: BLE001 - trimesh raises many types on corrupt files
+        raise MeshImportError(f"{path}: cannot read {ext.upper()} file ({_one_line(err)})") from None
+    out = []
+    try:
+        node_names = list(scene.graph.nodes_geometry)
+    except Exception as err:  # noqa: BLE001 - same, for a broken scene graph
+        raise MeshImportError(f"{path}: cannot read {ext.upper()} scene graph ({_one_line(err)})") from None
+    for node in node_names:
+        transform, geom_name = scene.graph[node]
+        geom = scene.geometry.get(geom_name)
+        if not isinstance(geom, trimesh.Trimesh) or len(geom.faces) == 0:
+            continue
+        v = np.asarray(geom.vertices, dtype=np.float64)
+        f = np.asarray(geom.faces, dtype=np.int64)
+        transform = np.asarray(transform, dtype=np.float64)
+        if not np.allclose(transform, np.eye(4)):
+            v = v @ transform[:3, :3].T + transform[:3, 3]
+            if np.linalg.det(transform[:3, :3]) < 0:
+                f = f[:, ::-1]
+        material = getattr(getattr(geom.visual, "material", None), "name", None)
+        names = [str(node), str(geom_name)]
+        display = str(node)
+        if ext == "obj" and material and display.endswith("_" + material) and len(display) > len(material) + 1:
+            display = display[: -len(material) - 1]  # trimesh names split OBJ groups "<group>_<material>"
+            names.append(display)
+        if material:
+            names.append(str(material))
+        out.append((display, tuple(dict.fromkeys(names)), v, f))
+    return out
+
+
+def import_mesh(path: str | Path, spec: ImportSpec, mapping: dict[str, str], scene_id: str,
+                rng_seed: int = 0) -> tuple[SceneMesh, SceneLayout, ImportReport]:
+    """Import a mesh file as an anavi scene.
+
+    Parameters
+    ----------
+    path : the OBJ / PLY / GLB / GLTF / STL file
+    spec : :class:`anavi.config.ImportSpec` (``units`` or ``unit_scale``, ``up_axis``,
+        ``default_category``; its ``path`` and ``mapping`` are not read here)
+    mapping : ``{file name: mpcat40 category}`` as from :func:`load_mapping`; matched
+        case-insensitively against each group's node, mesh, OBJ group and material names.  A
+        ``"*"`` entry (the mapping file's ``default``) replaces ``spec.default_category`` unless the
+        spec sets ``default_category`` explicitly.
+    scene_id : id of the scene
+    rng_seed : 0 gives every category its first candidate material; another seed draws one candidate
+        per category from ``numpy.random.default_rng(rng_seed)``
+
+    Returns
+    -------
+    mesh : :class:`SceneMesh`, m, Z up, lowest floor at z = 0, xy bounding box from (0, 0), normals
+        into the air
+    layout : ``SceneLayout(scene_id, kind="imported", rooms=[])`` with one furniture item per group of
+        a non-structural category (its bounding box; ``room_id`` -1)
+    report : :class:`ImportReport`
+
+    Raises
+    ------
+    MeshImportError
+        One line naming the file: missing, empty, unsupported or unreadable file, NaN/inf vertices, no
+        or only degenerate triangles, a bad unit / up-axis / default option, a mapping naming an
+        unknown category, or no floor after mapping.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise MeshImportError(f"{path}: mesh file not found")
+    ext = path.suffix.lower().lstrip(".")
+    if ext not in SUPPORTED_EXTENSIONS:
+        raise MeshImportError(f"{path}: unsupported mesh format {path.suffix or '(none)'!r}; "
+                              f"expected one of {', '.join('.' + e for e in SUPPORTED_EXTENSIONS)}")
+    if path.stat().st_size == 0:
+        raise MeshImportError(f"{path}: empty file")
+    scale, up_axis, spec_default, default_given = _spec_options(path, spec)
+
+    folded: dict[str, tuple[str, str]] = {}
+    for key, cat in mapping.items():
+        if key == DEFAULT_KEY:
+            if cat != AUTO and cat not in MPCAT40:
+                raise MeshImportError(f"{path}: mapping default {cat!r} is neither 'auto' nor an mpcat40 name")
+            continue
+        if cat not in MPCAT40:
+            raise MeshImportError(f"{path}: mapping key {key!r}: unknown category {cat!r}")
+        folded[str(key).casefold()] = (str(key), cat)
+    default = spec_default if (default_given or DEFAULT_KEY not in mapping) else mapping[DEFAULT_KEY]
+
+    # ---- load and concatenate
+    groups_raw = _load_groups(path)
+    if not groups_raw:
+        raise MeshImportError(f"{path}: no triangles in file")
+    verts, faces, gid, offset = [], [], [], 0
+    for i, (_, _, v, f) in enumerate(groups_raw):
+        if f.min() < 0 or f.max() >= len(v):
+            raise MeshImportError(f"{path}: group {groups_raw[i][0]!r}: face indices outside its vertices")
+        verts.append(v)
+        faces.append(f + offset)
+        gid.append(np.full(len(f), i))
+        offset += len(v)
+    used, f = np.unique(np.concatenate(faces), return_inverse=True)  # drop unreferenced vertices
+    v = np.concatenate(verts)[used]
+    f = f.reshape(-1, 3)
+    gid = np.concatenate(gid)
+    bad = ~np.isfinite(v).all(axis=1)
+    if bad.any():
+        raise MeshImportError(f"{path}: {int(bad.sum())} vertex(es) with NaN/inf coordinates")
+    rot = up_axis_rotation(up_axis)
+    v = (scale * v) @ rot.T
+    normals, areas = _face_normals(v, f)
+    if not (areas > 1e-12).any():
+        raise MeshImportError(f"{path}: degenerate mesh ({len(f)} faces, all of zero area)")
+
+    # ---- categories of mapped groups
+    group_cat: list[str] = []
+    matched: list[str | None] = []
+    for display, names, _, _ in groups_raw:
+        hit = next((folded[n.casefold()] for n in names if n.casefold() in folded), None)
+        matched.append(hit[0] if hit else None)
+        group_cat.append(hit[1] if hit else default)
+    gcat = np.array(group_cat, dtype=object)[gid]
+    auto = gcat == AUTO
+
+    # ---- orientation
+    horizontal = np.abs(normals[:, 2]) > _HORIZONTAL_NZ
+    flip, info = orient_faces(v, f, gid, (gcat == "floor") & horizontal, (gcat == "ceiling") & horizontal)
+    f = f.copy()
+    f[flip] = f[flip][:, ::-1]
+    normals[flip] *= -1
+    centroids = v[f].mean(axis=1)
+
+    # ---- auto classification
+    cats = gcat.copy()
+    if auto.any():
+        mapped_floor = (gcat == "floor") & (normals[:, 2] > _HORIZONTAL_NZ)
+        z0 = _lowest_level(centroids[mapped_floor, 2], areas[mapped_floor]) if mapped_floor.any() else None
+        cats[auto] = classify_auto(normals[auto], centroids[auto], areas[auto], floor_z=z0)
+
+    floor_up = (cats == "floor") & (normals[:, 2] > _HORIZONTAL_NZ) & (areas > 0)
+    if not floor_up.any():
+        seen = [g[0] for g in groups_raw]
+        shown = ", ".join(seen[:20]) + (", ..." if len(seen) > 20 else "")
+        raise MeshImportError(f"{path}: no upward-facing floor faces after mapping (groups seen: {shown}; "
+                              f"default {default!r})")
+
+    # ---- translation: lowest floor at z = 0, xy bounding box from (0, 0)
+    floor_z = _lowest_level(centroids[floor_up, 2], areas[floor_up])
+    lo = v.min(axis=0)
+    translation = np.array([-lo[0], -lo[1], -floor_z]) + 0.0  # + 0.0: no -0.0
+    v = v + translation
+
+    # ---- materials
+    rng = np.random.default_rng(rng_seed)
+    cat_names = sorted(set(cats.tolist()))
+    mat_of: dict[str, int] = {}
+    for c in cat_names:
+        try:
+            cands = candidates(c)
+            mat_of[c] = material_id(cands[0] if rng_seed == 0 else cands[int(rng.integers(len(cands)))])
+        except MaterialError as err:
+            raise MeshImportError(f"{path}: category {c!r}: {err}") from None
+    cat_ids = np.array([category_id(c) for c in cats], dtype=np.int16)
+    mat_ids = np.array([mat_of[c] for c in cats], dtype=np.int16)
+    try:
+        mesh = SceneMesh(v, f, cat_ids, mat_ids).validate(str(path))
+    except MeshError as err:
+        raise MeshImportError(str(err)) from None
+
+    # ---- report and layout
+    group_reports, furniture = [], []
+    for i, (display, names, _, _) in enumerate(groups_raw):
+        sel = gid == i
+        vals, counts = np.unique(cats[sel].astype(str), return_counts=True)
+        group_reports.append(GroupReport(display, names, int(sel.sum()), group_cat[i], matched[i],
+                                         {str(a): int(b) for a, b in zip(vals, counts)}))
+        if group_cat[i] not in _STRUCTURAL and group_cat[i] != AUTO:
+            pts = v[f[sel]].reshape(-1, 3)
+            furniture.append(FurnitureItem(
+                category=group_cat[i], material=MATERIAL_NAMES[mat_of[group_cat[i]]],
+                min_xyz=tuple(float(x) for x in pts.min(0)), max_xyz=tuple(float(x) for x in pts.max(0)),
+                room_id=-1))
+    used_keys = {m for m in matched if m is not None}
+    unmapped = sorted({g.name for g in group_reports if g.matched_key is None})
+    unused = sorted(folded[k][0] for k in folded if folded[k][0] not in used_keys)
+    vals, counts = np.unique(cats.astype(str), return_counts=True)
+    flipped_area = float(areas[flip].sum())
+    _, vid = _merge_ids(v)
+    report = ImportReport(
+        source=str(path), scene_id=scene_id, n_faces=len(f), n_vertices=len(v),
+        groups=tuple(group_reports), unmapped_names=tuple(unmapped), unused_mapping_keys=tuple(unused),
+        default_category=default,
+        watertight=_is_watertight(vid[f]), inverted=flipped_area > 0.5 * float(areas.sum()),
+        n_faces_flipped=int(flip.sum()), orientation=info["orientation"],
+        n_enclosures=int(info["n_enclosures"]), n_air_seeds=int(info["n_air_seeds"]),
+        scale=float(scale), rotation=tuple(tuple(float(x) for x in row) for row in rot),
+        translation=tuple(float(x) for x in translation), floor_z_m=float(floor_z),
+        bounds_m=tuple(tuple(float(x) for x in row) for row in mesh.bounds),  # type: ignore[arg-type]
+        category_faces={str(a): int(b) for a, b in zip(vals, counts)},
+        n_degenerate_faces=int((areas <= 1e-12).sum()),
+    )
+    layout = SceneLayout(scene_id=scene_id, kind="imported", rooms=[], openings=[], furniture=furniture)
+    return mesh, layout, report
