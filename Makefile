@@ -9,7 +9,7 @@ export PREFECT_SERVER_ANALYTICS_ENABLED := false
 export DO_NOT_TRACK := 1
 export DVC_NO_ANALYTICS := 1
 export PREFECT_HOME := $(CURDIR)/.prefect
-export PREFECT_LOGGING_LEVEL := WARNING
+export PREFECT_LOGGING_LEVEL := CRITICAL
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
 .PHONY: install repro test test-all bench clean-data

@@ -33,3 +33,29 @@ stages:
       - poses
     outs:
       - data/poses
+  rir:
+    cmd: anavi rir
+    deps:
+      - data/poses
+      - data/scenes
+      - anavi/acoustics/backends
+      - anavi/acoustics/material_assignment.py
+      - anavi/acoustics/materials
+      - anavi/scenes/mesh.py
+      - anavi/stages.py
+      - flows/acoustics.py
+    params:
+      - rir
+    outs:
+      - data/rir
+  labels:
+    cmd: anavi labels
+    deps:
+      - data/rir
+      - anavi/acoustics/labels.py
+      - anavi/stages.py
+      - flows/acoustics.py
+    params:
+      - labels
+    outs:
+      - data/labels

@@ -23,8 +23,10 @@ def _environment() -> None:
     os.environ.setdefault("DO_NOT_TRACK", "1")
     os.environ.setdefault("DVC_NO_ANALYTICS", "1")
     os.environ.setdefault("PREFECT_HOME", str(Path.cwd() / ".prefect"))
-    os.environ.setdefault("PREFECT_LOGGING_LEVEL", "WARNING")
+    # Prefect's own logs (task tracebacks) stay quiet: anavi prints one line per error itself.
+    os.environ.setdefault("PREFECT_LOGGING_LEVEL", "CRITICAL")
     os.environ.setdefault("PREFECT_LOGGING_TO_API_ENABLED", "false")
+    os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "warning")
 
 
 def _logging(verbose: bool) -> None:
@@ -33,7 +35,7 @@ def _logging(verbose: bool) -> None:
         format="%(asctime)s %(levelname)-7s %(name)s: %(message)s",
         datefmt="%H:%M:%S",
     )
-    for noisy in ("distributed", "trimesh", "matplotlib", "PIL", "asyncio", "httpx"):
+    for noisy in ("distributed", "trimesh", "matplotlib", "PIL", "asyncio", "httpx", "EventsWorker"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
 
 
@@ -73,6 +75,23 @@ def cmd_poses(args) -> None:
     print(f"anavi poses: wrote {args.out}")
 
 
+def cmd_rir(args) -> None:
+    from flows.acoustics import run_rir
+
+    summary = run_rir(_params(args).rir, args.poses, args.scenes, args.out)
+    print(f"anavi rir: wrote {summary['n_rows']} IRs of {summary['n_samples']} samples to {args.out} "
+          f"({summary['n_chunks_computed']} chunks computed, {summary['n_chunks_cached']} from cache)")
+
+
+def cmd_labels(args) -> None:
+    from flows.acoustics import run_labels
+
+    summaries = run_labels(_params(args).labels, args.rir, args.out)
+    n = sum(s["n_samples"] for s in summaries)
+    bad = sum(len(s["rejected"]) for s in summaries)
+    print(f"anavi labels: wrote {n} labelled samples to {args.out}" + (f" ({bad} IRs rejected)" if bad else ""))
+
+
 # ---------------------------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="anavi", description=__doc__.splitlines()[0])
@@ -107,6 +126,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenes", default="data/scenes")
     p.add_argument("--out", default="data/poses")
     p.set_defaults(func=cmd_poses)
+
+    p = sub.add_parser("rir", help="room impulse responses of every robot/listener pair into data/rir")
+    p.add_argument("--poses", default="data/poses")
+    p.add_argument("--scenes", default="data/scenes")
+    p.add_argument("--out", default="data/rir")
+    p.set_defaults(func=cmd_rir)
+
+    p = sub.add_parser("labels", help="max-dB labels and acoustic parameters of every IR into data/labels")
+    p.add_argument("--rir", default="data/rir")
+    p.add_argument("--out", default="data/labels")
+    p.set_defaults(func=cmd_labels)
     return parser
 
 
@@ -114,6 +144,8 @@ def main(argv: list[str] | None = None) -> int:
     _environment()
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.verbose:
+        os.environ["PREFECT_LOGGING_LEVEL"] = "INFO"
     _logging(args.verbose)
     t0 = time.perf_counter()
     try:

@@ -136,6 +136,7 @@ class PosesParams(_Block):
     robot_height_m: PositiveFloat = 1.0
     floor_clearance_m: NonNegFloat = 0.05
     max_step_m: NonNegFloat = 0.2
+    doors_passable: bool = False  # True: closed door panels are no obstacle for navigation and sampling
     n_centres: PositiveInt = 100
     robot_radius_from_centre_m: PositiveFloat = 20.0
     listener_radius_m: PositiveFloat = 10.0

@@ -103,15 +103,77 @@ POSES = pa.schema(
     metadata={"anavi.table": "poses"},
 )
 
+
+# One row per simulated IR realisation: (sample, call).  ``calls_per_sample`` > 1 gives several
+# realisations of the same pair (the engine's random error averages out in ``labels``).
+RIR = pa.schema(
+    [
+        pa.field("sample_id", pa.string(), nullable=False),  # POSES.sample_id, or {sample_id}-swap
+        pa.field("scene_id", pa.string(), nullable=False),
+        pa.field("split", pa.string(), nullable=False),
+        pa.field("pose_id", pa.string(), nullable=False),  # robot position; {sample_id}-swap if swapped
+        pa.field("call", pa.int16(), nullable=False),  # realisation index 0..calls_per_sample-1
+        pa.field("swapped", pa.bool_(), nullable=False),  # robot and listener exchanged (reciprocity)
+        pa.field("source_x", pa.float64(), nullable=False),  # m
+        pa.field("source_y", pa.float64(), nullable=False),
+        pa.field("source_z", pa.float64(), nullable=False),
+        pa.field("listener_x", pa.float64(), nullable=False),
+        pa.field("listener_y", pa.float64(), nullable=False),
+        pa.field("listener_z", pa.float64(), nullable=False),
+        pa.field("sample_rate", pa.int32(), nullable=False),  # Hz
+        pa.field("ir_length", pa.int32(), nullable=False),  # samples as simulated
+        pa.field("ir_scale", pa.float32(), nullable=False),  # IR = ir_pcm * ir_scale / 32767
+        pa.field("ir_pcm", pa.list_(pa.int16()), nullable=False),  # trimmed IR, 16-bit PCM of peak
+        pa.field("engine", pa.string(), nullable=False),  # rlr | pyroomacoustics
+        pa.field("engine_settings_hash", pa.string(), nullable=False),
+        pa.field("material_hash", pa.string(), nullable=False),
+        pa.field("mesh_sha256", pa.string(), nullable=False),
+    ],
+    metadata={"anavi.table": "rir"},
+)
+
+LABEL_GEOMETRY = [
+    pa.field("sample_id", pa.string(), nullable=False),
+    pa.field("scene_id", pa.string(), nullable=False),
+    pa.field("split", pa.string(), nullable=False),
+    pa.field("pose_id", pa.string(), nullable=False),
+    pa.field("swapped", pa.bool_(), nullable=False),
+    pa.field("n_calls", pa.int16(), nullable=False),
+    pa.field("source_x", pa.float64(), nullable=False),
+    pa.field("source_y", pa.float64(), nullable=False),
+    pa.field("source_z", pa.float64(), nullable=False),
+    pa.field("listener_x", pa.float64(), nullable=False),
+    pa.field("listener_y", pa.float64(), nullable=False),
+    pa.field("listener_z", pa.float64(), nullable=False),
+    pa.field("distance_m", pa.float64(), nullable=False),  # horizontal robot -> listener
+    pa.field("direction_deg", pa.float64(), nullable=False),  # [0, 360), CCW from +x
+]
+
+
+def labels_schema(parameter_keys: tuple[str, ...]) -> pa.Schema:
+    """The ``labels`` table for a list of acoustic-parameter keys (see ``anavi.acoustics.labels``).
+
+    Every parameter is the mean over the sample's calls (``max_db`` as the mean of per-call labels
+    in dB); ``max_db_call_sd`` is their standard deviation (NaN for one call).
+    """
+    fields = list(LABEL_GEOMETRY)
+    fields += [pa.field(k, pa.float64(), nullable=False) for k in parameter_keys]
+    fields.append(pa.field("max_db_call_sd", pa.float64(), nullable=False))
+    return pa.schema(fields, metadata={"anavi.table": "labels"})
+
+
 # Hive partition columns of each partitioned table, outermost first.
 PARTITIONED: dict[str, tuple[str, ...]] = {
     "poses": ("split", "scene_id"),
+    "rir": ("split", "scene_id"),
+    "labels": ("split", "scene_id"),
 }
 
 TABLES: dict[str, pa.Schema] = {
     "scenes": SCENES,
     "navigability": NAVIGABILITY,
     "poses": POSES,
+    "rir": RIR,
 }
 
 

@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from prefect import Task
-from prefect.futures import as_completed
+from prefect.futures import as_completed, wait
 from prefect.task_runners import ThreadPoolTaskRunner
 from tqdm.auto import tqdm
 
@@ -70,12 +70,13 @@ def map_with_progress(task: Task, items: Sequence[Any], desc: str, unit: str,
     futures = [task.submit(item, **kwargs) for item in items]
     index = {f.task_run_id: i for i, f in enumerate(futures)}
     results: list[Any] = [None] * len(items)
-    with tqdm(total=len(items), desc=desc, unit=unit, leave=True) as bar:
+    with tqdm(total=len(items), desc=desc, unit=unit, leave=True, disable=None) as bar:
         for fut in as_completed(futures):
             i = index[fut.task_run_id]
             try:
                 results[i] = fut.result()
             except Exception as err:
+                wait(futures)  # let running units finish before the caller removes their folder
                 name = key(items[i])
                 if name in str(err):
                     raise

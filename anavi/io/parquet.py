@@ -252,10 +252,13 @@ def staged_dir(final: str | Path) -> Iterator[Path]:
     """Build a stage's output folder in a temporary sibling and swap it in only on success.
 
     Yields the temporary folder; if the body raises, it is removed and ``final`` is left as it was,
-    so a failed stage never leaves partial output behind.
+    so a failed stage never leaves partial output behind.  Staging folders left by a killed run of
+    the same stage are removed first (one writer per stage folder).
     """
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
+    for stale in final.parent.glob(f".{final.name}.*.tmp"):  # left by a killed run of this stage
+        shutil.rmtree(stale, ignore_errors=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
     try:
         yield tmp

@@ -1,0 +1,111 @@
+"""Flows of the ``rir`` and ``labels`` stages.
+
+``rir`` is the expensive stage: chunks of robot positions fan out over a task runner (local Dask
+processes by default, or a remote Dask cluster), a chunk that crashes the engine is retried with
+back-off, and every finished chunk's IRs are cached by Prefect (result persistence under
+``$PREFECT_HOME/storage``) keyed on mesh hash + poses + engine config + material database + package
+version (:func:`anavi.stages.rir_unit_key`).  An interrupted run therefore resumes: rerunning
+recomputes only the chunks that had not finished.
+
+Fault injection for tests and drills: ``ANAVI_INJECT_TRANSIENT=N`` makes every N-th chunk (index %
+N == 0) fail once with a transient ``SimulationError`` on its first attempt.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from pathlib import Path
+
+from prefect import flow, task
+from prefect.cache_policies import CacheKeyFnPolicy
+from prefect.futures import as_completed, wait
+from tqdm.auto import tqdm
+
+from anavi import stages
+from anavi.config import LabelsParams, RirParams
+from anavi.io import staged_dir
+from flows.runner import make_task_runner, map_with_progress, retrying
+
+log = logging.getLogger("anavi")
+
+
+def _rir_cache_key(context, parameters) -> str:
+    return stages.rir_unit_key(parameters["chunk"], parameters["cfg"])
+
+
+def _maybe_inject_failure(chunk: stages.RirChunk) -> None:
+    every = int(os.environ.get("ANAVI_INJECT_TRANSIENT", "0") or 0)
+    if every <= 0 or chunk.index % every:
+        return
+    from prefect.runtime import task_run
+
+    if task_run.run_count <= 1:
+        from anavi.acoustics.backends import SimulationError
+
+        raise SimulationError(f"injected transient failure in chunk {chunk.scene_id}/{chunk.index}")
+
+
+@task(name="simulate-chunk", cache_policy=CacheKeyFnPolicy(cache_key_fn=_rir_cache_key), persist_result=True)
+def simulate_chunk_task(chunk: stages.RirChunk, cfg: RirParams):
+    _maybe_inject_failure(chunk)
+    return stages.simulate_chunk(chunk, cfg)
+
+
+def run_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path, out_dir: str | Path) -> dict:
+    """Simulate every pose of ``poses_dir`` into ``out_dir``; returns the summary it writes."""
+
+    @flow(name="rir", task_runner=make_task_runner(cfg.task_runner), validate_parameters=False)
+    def rir_flow() -> dict:
+        t0 = time.perf_counter()
+        chunks = stages.plan_rir(cfg, poses_dir, scenes_dir)
+        task_ = retrying(simulate_chunk_task, cfg.task_runner)
+        n_cached = n_rows = 0
+        with staged_dir(out_dir) as tmp:
+            submitted = [(task_.submit(c, cfg), c) for c in chunks]
+            by_id = {f.task_run_id: c for f, c in submitted}
+            with tqdm(total=sum(c.n_samples for c in chunks), desc="rir", unit="sample", disable=None) as bar:
+                for fut in as_completed([f for f, _ in submitted]):
+                    chunk = by_id[fut.task_run_id]
+                    try:
+                        table = fut.result()
+                    except Exception:
+                        wait([f for f, _ in submitted])
+                        raise
+                    n_cached += fut.state.name == "Cached"
+                    n_rows += table.num_rows
+                    stages.write_rir_chunk(table, chunk, cfg, tmp)
+                    bar.update(chunk.n_samples)
+            summary = {
+                "n_chunks": len(chunks), "n_chunks_cached": n_cached, "n_chunks_computed": len(chunks) - n_cached,
+                "n_samples": sum(c.n_samples for c in chunks), "n_rows": n_rows,
+                "backend": cfg.backend, "calls_per_sample": cfg.calls_per_sample,
+                "reciprocity": cfg.reciprocity, "seconds": round(time.perf_counter() - t0, 2),
+            }
+            stages.finish_rir(summary, tmp)
+        log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s", len(chunks), n_cached,
+                 len(chunks) - n_cached, n_rows, summary["seconds"])
+        return summary
+
+    return rir_flow()
+
+
+@task(name="label-partition")
+def label_partition_task(part: tuple[str, str], cfg: LabelsParams, rir_dir: str, out_dir: str) -> dict:
+    return stages.label_partition(part[0], part[1], cfg, rir_dir, out_dir)
+
+
+def run_labels(cfg: LabelsParams, rir_dir: str | Path, out_dir: str | Path) -> list[dict]:
+    """Labels and acoustic parameters of every IR in ``rir_dir`` into ``out_dir`` (one task per scene)."""
+
+    @flow(name="labels", validate_parameters=False)
+    def labels_flow() -> list[dict]:
+        parts = stages.plan_labels(rir_dir)
+        with staged_dir(out_dir) as tmp:
+            summaries = map_with_progress(label_partition_task, parts, "labels", "scene",
+                                          key=lambda p: p[1], cfg=cfg, rir_dir=str(rir_dir), out_dir=str(tmp))
+            stages.finish_labels(summaries, cfg, tmp)
+        return summaries
+
+    return labels_flow()

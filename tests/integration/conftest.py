@@ -1,0 +1,71 @@
+"""Run the real stages end to end, once per session, on tiny params (shared by the tests here)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+
+TINY = {
+    "scenes": {
+        "seed": 7, "n_scenes": 3, "office_fraction": 0.0, "n_spaces": [2, 4], "home_area_m2": [30, 45],
+        "imports": [{
+            "path": "data/imports/pffdtd_living_room/pffdtd_living_room.obj", "scene_id": "pffdtd_living_room",
+            "split": "test", "units": "m", "up_axis": "z",
+            "mapping": "data/imports/pffdtd_living_room/mapping.yaml",
+        }],
+        "task_runner": {"kind": "threads", "workers": 2},
+    },
+    "poses": {"samples_per_scene": {"train": 24, "val": 12, "test": 12}, "listeners_per_robot": 4,
+              "task_runner": {"kind": "threads", "workers": 2}},
+    "rir": {"rlr": {"indirect_ray_count": 500, "max_ir_length_s": 1.0}, "chunk_poses": 2,
+            "task_runner": {"kind": "dask", "workers": 2, "retries": 2, "retry_delay_s": 0.2}},
+}
+
+
+def write_params(folder: Path, data: dict) -> Path:
+    path = folder / "params.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+@pytest.fixture(scope="session")
+def prefect_server():
+    """One temporary Prefect server for the whole session (instead of one per flow run)."""
+    from prefect.testing.utilities import prefect_test_harness
+
+    with prefect_test_harness(server_startup_timeout=120):
+        yield
+
+
+@pytest.fixture(scope="session")
+def workdir(tmp_path_factory) -> Path:
+    """A project folder with the repository's data/imports and tiny params."""
+    d = tmp_path_factory.mktemp("project")
+    shutil.copytree(ROOT / "data" / "imports", d / "data" / "imports")
+    write_params(d, TINY)
+    return d
+
+
+def run_cli(workdir: Path, *args: str) -> int:
+    from anavi.cli import main
+
+    old = Path.cwd()
+    os.chdir(workdir)
+    try:
+        return main(["--params", "params.yaml", *args])
+    finally:
+        os.chdir(old)
+
+
+@pytest.fixture(scope="session")
+def pipeline(workdir, prefect_server) -> Path:
+    """scenes -> poses -> rir -> labels on the tiny params; returns the project folder."""
+    for stage in ("scenes", "poses", "rir", "labels"):
+        assert run_cli(workdir, stage) == 0, stage
+    return workdir
