@@ -59,3 +59,18 @@ stages:
       - labels
     outs:
       - data/labels
+  views:
+    cmd: anavi views
+    deps:
+      - data/poses
+      - data/scenes
+      - anavi/vision
+      - anavi/scenes/mesh.py
+      - anavi/stages.py
+      - flows/views.py
+    params:
+      - views
+      - poses.camera_height_m
+      - rir.reciprocity
+    outs:
+      - data/views

@@ -92,6 +92,14 @@ def cmd_labels(args) -> None:
     print(f"anavi labels: wrote {n} labelled samples to {args.out}" + (f" ({bad} IRs rejected)" if bad else ""))
 
 
+def cmd_views(args) -> None:
+    from flows.views import run_views
+
+    params = _params(args)
+    summaries = run_views(params.views, params.poses, params.rir.reciprocity, args.scenes, args.poses, args.out)
+    print(f"anavi views: wrote {sum(s['n_views'] for s in summaries)} panoramas to {args.out}")
+
+
 # ---------------------------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="anavi", description=__doc__.splitlines()[0])
@@ -113,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
     imp.add_argument("--split", default="test", choices=["train", "val", "test"])
     imp.add_argument("--units", choices=["m", "cm", "mm", "in", "ft"], default=None)
     imp.add_argument("--unit-scale", type=float, default=None, help="factor to metres (instead of --units)")
-    imp.add_argument("--up-axis", default="z", help="the file's up axis: x, y, z, -x, -y or -z")
+    imp.add_argument("--up-axis", default="z", choices=["x", "y", "z", "-x", "-y", "-z"], help="the file's up axis")
     imp.add_argument("--mapping", default=None, help="YAML mapping of the file's names to mpcat40 categories")
     imp.add_argument("--default-category", default="auto",
                      help="category of unmapped names; 'auto' classifies floor/ceiling/wall by normals")
@@ -137,6 +145,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rir", default="data/rir")
     p.add_argument("--out", default="data/labels")
     p.set_defaults(func=cmd_labels)
+
+    p = sub.add_parser("views", help="RGB/depth/id panoramas at every robot position into data/views")
+    p.add_argument("--scenes", default="data/scenes")
+    p.add_argument("--poses", default="data/poses")
+    p.add_argument("--out", default="data/views")
+    p.set_defaults(func=cmd_views)
     return parser
 
 

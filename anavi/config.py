@@ -240,6 +240,35 @@ class LabelsParams(_Block):
         return _ordered_range(v, info.field_name)
 
 
+class ViewRandomisation(_Block):
+    """Domain randomisation of renders (aimed at the sim-to-real gap): off by default."""
+
+    enabled: bool = False
+    light_intensity_range: tuple[PositiveFloat, PositiveFloat] = (0.6, 1.4)
+    light_colour_jitter: Annotated[float, Field(ge=0, le=1)] = 0.1
+    camera_height_jitter_m: NonNegFloat = 0.05
+    pitch_jitter_deg: NonNegFloat = 3.0
+    seed: NonNegInt = 0
+
+
+class ViewsParams(_Block):
+    """The ``views`` block: 4 pinhole views of 90 degrees joined into an RGB panorama, with depth.
+
+    The panorama is ``height_px`` x ``4 * width_px``; the camera stands at the robot position at
+    ``poses.camera_height_m`` above its floor.
+    """
+
+    width_px: PositiveInt = 256
+    height_px: PositiveInt = 256
+    ambient: Annotated[float, Field(ge=0, le=1)] = 0.35
+    light_intensity: NonNegFloat = 1.0
+    textures: bool = True
+    png_compress_level: Annotated[int, Field(ge=0, le=9)] = 6
+    randomisation: ViewRandomisation = ViewRandomisation()
+    preview_scenes: NonNegInt = 6
+    task_runner: TaskRunnerParams = TaskRunnerParams(kind="dask")
+
+
 class Params(_Block):
     """The whole ``params.yaml``: one block per stage."""
 
@@ -247,6 +276,7 @@ class Params(_Block):
     poses: PosesParams = PosesParams()
     rir: RirParams = RirParams()
     labels: LabelsParams = LabelsParams()
+    views: ViewsParams = ViewsParams()
 
 
 def _format_error(source: str, err: ValidationError, prefix: str = "") -> str:

@@ -162,11 +162,34 @@ def labels_schema(parameter_keys: tuple[str, ...]) -> pa.Schema:
     return pa.schema(fields, metadata={"anavi.table": "labels"})
 
 
+# One row per robot position (pose): the panorama the robot sees there.
+# Panorama column u (0 .. 4W-1) looks at azimuth ``yaw_left_deg - (pinhole angle of u)``, i.e. left to
+# right is clockwise seen from above; see ``anavi.vision`` for the exact pinhole mapping.
+VIEWS = pa.schema(
+    [
+        pa.field("scene_id", pa.string(), nullable=False),
+        pa.field("split", pa.string(), nullable=False),
+        pa.field("pose_id", pa.string(), nullable=False),
+        pa.field("camera_x", pa.float64(), nullable=False),  # m
+        pa.field("camera_y", pa.float64(), nullable=False),
+        pa.field("camera_z", pa.float64(), nullable=False),
+        pa.field("pitch_deg", pa.float64(), nullable=False),  # 0 unless randomised
+        pa.field("height_px", pa.int32(), nullable=False),  # H
+        pa.field("width_px", pa.int32(), nullable=False),  # 4 x view width
+        pa.field("rgb_png", pa.binary(), nullable=False),  # (H, 4W, 3) uint8 PNG
+        pa.field("depth_f16", pa.binary(), nullable=False),  # (H, 4W) float16 little-endian, metres; inf: no hit
+        pa.field("material_ids_i16", pa.binary(), nullable=False),  # (H, 4W) int16 LE; -1: no hit
+        pa.field("category_ids_i16", pa.binary(), nullable=False),  # (H, 4W) int16 LE; -1: no hit
+    ],
+    metadata={"anavi.table": "views"},
+)
+
 # Hive partition columns of each partitioned table, outermost first.
 PARTITIONED: dict[str, tuple[str, ...]] = {
     "poses": ("split", "scene_id"),
     "rir": ("split", "scene_id"),
     "labels": ("split", "scene_id"),
+    "views": ("split", "scene_id"),
 }
 
 TABLES: dict[str, pa.Schema] = {
@@ -174,6 +197,7 @@ TABLES: dict[str, pa.Schema] = {
     "navigability": NAVIGABILITY,
     "poses": POSES,
     "rir": RIR,
+    "views": VIEWS,
 }
 
 

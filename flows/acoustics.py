@@ -21,12 +21,11 @@ from pathlib import Path
 from prefect import flow, task
 from prefect.cache_policies import CacheKeyFnPolicy
 from prefect.futures import as_completed, wait
-from tqdm.auto import tqdm
 
 from anavi import stages
 from anavi.config import LabelsParams, RirParams
 from anavi.io import staged_dir
-from flows.runner import make_task_runner, map_with_progress, retrying
+from flows.runner import make_task_runner, map_with_progress, progress, retrying
 
 log = logging.getLogger("anavi")
 
@@ -65,7 +64,7 @@ def run_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path, out_d
         with staged_dir(out_dir) as tmp:
             submitted = [(task_.submit(c, cfg), c) for c in chunks]
             by_id = {f.task_run_id: c for f, c in submitted}
-            with tqdm(total=sum(c.n_samples for c in chunks), desc="rir", unit="sample", disable=None) as bar:
+            with progress(sum(c.n_samples for c in chunks), "rir", "sample") as bar:
                 for fut in as_completed([f for f, _ in submitted]):
                     chunk = by_id[fut.task_run_id]
                     try:

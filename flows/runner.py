@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import logging
+import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -61,6 +63,32 @@ def retrying(t: Task, cfg: TaskRunnerParams) -> Task:
     return t.with_options(retries=cfg.retries, retry_delay_seconds=delays, retry_condition_fn=retry_if_transient)
 
 
+class progress:
+    """A progress bar on a terminal; on a log (CI, ``dvc repro > log``) one line per 10 % instead."""
+
+    def __init__(self, total: int, desc: str, unit: str):
+        self.total, self.desc, self.unit, self.done, self._next = total, desc, unit, 0, 0.1
+        self._bar = tqdm(total=total, desc=desc, unit=unit) if sys.stderr.isatty() else None
+        self._t0 = time.perf_counter()
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        if self._bar is not None:
+            self._bar.update(n)
+        elif self.total and self.done / self.total >= self._next - 1e-9:
+            log.info("%s: %d/%d %ss (%.0f%%) after %.0f s", self.desc, self.done, self.total, self.unit,
+                     100 * self.done / self.total, time.perf_counter() - self._t0)
+            while self._next <= self.done / self.total + 1e-9:
+                self._next += 0.1
+
+    def __enter__(self) -> "progress":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
 def map_with_progress(task: Task, items: Sequence[Any], desc: str, unit: str,
                       key: Callable[[Any], str] = str, **kwargs: Any) -> list[Any]:
     """Submit ``task(item, **kwargs)`` for every item, show a progress bar, return results in order.
@@ -70,7 +98,7 @@ def map_with_progress(task: Task, items: Sequence[Any], desc: str, unit: str,
     futures = [task.submit(item, **kwargs) for item in items]
     index = {f.task_run_id: i for i, f in enumerate(futures)}
     results: list[Any] = [None] * len(items)
-    with tqdm(total=len(items), desc=desc, unit=unit, leave=True, disable=None) as bar:
+    with progress(len(items), desc, unit) as bar:
         for fut in as_completed(futures):
             i = index[fut.task_run_id]
             try:

@@ -354,7 +354,7 @@ def energy_db(ir: np.ndarray, params: LabelsParams | None = None, *, where: str 
     float, dB
     """
     x = _as_ir(ir, where)
-    return float(_intensity_db(float(np.dot(x, x)), _params(params), clip=False))
+    return float(_intensity_db(float((x * x).sum()), _params(params), clip=False))
 
 
 @lru_cache(maxsize=8)
@@ -367,7 +367,7 @@ def _a_bin_weights(n: int, fs: float) -> np.ndarray:
 
 def _a_energy(power: np.ndarray, n: int, fs: float) -> float:
     """``(1/N) sum over all N FFT bins of 10**(A(f)/10) |W|^2``."""
-    return float(np.dot(_a_bin_weights(n, fs), power)) / n
+    return float((_a_bin_weights(n, fs) * power).sum()) / n
 
 
 def a_weighted_db(ir: np.ndarray, sample_rate: float, params: LabelsParams | None = None,
@@ -469,7 +469,7 @@ def _linfit(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     """Least-squares ``y = a + b t``; returns (a, b)."""
     tm, ym = t.mean(), y.mean()
     dt = t - tm
-    b = float(np.dot(dt, y - ym) / np.dot(dt, dt))
+    b = float((dt * (y - ym)).sum() / (dt * dt).sum())  # not np.dot: BLAS is slow on these CPUs
     return float(ym - b * tm), b
 
 
@@ -814,7 +814,7 @@ def acoustic_parameters(ir: np.ndarray, sample_rate: float, params: LabelsParams
     values: list[float] = [
         label, normalised_label(label, p), k_max * fs / n,
         aud, normalised_label(aud, p), aud_f,
-        float(_intensity_db(float(np.dot(x, x)), p, clip=False)),
+        float(_intensity_db(float((x * x).sum()), p, clip=False)),
         float(_intensity_db(_a_energy(power, n, fs), p, clip=False)),
         _decay_time(edc, ok, fs, -5.0, -35.0), _decay_time(edc, ok, fs, -5.0, -25.0),
         _decay_time(edc, ok, fs, 0.0, -10.0),

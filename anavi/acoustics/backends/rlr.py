@@ -38,7 +38,9 @@ Engine quirks handled here (measured with rlr-audio-propagation 0.0.1)
 from __future__ import annotations
 
 import json
+import os
 import tempfile
+from contextlib import contextmanager
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -78,6 +80,27 @@ _CONFIG_FIELDS: dict[str, str] = {
     "unit_scale": "unit_scale",
     "global_volume": "global_volume",
 }
+
+
+@contextmanager
+def _quiet_stdout():
+    """Silence the C++ engine's writes to file descriptor 1 while the block runs."""
+    import sys
+
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stdout (e.g. captured by a test runner)
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(fd)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), fd)
+            yield
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
 
 
 def _engine_version() -> str:
@@ -211,7 +234,8 @@ class RlrBackend(AcousticBackend):
             db_path = Path(tmp) / "materials.json"
             db_path.write_text(json.dumps(material_database(materials)))
             try:
-                ctx = rlr.Context(self._config())
+                with _quiet_stdout():  # the engine prints "CreateContext: Context created" per context
+                    ctx = rlr.Context(self._config())
                 ctx.set_material_database_json(str(db_path))
                 ctx.add_object()
                 ctx.add_mesh_vertices(mesh.vertices.ravel().tolist())
