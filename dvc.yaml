@@ -11,7 +11,8 @@ stages:
       - anavi/scenes/categories.py
       - anavi/scenes/plan_preview.py
       - anavi/acoustics/materials
-      - anavi/stages.py
+      - anavi/stages/common.py
+      - anavi/stages/scenes.py
       - flows/scenes.py
       - data/imports
     params:
@@ -27,8 +28,9 @@ stages:
       - anavi/scenes/pose_preview.py
       - anavi/scenes/mesh.py
       - anavi/scenes/layout.py
-      - anavi/stages.py
-      - flows/scenes.py
+      - anavi/stages/common.py
+      - anavi/stages/poses.py
+      - flows/poses.py
     params:
       - poses
     outs:
@@ -42,8 +44,10 @@ stages:
       - anavi/acoustics/material_assignment.py
       - anavi/acoustics/materials
       - anavi/scenes/mesh.py
-      - anavi/stages.py
-      - flows/acoustics.py
+      - anavi/stages/common.py
+      - anavi/stages/rir.py
+      - anavi/acoustics/storage.py
+      - flows/rir.py
     params:
       - rir
     outs:
@@ -53,8 +57,10 @@ stages:
     deps:
       - data/rir
       - anavi/acoustics/labels.py
-      - anavi/stages.py
-      - flows/acoustics.py
+      - anavi/stages/common.py
+      - anavi/stages/labels.py
+      - anavi/acoustics/storage.py
+      - flows/labels.py
     params:
       - labels
     outs:
@@ -66,7 +72,8 @@ stages:
       - data/scenes
       - anavi/vision
       - anavi/scenes/mesh.py
-      - anavi/stages.py
+      - anavi/stages/common.py
+      - anavi/stages/views.py
       - flows/views.py
     params:
       - views

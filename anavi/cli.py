@@ -69,14 +69,14 @@ def cmd_scenes_import(args) -> None:
 
 
 def cmd_poses(args) -> None:
-    from flows.scenes import run_poses
+    from flows.poses import run_poses
 
     run_poses(_params(args).poses, args.scenes, args.out)
     print(f"anavi poses: wrote {args.out}")
 
 
 def cmd_rir(args) -> None:
-    from flows.acoustics import run_rir
+    from flows.rir import run_rir
 
     summary = run_rir(_params(args).rir, args.poses, args.scenes, args.out)
     print(f"anavi rir: wrote {summary['n_rows']} IRs of {summary['n_samples']} samples to {args.out} "
@@ -84,7 +84,7 @@ def cmd_rir(args) -> None:
 
 
 def cmd_labels(args) -> None:
-    from flows.acoustics import run_labels
+    from flows.labels import run_labels
 
     summaries = run_labels(_params(args).labels, args.rir, args.out)
     n = sum(s["n_samples"] for s in summaries)

@@ -1,6 +1,6 @@
 """Ray-count study of the RLR backend: label bias, label noise and cost per labelled sample.
 
-Scene: ``three_rooms()`` of ``tests/acoustics/test_physics.py`` (13 x 8.5 m flat, 4 rooms joined by
+Scene: :func:`anavi.scenes.boxes.three_rooms` (13 x 8.5 m flat, 4 rooms joined by
 doorways, 5 furniture boxes; 240 triangles, database materials).  13 robot-listener pairs (robot
 0.3 m, listener 1.5 m above the floor) from 2 robot positions (all listeners of a robot share one
 engine context, as in the pipeline): 4 in the same room, 4 in another room with line of sight through
@@ -21,15 +21,13 @@ Also: raw engine time of ``simulate()`` vs the backend's ``simulate()`` (overhea
 pyroomacoustics backend (default params) on the same pairs: time per RIR and label offset vs RLR.
 
 Run from the repository root: ``.venv/bin/python benchmarks/bench_raycount.py`` (9.5 minutes on
-a shared 2-core Xeon under load); ``--quick`` for a smoke run.  Prints a markdown report and writes it to
-``benchmarks/raycount.md``.
+a shared 2-core Xeon under load); ``--quick`` for a smoke run (printed only).  Prints a markdown report
+and writes it as the ``raycount`` section of ``benchmarks/RESULTS.md``.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
-import platform
 import sys
 import time
 from pathlib import Path
@@ -39,10 +37,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from _results import machine, update_section
+
 from anavi.acoustics.backends.pra import PyroomacousticsBackend, wall_polygons
 from anavi.acoustics.backends.rlr import RlrBackend
 from anavi.acoustics.material_assignment import MaterialTable
 from anavi.config import PyroomacousticsParams, RlrParams
+from anavi.scenes.boxes import three_rooms
 
 try:
     from anavi.acoustics.labels import max_db as _max_db
@@ -55,14 +56,6 @@ except ImportError:  # pragma: no cover
 def label(ir: np.ndarray) -> float:
     """The paper's max-dB label; 0 dB (the clip floor) for an all-zero IR."""
     return float(_max_db(ir)) if np.any(ir) else 0.0
-
-
-def _scenes():
-    spec = importlib.util.spec_from_file_location("anavi_tests_box_scenes",
-                                                  ROOT / "tests" / "acoustics" / "test_physics.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 ROBOT_Z, LISTENER_Z = 0.3, 1.5
@@ -168,16 +161,14 @@ def run_pra(mesh, table, params: PyroomacousticsParams) -> tuple[np.ndarray, flo
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="smoke run: few rays and calls")
-    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "raycount.md"))
+    ap.add_argument("--quick", action="store_true", help="smoke run: few rays and calls (not written)")
     args = ap.parse_args(argv)
     rays = (250, 1000) if args.quick else RAYS
     ref_rays = 2000 if args.quick else 20000
     calls = 4 if args.quick else 8
     ks = (1, 2) if args.quick else KS
 
-    scenes = _scenes()
-    mesh = scenes.three_rooms()
+    mesh = three_rooms()
     table = MaterialTable.for_mesh(mesh)
     kinds = [kind for _, listeners in GROUPS for _, kind in listeners]
     t_start = time.perf_counter()
@@ -217,14 +208,14 @@ def main(argv=None) -> int:
         table_rows.append(f"| {x['rays']:,} | {x['k']} | {x['bias']:+.2f} ± {x['bias_se']:.2f} | {x['noise']:.2f} | "
                           f"{per_kind} | {x['rmse']:.2f} | {x['cost']:.3f}{mark} |")
     lines = [
-        "## RLR ray-count study (`benchmarks/bench_raycount.py`)",
+        "Written by `benchmarks/bench_raycount.py` (RLR backend).",
         "",
         (f"Scene `three_rooms()` ({len(mesh.faces)} triangles), {len(kinds)} robot-listener pairs "
         f"({kinds.count('same room')} same room, {kinds.count('doorway')} through doorways, "
         f"{kinds.count('behind wall')} behind a wall, no line of sight); robot 0.3 m, listener 1.5 m; rlr-audio-propagation, "
         f"1 thread, global_volume 0.25.  Reference = mean label of calls {calls + 1}-{2 * calls} of one context at "
         f"{ref_rays:,} rays (labels {reference.min():.1f}-{reference.max():.1f} dB).  "
-        f"Machine: {platform.processor() or platform.machine()}, total run {elapsed:.0f} s."),
+        f"Machine: {machine()}; total run {elapsed:.0f} s."),
         "",
         ("| rays | K calls | bias vs ref (dB, ± se) | noise sd, all (dB) | same room | doorway | behind wall | "
         "RMSE vs ref (dB) | cost per labelled sample (s) |"),
@@ -279,8 +270,9 @@ def main(argv=None) -> int:
     ]
     report = "\n".join(lines)
     print(report)
-    Path(args.out).write_text(report)
-    _log(f"wrote {args.out}")
+    if not args.quick:
+        update_section("raycount", "Ray-count study (label bias and noise vs rays and calls)", report)
+        _log("wrote the raycount section of benchmarks/RESULTS.md")
     return 0
 
 

@@ -25,6 +25,15 @@ def _font(size: int = 13) -> ImageFont.ImageFont:
         return ImageFont.load_default()
 
 
+def _fit(text: str, width_px: int, font: ImageFont.ImageFont) -> str:
+    """``text`` shortened with an ellipsis to fit ``width_px``."""
+    if font.getlength(text) <= width_px:
+        return text
+    while text and font.getlength(text + "...") > width_px:
+        text = text[:-1]
+    return text + "..."
+
+
 def _as_rgb(img: np.ndarray, where: str) -> np.ndarray:
     a = np.asarray(img)
     if a.ndim == 2:
@@ -102,7 +111,7 @@ def contact_sheet(panoramas: list[tuple[str, np.ndarray]],
         x = _PAD
         row_h = max(img.shape[0] for _, img in row)
         for title, img in row:
-            draw.text((x, y + 2), title, fill=_FG, font=font)
+            draw.text((x, y + 2), _fit(title, img.shape[1], font), fill=_FG, font=font)
             sheet.paste(Image.fromarray(img), (x, y + _TITLE_H))
             x += img.shape[1] + _PAD
         y += _TITLE_H + row_h + _PAD

@@ -15,13 +15,15 @@ from anavi.vision.camera import N_VIEWS, azimuth_to_column
 
 def ego_start_column(direction_deg: float, width_px: int) -> int:
     """First panorama column (0..4W-1) of the ego window of ``direction_deg`` (see :func:`ego_crop`)."""
-    if isinstance(direction_deg, bool) or not isinstance(direction_deg, (int, float, np.integer, np.floating)):
-        raise ValueError(f"ego_crop: direction_deg must be a number, got {direction_deg!r}")
-    if not math.isfinite(float(direction_deg)):
+    try:
+        direction = float(direction_deg)
+    except (TypeError, ValueError):
+        raise ValueError(f"ego_crop: direction_deg must be a number, got {direction_deg!r}") from None
+    if not math.isfinite(direction):
         raise ValueError(f"ego_crop: direction_deg must be finite, got {direction_deg!r}")
     if not isinstance(width_px, (int, np.integer)) or isinstance(width_px, bool) or width_px <= 0:
         raise ValueError(f"ego_crop: width_px must be a positive integer, got {width_px!r}")
-    centre = float(azimuth_to_column(float(direction_deg), int(width_px)))
+    centre = float(azimuth_to_column(direction, int(width_px)))
     start = math.floor(centre - (width_px - 1) / 2.0 + 0.5)
     return start % (N_VIEWS * int(width_px))
 

@@ -1,17 +1,21 @@
 """Render RGB / metric depth / material and category id panoramas of a scene mesh with Embree.
 
-One :class:`Renderer` per scene builds the Embree intersector once (via trimesh's
-``RayMeshIntersector``) and then casts the ``H x 4W`` rays of each panorama (camera geometry in
-:mod:`anavi.vision.camera`) in one call.  Each hit is shaded by its face's material appearance
-(procedural texture from :mod:`anavi.vision.textures`) under a simple lighting model:
+One :class:`Renderer` per scene builds the Embree intersector once (trimesh's ``RayMeshIntersector``; the
+rays go straight to its cached Embree scene, skipping the float64 copies of ``intersects_first``, with
+the public ``intersects_id`` as fallback) and casts the ``H x 4W`` rays of each panorama (camera geometry
+in :mod:`anavi.vision.camera`) in one call.  Depth is Embree's hit distance along the unit ray.  Each hit
+is shaded by its face's material appearance (procedural texture from :mod:`anavi.vision.textures`):
 
-``colour = albedo * tonemap(ambient + sum_l I_l * max(0, n . l) * K / (d_l^2 + d0^2)) + emission``
+``rgb = albedo * tone(ambient * (1 + 0.25 [face looks down]) + fill + sum_l I max(0, n . l) K / (d_l^2 + d0^2))``
 
-with ceiling lights ``l`` (inverse-square falloff softened by ``d0 = 1 m``, ``K = 6 m^2`` so that a wall
-2.5 m from a light gets about half the light of the ambient term's maximum), the face normal ``n``
-turned towards the camera, lights hidden from the camera (other rooms) folded into a weak constant fill
-(light bounced through doors), and glass given a daylight emission so that windows read as windows.
-No shadows and no fog: the image is cheap next to the ray cast (measured in ``benchmarks/bench_views.py``).
+with ceiling lights ``l`` (the nearest 4 the camera can see; inverse-square falloff softened by
+``d0 = 1 m``; ``K = 6 m^2``, so a wall 2.5 m from a light gets a direct term of about 0.5 next to the
+default ambient 0.35), the face normal ``n`` turned towards the camera, the other lights folded into a
+constant ``fill`` (lights the camera cannot see, in other rooms, at 15%: light bounced through doors),
+``I = light_intensity`` (times the randomised factor) and ``tone(x) = (1 - e^{-1.3 x}) / (1 - e^{-1.3})``
+capped at 1.  Windows show the outdoors (sky above the horizon, ground below), TV screens are dark,
+lamps emissive, mirrors pale.  Shadow rays towards the nearest light are optional (``shadows=True``);
+there is no fog.  Costs are measured in ``benchmarks/bench_views.py``.
 
 Rays that hit nothing get a pale sky colour, ``inf`` depth and id ``-1``.  A camera outside the mesh's
 bounding box, inside a solid (most first hits are back faces) or outside the building (most rays miss)
@@ -26,11 +30,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from PIL import Image
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
-from anavi.acoustics.materials import MATERIAL_NAMES
 from anavi.config import ViewsParams
 from anavi.scenes.categories import MPCAT40
+from anavi.scenes.layout import SceneLayout
 from anavi.scenes.mesh import MeshError, SceneMesh
 from anavi.vision.camera import N_VIEWS, panorama_rays
 from anavi.vision.textures import dominant_axis, surface_albedo
@@ -81,6 +87,14 @@ class Panorama:
     camera_xyz: np.ndarray
     pitch_deg: float = 0.0
 
+    _FIELDS = ("rgb", "depth_m", "material_id", "category_id", "camera_xyz", "pitch_deg")
+
+    def __getitem__(self, key: str):
+        """Mapping-style access to the fields (``p["rgb"]`` is ``p.rgb``)."""
+        if key not in self._FIELDS:
+            raise KeyError(key)
+        return getattr(self, key)
+
     @property
     def height_px(self) -> int:
         return int(self.rgb.shape[0])
@@ -101,23 +115,35 @@ class _Draw:
     colour: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
 
-def ceiling_lights(layout, spacing_m: float = LIGHT_SPACING_M) -> np.ndarray:
-    """Ceiling light positions of a procedural layout: a grid of about one light per 20 m^2 per room.
+def ceiling_lights(mesh: SceneMesh | None, layout: SceneLayout | None,
+                   spacing_m: float = LIGHT_SPACING_M) -> np.ndarray:
+    """Ceiling light positions of a scene: a grid of about one light per 20 m^2 in each room.
 
     Parameters
     ----------
-    layout : anavi.scenes.layout.SceneLayout
+    mesh : SceneMesh or None
+        Used (:func:`lights_from_mesh`) when the layout has no rooms (imported scenes).
+    layout : SceneLayout or None
         Rooms with interiors ``x0..x1`` x ``y0..y1`` and ``ceiling_z`` (m).
     spacing_m : float
         Target distance between lights, m.
 
     Returns
     -------
-    (L, 3) float64 light positions, m, ``LIGHT_BELOW_CEILING_M`` below each room's ceiling;
-    ``(0, 3)`` when the layout has no rooms.
+    (L, 3) float64 light positions, m, ``LIGHT_BELOW_CEILING_M`` below each room's ceiling.
+
+    Raises
+    ------
+    RenderError
+        When neither a layout with rooms nor a mesh is given.
     """
+    rooms = list(layout.rooms) if layout is not None else []
+    if not rooms:
+        if mesh is None:
+            raise RenderError("ceiling_lights: need a layout with rooms or a mesh")
+        return lights_from_mesh(mesh, spacing_m)
     out = []
-    for room in layout.rooms:
+    for room in rooms:
         w, h = room.x1 - room.x0, room.y1 - room.y0
         nx, ny = max(1, round(w / spacing_m)), max(1, round(h / spacing_m))
         xs = room.x0 + (np.arange(nx) + 0.5) * w / nx
@@ -128,50 +154,74 @@ def ceiling_lights(layout, spacing_m: float = LIGHT_SPACING_M) -> np.ndarray:
 
 
 def lights_from_mesh(mesh: SceneMesh, spacing_m: float = LIGHT_SPACING_M) -> np.ndarray:
-    """Derive ceiling lights from the mesh: about one per ``spacing_m^2`` of downward-facing ceiling.
+    """Derive ceiling lights from the mesh: about one per ``spacing_m^2`` of each ceiling.
 
-    Downward-facing faces of category ``ceiling`` (or, when there are none, every face whose normal
-    points down and that lies in the top quarter of the bounding box) are sampled at about 1 point per
-    m^2, the points are binned on a ``spacing_m`` grid and each bin gets one light at its sample point
-    nearest to the bin's area-weighted mean, ``LIGHT_BELOW_CEILING_M`` below the ceiling.
+    Downward-facing faces of category ``ceiling`` (or, when there are none, every downward face in the
+    top quarter of the bounding box) are split into connected pieces (by shared vertices; for triangle
+    soups by vertices merged at 1 mm), so that each room's ceiling slab of a procedural scene gets its
+    own light(s).  Each piece of at least 1 m^2 (the
+    largest piece when none is) is sampled at about 1 point per m^2, its points are binned on a
+    ``spacing_m`` grid, and each bin gets one light at its sample point nearest to the bin's
+    area-weighted mean, ``LIGHT_BELOW_CEILING_M`` below the ceiling.
 
     Returns
     -------
     (L, 3) float64, m.  When the mesh has no downward faces at all, one light 0.2 m below the top of
     the bounding box at its centre.
     """
+    lo, hi = mesh.bounds
     tri = mesh.vertices[mesh.faces]
     normals = mesh.face_normals()
     area = mesh.face_areas()
     down = (normals[:, 2] < -0.7) & (area > 1e-9)
     ceil = down & (mesh.category_id == MPCAT40.index("ceiling"))
     if not ceil.any():
-        lo, hi = mesh.bounds
         ceil = down & (tri[:, :, 2].mean(axis=1) > lo[2] + 0.75 * (hi[2] - lo[2]))
     if not ceil.any():
-        lo, hi = mesh.bounds
         return np.array([[(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] - LIGHT_BELOW_CEILING_M]])
-    pts, wts = [], []
-    for t, a in zip(tri[ceil], area[ceil]):
-        k = int(min(30, max(1, math.ceil(math.sqrt(a)))))
-        i, j = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
-        lower = (i + j) < k
-        upper = (i + j) < k - 1
-        bary = np.concatenate([np.stack([(i[lower] + 1 / 3) / k, (j[lower] + 1 / 3) / k], 1),
-                               np.stack([(i[upper] + 2 / 3) / k, (j[upper] + 2 / 3) / k], 1)])
-        p = t[0] + bary[:, :1] * (t[1] - t[0]) + bary[:, 1:] * (t[2] - t[0])
-        pts.append(p)
-        wts.append(np.full(len(p), a / (k * k)))
-    pts, wts = np.concatenate(pts), np.concatenate(wts)
-    cells = np.floor(pts[:, :2] / spacing_m).astype(np.int64)
-    _, inv = np.unique(cells, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
+    faces = np.flatnonzero(ceil)
+
+    def pieces(vid: np.ndarray) -> np.ndarray:
+        _, vid = np.unique(vid.reshape(-1, 3 if vid.ndim == 3 else 1), axis=0, return_inverse=True)
+        vid = vid.reshape(-1, 3)
+        edges = np.concatenate([vid[:, [0, 1]], vid[:, [1, 2]]])
+        n_v = int(vid.max()) + 1
+        graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n_v, n_v))
+        return connected_components(graph, directed=False)[1][vid[:, 0]]
+
+    # connected pieces of the ceiling: by shared vertices (procedural scenes: one slab per room) or, for
+    # triangle soups, by vertices merged at 1 mm
+    piece = pieces(mesh.faces[faces])
+    piece_area = np.bincount(piece, weights=area[faces])
+    if piece_area[piece_area >= 1.0].sum() < 0.5 * piece_area.sum():
+        piece = pieces(np.round(mesh.vertices[mesh.faces[faces]] * 1000).astype(np.int64))
+        piece_area = np.bincount(piece, weights=area[faces])
+    keep = piece_area >= 1.0
+    if not keep.any():
+        keep[np.argmax(piece_area)] = True
     lights = []
-    for c in range(inv.max() + 1):
-        sel = inv == c
-        mean = np.average(pts[sel], axis=0, weights=wts[sel])
-        best = pts[sel][np.argmin(np.linalg.norm(pts[sel] - mean, axis=1))]
-        lights.append(best - [0.0, 0.0, LIGHT_BELOW_CEILING_M])
+    for pc in np.flatnonzero(keep):
+        pts, wts = [], []
+        for f in faces[piece == pc]:
+            t, a = tri[f], area[f]
+            k = int(min(30, max(1, math.ceil(math.sqrt(a)))))
+            i, j = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
+            lower, upper = (i + j) < k, (i + j) < k - 1
+            bary = np.concatenate([np.stack([(i[lower] + 1 / 3) / k, (j[lower] + 1 / 3) / k], 1),
+                                   np.stack([(i[upper] + 2 / 3) / k, (j[upper] + 2 / 3) / k], 1)])
+            pts.append(t[0] + bary[:, :1] * (t[1] - t[0]) + bary[:, 1:] * (t[2] - t[0]))
+            wts.append(np.full(len(bary), a / (k * k)))
+        p, w = np.concatenate(pts), np.concatenate(wts)
+        span = p[:, :2].max(axis=0) - p[:, :2].min(axis=0)
+        n_cells = np.maximum(1, np.round(span / spacing_m)).astype(np.int64)
+        cell = np.minimum((n_cells * (p[:, :2] - p[:, :2].min(axis=0)) / np.maximum(span, 1e-9)).astype(np.int64),
+                          n_cells - 1)
+        key = cell[:, 0] * n_cells[1] + cell[:, 1]
+        for c in np.unique(key):
+            sel = key == c
+            mean = np.average(p[sel], axis=0, weights=w[sel])
+            best = p[sel][np.argmin(np.linalg.norm(p[sel] - mean, axis=1))]
+            lights.append(best - [0.0, 0.0, LIGHT_BELOW_CEILING_M])
     return np.asarray(lights, dtype=np.float64)
 
 
@@ -189,8 +239,9 @@ class Renderer:
         Ceiling light positions, m (e.g. :func:`ceiling_lights` of the layout).  None derives them from
         the mesh (:func:`lights_from_mesh`).
     shadows : bool
-        Cast one shadow ray per lit pixel towards the light nearest the camera (one more Embree call,
-        measured in ``benchmarks/bench_views.py``); False skips it.
+        Cast one shadow ray per lit pixel towards the light nearest the camera (one more Embree call:
+        about +50% render time for soft shadows that barely show, see ``benchmarks/bench_views.py``;
+        off by default).
 
     Raises
     ------
@@ -199,7 +250,7 @@ class Renderer:
     """
 
     def __init__(self, mesh: SceneMesh, params: ViewsParams, lights_xyz: np.ndarray | None = None,
-                 *, shadows: bool = True) -> None:
+                 *, shadows: bool = False) -> None:
         try:
             mesh.validate("Renderer mesh")
         except MeshError as err:
@@ -296,7 +347,8 @@ class Renderer:
                               f"{_fmt(lo)}..{_fmt(hi)}")
 
     # ------------------------------------------------------------- rendering
-    def render(self, camera_xyz: np.ndarray, rng: np.random.Generator | None = None) -> Panorama:
+    def render(self, camera_xyz: np.ndarray, rng: np.random.Generator | None = None,
+               where: str = "") -> Panorama:
         """Render the panorama seen from ``camera_xyz``.
 
         Parameters
@@ -305,6 +357,8 @@ class Renderer:
         rng : numpy Generator or None
             Drives the domain randomisation when ``params.randomisation.enabled`` (None: a generator
             seeded with ``randomisation.seed``); ignored otherwise, so renders are then deterministic.
+        where : str
+            Prefix of error messages (e.g. ``"scene home_0001"``).
 
         Returns
         -------
@@ -314,30 +368,50 @@ class Renderer:
         Raises
         ------
         RenderError
-            Camera outside the mesh bounds, inside a solid or outside the building.
+            Camera outside the mesh bounds, inside a solid or outside the building (one line naming
+            the position).
         """
-        return self.render_many(np.asarray(camera_xyz, dtype=np.float64)[None], rng)[0]
+        return self.render_many(np.asarray(camera_xyz, dtype=np.float64)[None], rng, where)[0]
 
-    def render_many(self, cameras_xyz: np.ndarray, rng: np.random.Generator | None = None) -> list[Panorama]:
-        """Render several panoramas, casting their rays in one Embree call.
+    def render_many(self, cameras_xyz: np.ndarray, rng: np.random.Generator | None = None,
+                    where: str = "") -> list[Panorama]:
+        """Render several panoramas, casting the rays of up to ``BATCH`` panoramas per Embree call.
 
         Same as ``[render(c, rng) for c in cameras_xyz]`` (randomised quantities are drawn camera by
-        camera in the same order).
+        camera in the same order).  See :meth:`iter_render` to keep memory flat for many cameras.
 
         Parameters
         ----------
         cameras_xyz : (N, 3) float camera positions, m
         rng : numpy Generator or None (see :meth:`render`)
+        where : str, prefix of error messages
 
         Returns
         -------
         list of N :class:`Panorama`
         """
+        return list(self.iter_render(cameras_xyz, rng, where))
+
+    BATCH = 4
+
+    def iter_render(self, cameras_xyz: np.ndarray, rng: np.random.Generator | None = None,
+                    where: str = ""):
+        """Generator form of :meth:`render_many`: yields the N panoramas one by one."""
         cams = np.asarray(cameras_xyz, dtype=np.float64)
+        prefix = f"{where}: " if where else ""
         if cams.ndim != 2 or cams.shape[1] != 3:
-            raise RenderError(f"render_many: cameras_xyz must be (N, 3), got shape {cams.shape}")
+            raise RenderError(f"{prefix}render_many: cameras_xyz must be (N, 3), got shape {cams.shape}")
         if rng is None and self.params.randomisation.enabled:
             rng = np.random.default_rng(self.params.randomisation.seed)
+        for start in range(0, len(cams), self.BATCH):
+            try:
+                yield from self._render_batch(cams[start:start + self.BATCH], rng)
+            except RenderError as err:
+                if not prefix:
+                    raise
+                raise RenderError(f"{prefix}{err}") from None
+
+    def _render_batch(self, cams: np.ndarray, rng: np.random.Generator | None) -> list[Panorama]:
         draws, positions = [], []
         for cam in cams:
             self._check_camera(cam)
@@ -348,17 +422,12 @@ class Renderer:
                 pos[2] = float(np.clip(pos[2], lo[2], hi[2]))
             draws.append(d)
             positions.append(pos)
-        if not positions:
-            return []
         dirs = [self._directions(d.pitch_deg) for d in draws]
         n = len(dirs[0][0])
         all_dirs = dirs[0][0] if len(dirs) == 1 else np.concatenate([d[0] for d in dirs])
         prim, depth = self._cast(np.asarray(positions), all_dirs)
-        out = []
-        for i, (pos, d) in enumerate(zip(positions, draws)):
-            s = slice(i * n, (i + 1) * n)
-            out.append(self._shade(pos, d, dirs[i][1], prim[s], depth[s]))
-        return out
+        return [self._shade(pos, d, dirs[i][1], prim[i * n:(i + 1) * n], depth[i * n:(i + 1) * n])
+                for i, (pos, d) in enumerate(zip(positions, draws))]
 
     def _light_weights(self, cam: np.ndarray) -> tuple[np.ndarray, float]:
         """Lights to evaluate per pixel (indices) and the constant fill of the others."""
@@ -371,7 +440,7 @@ class Renderer:
         dirs = np.zeros_like(vec)
         dirs[ok] = vec[ok] / dist[ok, None]
         dirs[~ok] = (0.0, 0.0, 1.0)
-        prim, hit = self._cast(cam[None], dirs.astype(np.float32))
+        _, hit = self._cast(cam[None], dirs.astype(np.float32))
         visible = (hit >= dist - 0.05) | ~ok
         order = np.argsort(dist)
         vis = [int(i) for i in order if visible[i]][:_MAX_PIXEL_LIGHTS]
@@ -581,7 +650,7 @@ def decode_panorama(row: dict) -> Panorama:
         with Image.open(io.BytesIO(bytes(row["rgb_png"]))) as img:
             img.load()
             rgb = np.asarray(img.convert("RGB") if img.mode != "RGB" else img, dtype=np.uint8)
-    except Exception as err:  # Pillow raises several types on corrupt data
+    except Exception as err:  # noqa: BLE001 -- Pillow raises many types on corrupt data
         raise RenderError(f"decode_panorama: field 'rgb_png' is not a readable PNG ({type(err).__name__})") from None
     if rgb.shape != (H, W, 3):
         raise RenderError(f"decode_panorama: field 'rgb_png' is {rgb.shape[1]}x{rgb.shape[0]}, expected {W}x{H}")

@@ -176,7 +176,7 @@ def surface_albedo(points: np.ndarray, dom_axis: np.ndarray, material_id: np.nda
 # Each pattern returns (tone multiplier (n,), accent mix weight in [0, 1] (n,)).
 def _p_noise(a, b, s, c, fp, m, horiz):
     n = _value_noise(a / s, b / s, m)
-    return 1 + c * (2 * n - 1) * _detail(s, fp), np.zeros_like(n)
+    return 1 + 0.6 * c * (2 * n - 1) * _detail(s, fp), np.zeros_like(n)
 
 
 def _p_speckle(a, b, s, c, fp, m, horiz):

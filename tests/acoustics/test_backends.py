@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,29 +15,17 @@ from anavi.acoustics.backends.rlr import RlrBackend, material_database, material
 from anavi.acoustics.material_assignment import MaterialTable, assign_materials
 from anavi.acoustics.materials import MATERIAL_NAMES, MaterialError, candidates, material, material_id
 from anavi.config import MaterialRandomisation, PyroomacousticsParams, RirParams, RlrParams
+from anavi.scenes.boxes import boxes_mesh, shell_boxes, shoebox, solid_box
 from anavi.scenes.categories import MPCAT40
 from anavi.scenes.mesh import SceneMesh
 
-
-def _box_scenes():
-    """The box-scene builders of test_physics.py (loaded by path: tests/ is not a package)."""
-    name = "anavi_tests_box_scenes"
-    if name not in sys.modules:
-        spec = importlib.util.spec_from_file_location(name, Path(__file__).with_name("test_physics.py"))
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return sys.modules[name]
-
-
-scenes = _box_scenes()
 SRC = [1.5, 2.0, 1.2]
 LIS = [[4.3, 3.1, 1.6], [2.0, 4.0, 1.5], [5.0, 1.0, 0.8]]
 
 
 @pytest.fixture(scope="module")
 def room():
-    return scenes.shoebox(6, 5, 3)
+    return shoebox(6, 5, 3)
 
 
 @pytest.fixture(scope="module")
@@ -118,7 +103,7 @@ def test_material_changes_the_ir(room, fast_rlr):
 
 def test_per_material_groups_reach_the_engine(fast_rlr):
     """Changing only the floor's material changes the IR, the others kept."""
-    mesh = scenes.shoebox(6, 5, 3, floor="carpet", wall="plaster", ceiling="plaster")
+    mesh = shoebox(6, 5, 3, floor="carpet", wall="plaster", ceiling="plaster")
     base = MaterialTable.for_mesh(mesh)
     row = base.row(material_id("carpet"))
     absorbing = base.absorption.copy()
@@ -167,15 +152,15 @@ def test_bad_calls_and_shapes(room, fast_rlr):
 
 # ----------------------------------------------------------------------------- inside-a-solid test
 def test_inside_solid_boxes_and_open_scenes():
-    mesh = scenes.boxes_mesh(scenes.shell_boxes(0, 0, 6, 5, 3) +
-                             [((2.0, 2.0, 0.0), (3.0, 3.0, 0.8), "table", "thick_wood")])
+    mesh = boxes_mesh(shell_boxes(0, 0, 6, 5, 3) +
+                      [((2.0, 2.0, 0.0), (3.0, 3.0, 0.8), "table", "thick_wood")])
     pts = np.array([[1.0, 1.0, 1.0],   # air
                     [2.5, 2.5, 0.4],   # in the table
                     [2.5, 2.5, 0.9],   # just above the table
                     [-0.1, 2.0, 1.5],  # in a wall slab
                     [3.0, 2.0, -0.1]])  # in the floor slab
     np.testing.assert_array_equal(inside_solid(mesh, pts), [False, True, False, True, True])
-    floor_only = scenes.boxes_mesh([((0, 0, -0.2), (5, 5, 0), "floor", "carpet")])
+    floor_only = boxes_mesh([((0, 0, -0.2), (5, 5, 0), "floor", "carpet")])
     np.testing.assert_array_equal(inside_solid(floor_only, [[2.0, 2.0, 0.1], [2.0, 2.0, -0.1]]), [False, True])
 
 
@@ -184,7 +169,7 @@ def test_wall_polygons_merge_box_faces_into_quads(room):
     polys = wall_polygons(room)
     assert len(polys) == 6 * 6  # 6 slabs x 6 faces, each two triangles merged
     assert all(len(corners) == 4 for corners, _ in polys)
-    tri = scenes.solid_box((0, 0, 0), (1, 2, 3))
+    tri = solid_box((0, 0, 0), (1, 2, 3))
     split = SceneMesh(tri[0], tri[1], np.zeros(12), np.r_[0, np.ones(11)])  # one face's triangles differ
     polys = wall_polygons(split)
     assert sorted(len(c) for c, _ in polys) == [3, 3, 4, 4, 4, 4, 4]
@@ -193,7 +178,7 @@ def test_wall_polygons_merge_box_faces_into_quads(room):
 
 def test_air_volume_of_slab_room_and_inverted_shell(room):
     assert air_volume(room) == pytest.approx(6 * 5 * 3)
-    v, f = scenes.solid_box((0, 0, 0), (4, 3, 2.5))
+    v, f = solid_box((0, 0, 0), (4, 3, 2.5))
     shell = SceneMesh(v, f[:, ::-1], np.zeros(12), np.zeros(12))  # normals into the box: air inside
     assert air_volume(shell) == pytest.approx(30.0)
 

@@ -1,9 +1,9 @@
 """Closed-form acoustics checks of the simulator backends on small box scenes.
 
 Scenes are built from solid boxes (floor slab, ceiling slab, wall slabs, optionally an interior wall
-with a doorway): outward box normals face the air, as anavi's SceneMesh wants.  The builders here
-(``solid_box``, ``boxes_mesh``, ``shoebox``, ``two_rooms``, ``three_rooms``) are also used by
-``test_backends.py`` and ``benchmarks/bench_raycount.py`` (loaded by path).
+with a doorway): outward box normals face the air, as anavi's SceneMesh wants.  The builders
+(``solid_box``, ``boxes_mesh``, ``shoebox``, ``two_rooms``, ``three_rooms``) live in
+:mod:`anavi.scenes.boxes`, shared with ``test_backends.py`` and the benchmarks.
 
 Measured on the 2-core machine (rlr-audio-propagation 0.0.1, pyroomacoustics 0.10.1), the values
 the assertions are sized by: inverse-square slope 6.10/6.16 dB per doubling (rlr, direct only) and
@@ -24,10 +24,8 @@ from anavi.acoustics.backends import AcousticInputError, make_backend
 from anavi.acoustics.backends.pra import PyroomacousticsBackend
 from anavi.acoustics.backends.rlr import RlrBackend
 from anavi.acoustics.material_assignment import MaterialTable
-from anavi.acoustics.materials import material_id
 from anavi.config import PyroomacousticsParams, RirParams, RlrParams
-from anavi.scenes.categories import category_id
-from anavi.scenes.mesh import SceneMesh
+from anavi.scenes.boxes import boxes_mesh, shell_boxes, shoebox, two_rooms
 
 try:
     from anavi.acoustics.labels import max_db
@@ -35,84 +33,6 @@ except ImportError:  # pragma: no cover - labels.py is written by another helper
     def max_db(ir, params=None):
         power = np.max(np.abs(np.fft.fft(np.asarray(ir, np.float64))) ** 2) / (1.225 * 343.0)
         return float(10 * np.log10(np.clip(power, 1e-12, 10**0.8)) + 120)
-
-
-# ----------------------------------------------------------------------------- scene builders
-_BOX_FACES = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
-                       [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
-
-
-def solid_box(lo, hi) -> tuple[np.ndarray, np.ndarray]:
-    """(8, 3) vertices and (12, 3) faces of an axis-aligned solid box, normals outward (into the air)."""
-    (x0, y0, z0), (x1, y1, z1) = lo, hi
-    v = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
-                  [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], float)
-    return v, _BOX_FACES.copy()
-
-
-def boxes_mesh(boxes) -> SceneMesh:
-    """A SceneMesh from ``(lo, hi, category, material)`` solid boxes."""
-    verts, faces, cats, mats = [], [], [], []
-    for i, (lo, hi, cat, mat) in enumerate(boxes):
-        v, f = solid_box(lo, hi)
-        verts.append(v)
-        faces.append(f + 8 * i)
-        cats += [category_id(cat)] * 12
-        mats += [material_id(mat)] * 12
-    return SceneMesh(np.concatenate(verts), np.concatenate(faces), np.array(cats), np.array(mats)).validate("test")
-
-
-def shell_boxes(x0, y0, x1, y1, h, t=0.2, floor="carpet", wall="gypsum_board", ceiling="acoustic_tile"):
-    """Floor and ceiling slabs and 4 wall slabs around the air volume [x0, x1] x [y0, y1] x [0, h]."""
-    return [((x0 - t, y0 - t, -t), (x1 + t, y1 + t, 0), "floor", floor),
-            ((x0 - t, y0 - t, h), (x1 + t, y1 + t, h + t), "ceiling", ceiling),
-            ((x0 - t, y0 - t, 0), (x0, y1 + t, h), "wall", wall), ((x1, y0 - t, 0), (x1 + t, y1 + t, h), "wall", wall),
-            ((x0, y0 - t, 0), (x1, y0, h), "wall", wall), ((x0, y1, 0), (x1, y1 + t, h), "wall", wall)]
-
-
-def wall_x(x, y0, y1, h, t=0.2, door=None, door_h=2.1, wall="gypsum_board"):
-    """An interior wall slab centred on ``x`` from ``y0`` to ``y1``, optional doorway ``door=(ya, yb)``."""
-    xa, xb = x - t / 2, x + t / 2
-    if door is None:
-        return [((xa, y0, 0), (xb, y1, h), "wall", wall)]
-    ya, yb = door
-    return [((xa, y0, 0), (xb, ya, h), "wall", wall), ((xa, yb, 0), (xb, y1, h), "wall", wall),
-            ((xa, ya, door_h), (xb, yb, h), "wall", wall)]
-
-
-def shoebox(lx=6.0, ly=5.0, h=3.0, **kw) -> SceneMesh:
-    """A closed ``lx`` x ``ly`` x ``h`` m room from 0,0,0 (6 solid slabs, 72 triangles)."""
-    return boxes_mesh(shell_boxes(0, 0, lx, ly, h, **kw))
-
-
-def two_rooms(lx=12.0, ly=6.0, h=3.0, door=None) -> SceneMesh:
-    """A box split in two by a wall at ``x = lx / 2``, optionally with a doorway ``door=(ya, yb)``."""
-    return boxes_mesh(shell_boxes(0, 0, lx, ly, h) + wall_x(lx / 2, 0, ly, h, door=door))
-
-
-def wall_y(y, x0, x1, h, t=0.2, door=None, door_h=2.1, wall="gypsum_board"):
-    """An interior wall slab centred on ``y`` from ``x0`` to ``x1``, optional doorway ``door=(xa, xb)``."""
-    return _swap_xy(wall_x(y, x0, x1, h, t, door, door_h, wall))
-
-
-def _swap_xy(boxes):
-    return [((lo[1], lo[0], lo[2]), (hi[1], hi[0], hi[2]), c, m) for lo, hi, c, m in boxes]
-
-
-def three_rooms(h=2.8, furniture=True) -> SceneMesh:
-    """A 13 x 8.5 m flat: rooms 1-3 in a row (x 0-4, 4-9, 9-13; y 0-5) joined by doorways at x = 4
-    (y 1.0-1.9) and x = 9 (y 3.0-3.9), room 4 (y 5.1-8.5, the whole width) behind the wall y = 5 with a
-    doorway at x 7.6-8.5; 5 furniture boxes.  240 triangles."""
-    b = shell_boxes(0, 0, 13, 8.5, h)
-    b += wall_x(4, 0, 4.9, h, door=(1.0, 1.9)) + wall_x(9, 0, 4.9, h, door=(3.0, 3.9))
-    b += wall_y(5, 0, 13, h, door=(7.6, 8.5))
-    if furniture:
-        b += [((1.0, 3.5, 0), (2.6, 4.6, 0.75), "table", "thick_wood"),
-              ((5.5, 0.3, 0), (7.5, 1.2, 0.9), "sofa", "upholstery"),
-              ((10.0, 4.1, 0), (12.8, 4.8, 2.0), "shelving", "books"),
-              ((9.5, 6.5, 0), (11.5, 8.3, 0.6), "bed", "bedding"),
-              ((0.3, 7.6, 0), (1.5, 8.3, 1.0), "cabinet", "laminate")]
-    return boxes_mesh(b)
 
 
 def sabine(volume, area, a):

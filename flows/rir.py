@@ -1,4 +1,4 @@
-"""Flows of the ``rir`` and ``labels`` stages.
+"""Flow of the ``rir`` stage.
 
 ``rir`` is the expensive stage: chunks of robot positions fan out over a task runner (local Dask
 processes by default, or a remote Dask cluster), a chunk that crashes the engine is retried with
@@ -23,9 +23,9 @@ from prefect.cache_policies import CacheKeyFnPolicy
 from prefect.futures import as_completed, wait
 
 from anavi import stages
-from anavi.config import LabelsParams, RirParams
+from anavi.config import RirParams
 from anavi.io import staged_dir
-from flows.runner import make_task_runner, map_with_progress, progress, retrying
+from flows.runner import make_task_runner, progress, retrying
 
 log = logging.getLogger("anavi")
 
@@ -88,23 +88,3 @@ def run_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path, out_d
         return summary
 
     return rir_flow()
-
-
-@task(name="label-partition")
-def label_partition_task(part: tuple[str, str], cfg: LabelsParams, rir_dir: str, out_dir: str) -> dict:
-    return stages.label_partition(part[0], part[1], cfg, rir_dir, out_dir)
-
-
-def run_labels(cfg: LabelsParams, rir_dir: str | Path, out_dir: str | Path) -> list[dict]:
-    """Labels and acoustic parameters of every IR in ``rir_dir`` into ``out_dir`` (one task per scene)."""
-
-    @flow(name="labels", validate_parameters=False)
-    def labels_flow() -> list[dict]:
-        parts = stages.plan_labels(rir_dir)
-        with staged_dir(out_dir) as tmp:
-            summaries = map_with_progress(label_partition_task, parts, "labels", "scene",
-                                          key=lambda p: p[1], cfg=cfg, rir_dir=str(rir_dir), out_dir=str(tmp))
-            stages.finish_labels(summaries, cfg, tmp)
-        return summaries
-
-    return labels_flow()

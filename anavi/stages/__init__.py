@@ -1,0 +1,41 @@
+"""The glue of every DVC stage: read the config, call the library, write the outputs.
+
+One module per stage (``anavi/stages/<stage>.py``, so that DVC reruns only the stage whose glue
+changed), re-exported here.  Each stage is split into a *plan* (what units of work exist), a *unit*
+function that does one unit (one scene, one chunk of robot positions) and writes its own files into
+the stage's staging folder, and a *finish* function that writes the stage's tables.  The Prefect
+flows in ``flows/`` fan the units out; nothing here imports Prefect.
+
+Only this package and ``cli.py`` read or write files named by params.
+"""
+
+from anavi.acoustics.storage import decode_ir, encode_ir
+from anavi.stages.common import SAMPLES, contact_sheet_png, png_bytes, read_scenes, samples_dir, stable_seed
+from anavi.stages.labels import finish_labels, label_partition, plan_labels
+from anavi.stages.poses import build_poses, finish_poses, plan_poses
+from anavi.stages.rir import (
+    RirChunk,
+    finish_rir,
+    plan_rir,
+    rir_unit_key,
+    simulate_chunk,
+    write_rir_chunk,
+)
+from anavi.stages.scenes import (
+    SceneSpec,
+    build_scene,
+    finish_scenes,
+    import_meshes,
+    import_scene_id,
+    plan_scenes,
+    split_counts,
+)
+from anavi.stages.views import build_views, finish_views, plan_views, robot_positions
+
+__all__ = [
+    "SAMPLES", "RirChunk", "SceneSpec", "build_poses", "build_scene", "build_views", "contact_sheet_png",
+    "decode_ir", "encode_ir", "finish_labels", "finish_poses", "finish_rir", "finish_scenes", "finish_views",
+    "import_meshes", "import_scene_id", "label_partition", "plan_labels", "plan_poses", "plan_rir",
+    "plan_scenes", "plan_views", "png_bytes", "read_scenes", "rir_unit_key", "robot_positions",
+    "samples_dir", "simulate_chunk", "split_counts", "stable_seed", "write_rir_chunk",
+]

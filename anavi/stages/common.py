@@ -1,0 +1,65 @@
+"""Helpers shared by the stage modules: seeds, sample folders, pictures, the scenes table."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import logging
+import re
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+
+from anavi.io import atomic_write_bytes, read_table
+from anavi.schemas import SCENES
+
+log = logging.getLogger("anavi")
+
+SCENE_ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+#: Subfolder of a stage folder holding its hive-partitioned per-sample dataset, kept apart from the
+#: stage's pictures and side files so that any Parquet reader can open the folder as it is.
+SAMPLES = "samples"
+
+
+def samples_dir(stage_dir: str | Path) -> Path:
+    """``<stage_dir>/samples``: the hive dataset of a stage (``split=*/scene_id=*/part-N.parquet``)."""
+    return Path(stage_dir) / SAMPLES
+
+
+def stable_seed(*parts: Any) -> int:
+    """A 63-bit seed from any printable parts (independent of Python's hash randomisation)."""
+    digest = hashlib.sha256("\x1f".join(str(p) for p in parts).encode()).digest()
+    return int.from_bytes(digest[:8], "little") >> 1
+
+
+def png_bytes(fig) -> bytes:
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def read_scenes(scenes_dir: str | Path) -> pa.Table:
+    """The ``scenes`` table of a scenes folder."""
+    return read_table(Path(scenes_dir) / "scenes.parquet", SCENES)
+
+
+def contact_sheet_png(images: list[Path], out: Path, thumb: int = 640, cols: int = 3) -> None:
+    from PIL import Image
+
+    if not images:
+        return
+    rows = -(-len(images) // cols)
+    sheet = Image.new("RGB", (cols * thumb, rows * thumb), "white")
+    for k, path in enumerate(images):
+        with Image.open(path) as im:
+            im = im.convert("RGB")
+            im.thumbnail((thumb, thumb))
+            sheet.paste(im, ((k % cols) * thumb, (k // cols) * thumb))
+    buf = io.BytesIO()
+    sheet.save(buf, format="PNG")
+    atomic_write_bytes(out, buf.getvalue())

@@ -1,0 +1,238 @@
+"""The ``scenes`` stage: plan the scenes, build one (procedural or imported), write the table."""
+
+from __future__ import annotations
+
+import io
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+from anavi.config import (
+    SPLITS,
+    ImportSpec,
+    ScenesParams,
+    block_dict,
+)
+from anavi.io import atomic_write_bytes, write_table
+from anavi.schemas import SCENES
+from anavi.stages.common import (
+    SCENE_ID_RE,
+    contact_sheet_png,
+    log,
+    stable_seed,
+)
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """One scene to build: procedural (``kind`` home/office, ``seed``) or imported (``imported``)."""
+
+    scene_id: str
+    split: str
+    kind: str
+    seed: int
+    imported: ImportSpec | None = None
+
+
+def split_counts(n: int, ratios: dict[str, int]) -> dict[str, int]:
+    """Scenes per split from ratios by largest remainder; every split with a positive ratio gets
+    at least one scene when ``n`` allows it."""
+    total = sum(ratios.values())
+    if n == 0 or total == 0:
+        return {s: 0 for s in SPLITS}
+    exact = {s: n * ratios[s] / total for s in SPLITS}
+    counts = {s: int(np.floor(exact[s])) for s in SPLITS}
+    for s in sorted(SPLITS, key=lambda s: (counts[s] - exact[s], SPLITS.index(s)))[: n - sum(counts.values())]:
+        counts[s] += 1
+    positive = [s for s in SPLITS if ratios[s] > 0]
+    if n >= len(positive):
+        for s in positive:
+            if counts[s] == 0:
+                donor = max(SPLITS, key=lambda d: counts[d])
+                counts[donor] -= 1
+                counts[s] += 1
+    return counts
+
+
+def import_scene_id(spec: ImportSpec) -> str:
+    """The scene id of an imported mesh: ``spec.scene_id`` or the file stem made folder-safe."""
+    sid = spec.scene_id or re.sub(r"[^A-Za-z0-9_.-]+", "_", Path(spec.path).stem)
+    if not SCENE_ID_RE.match(sid):
+        raise ValueError(f"scenes.imports: scene_id {sid!r} must match {SCENE_ID_RE.pattern}")
+    return sid
+
+
+def plan_scenes(cfg: ScenesParams) -> list[SceneSpec]:
+    """Every scene of the ``scenes`` stage: procedural ones split by ratio, then the imports."""
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 0x5CE7E5]))
+    counts = split_counts(cfg.n_scenes, cfg.split_ratios.model_dump())
+    splits = [s for s in SPLITS for _ in range(counts[s])]
+    splits = [splits[i] for i in rng.permutation(len(splits))]
+    kinds = np.where(rng.random(cfg.n_scenes) < cfg.office_fraction, "office", "home")
+    specs = [
+        SceneSpec(f"{kind}_{i:04d}", split, str(kind), stable_seed(cfg.seed, "scene", i))
+        for i, (kind, split) in enumerate(zip(kinds, splits))
+    ]
+    for imp in cfg.imports:
+        specs.append(SceneSpec(import_scene_id(imp), imp.split, "imported", -1, imp))
+    ids = [s.scene_id for s in specs]
+    dup = sorted({i for i in ids if ids.count(i) > 1})
+    if dup:
+        raise ValueError(f"scenes: duplicate scene_id {dup[0]!r} (give imports a distinct scene_id)")
+    return specs
+
+
+def build_scene(spec: SceneSpec, cfg: ScenesParams, out_dir: str | Path, root: str | Path = ".") -> dict:
+    """Generate or import one scene and write its mesh, layout and plan picture into ``out_dir``.
+
+    Returns the scene's row of the ``scenes`` table.
+    """
+    from anavi.scenes.mesh import SceneMesh  # noqa: F401  (import cost only when building)
+    from anavi.scenes.plan_preview import plan_png
+
+    out_dir = Path(out_dir)
+    t0 = time.perf_counter()
+    if spec.imported is None:
+        from anavi.scenes.procedural import GENERATOR_VERSION, generate_scene
+
+        mesh, layout = generate_scene(cfg, spec.kind, spec.scene_id, spec.seed)
+        origin, source_file, version = "procedural", None, f"procedural-{GENERATOR_VERSION}"
+    else:
+        from anavi.scenes.importer import IMPORTER_VERSION, import_mesh, load_mapping
+
+        imp = spec.imported
+        mapping = load_mapping(Path(root) / imp.mapping if imp.mapping else None)
+        mesh, layout, _report = import_mesh(Path(root) / imp.path, imp, mapping, spec.scene_id)
+        origin, source_file, version = "imported", imp.path, f"importer-{IMPORTER_VERSION}"
+    mesh.validate(spec.scene_id)
+    mesh_rel = f"meshes/{spec.scene_id}.ply"
+    layout_rel = f"layouts/{spec.scene_id}.json"
+    sha = mesh.save(out_dir / mesh_rel)
+    layout.save(out_dir / layout_rel)
+
+    png = plan_png(mesh, layout, title=f"{spec.scene_id} ({spec.split}, {spec.kind})")
+    atomic_write_bytes(out_dir / "plans" / f"{spec.scene_id}.png", png)
+
+    from anavi.acoustics.materials import MATERIAL_NAMES
+    from anavi.scenes.categories import category_id
+
+    lo, hi = mesh.bounds
+    floor_mask = (mesh.category_id == category_id("floor")) & (mesh.face_normals()[:, 2] > 0.7)
+    ceilings = [r.ceiling_z - r.floor_z for r in layout.rooms]
+    log.info("scene %s: %d faces in %.2f s", spec.scene_id, len(mesh.faces), time.perf_counter() - t0)
+    return {
+        "scene_id": spec.scene_id,
+        "split": spec.split,
+        "origin": origin,
+        "kind": spec.kind,
+        "mesh_path": mesh_rel,
+        "mesh_sha256": sha,
+        "layout_path": layout_rel,
+        "generator_version": version,
+        "seed": spec.seed,
+        "source_file": source_file,
+        "n_vertices": len(mesh.vertices),
+        "n_faces": len(mesh.faces),
+        "floor_area_m2": float(mesh.face_areas()[floor_mask].sum()),
+        "n_rooms": len(layout.rooms),
+        "ceiling_height_m": float(np.mean(ceilings)) if ceilings else None,
+        "bbox_min_x": float(lo[0]), "bbox_min_y": float(lo[1]), "bbox_min_z": float(lo[2]),
+        "bbox_max_x": float(hi[0]), "bbox_max_y": float(hi[1]), "bbox_max_z": float(hi[2]),
+        "materials": ",".join(MATERIAL_NAMES[i] for i in np.unique(mesh.material_id)),
+    }
+
+
+def finish_scenes(rows: list[dict], cfg: ScenesParams, out_dir: str | Path) -> Path:
+    """Write ``scenes.parquet`` (rows sorted by scene_id) and a contact sheet of all plans."""
+    out_dir = Path(out_dir)
+    rows = sorted(rows, key=lambda r: r["scene_id"])
+    table = pa.Table.from_pylist(rows, schema=SCENES)
+    path = write_table(table, out_dir / "scenes.parquet", SCENES, params=block_dict(cfg))
+    contact_sheet_png(sorted(out_dir.glob("plans/*.png")), out_dir / "plans.png")
+    return path
+
+
+def import_meshes(specs: list[ImportSpec], params_path: str | Path = "params.yaml",
+                  copy_to: str | Path = "data/imports", register: bool = True,
+                  root: str | Path = ".") -> list[ImportSpec]:
+    """Check real meshes, copy them under ``copy_to`` and list them in ``params.yaml``.
+
+    Every mesh is imported first (all-or-nothing: one bad file changes nothing).  Then each file,
+    its same-stem siblings (an OBJ's ``.mtl``, a stage config) and its mapping are copied to
+    ``copy_to/<scene_id>/`` and ``scenes.imports`` in ``params_path`` gets one entry per mesh
+    (replacing an entry of the same scene_id), keeping the file's comments, so that the next
+    ``dvc repro`` builds them.  Returns the registered specs (paths relative to ``root``).
+    """
+    import shutil
+
+    from ruamel.yaml import YAML
+
+    from anavi.config import load_params
+    from anavi.scenes.importer import import_mesh, load_mapping
+
+    root = Path(root)
+    checked = []
+    for spec in specs:
+        sid = import_scene_id(spec)
+        mapping = load_mapping(spec.mapping)
+        mesh, _layout, report = import_mesh(spec.path, spec, mapping, sid)
+        print(f"{spec.path}: scene {sid}: {len(mesh.faces)} faces; " + "; ".join(
+            f"{g.name} -> {g.category}" for g in report.groups))
+        if report.unmapped_names:
+            print(f"{spec.path}: unmapped names (category {spec.default_category}): "
+                  + ", ".join(report.unmapped_names))
+        checked.append((spec, sid))
+    if not register:
+        return [s for s, _ in checked]
+
+    registered = []
+    for spec, sid in checked:
+        dest = Path(copy_to) / sid
+        dest.mkdir(parents=True, exist_ok=True)
+        src = Path(spec.path)
+        for sib in sorted(src.parent.glob(src.stem + ".*")):
+            if sib.resolve() != (dest / sib.name).resolve():
+                shutil.copy2(sib, dest / sib.name)
+        mapping_rel = None
+        if spec.mapping:
+            mp = Path(spec.mapping)
+            if mp.resolve() != (dest / "mapping.yaml").resolve():
+                shutil.copy2(mp, dest / "mapping.yaml")
+            mapping_rel = str((dest / "mapping.yaml").relative_to(root) if dest.is_relative_to(root)
+                              else dest / "mapping.yaml")
+        registered.append(spec.model_copy(update={
+            "path": str(dest / src.name), "scene_id": sid, "mapping": mapping_rel}))
+
+    yaml = YAML()
+    yaml.preserve_quotes = True
+    params_path = Path(params_path)
+    data = yaml.load(params_path.read_text()) if params_path.exists() else {}
+    data = data if data is not None else {}
+    scenes = data.setdefault("scenes", {})
+    imports = scenes.setdefault("imports", [])
+    for spec in registered:
+        entry = {k: v for k, v in spec.model_dump().items() if v is not None and
+                 v != ImportSpec.model_fields[k].default or k in ("path", "scene_id", "split")}
+        for k, old in enumerate(list(imports)):
+            if old.get("scene_id") == spec.scene_id or old.get("path") == spec.path:
+                imports[k] = entry
+                break
+        else:
+            imports.append(entry)
+    buf = io.StringIO()
+    yaml.dump(data, buf)
+    tmp = params_path.with_name(f".{params_path.name}.tmp")
+    tmp.write_text(buf.getvalue())
+    try:
+        load_params(tmp)  # never write a params file that does not validate
+    except Exception:
+        tmp.unlink()
+        raise
+    tmp.replace(params_path)
+    for spec in registered:
+        print(f"registered {spec.scene_id} ({spec.split}) in {params_path}: run `dvc repro` to build it")
+    return registered

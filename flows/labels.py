@@ -1,0 +1,32 @@
+"""Flow of the ``labels`` stage: one task per scene (labels are cheap; DVC decides when they rerun)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from prefect import flow, task
+
+from anavi import stages
+from anavi.config import LabelsParams
+from anavi.io import staged_dir
+from flows.runner import map_with_progress
+
+
+@task(name="label-partition")
+def label_partition_task(part: tuple[str, str], cfg: LabelsParams, rir_dir: str, out_dir: str) -> dict:
+    return stages.label_partition(part[0], part[1], cfg, rir_dir, out_dir)
+
+
+def run_labels(cfg: LabelsParams, rir_dir: str | Path, out_dir: str | Path) -> list[dict]:
+    """Labels and acoustic parameters of every IR in ``rir_dir`` into ``out_dir`` (one task per scene)."""
+
+    @flow(name="labels", validate_parameters=False)
+    def labels_flow() -> list[dict]:
+        parts = stages.plan_labels(rir_dir)
+        with staged_dir(out_dir) as tmp:
+            summaries = map_with_progress(label_partition_task, parts, "labels", "scene",
+                                          key=lambda p: p[1], cfg=cfg, rir_dir=str(rir_dir), out_dir=str(tmp))
+            stages.finish_labels(summaries, cfg, tmp)
+        return summaries
+
+    return labels_flow()
