@@ -25,6 +25,7 @@ TINY = {
               "task_runner": {"kind": "threads", "workers": 2}},
     "rir": {"rlr": {"indirect_ray_count": 500, "max_ir_length_s": 1.0}, "chunk_poses": 2,
             "task_runner": {"kind": "dask", "workers": 2, "retries": 2, "retry_delay_s": 0.2}},
+    "views": {"width_px": 64, "height_px": 64, "task_runner": {"kind": "threads", "workers": 2}},
 }
 
 
@@ -65,7 +66,7 @@ def run_cli(workdir: Path, *args: str) -> int:
 
 @pytest.fixture(scope="session")
 def pipeline(workdir, prefect_server) -> Path:
-    """scenes -> poses -> rir -> labels on the tiny params; returns the project folder."""
-    for stage in ("scenes", "poses", "rir", "labels"):
+    """scenes -> poses -> rir -> labels -> views on the tiny params; returns the project folder."""
+    for stage in ("scenes", "poses", "rir", "labels", "views"):
         assert run_cli(workdir, stage) == 0, stage
     return workdir
