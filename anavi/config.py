@@ -85,7 +85,7 @@ class ImportSpec(_Block):
     default_category: str = "auto"
 
     @model_validator(mode="after")
-    def _one_scale(self) -> "ImportSpec":
+    def _one_scale(self) -> ImportSpec:
         if self.units is not None and self.unit_scale is not None:
             raise ValueError("give either units or unit_scale, not both")
         return self
@@ -119,7 +119,7 @@ class ScenesParams(_Block):
         return _ordered_range(v, info.field_name)
 
     @model_validator(mode="after")
-    def _limits(self) -> "ScenesParams":
+    def _limits(self) -> ScenesParams:
         if self.n_spaces[0] < 2 or self.n_spaces[1] > 12:
             raise ValueError(f"n_spaces must lie within [2, 12], got {list(self.n_spaces)}")
         if self.door_height_m >= self.ceiling_height_m[0]:
@@ -151,7 +151,7 @@ class PosesParams(_Block):
     task_runner: TaskRunnerParams = TaskRunnerParams()
 
     @model_validator(mode="after")
-    def _limits(self) -> "PosesParams":
+    def _limits(self) -> PosesParams:
         if self.min_distance_m >= self.listener_radius_m:
             raise ValueError("min_distance_m must be smaller than listener_radius_m")
         if self.floor_clearance_m >= self.robot_height_m:

@@ -12,13 +12,13 @@ import argparse
 import time
 
 import numpy as np
+from _results import machine, update_section
 
 from anavi import stages
 from anavi.config import PosesParams, ScenesParams
 from anavi.scenes.navigability import compute_navigability
 from anavi.scenes.procedural import generate_scene
 from anavi.scenes.sampling import sample_poses
-from _results import machine, update_section
 
 
 def main() -> None:

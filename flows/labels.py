@@ -19,6 +19,10 @@ def label_partition_task(part: tuple[str, str], cfg: LabelsParams, rir_dir: str,
 
 def run_labels(cfg: LabelsParams, rir_dir: str | Path, out_dir: str | Path) -> list[dict]:
     """Labels and acoustic parameters of every IR in ``rir_dir`` into ``out_dir`` (one task per scene)."""
+    # absolute paths: a task may run in another process or on another machine
+    rir_dir, out_dir = (
+        Path(rir_dir).resolve(), Path(out_dir).resolve()
+    )
 
     @flow(name="labels", validate_parameters=False)
     def labels_flow() -> list[dict]:

@@ -23,6 +23,10 @@ def build_poses_task(scene: dict, cfg: PosesParams, scenes_dir: str, out_dir: st
 
 def run_poses(cfg: PosesParams, scenes_dir: str | Path, out_dir: str | Path) -> Path:
     """Navigability and pose sampling for every scene in ``scenes_dir`` into ``out_dir``."""
+    # absolute paths: a task may run in another process or on another machine
+    scenes_dir, out_dir = (
+        Path(scenes_dir).resolve(), Path(out_dir).resolve()
+    )
 
     @flow(name="poses", task_runner=make_task_runner(cfg.task_runner), validate_parameters=False)
     def poses_flow() -> Path:

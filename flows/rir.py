@@ -54,6 +54,10 @@ def simulate_chunk_task(chunk: stages.RirChunk, cfg: RirParams):
 
 def run_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path, out_dir: str | Path) -> dict:
     """Simulate every pose of ``poses_dir`` into ``out_dir``; returns the summary it writes."""
+    # absolute paths: a task may run in another process or on another machine
+    poses_dir, scenes_dir, out_dir = (
+        Path(poses_dir).resolve(), Path(scenes_dir).resolve(), Path(out_dir).resolve()
+    )
 
     @flow(name="rir", task_runner=make_task_runner(cfg.task_runner), validate_parameters=False)
     def rir_flow() -> dict:

@@ -81,7 +81,7 @@ class progress:
             while self._next <= self.done / self.total + 1e-9:
                 self._next += 0.1
 
-    def __enter__(self) -> "progress":
+    def __enter__(self) -> progress:
         return self
 
     def __exit__(self, *exc) -> None:

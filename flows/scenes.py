@@ -23,6 +23,10 @@ def build_scene_task(spec: stages.SceneSpec, cfg: ScenesParams, out_dir: str, ro
 
 def run_scenes(cfg: ScenesParams, out_dir: str | Path, root: str | Path = ".") -> Path:
     """Build every scene of ``cfg`` into ``out_dir`` (replaced only when all scenes succeed)."""
+    # absolute paths: a task may run in another process or on another machine
+    out_dir, root = (
+        Path(out_dir).resolve(), Path(root).resolve()
+    )
 
     @flow(name="scenes", task_runner=make_task_runner(cfg.task_runner), validate_parameters=False)
     def scenes_flow() -> Path:

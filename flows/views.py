@@ -24,6 +24,10 @@ def build_views_task(scene: dict, cfg: ViewsParams, poses_cfg: PosesParams, reci
 def run_views(cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool, scenes_dir: str | Path,
               poses_dir: str | Path, out_dir: str | Path) -> list[dict]:
     """Panoramas at every robot position of ``poses_dir`` into ``out_dir``."""
+    # absolute paths: a task may run in another process or on another machine
+    scenes_dir, poses_dir, out_dir = (
+        Path(scenes_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
+    )
 
     @flow(name="views", task_runner=make_task_runner(cfg.task_runner), validate_parameters=False)
     def views_flow() -> list[dict]:

@@ -10,6 +10,7 @@ the coefficients.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -200,6 +201,9 @@ def assign_materials(
                         f"materials: category {name!r} has no candidate materials and "
                         "rir.allow_default_material is false") from None
                 options = (MATERIAL_NAMES[int(mat)],)
+                logging.getLogger("anavi").warning(
+                    "materials: category %r has no candidate materials; keeping %r "
+                    "(rir.allow_default_material is true)", name, options[0])
             choice = options[int(rng.integers(len(options)))]
             new_ids[(mesh.category_id == cat) & (mesh.material_id == mat)] = material_id(choice)
     out = SceneMesh(mesh.vertices, mesh.faces, mesh.category_id, new_ids)

@@ -98,7 +98,7 @@ class SceneLayout:
         atomic_write_bytes(path, self.to_json().encode())
 
     @classmethod
-    def from_json(cls, text: str) -> "SceneLayout":
+    def from_json(cls, text: str) -> SceneLayout:
         d = json.loads(text)
         return cls(
             scene_id=d["scene_id"],
@@ -113,5 +113,5 @@ class SceneLayout:
         )
 
     @classmethod
-    def load(cls, path: str | Path) -> "SceneLayout":
+    def load(cls, path: str | Path) -> SceneLayout:
         return cls.from_json(Path(path).read_text())

@@ -53,7 +53,7 @@ class SceneMesh:
         object.__setattr__(self, "material_id", np.ascontiguousarray(self.material_id, dtype=np.int16))
 
     # ------------------------------------------------------------------ checks
-    def validate(self, where: str = "mesh") -> "SceneMesh":
+    def validate(self, where: str = "mesh") -> SceneMesh:
         """Raise :class:`MeshError` naming ``where`` if the mesh is unusable; return self otherwise."""
         v, f = self.vertices, self.faces
         if v.ndim != 2 or v.shape[1] != 3 or len(v) == 0:
@@ -102,7 +102,7 @@ class SceneMesh:
         mesh.face_attributes["material_id"] = self.material_id
         return mesh
 
-    def select(self, mask: np.ndarray) -> "SceneMesh":
+    def select(self, mask: np.ndarray) -> SceneMesh:
         """A new mesh with the faces where ``mask`` (F,) is true (vertices kept as they are)."""
         return SceneMesh(self.vertices, self.faces[mask], self.category_id[mask], self.material_id[mask])
 
@@ -124,7 +124,7 @@ class SceneMesh:
         return hashlib.sha256(payload).hexdigest()
 
     @classmethod
-    def load(cls, path: str | Path) -> "SceneMesh":
+    def load(cls, path: str | Path) -> SceneMesh:
         """Read a PLY written by :meth:`save`.
 
         Raises

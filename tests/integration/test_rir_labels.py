@@ -12,13 +12,12 @@ import time
 import numpy as np
 import pandas as pd
 import pyarrow.dataset as ds
-import pytest
 
+from anavi import stages
 from anavi.acoustics.labels import PARAMETER_KEYS, max_db
 from anavi.config import load_params
 from anavi.io import read_dataset
 from anavi.schemas import POSES, RIR, labels_schema
-from anavi import stages
 
 from .conftest import run_cli
 
@@ -137,3 +136,20 @@ def test_killed_run_resumes_with_only_unfinished_chunks(pipeline, tmp_path):
     assert summary["n_chunks_cached"] >= done >= 2
     assert summary["n_chunks_computed"] == summary["n_chunks"] - summary["n_chunks_cached"] > 0
     assert read_dataset(tmp_path / "out/samples", RIR).num_rows == read_dataset(pipeline / "data/rir/samples", RIR).num_rows
+
+
+def test_rir_on_a_dask_cluster_address_equals_the_local_run(pipeline, tmp_path, monkeypatch):
+    """rir.task_runner.address: the chunks run on an existing Dask cluster (here a local one)."""
+    import yaml
+    from distributed import LocalCluster
+
+    monkeypatch.setenv("PREFECT_TASKS_REFRESH_CACHE", "true")  # really compute on the cluster
+    params = yaml.safe_load((pipeline / "params.yaml").read_text())
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        params["rir"]["task_runner"] = {"kind": "dask", "address": cluster.scheduler_address}
+        (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
+        (tmp_path / "data").symlink_to(pipeline / "data")
+        assert run_cli(tmp_path, "rir", "--out", str(tmp_path / "out")) == 0
+    summary = json.loads((tmp_path / "out/summary.json").read_text())
+    assert summary["n_chunks_computed"] == summary["n_chunks"]
+    assert read_dataset(tmp_path / "out/samples", RIR).equals(read_dataset(pipeline / "data/rir/samples", RIR))

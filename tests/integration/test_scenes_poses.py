@@ -8,16 +8,17 @@ import duckdb
 import numpy as np
 import pandas as pd
 import polars as pl
+import pyarrow as pa
 import pyarrow.dataset as ds
 import pytest
 
+from anavi import stages
 from anavi.config import load_params
 from anavi.io import read_dataset, read_table
 from anavi.scenes.categories import MPCAT40
 from anavi.scenes.mesh import SceneMesh, sha256_file
 from anavi.scenes.navigability import NavGrid
 from anavi.schemas import NAVIGABILITY, POSES, SCENES
-from anavi import stages
 
 from .conftest import TINY, run_cli, write_params
 
@@ -68,19 +69,31 @@ def test_poses_counts_and_cells(pipeline):
     assert poses.sample_id.is_unique
 
 
-def test_outside_readers_agree(pipeline):
-    root = pipeline / "data/poses/samples"
-    ours = read_dataset(root, POSES)
+@pytest.mark.parametrize("stage", ["poses", "rir", "labels", "views"])
+def test_outside_readers_agree(pipeline, stage):
+    """pandas, pyarrow.dataset, DuckDB and Polars read each stage's shards with our row count and types."""
+    from anavi.acoustics.labels import PARAMETER_KEYS
+    from anavi.schemas import RIR, VIEWS, labels_schema
+
+    schema = {"poses": POSES, "rir": RIR, "labels": labels_schema(PARAMETER_KEYS), "views": VIEWS}[stage]
+    root = pipeline / "data" / stage / "samples"
+    ours = read_dataset(root, schema)
     n = ours.num_rows
     pdf = pd.read_parquet(root)
     arrow = ds.dataset(root, format="parquet", partitioning="hive").to_table()
-    duck = duckdb.sql(f"select * from read_parquet('{root}/*/*/*.parquet', hive_partitioning=true)").df()
+    duck = duckdb.sql(f"select * from read_parquet('{root}/*/*/*.parquet', hive_partitioning=true)")
     polar = pl.read_parquet(f"{root}/**/*.parquet", hive_partitioning=True)
-    assert len(pdf) == arrow.num_rows == len(duck) == polar.height == n
-    for name in ("distance_m", "direction_deg", "source_x"):
-        assert pdf[name].dtype == np.float64 and duck[name].dtype == np.float64
-        assert polar.schema[name] == pl.Float64
-    assert polar.schema["line_of_sight"] == pl.Boolean
+    assert n > 0 and len(pdf) == arrow.num_rows == duck.shape[0] == polar.height == n
+    assert set(schema.names) <= set(pdf.columns) and set(schema.names) <= set(polar.columns)
+    duck_types = dict(zip(duck.columns, (str(t) for t in duck.types)))
+    for field in schema:
+        if pa.types.is_float64(field.type):
+            assert pdf[field.name].dtype == np.float64 and polar.schema[field.name] == pl.Float64
+            assert duck_types[field.name] == "DOUBLE"
+        elif pa.types.is_boolean(field.type):
+            assert polar.schema[field.name] == pl.Boolean and duck_types[field.name] == "BOOLEAN"
+        elif pa.types.is_list(field.type):
+            assert polar.schema[field.name] == pl.List(pl.Int16) and duck_types[field.name] == "SMALLINT[]"
     assert sorted(pdf["scene_id"].astype(str).unique()) == sorted(set(ours.column("scene_id").to_pylist()))
 
 
