@@ -97,3 +97,21 @@ labels:
   octave_bands_hz: [125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0]
   c50_ms: 50.0
   direct_window_ms: 2.5
+
+views:
+  width_px: 256                # per pinhole view (90 degree FoV); the panorama is 256 x 1024
+  height_px: 256
+  ambient: 0.35
+  light_intensity: 1.0
+  textures: true
+  png_compress_level: 6
+  randomisation:               # domain randomisation against the sim-to-real gap (off: as the paper)
+    enabled: false
+    light_intensity_range: [0.6, 1.4]
+    light_colour_jitter: 0.1
+    camera_height_jitter_m: 0.05
+    pitch_jitter_deg: 3.0
+    seed: 0
+  preview_scenes: 6
+  chunk_poses: 16              # robot positions per task (results cached by Prefect, like rir)
+  task_runner: {kind: dask, workers: 2, retries: 2, retry_delay_s: 1.0}

@@ -111,4 +111,5 @@ views:
     pitch_jitter_deg: 3.0
     seed: 0
   preview_scenes: 6
+  chunk_poses: 16              # robot positions per task (results cached by Prefect, like rir)
   task_runner: {kind: dask, workers: 2, retries: 2, retry_delay_s: 1.0}

@@ -96,8 +96,9 @@ def cmd_views(args) -> None:
     from flows.views import run_views
 
     params = _params(args)
-    summaries = run_views(params.views, params.poses, params.rir.reciprocity, args.scenes, args.poses, args.out)
-    print(f"anavi views: wrote {sum(s['n_views'] for s in summaries)} panoramas to {args.out}")
+    summary = run_views(params.views, params.poses, params.rir.reciprocity, args.scenes, args.poses, args.out)
+    print(f"anavi views: wrote {summary['n_views']} panoramas to {args.out} "
+          f"({summary['n_chunks_computed']} chunks rendered, {summary['n_chunks_cached']} from cache)")
 
 
 # ---------------------------------------------------------------------------------------------- main

@@ -266,6 +266,7 @@ class ViewsParams(_Block):
     png_compress_level: Annotated[int, Field(ge=0, le=9)] = 6
     randomisation: ViewRandomisation = ViewRandomisation()
     preview_scenes: NonNegInt = 6
+    chunk_poses: PositiveInt = 16
     task_runner: TaskRunnerParams = TaskRunnerParams(kind="dask")
 
 

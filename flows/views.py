@@ -1,45 +1,68 @@
-"""Flow of the ``views`` stage: one task per scene (one renderer per scene), in parallel, with retries."""
+"""Flow of the ``views`` stage: chunks of robot positions fan out (one renderer per chunk) with
+retries, and every finished chunk is cached by Prefect like ``rir`` (key: mesh hash + cameras +
+render settings + package version, :func:`anavi.stages.views_unit_key`), so an interrupted run resumes.
+"""
 
 from __future__ import annotations
 
 import logging
+import time
 from pathlib import Path
 
 from prefect import flow, task
+from prefect.cache_policies import CacheKeyFnPolicy
+from prefect.futures import as_completed, wait
 
 from anavi import stages
 from anavi.config import PosesParams, ViewsParams
 from anavi.io import staged_dir
-from flows.runner import make_task_runner, map_with_progress, retrying
+from flows.runner import make_task_runner, progress, retrying
 
 log = logging.getLogger("anavi")
 
 
-@task(name="render-scene")
-def build_views_task(scene: dict, cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool,
-                     scenes_dir: str, poses_dir: str, out_dir: str) -> dict:
-    return stages.build_views(scene, cfg, poses_cfg, reciprocity, scenes_dir, poses_dir, out_dir)
+def _views_cache_key(context, parameters) -> str:
+    return stages.views_unit_key(parameters["chunk"], parameters["cfg"])
+
+
+@task(name="render-chunk", cache_policy=CacheKeyFnPolicy(cache_key_fn=_views_cache_key), persist_result=True)
+def render_chunk_task(chunk: stages.ViewsChunk, cfg: ViewsParams):
+    return stages.render_chunk(chunk, cfg)
 
 
 def run_views(cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool, scenes_dir: str | Path,
-              poses_dir: str | Path, out_dir: str | Path) -> list[dict]:
-    """Panoramas at every robot position of ``poses_dir`` into ``out_dir``."""
+              poses_dir: str | Path, out_dir: str | Path) -> dict:
+    """Panoramas at every robot position of ``poses_dir`` into ``out_dir``; returns the summary."""
     # absolute paths: a task may run in another process or on another machine
-    scenes_dir, poses_dir, out_dir = (
-        Path(scenes_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
-    )
+    scenes_dir, poses_dir, out_dir = Path(scenes_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
 
     @flow(name="views", task_runner=make_task_runner(cfg.task_runner), validate_parameters=False)
-    def views_flow() -> list[dict]:
-        scenes = stages.plan_views(poses_dir, scenes_dir)
+    def views_flow() -> dict:
+        t0 = time.perf_counter()
+        chunks = stages.plan_views(cfg, poses_cfg, reciprocity, poses_dir, scenes_dir)
+        task_ = retrying(render_chunk_task, cfg.task_runner)
+        n_cached = 0
         with staged_dir(out_dir) as tmp:
-            summaries = map_with_progress(
-                retrying(build_views_task, cfg.task_runner), scenes, "views", "scene",
-                key=lambda s: s["scene_id"], cfg=cfg, poses_cfg=poses_cfg, reciprocity=reciprocity,
-                scenes_dir=str(scenes_dir), poses_dir=str(poses_dir), out_dir=str(tmp),
-            )
-            stages.finish_views(summaries, cfg, poses_dir, tmp)
-        log.info("views: %d panoramas of %d scenes", sum(s["n_views"] for s in summaries), len(summaries))
-        return summaries
+            submitted = [(task_.submit(c, cfg), c) for c in chunks]
+            by_id = {f.task_run_id: c for f, c in submitted}
+            with progress(sum(len(c.cameras) for c in chunks), "views", "panorama") as bar:
+                for fut in as_completed([f for f, _ in submitted]):
+                    chunk = by_id[fut.task_run_id]
+                    try:
+                        table = fut.result()
+                    except Exception:
+                        wait([f for f, _ in submitted])
+                        raise
+                    n_cached += fut.state.name == "Cached"
+                    stages.write_views_chunk(table, chunk, cfg, tmp)
+                    bar.update(len(chunk.cameras))
+            summary = {"n_views": sum(len(c.cameras) for c in chunks), "n_chunks": len(chunks),
+                       "n_chunks_cached": n_cached, "n_chunks_computed": len(chunks) - n_cached,
+                       "scenes": sorted({c.scene_id for c in chunks}),
+                       "seconds": round(time.perf_counter() - t0, 2)}
+            stages.finish_views(summary, cfg, poses_dir, tmp)
+        log.info("views: %d panoramas in %d chunks (%d cached) in %.1f s", summary["n_views"], len(chunks),
+                 n_cached, summary["seconds"])
+        return summary
 
     return views_flow()

@@ -63,3 +63,11 @@ def test_block_hash_changes_with_values_only():
     a, b = Params().poses, Params().poses.model_copy(update={"cell_size_m": 0.2})
     assert block_hash(a) == block_hash(Params().poses)
     assert block_hash(a) != block_hash(b)
+
+
+def test_paper_scale_params_validate():
+    paper = load_params("params-paper.yaml")
+    assert paper.scenes.n_scenes == 85
+    assert paper.poses.samples_per_scene.model_dump() == {"train": 5000, "val": 500, "test": 500}
+    assert paper.rir.reciprocity and paper.rir.rlr.indirect_ray_count == 5000
+    assert paper.views.width_px == 256 and paper.views.height_px == 256

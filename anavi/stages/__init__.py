@@ -30,12 +30,20 @@ from anavi.stages.scenes import (
     plan_scenes,
     split_counts,
 )
-from anavi.stages.views import build_views, finish_views, plan_views, robot_positions
+from anavi.stages.views import (
+    ViewsChunk,
+    finish_views,
+    plan_views,
+    render_chunk,
+    robot_positions,
+    views_unit_key,
+    write_views_chunk,
+)
 
 __all__ = [
-    "SAMPLES", "RirChunk", "SceneSpec", "build_poses", "build_scene", "build_views", "contact_sheet_png",
+    "SAMPLES", "RirChunk", "SceneSpec", "build_poses", "build_scene", "contact_sheet_png",
     "decode_ir", "encode_ir", "finish_labels", "finish_poses", "finish_rir", "finish_scenes", "finish_views",
     "import_meshes", "import_scene_id", "label_partition", "plan_labels", "plan_poses", "plan_rir",
-    "plan_scenes", "plan_views", "png_bytes", "read_scenes", "rir_unit_key", "robot_positions",
+    "plan_scenes", "plan_views", "render_chunk", "ViewsChunk", "views_unit_key", "write_views_chunk", "png_bytes", "read_scenes", "rir_unit_key", "robot_positions",
     "samples_dir", "simulate_chunk", "split_counts", "stable_seed", "write_rir_chunk",
 ]

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
-import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
 
+from anavi import __version__
 from anavi.config import (
     PosesParams,
     ViewsParams,
@@ -17,7 +20,6 @@ from anavi.config import (
 from anavi.io import atomic_write_bytes, write_partition
 from anavi.schemas import POSES, VIEWS
 from anavi.stages.common import (
-    log,
     read_scenes,
     samples_dir,
     stable_seed,
@@ -42,75 +44,106 @@ def robot_positions(poses: pa.Table, camera_height_m: float, reciprocity: bool) 
     return [out[k] for k in sorted(out)]
 
 
-def plan_views(poses_dir: str | Path, scenes_dir: str | Path) -> list[dict]:
-    """One unit per scene: its row of the scenes table (the views of a scene share one renderer)."""
-    from anavi.io import read_dataset
+@dataclass(frozen=True)
+class ViewsChunk:
+    """A unit of the ``views`` stage: a few robot positions of one scene (one renderer)."""
 
-    scenes = read_scenes(scenes_dir).to_pylist()
-    present = set(read_dataset(samples_dir(poses_dir), POSES).column("scene_id").to_pylist())
-    return [s for s in scenes if s["scene_id"] in present]
+    scene_id: str
+    split: str
+    index: int  # part number within the scene's partition
+    mesh_path: str
+    mesh_sha256: str
+    layout_path: str
+    cameras: tuple[tuple[tuple[str, Any], ...], ...]  # robot_positions() rows as sorted (key, value) tuples
+
+    @property
+    def rows(self) -> list[dict]:
+        return [dict(c) for c in self.cameras]
 
 
-def build_views(scene: dict, cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool,
-                scenes_dir: str | Path, poses_dir: str | Path, out_dir: str | Path) -> dict:
-    """Render the panorama (RGB, metric depth, material and category ids) at every robot position
-    of one scene; writes ``samples/split=S/scene_id=ID/part-0.parquet``; returns counts and timing."""
+def plan_views(cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool, poses_dir: str | Path,
+               scenes_dir: str | Path) -> list[ViewsChunk]:
+    """Chunks of ``cfg.chunk_poses`` robot positions per scene, in scene and pose order."""
     import pyarrow.dataset as ds
 
     from anavi.io import read_dataset
+
+    chunks = []
+    for scene in read_scenes(scenes_dir).to_pylist():
+        sid = scene["scene_id"]
+        poses = read_dataset(samples_dir(poses_dir), POSES, filter=ds.field("scene_id") == sid)
+        cams = robot_positions(poses, poses_cfg.camera_height_m, reciprocity)
+        for k in range(0, len(cams), cfg.chunk_poses):
+            chunks.append(ViewsChunk(
+                sid, scene["split"], k // cfg.chunk_poses, str(Path(scenes_dir) / scene["mesh_path"]),
+                scene["mesh_sha256"], str(Path(scenes_dir) / scene["layout_path"]),
+                tuple(tuple(sorted(c.items())) for c in cams[k:k + cfg.chunk_poses])))
+    return chunks
+
+
+def views_unit_key(chunk: ViewsChunk, cfg: ViewsParams) -> str:
+    """Cache key of a chunk: mesh hash + cameras + render settings + package version."""
+    settings = block_dict(cfg.model_copy(update={"task_runner": cfg.task_runner.model_copy(
+        update={"workers": 1, "address": None}), "preview_scenes": 0}))
+    payload = {"mesh": chunk.mesh_sha256, "cameras": [sorted(c) for c in chunk.cameras], "views": settings,
+               "anavi": __version__}
+    canon = json.dumps(payload, sort_keys=True, default=str, separators=(",", ":"))
+    return f"views-{chunk.scene_id}-{chunk.index}-" + hashlib.sha256(canon.encode()).hexdigest()[:24]
+
+
+def render_chunk(chunk: ViewsChunk, cfg: ViewsParams) -> pa.Table:
+    """Render the panorama (RGB, metric depth, material and category ids) at every robot position
+    of a chunk: ``VIEWS`` rows.  Randomisation (when enabled) is seeded per ``pose_id``, so a
+    panorama does not depend on how the positions were chunked."""
     from anavi.scenes.layout import SceneLayout
     from anavi.scenes.mesh import MeshError, SceneMesh, sha256_file
     from anavi.vision import Renderer, ceiling_lights, encode_panorama
 
-    sid = scene["scene_id"]
-    mesh_path = Path(scenes_dir) / scene["mesh_path"]
+    mesh_path = Path(chunk.mesh_path)
     if not mesh_path.is_file():
-        raise MeshError(f"{mesh_path}: mesh of scene {sid} not found")
-    if sha256_file(mesh_path) != scene["mesh_sha256"]:
+        raise MeshError(f"{mesh_path}: mesh of scene {chunk.scene_id} not found")
+    if sha256_file(mesh_path) != chunk.mesh_sha256:
         raise MeshError(f"{mesh_path}: sha256 differs from scenes.parquet (re-run the scenes stage)")
-    t0 = time.perf_counter()
     mesh = SceneMesh.load(mesh_path)
-    layout = SceneLayout.load(Path(scenes_dir) / scene["layout_path"])
-    poses = read_dataset(samples_dir(poses_dir), POSES, filter=ds.field("scene_id") == sid)
-    cams = robot_positions(poses, poses_cfg.camera_height_m, reciprocity)
-    renderer = Renderer(mesh, cfg, lights_xyz=ceiling_lights(mesh, layout))
-    rng = np.random.default_rng(stable_seed(cfg.randomisation.seed, "views", sid))
+    renderer = Renderer(mesh, cfg, lights_xyz=ceiling_lights(mesh, SceneLayout.load(chunk.layout_path)))
     rows = []
-    xyz = np.array([[c["camera_x"], c["camera_y"], c["camera_z"]] for c in cams])
-    for cam, pano in zip(cams, renderer.iter_render(xyz, rng=rng, where=f"scene {sid}")):  # one in memory
+    for cam in chunk.rows:
+        rng = np.random.default_rng(stable_seed(cfg.randomisation.seed, "views", cam["pose_id"]))
+        pano = renderer.render(np.array([cam["camera_x"], cam["camera_y"], cam["camera_z"]]), rng=rng,
+                               where=f"scene {chunk.scene_id} pose {cam['pose_id']}")
         rows.append({**cam, "camera_z": float(pano.camera_xyz[2]), "pitch_deg": float(pano.pitch_deg),
                      **encode_panorama(pano, cfg.png_compress_level)})
-    write_partition(pa.Table.from_pylist(rows, schema=VIEWS), samples_dir(out_dir), VIEWS, params=block_dict(cfg))
-    seconds = time.perf_counter() - t0
-    log.info("views %s: %d panoramas in %.2f s", sid, len(rows), seconds)
-    return {"scene_id": sid, "split": scene["split"], "n_views": len(rows), "seconds": round(seconds, 3)}
+    return pa.Table.from_pylist(rows, schema=VIEWS)
 
 
-def finish_views(summaries: list[dict], cfg: ViewsParams, poses_dir: str | Path, out_dir: str | Path) -> Path:
-    """Write ``summary.json`` and ``contact_sheet.png``: panoramas of a few scenes with the ego views
-    (90-degree crops towards the listener) of one pair each."""
+def write_views_chunk(table: pa.Table, chunk: ViewsChunk, cfg: ViewsParams, out_dir: str | Path) -> Path:
+    """Write one chunk's rows as ``samples/split=S/scene_id=ID/part-<index>.parquet`` in ``out_dir``."""
+    return write_partition(table, samples_dir(out_dir), VIEWS, part=chunk.index, params=block_dict(cfg))
+
+
+def finish_views(summary: dict, cfg: ViewsParams, poses_dir: str | Path, out_dir: str | Path) -> Path:
+    """Write ``summary.json`` and ``contact_sheet.png``: the first panorama of a few scenes with the
+    ego view (the 90-degree crop towards the listener) of one of its pairs."""
     import pyarrow.dataset as ds
 
     from anavi.io import read_dataset
     from anavi.vision import contact_sheet, decode_panorama, ego_crop
 
     out_dir = Path(out_dir)
-    panos, egos = [], []
-    for summ in sorted(summaries, key=lambda s: s["scene_id"])[: cfg.preview_scenes]:
-        sid = summ["scene_id"]
-        views = read_dataset(samples_dir(out_dir), VIEWS, filter=ds.field("scene_id") == sid)
-        if views.num_rows == 0:
+    views = read_dataset(samples_dir(out_dir), VIEWS, filter=ds.field("scene_id").isin(
+        sorted(set(summary["scenes"]))[: cfg.preview_scenes]))
+    panos, egos, seen = [], [], set()
+    for row in views.to_pylist():
+        if row["scene_id"] in seen:
             continue
-        row = views.slice(0, 1).to_pylist()[0]
+        seen.add(row["scene_id"])
         rgb = decode_panorama(row)["rgb"]
+        panos.append((f"{row['scene_id']} {row['pose_id']}", rgb))
         pairs = read_dataset(samples_dir(poses_dir), POSES, filter=ds.field("pose_id") == row["pose_id"])
-        panos.append((f"{sid} {row['pose_id']}", rgb))
         if pairs.num_rows:
             pair = pairs.slice(0, 1).to_pylist()[0]
             egos.append((f"{pair['sample_id']}: listener at {pair['direction_deg']:.0f} deg, "
                          f"{pair['distance_m']:.1f} m", ego_crop(rgb, pair["direction_deg"], cfg.width_px)))
     if panos:
         atomic_write_bytes(out_dir / "contact_sheet.png", contact_sheet(panos, egos))
-    total = {"n_views": sum(s["n_views"] for s in summaries), "scenes": summaries,
-             "seconds": round(sum(s["seconds"] for s in summaries), 2)}
-    return atomic_write_bytes(out_dir / "summary.json", json.dumps(total, indent=1, sort_keys=True).encode())
+    return atomic_write_bytes(out_dir / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())
