@@ -20,12 +20,11 @@ from pathlib import Path
 
 from prefect import flow, task
 from prefect.cache_policies import CacheKeyFnPolicy
-from prefect.futures import as_completed, wait
 
 from anavi import stages
 from anavi.config import RirParams
 from anavi.io import staged_dir
-from flows.runner import make_task_runner, progress, retrying
+from flows.runner import make_task_runner, retrying, run_cached_chunks
 
 log = logging.getLogger("anavi")
 
@@ -63,32 +62,25 @@ def run_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path, out_d
     def rir_flow() -> dict:
         t0 = time.perf_counter()
         chunks = stages.plan_rir(cfg, poses_dir, scenes_dir)
-        task_ = retrying(simulate_chunk_task, cfg.task_runner)
-        n_cached = n_rows = 0
         with staged_dir(out_dir) as tmp:
-            submitted = [(task_.submit(c, cfg), c) for c in chunks]
-            by_id = {f.task_run_id: c for f, c in submitted}
-            with progress(sum(c.n_samples for c in chunks), "rir", "sample") as bar:
-                for fut in as_completed([f for f, _ in submitted]):
-                    chunk = by_id[fut.task_run_id]
-                    try:
-                        table = fut.result()
-                    except Exception:
-                        wait([f for f, _ in submitted])
-                        raise
-                    n_cached += fut.state.name == "Cached"
-                    n_rows += table.num_rows
-                    stages.write_rir_chunk(table, chunk, cfg, tmp)
-                    bar.update(chunk.n_samples)
+
+            def write(table, chunk) -> int:
+                stages.write_rir_chunk(table, chunk, cfg, tmp)
+                return table.num_rows
+
+            counts = run_cached_chunks(
+                retrying(simulate_chunk_task, cfg.task_runner), chunks,
+                write,
+                "rir", "sample", size=lambda c: c.n_samples, cfg=cfg,
+            )
             summary = {
-                "n_chunks": len(chunks), "n_chunks_cached": n_cached, "n_chunks_computed": len(chunks) - n_cached,
-                "n_samples": sum(c.n_samples for c in chunks), "n_rows": n_rows,
+                **counts, "n_samples": sum(c.n_samples for c in chunks),
                 "backend": cfg.backend, "calls_per_sample": cfg.calls_per_sample,
                 "reciprocity": cfg.reciprocity, "seconds": round(time.perf_counter() - t0, 2),
             }
             stages.finish_rir(summary, tmp)
-        log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s", len(chunks), n_cached,
-                 len(chunks) - n_cached, n_rows, summary["seconds"])
+        log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s", len(chunks),
+                 summary["n_chunks_cached"], summary["n_chunks_computed"], summary["n_rows"], summary["seconds"])
         return summary
 
     return rir_flow()

@@ -115,3 +115,30 @@ def map_with_progress(task: Task, items: Sequence[Any], desc: str, unit: str,
                 raise wrapped from err
             bar.update(1)
     return results
+
+
+def run_cached_chunks(task: Task, chunks: Sequence[Any], write: Callable[[Any, Any], int], desc: str, unit: str,
+                      size: Callable[[Any], int], **kwargs: Any) -> dict[str, int]:
+    """Submit ``task(chunk, **kwargs)`` for every chunk and hand each result to ``write(result, chunk)``
+    as it arrives (in the flow's process), with a progress bar over ``size(chunk)`` units.
+
+    ``write`` returns the number of rows it wrote.  Returns counts: chunks, chunks served from
+    Prefect's result cache (state ``Cached``), chunks computed, rows.  On a failure the other chunks
+    are waited for before the error propagates (their staging folder is then removed by the caller).
+    """
+    submitted = [(task.submit(c, **kwargs), c) for c in chunks]
+    by_id = {f.task_run_id: c for f, c in submitted}
+    n_cached = n_rows = 0
+    with progress(sum(size(c) for c in chunks), desc, unit) as bar:
+        for fut in as_completed([f for f, _ in submitted]):
+            chunk = by_id[fut.task_run_id]
+            try:
+                result = fut.result()
+            except Exception:
+                wait([f for f, _ in submitted])
+                raise
+            n_cached += fut.state.name == "Cached"
+            n_rows += write(result, chunk)
+            bar.update(size(chunk))
+    return {"n_chunks": len(chunks), "n_chunks_cached": n_cached, "n_chunks_computed": len(chunks) - n_cached,
+            "n_rows": n_rows}

@@ -11,12 +11,11 @@ from pathlib import Path
 
 from prefect import flow, task
 from prefect.cache_policies import CacheKeyFnPolicy
-from prefect.futures import as_completed, wait
 
 from anavi import stages
 from anavi.config import PosesParams, ViewsParams
 from anavi.io import staged_dir
-from flows.runner import make_task_runner, progress, retrying
+from flows.runner import make_task_runner, retrying, run_cached_chunks
 
 log = logging.getLogger("anavi")
 
@@ -40,29 +39,22 @@ def run_views(cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool, scene
     def views_flow() -> dict:
         t0 = time.perf_counter()
         chunks = stages.plan_views(cfg, poses_cfg, reciprocity, poses_dir, scenes_dir)
-        task_ = retrying(render_chunk_task, cfg.task_runner)
-        n_cached = 0
         with staged_dir(out_dir) as tmp:
-            submitted = [(task_.submit(c, cfg), c) for c in chunks]
-            by_id = {f.task_run_id: c for f, c in submitted}
-            with progress(sum(len(c.cameras) for c in chunks), "views", "panorama") as bar:
-                for fut in as_completed([f for f, _ in submitted]):
-                    chunk = by_id[fut.task_run_id]
-                    try:
-                        table = fut.result()
-                    except Exception:
-                        wait([f for f, _ in submitted])
-                        raise
-                    n_cached += fut.state.name == "Cached"
-                    stages.write_views_chunk(table, chunk, cfg, tmp)
-                    bar.update(len(chunk.cameras))
-            summary = {"n_views": sum(len(c.cameras) for c in chunks), "n_chunks": len(chunks),
-                       "n_chunks_cached": n_cached, "n_chunks_computed": len(chunks) - n_cached,
-                       "scenes": sorted({c.scene_id for c in chunks}),
+
+            def write(table, chunk) -> int:
+                stages.write_views_chunk(table, chunk, cfg, tmp)
+                return table.num_rows
+
+            counts = run_cached_chunks(
+                retrying(render_chunk_task, cfg.task_runner), chunks,
+                write,
+                "views", "panorama", size=lambda c: len(c.cameras), cfg=cfg,
+            )
+            summary = {**counts, "n_views": counts["n_rows"], "scenes": sorted({c.scene_id for c in chunks}),
                        "seconds": round(time.perf_counter() - t0, 2)}
             stages.finish_views(summary, cfg, poses_dir, tmp)
         log.info("views: %d panoramas in %d chunks (%d cached) in %.1f s", summary["n_views"], len(chunks),
-                 n_cached, summary["seconds"])
+                 summary["n_chunks_cached"], summary["seconds"])
         return summary
 
     return views_flow()
