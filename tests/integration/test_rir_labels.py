@@ -153,3 +153,18 @@ def test_rir_on_a_dask_cluster_address_equals_the_local_run(pipeline, tmp_path, 
     summary = json.loads((tmp_path / "out/summary.json").read_text())
     assert summary["n_chunks_computed"] == summary["n_chunks"]
     assert read_dataset(tmp_path / "out/samples", RIR).equals(read_dataset(pipeline / "data/rir/samples", RIR))
+
+
+def test_reciprocity_adds_the_swapped_sample(pipeline):
+    cfg = load_params(pipeline / "params.yaml").rir.model_copy(update={"reciprocity": True})
+    chunk = stages.plan_rir(cfg, pipeline / "data/poses", pipeline / "data/scenes")[0]
+    rows = stages.simulate_chunk(chunk, cfg).to_pylist()
+    assert len(rows) == 2 * chunk.n_samples
+    by_id = {r["sample_id"]: r for r in rows}
+    for r in rows:
+        if r["swapped"]:
+            orig = by_id[r["sample_id"].removesuffix("-swap")]
+            assert r["pose_id"] == r["sample_id"]
+            assert (r["source_x"], r["source_y"], r["source_z"]) == (orig["listener_x"], orig["listener_y"],
+                                                                     orig["listener_z"])
+            assert r["ir_pcm"] == orig["ir_pcm"]  # one simulation, both directions (reciprocity)
