@@ -8,11 +8,9 @@ import time
 import numpy as np
 import pyarrow as pa
 import pytest
-import trimesh
 
-from anavi.acoustics.materials import material_id
 from anavi.config import PosesParams
-from anavi.scenes.categories import category_id
+from anavi.scenes.boxes import boxes_mesh
 from anavi.scenes.layout import Room, SceneLayout
 from anavi.scenes.mesh import SceneMesh
 from anavi.scenes.navigability import compute_navigability
@@ -28,21 +26,11 @@ H = 2.6
 
 # ------------------------------------------------------------------------- synthetic scenes
 def box(lo, hi, cat):
-    """A solid box (outward normals face the air), all faces of category ``cat``."""
-    b = trimesh.creation.box(bounds=np.array([lo, hi], dtype=float))
-    n = len(b.faces)
-    return b.vertices, b.faces, np.full(n, category_id(cat)), np.full(n, material_id(MATERIAL.get(cat, "thick_wood")))
+    """A solid box spec (outward normals face the air), all faces of category ``cat``."""
+    return lo, hi, cat, MATERIAL.get(cat, "thick_wood")
 
 
-def merge(parts) -> SceneMesh:
-    vs, fs, cs, ms, off = [], [], [], [], 0
-    for v, f, c, m in parts:
-        vs.append(v)
-        fs.append(f + off)
-        cs.append(c)
-        ms.append(m)
-        off += len(v)
-    return SceneMesh(np.concatenate(vs), np.concatenate(fs), np.concatenate(cs), np.concatenate(ms)).validate()
+merge = boxes_mesh  # parts -> SceneMesh
 
 
 def room(i, kind, x0, y0, x1, y1):
