@@ -210,7 +210,8 @@ def write_dataset(
     return paths
 
 
-def read_dataset(root: str | Path, schema: pa.Schema, filter: Any = None) -> pa.Table:
+def read_dataset(root: str | Path, schema: pa.Schema, filter: Any = None,
+                 partition: Mapping[str, str] | None = None) -> pa.Table:
     """Read a hive-partitioned table written by :func:`write_partition` and validate every file.
 
     Parameters
@@ -218,6 +219,8 @@ def read_dataset(root: str | Path, schema: pa.Schema, filter: Any = None) -> pa.
     root : the dataset folder
     schema : the table's schema
     filter : optional ``pyarrow.dataset`` expression, e.g. ``ds.field("split") == "test"``
+    partition : optional partition values, e.g. ``{"scene_id": "home_0003"}``: only the files of
+        that partition are opened (much faster than ``filter`` on a dataset of many files)
 
     Returns
     -------
@@ -227,7 +230,11 @@ def read_dataset(root: str | Path, schema: pa.Schema, filter: Any = None) -> pa.
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such dataset (run the stage that writes it)")
     cols = PARTITIONED[table_name(schema)]
-    pattern = "/".join(f"{c}=*" for c in cols) + "/part-*.parquet"
+    partition = dict(partition or {})
+    unknown = sorted(set(partition) - set(cols))
+    if unknown:
+        raise SchemaError(f"{root}: {unknown[0]!r} is not a partition column of {table_name(schema)}")
+    pattern = "/".join(f"{c}={partition.get(c, '*')}" for c in cols) + "/part-*.parquet"
     files = sorted(p for p in root.glob(pattern) if not p.name.startswith("."))
     if not files:
         return schema.empty_table()

@@ -40,7 +40,6 @@ def label_partition(split: str, scene_id: str, cfg: LabelsParams, rir_dir: str |
     IRs that cannot be analysed (empty, all zeros, non-finite) are rejected and reported in the
     returned summary (``rejected``: list of {sample_id, call, error}); they are not written as labels.
     """
-    import pyarrow.dataset as ds
 
     from anavi.acoustics.labels import IRError, acoustic_parameters, parameter_keys
     from anavi.io import read_dataset
@@ -48,7 +47,7 @@ def label_partition(split: str, scene_id: str, cfg: LabelsParams, rir_dir: str |
 
     keys = parameter_keys(cfg)
     schema = labels_schema(keys)
-    rir = read_dataset(samples_dir(rir_dir), RIR, filter=(ds.field("split") == split) & (ds.field("scene_id") == scene_id))
+    rir = read_dataset(samples_dir(rir_dir), RIR, partition={"split": split, "scene_id": scene_id})
     rir = rir.sort_by([("sample_id", "ascending"), ("call", "ascending")])
     per_sample: dict[str, list[dict]] = {}
     geometry: dict[str, dict] = {}

@@ -64,14 +64,13 @@ class ViewsChunk:
 def plan_views(cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool, poses_dir: str | Path,
                scenes_dir: str | Path) -> list[ViewsChunk]:
     """Chunks of ``cfg.chunk_poses`` robot positions per scene, in scene and pose order."""
-    import pyarrow.dataset as ds
 
     from anavi.io import read_dataset
 
     chunks = []
     for scene in read_scenes(scenes_dir).to_pylist():
         sid = scene["scene_id"]
-        poses = read_dataset(samples_dir(poses_dir), POSES, filter=ds.field("scene_id") == sid)
+        poses = read_dataset(samples_dir(poses_dir), POSES, partition={"split": scene["split"], "scene_id": sid})
         cams = robot_positions(poses, poses_cfg.camera_height_m, reciprocity)
         for k in range(0, len(cams), cfg.chunk_poses):
             chunks.append(ViewsChunk(
@@ -139,7 +138,8 @@ def finish_views(summary: dict, cfg: ViewsParams, poses_dir: str | Path, out_dir
         seen.add(row["scene_id"])
         rgb = decode_panorama(row)["rgb"]
         panos.append((f"{row['scene_id']} {row['pose_id']}", rgb))
-        pairs = read_dataset(samples_dir(poses_dir), POSES, filter=ds.field("pose_id") == row["pose_id"])
+        pairs = read_dataset(samples_dir(poses_dir), POSES, filter=ds.field("pose_id") == row["pose_id"],
+                             partition={"split": row["split"], "scene_id": row["scene_id"]})
         if pairs.num_rows:
             pair = pairs.slice(0, 1).to_pylist()[0]
             egos.append((f"{pair['sample_id']}: listener at {pair['direction_deg']:.0f} deg, "

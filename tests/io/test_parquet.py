@@ -125,3 +125,14 @@ def test_staged_dir_is_all_or_nothing(tmp_path):
             raise RuntimeError("unit failed")
     assert (final / "a.txt").read_text() == "first"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_partition_argument_opens_only_that_partition(tmp_path):
+    root = tmp_path / "poses"
+    write_partition(pa.Table.from_pylist(pose_rows("a", "train")), root, POSES)
+    write_partition(pa.Table.from_pylist(pose_rows("b", "test", 2)), root, POSES)
+    (root / "split=train" / "scene_id=a" / "part-0.parquet").write_bytes(b"corrupt")  # never opened below
+    only = read_dataset(root, POSES, partition={"split": "test", "scene_id": "b"})
+    assert only.num_rows == 2 and set(only.column("scene_id").to_pylist()) == {"b"}
+    with pytest.raises(SchemaError, match="pose_id"):
+        read_dataset(root, POSES, partition={"pose_id": "x"})

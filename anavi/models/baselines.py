@@ -1,0 +1,79 @@
+"""The paper's non-visual baselines: Heuristic (free-field law), DisLinReg and DirDisMLP.
+
+All take the normalised direction-distance input ``dirdis`` (N, 2) = [direction_deg / 360,
+distance_m / 10] and return the normalised label ``y_hat`` = max dB / 128, shape (N, 1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+from anavi.models.bins import DB_RANGE
+
+__all__ = ["MIN_DISTANCE_M", "DirDisMlp", "DisLinReg", "Heuristic", "heuristic_db"]
+
+MIN_DISTANCE_M = 0.1  # the heuristic clips r to >= 0.1 m (the law diverges at r = 0): at most 140 dB
+
+
+def heuristic_db(r_m: float | np.ndarray) -> np.ndarray:
+    """Free-field spherical spreading: ``120 - 20 log10(r)`` dB (120 dB at 1 m).
+
+    Parameters
+    ----------
+    r_m : float or (N,) array, robot -> listener distance, m; clipped to >= 0.1 m
+        (:data:`MIN_DISTANCE_M`) so that r = 0 gives 140 dB instead of infinity.
+
+    Returns
+    -------
+    float64 array of the shape of ``r_m``, dB (not clipped to [0, 128]).
+    """
+    r = np.asarray(r_m, dtype=np.float64)
+    if np.isnan(r).any() or (r < 0).any():
+        raise ValueError("heuristic_db: r_m must be >= 0 and not NaN")
+    return 120.0 - 20.0 * np.log10(np.maximum(r, MIN_DISTANCE_M))
+
+
+class Heuristic(nn.Module):
+    """:func:`heuristic_db` as a module: ``y_hat = heuristic_db(10 * dirdis[:, 1]) / 128``, no parameters."""
+
+    def forward(self, dirdis: torch.Tensor, image: torch.Tensor | None = None) -> torch.Tensor:
+        r = torch.clamp(dirdis[:, 1:2] * 10.0, min=MIN_DISTANCE_M)
+        return (120.0 - 20.0 * torch.log10(r)) / DB_RANGE
+
+
+class DisLinReg(nn.Module):
+    """Linear regression on distance: ``y_hat = a + b * r / 10``, fitted in closed form by :meth:`fit`."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.register_buffer("coef", torch.zeros(2))  # (a, b)
+
+    def fit(self, dirdis: torch.Tensor, y: torch.Tensor) -> DisLinReg:
+        """Least squares (``torch.linalg.lstsq``) of ``y`` (N,) on ``[1, dirdis[:, 1]]``."""
+        x = dirdis[:, 1].double()
+        if x.numel() < 2:
+            raise ValueError("DisLinReg.fit: needs at least 2 samples")
+        a = torch.stack([torch.ones_like(x), x], dim=1)
+        sol = torch.linalg.lstsq(a, y.double().reshape(-1, 1), driver="gelsd").solution.reshape(2)
+        self.coef.copy_(sol.to(self.coef.dtype))
+        return self
+
+    def forward(self, dirdis: torch.Tensor, image: torch.Tensor | None = None) -> torch.Tensor:
+        return self.coef[0] + self.coef[1] * dirdis[:, 1:2]
+
+
+class DirDisMlp(nn.Module):
+    """DirDisMLP: 2 -> 8 -> 8 -> 1, each hidden layer Linear -> BatchNorm1d -> ReLU."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Linear(2, 8), nn.BatchNorm1d(8), nn.ReLU(),
+            nn.Linear(8, 8), nn.BatchNorm1d(8), nn.ReLU(),
+            nn.Linear(8, 1),
+        )
+
+    def forward(self, dirdis: torch.Tensor, image: torch.Tensor | None = None) -> torch.Tensor:
+        return self.net(dirdis)
