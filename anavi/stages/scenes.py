@@ -182,6 +182,8 @@ def import_meshes(specs: list[ImportSpec], params_path: str | Path = "params.yam
         mesh, _layout, report = import_mesh(spec.path, spec, mapping, sid)
         print(f"{spec.path}: scene {sid}: {len(mesh.faces)} faces; " + "; ".join(
             f"{g.name} -> {g.category}" for g in report.groups))
+        print(f"{spec.path}: faces per category: " + ", ".join(
+            f"{c} {n}" for c, n in sorted(report.category_faces.items(), key=lambda kv: -kv[1])))
         if report.unmapped_names:
             print(f"{spec.path}: unmapped names (category {spec.default_category}): "
                   + ", ".join(report.unmapped_names))
