@@ -1,6 +1,7 @@
 """Parquet I/O: the single writer and reader of anavi tables (see :mod:`anavi.io.parquet`)."""
 
 from anavi.io.parquet import (
+    SAMPLES,
     SchemaError,
     atomic_write_bytes,
     conform,
@@ -8,6 +9,7 @@ from anavi.io.parquet import (
     read_dataset,
     read_params_meta,
     read_table,
+    samples_dir,
     staged_dir,
     write_dataset,
     write_partition,
@@ -15,6 +17,7 @@ from anavi.io.parquet import (
 )
 
 __all__ = [
+    "SAMPLES",
     "SchemaError",
     "atomic_write_bytes",
     "conform",
@@ -22,6 +25,7 @@ __all__ = [
     "read_dataset",
     "read_params_meta",
     "read_table",
+    "samples_dir",
     "staged_dir",
     "write_dataset",
     "write_partition",

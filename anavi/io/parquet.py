@@ -34,6 +34,16 @@ META_PARAMS = b"anavi.params"
 META_VERSION = b"anavi.version"
 
 
+#: Subfolder of a stage folder holding its hive-partitioned per-sample dataset, kept apart from the
+#: stage's pictures and side files so that any Parquet reader can open the folder as it is.
+SAMPLES = "samples"
+
+
+def samples_dir(stage_dir: str | Path) -> Path:
+    """``<stage_dir>/samples``: the hive dataset of a stage (``split=*/scene_id=*/part-N.parquet``)."""
+    return Path(stage_dir) / SAMPLES
+
+
 class SchemaError(ValueError):
     """A table that does not match its schema; the message names the file and the column."""
 
@@ -294,6 +304,7 @@ def atomic_write_bytes(path: str | Path, payload: bytes) -> Path:
 
 
 __all__: Sequence[str] = (
+    "SAMPLES",
     "SchemaError",
     "atomic_write_bytes",
     "conform",
@@ -301,6 +312,7 @@ __all__: Sequence[str] = (
     "read_dataset",
     "read_params_meta",
     "read_table",
+    "samples_dir",
     "staged_dir",
     "write_dataset",
     "write_partition",

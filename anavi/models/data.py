@@ -24,7 +24,7 @@ import torch
 import torch.nn.functional as F
 from torch.utils.data import Dataset
 
-import anavi.vision as vision
+from anavi import vision
 from anavi.models.bins import DB_RANGE, db_to_bin
 from anavi.models.nets import IMAGE_MODELS, image_channels, n_bins
 
@@ -88,7 +88,7 @@ def prepare_image(name: str, size: tuple[int, int], rgb: np.ndarray | None = Non
                 raise DataError(f"model ego: panorama width {img.shape[1]} is not 4 x view width")
             img = vision.ego_crop(img, float(direction_deg), img.shape[1] // 4)
             w = max(1, w // 4)
-        x = torch.from_numpy(np.ascontiguousarray(img)).permute(2, 0, 1).float()
+        x = torch.from_numpy(np.array(img, dtype=np.float32)).permute(2, 0, 1)
         rgb_t = _resize(x, (h, w)).round().clamp(0, 255).to(torch.uint8)
     if want_depth:
         if depth_m is None:
@@ -264,7 +264,7 @@ def load_split(labels_dir: str | Path, views_dir: str | Path | None, split: str
     from anavi.acoustics.labels import PARAMETER_KEYS
     from anavi.io import read_dataset
     from anavi.schemas import VIEWS, labels_schema
-    from anavi.stages.common import samples_dir  # lazy: the stages import the library, not the reverse
+    from anavi.io import samples_dir
 
     where = pads.field("split") == split
     labels = read_dataset(samples_dir(labels_dir), labels_schema(PARAMETER_KEYS), filter=where)

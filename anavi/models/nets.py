@@ -19,6 +19,7 @@ pano_ceM        panorama RGB, 3 channels                          M logits
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import torch
@@ -148,7 +149,7 @@ class AnpNet(nn.Module):
         self.encoder = ImageEncoder(image_channels(name))
         self.dirdis_encoder = nn.Linear(2, DIRDIS_DIM)
         s = PREDICTOR_SIZES
-        self.predictor = nn.Sequential(*[_block(a, b) for a, b in zip(s[:-1], s[1:])])
+        self.predictor = nn.Sequential(*[_block(a, b) for a, b in itertools.pairwise(s)])
         self.out = nn.Linear(s[-1], self.n_bins or 1)
         if self.frozen:
             self.encoder.requires_grad_(False)

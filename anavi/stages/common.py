@@ -11,21 +11,12 @@ from typing import Any
 
 import pyarrow as pa
 
-from anavi.io import atomic_write_bytes, read_table
+from anavi.io import SAMPLES, atomic_write_bytes, read_table, samples_dir  # noqa: F401 (re-exported)
 from anavi.schemas import SCENES
 
 log = logging.getLogger("anavi")
 
 SCENE_ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-
-#: Subfolder of a stage folder holding its hive-partitioned per-sample dataset, kept apart from the
-#: stage's pictures and side files so that any Parquet reader can open the folder as it is.
-SAMPLES = "samples"
-
-
-def samples_dir(stage_dir: str | Path) -> Path:
-    """``<stage_dir>/samples``: the hive dataset of a stage (``split=*/scene_id=*/part-N.parquet``)."""
-    return Path(stage_dir) / SAMPLES
 
 
 def stable_seed(*parts: Any) -> int:

@@ -1,0 +1,37 @@
+"""ANP models (paper's ResNet-18 models and baselines), datasets over the shards, and training.
+
+* :mod:`anavi.models.nets` -- :class:`AnpNet`, :class:`ImageEncoder`, :func:`load_imagenet_weights`.
+* :mod:`anavi.models.baselines` -- :func:`heuristic_db`, :class:`DisLinReg`, :class:`DirDisMlp`.
+* :mod:`anavi.models.bins` -- dB <-> class bins of the ``pano_ceM`` ablation.
+* :mod:`anavi.models.data` -- :class:`AnpDataset`, :func:`load_split`.
+* :mod:`anavi.models.train` -- :class:`ModelSpec`, :func:`train_model`, :func:`load_checkpoint`,
+  :func:`predict`, :func:`predict_one`.
+"""
+
+from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic, heuristic_db
+from anavi.models.bins import bin_centroid, db_to_bin
+from anavi.models.data import AnpDataset, DataError, load_split
+from anavi.models.nets import (
+    MODEL_NAMES,
+    AnpNet,
+    ImageEncoder,
+    WeightsError,
+    encode_images,
+    load_imagenet_weights,
+)
+from anavi.models.train import (
+    CheckpointError,
+    ModelSpec,
+    build_model,
+    load_checkpoint,
+    predict,
+    predict_one,
+    train_model,
+)
+
+__all__ = [
+    "MODEL_NAMES", "AnpDataset", "AnpNet", "CheckpointError", "DataError", "DirDisMlp", "DisLinReg", "Heuristic",
+    "ImageEncoder", "ModelSpec", "WeightsError", "bin_centroid", "build_model", "db_to_bin", "encode_images",
+    "heuristic_db", "load_checkpoint", "load_imagenet_weights", "load_split", "predict", "predict_one",
+    "train_model",
+]

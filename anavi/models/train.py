@@ -1,0 +1,412 @@
+"""Training loop, checkpoints and inference of the ANP models and baselines.
+
+* :class:`ModelSpec` -- one model's configuration (name, weights, image size, optimiser, schedule).
+* :func:`build_model` -- the ``nn.Module`` of a spec (baselines included).
+* :func:`train_model` -- Huber (regression) or cross-entropy (``pano_ceM``) training with AdamW and a
+  StepLR stepped once per epoch, seeded, early stopping on the validation loss, best checkpoint
+  ``best.pt`` and resumable ``last.pt``, per-epoch ``metrics.csv``.  Frozen-encoder models train the
+  head on encoder features computed once per stored image.
+* :func:`load_checkpoint`, :func:`predict`, :func:`predict_one` -- inference in dB.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from pydantic import BaseModel, ConfigDict, Field, PositiveInt
+from torch import nn
+from torch.utils.data import DataLoader
+
+from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic
+from anavi.models.bins import DB_RANGE, bin_centroid
+from anavi.models.data import AnpDataset, normalise_images, prepare_image
+from anavi.models.nets import IMAGE_MODELS, AnpNet, encode_images, load_imagenet_weights, n_bins
+
+__all__ = [
+    "IMAGENET_FILE", "CheckpointError", "ModelSpec", "build_model", "default_imagenet_path", "load_checkpoint",
+    "predict", "predict_one", "train_model",
+]
+
+IMAGENET_FILE = "resnet18-f37072fd.pth"
+METRICS_FIELDS = ("epoch", "train_loss", "val_loss", "val_mae_db", "lr", "seconds")
+
+ModelName = Literal["heuristic", "dislinreg", "dirdismlp", "pano", "ego", "pano_depth", "pano_rgbd",
+                    "pano_ce16", "pano_ce64", "pano_ce128"]
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be loaded: corrupt, or of another model."""
+
+
+class ModelSpec(BaseModel):
+    """One model: which network, its weights, input size and training settings (paper defaults)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: ModelName
+    weights: Literal["imagenet", "none"] = "none"
+    weights_path: str | None = None  # local ResNet-18 state dict; None: the torch hub cache file
+    frozen: bool = False
+    image_height: PositiveInt = 64  # panorama resize, px (ego: image_height x image_width // 4)
+    image_width: PositiveInt = 256
+    epochs: PositiveInt = 50
+    batch_size: PositiveInt = 64
+    lr: float = Field(0.01, gt=0)
+    weight_decay: float = Field(0.01, ge=0)
+    huber_delta: float = Field(0.1, gt=0)
+    lr_step_epochs: PositiveInt = 10
+    lr_gamma: float = Field(0.95, gt=0, le=1)
+    patience: PositiveInt = 10  # epochs without validation improvement before stopping
+    seed: int = 42
+
+
+def default_imagenet_path() -> Path:
+    """``torch.hub.get_dir()/checkpoints/resnet18-f37072fd.pth``: where torchvision caches the weights."""
+    return Path(torch.hub.get_dir()) / "checkpoints" / IMAGENET_FILE
+
+
+def build_model(spec: ModelSpec, load_weights: bool = True) -> nn.Module:
+    """The module of a spec; with ``weights="imagenet"`` (and ``load_weights``) the encoder is loaded from
+    ``spec.weights_path`` or :func:`default_imagenet_path` -- never downloaded.
+
+    Raises
+    ------
+    FileNotFoundError
+        When ImageNet weights are requested and the expected local file does not exist.
+    """
+    if spec.name == "heuristic":
+        return Heuristic()
+    if spec.name == "dislinreg":
+        return DisLinReg()
+    if spec.name == "dirdismlp":
+        return DirDisMlp()
+    model = AnpNet(spec.name, frozen=spec.frozen)
+    if spec.weights == "imagenet" and load_weights:
+        path = Path(spec.weights_path) if spec.weights_path else default_imagenet_path()
+        if not path.is_file():
+            raise FileNotFoundError(f"model {spec.name}: ImageNet weights requested but {path} does not exist "
+                                    f"(place torchvision's {IMAGENET_FILE} there or set weights_path)")
+        load_imagenet_weights(model.encoder, path)
+    return model
+
+
+def _device(device: str | torch.device | None) -> torch.device:
+    if device is None:
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(device)
+
+
+class _Features:
+    """Batches of cached encoder features for head-only training of frozen-encoder models."""
+
+    def __init__(self, ds: AnpDataset, feats: torch.Tensor) -> None:
+        self.ds, self.feats = ds, feats
+
+    def __len__(self) -> int:
+        return len(self.ds)
+
+    def __getitems__(self, indices: list[int]) -> dict[str, torch.Tensor]:
+        idx = torch.as_tensor(indices, dtype=torch.int64)
+        return {"dirdis": self.ds.dirdis[idx], "y": self.ds.y[idx], "bin": self.ds.bins[idx],
+                "features": self.feats[self.ds.image_index[idx]]}
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        return {k: v[0] for k, v in self.__getitems__([int(i)]).items()}
+
+
+def _collate(batch: Any) -> Any:
+    return batch
+
+
+def _cache_features(model: AnpNet, ds: AnpDataset, device: torch.device, chunk: int = 64) -> torch.Tensor:
+    out = [encode_images(model, ds.images(torch.arange(i, min(i + chunk, ds.n_images))).to(device))
+           for i in range(0, ds.n_images, chunk)]
+    return torch.cat(out).cpu() if out else torch.zeros((0, 512))
+
+
+def _outputs(model: nn.Module, batch: dict[str, torch.Tensor], device: torch.device) -> torch.Tensor:
+    dirdis = batch["dirdis"].to(device)
+    if "features" in batch:
+        return model.head(batch["features"].to(device), dirdis)
+    if "image" in batch:
+        return model(dirdis, batch["image"].to(device))
+    return model(dirdis)
+
+
+def _loss(out: torch.Tensor, batch: dict[str, torch.Tensor], m: int, delta: float, device) -> torch.Tensor:
+    if m:
+        return F.cross_entropy(out, batch["bin"].to(device))
+    return F.huber_loss(out[:, 0], batch["y"].to(device), delta=delta)
+
+
+def _to_db(out: torch.Tensor, m: int) -> np.ndarray:
+    if m:
+        return bin_centroid(out.argmax(dim=1).cpu().numpy(), m)
+    return np.clip(out[:, 0].double().cpu().numpy() * DB_RANGE, 0.0, DB_RANGE)
+
+
+def _evaluate(model: nn.Module, data, m: int, delta: float, device, batch_size: int = 256
+              ) -> tuple[float, np.ndarray]:
+    """(mean loss, predicted dB (N,)) over a dataset in eval mode."""
+    model.eval()
+    losses, preds, n = 0.0, [], 0
+    with torch.no_grad():
+        for i in range(0, len(data), batch_size):
+            batch = data.__getitems__(list(range(i, min(i + batch_size, len(data)))))
+            out = _outputs(model, batch, device)
+            k = len(batch["y"])
+            losses += float(_loss(out, batch, m, delta, device)) * k
+            n += k
+            preds.append(_to_db(out, m))
+    return losses / max(n, 1), np.concatenate(preds) if preds else np.zeros(0)
+
+
+def _save(obj: dict, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    torch.save(obj, tmp)
+    tmp.replace(path)
+
+
+def _append_metrics(path: Path, row: dict) -> None:
+    new = not path.exists()
+    with path.open("a", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=METRICS_FIELDS)
+        if new:
+            w.writeheader()
+        w.writerow({k: row[k] for k in METRICS_FIELDS})
+
+
+def _seed(seed: int) -> None:
+    torch.manual_seed(seed)
+    np.random.seed(seed % 2**32)
+
+
+def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_dir: str | Path,
+                device: str | torch.device | None = None, progress: bool = True) -> dict:
+    """Train (or fit) one model and write ``best.pt``, ``last.pt`` and ``metrics.csv`` to ``out_dir``.
+
+    Parameters
+    ----------
+    spec : the model
+    train_ds, val_ds : datasets built with the same spec
+    out_dir : output folder; a ``last.pt`` of the same spec there resumes training after its epoch
+    device : torch device; None picks CUDA when available, else CPU
+    progress : show a tqdm bar over epochs
+
+    Returns
+    -------
+    dict with ``best_epoch``, ``best_val_loss``, ``epochs_run`` (this call), ``last_epoch``,
+    ``best_val_mae_db``, ``train_samples_per_s``, ``checkpoint`` (path of best.pt), ``metrics`` (path).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    dev = _device(device)
+    _seed(spec.seed)
+    m = n_bins(spec.name)
+    metrics = out / "metrics.csv"
+    best_path, last_path = out / "best.pt", out / "last.pt"
+    model = build_model(spec).to(dev)
+    base = {"spec": spec.model_dump()}
+
+    if spec.name in ("heuristic", "dislinreg"):  # closed form: no epochs
+        t0 = time.perf_counter()
+        if spec.name == "dislinreg":
+            model.fit(train_ds.dirdis.to(dev), train_ds.y.to(dev))
+        val_loss, pred = _evaluate(model, val_ds, m, spec.huber_delta, dev)
+        mae = float(np.mean(np.abs(pred - val_ds.max_db))) if len(pred) else float("nan")
+        secs = time.perf_counter() - t0
+        _save({**base, "state_dict": model.state_dict(), "epoch": 0, "val_loss": val_loss}, best_path)
+        metrics.unlink(missing_ok=True)
+        _append_metrics(metrics, {"epoch": 0, "train_loss": float("nan"), "val_loss": val_loss, "val_mae_db": mae,
+                                  "lr": 0.0, "seconds": secs})
+        return {"best_epoch": 0, "best_val_loss": val_loss, "best_val_mae_db": mae, "epochs_run": 0, "last_epoch": 0,
+                "train_samples_per_s": float("nan"), "checkpoint": str(best_path), "metrics": str(metrics)}
+
+    if len(train_ds) < 2:
+        raise ValueError(f"train_model {spec.name}: needs at least 2 training samples, got {len(train_ds)}")
+    params = [p for p in model.parameters() if p.requires_grad]
+    opt = torch.optim.AdamW(params, lr=spec.lr, weight_decay=spec.weight_decay)
+    sched = torch.optim.lr_scheduler.StepLR(opt, step_size=spec.lr_step_epochs, gamma=spec.lr_gamma)
+    start, best_loss, best_epoch, bad = 0, math.inf, -1, 0
+    if last_path.exists():
+        ck = _read(last_path)
+        if ck.get("spec") != spec.model_dump():
+            raise CheckpointError(f"{last_path}: written for another spec; remove it or use another out_dir")
+        model.load_state_dict(ck["state_dict"])
+        opt.load_state_dict(ck["optimizer"])
+        sched.load_state_dict(ck["scheduler"])
+        start, best_loss, best_epoch, bad = ck["epoch"] + 1, ck["best_val_loss"], ck["best_epoch"], ck["bad_epochs"]
+    else:
+        metrics.unlink(missing_ok=True)
+        if not m:  # start regression outputs at the training mean of y (else Huber's linear region crawls)
+            final = model.out if isinstance(model, AnpNet) else model.net[-1]
+            with torch.no_grad():
+                final.bias.fill_(float(train_ds.y.mean()))
+
+    train_data, val_data = train_ds, val_ds
+    if isinstance(model, AnpNet) and model.frozen:  # features once per stored image
+        train_data = _Features(train_ds, _cache_features(model, train_ds, dev))
+        val_data = _Features(val_ds, _cache_features(model, val_ds, dev))
+    drop_last = len(train_ds) % spec.batch_size == 1  # BatchNorm cannot train on a batch of one
+
+    from tqdm.auto import tqdm
+
+    epochs = range(start, spec.epochs)
+    bar = tqdm(epochs, desc=f"train {spec.name}", disable=not progress, leave=False)
+    n_seen, t_train, run = 0, 0.0, 0
+    for epoch in bar:
+        if bad >= spec.patience:
+            break
+        t0 = time.perf_counter()
+        gen = torch.Generator().manual_seed(spec.seed + epoch)  # same order whether resumed or not
+        loader = DataLoader(train_data, batch_size=spec.batch_size, shuffle=True, generator=gen,
+                            collate_fn=_collate, drop_last=drop_last)
+        model.train()
+        tot, n = 0.0, 0
+        for batch in loader:
+            opt.zero_grad(set_to_none=True)
+            loss = _loss(_outputs(model, batch, dev), batch, m, spec.huber_delta, dev)
+            loss.backward()
+            opt.step()
+            k = len(batch["y"])
+            tot += float(loss.detach()) * k
+            n += k
+        t_train += time.perf_counter() - t0
+        n_seen += n
+        lr = opt.param_groups[0]["lr"]
+        sched.step()  # once per epoch
+        val_loss, pred = _evaluate(model, val_data, m, spec.huber_delta, dev)
+        mae = float(np.mean(np.abs(pred - val_ds.max_db))) if len(pred) else float("nan")
+        if val_loss < best_loss:
+            best_loss, best_epoch, bad = val_loss, epoch, 0
+            _save({**base, "state_dict": model.state_dict(), "epoch": epoch, "val_loss": val_loss}, best_path)
+        else:
+            bad += 1
+        _append_metrics(metrics, {"epoch": epoch, "train_loss": tot / max(n, 1), "val_loss": val_loss,
+                                  "val_mae_db": mae, "lr": lr, "seconds": time.perf_counter() - t0})
+        _save({**base, "state_dict": model.state_dict(), "optimizer": opt.state_dict(),
+               "scheduler": sched.state_dict(), "epoch": epoch, "val_loss": val_loss, "best_val_loss": best_loss,
+               "best_epoch": best_epoch, "bad_epochs": bad}, last_path)
+        bar.set_postfix(train=f"{tot / max(n, 1):.4f}", val=f"{val_loss:.4f}", mae_db=f"{mae:.2f}")
+        run += 1
+    bar.close()
+    best_mae = float("nan")
+    if best_path.exists():
+        with metrics.open() as fh:
+            rows = [r for r in csv.DictReader(fh) if int(r["epoch"]) == best_epoch]
+        best_mae = float(rows[-1]["val_mae_db"]) if rows else best_mae
+    return {"best_epoch": best_epoch, "best_val_loss": best_loss, "best_val_mae_db": best_mae, "epochs_run": run,
+            "last_epoch": start + run - 1, "train_samples_per_s": n_seen / t_train if t_train > 0 else float("nan"),
+            "checkpoint": str(best_path), "metrics": str(metrics)}
+
+
+def _read(path: Path) -> dict:
+    try:
+        ck = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise CheckpointError(f"{path}: no such checkpoint") from None
+    except Exception as err:  # noqa: BLE001 -- torch raises many types on corrupt files
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(err).__name__})") from None
+    if not isinstance(ck, dict) or not {"state_dict", "spec", "epoch", "val_loss"} <= set(ck):
+        raise CheckpointError(f"{path}: not an anavi checkpoint (needs state_dict, spec, epoch, val_loss)")
+    return ck
+
+
+def load_checkpoint(path: str | Path, expect_name: str | None = None) -> tuple[nn.Module, ModelSpec]:
+    """Load a ``best.pt``/``last.pt`` checkpoint (``torch.load(weights_only=True)``) into a model in eval mode.
+
+    Parameters
+    ----------
+    path : checkpoint file
+    expect_name : when given, the checkpoint's model name must be this
+
+    Returns
+    -------
+    (model on CPU in eval mode, its ModelSpec)
+
+    Raises
+    ------
+    CheckpointError
+        Corrupt or missing file, another model name, or weights that do not fit the spec's model.
+    """
+    path = Path(path)
+    ck = _read(path)
+    try:
+        spec = ModelSpec(**ck["spec"])
+    except Exception as err:  # noqa: BLE001 -- pydantic ValidationError and TypeError
+        raise CheckpointError(f"{path}: invalid spec ({str(err).splitlines()[0]})") from None
+    if expect_name is not None and spec.name != expect_name:
+        raise CheckpointError(f"{path}: checkpoint of model {spec.name!r}, expected {expect_name!r}")
+    model = build_model(spec, load_weights=False)
+    try:
+        model.load_state_dict(ck["state_dict"])
+    except RuntimeError as err:
+        raise CheckpointError(f"{path}: weights do not fit model {spec.name!r} ({str(err).splitlines()[0]})") from None
+    model.eval()
+    return model, spec
+
+
+def predict(model: nn.Module, ds: AnpDataset, device: str | torch.device | None = None,
+            batch_size: int = 256) -> np.ndarray:
+    """Predicted max dB of every sample of ``ds``, shape (N,) float64.
+
+    Regression: ``128 * y_hat`` clamped to [0, 128]; ``pano_ceM``: the centroid of the argmax bin.
+    """
+    dev = _device(device)
+    model = model.to(dev)
+    m = getattr(model, "n_bins", 0)
+    _, pred = _evaluate(model, ds, m, 0.1, dev, batch_size)
+    return pred
+
+
+def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_rgb: np.ndarray | None,
+                direction_deg: float, distance_m: float, depth_m: np.ndarray | None = None) -> float:
+    """Predicted max dB at a listener for one robot panorama.
+
+    Parameters
+    ----------
+    checkpoint : checkpoint path, or ``(model, spec)`` from :func:`load_checkpoint`
+    panorama_rgb : (H, 4W, 3) uint8 panorama of any size (resized to the model's input); None for
+        non-visual and depth-only models
+    direction_deg : listener direction, degrees CCW from +x; taken modulo 360 (e.g. -90 -> 270)
+    distance_m : horizontal robot -> listener distance, m (>= 0)
+    depth_m : (H, 4W) metric depth, m (inf: no hit), for ``pano_depth`` / ``pano_rgbd``
+
+    Returns
+    -------
+    float, dB in [0, 128].
+
+    Raises
+    ------
+    ValueError
+        NaN/infinite direction or distance, negative distance, or a missing/ill-shaped image.
+    """
+    model, spec = load_checkpoint(checkpoint) if isinstance(checkpoint, (str, Path)) else checkpoint
+    try:
+        d, r = float(direction_deg), float(distance_m)
+    except (TypeError, ValueError):
+        raise ValueError("predict_one: direction_deg and distance_m must be numbers") from None
+    if not math.isfinite(d):
+        raise ValueError(f"predict_one: direction_deg must be finite, got {direction_deg!r}")
+    if not math.isfinite(r) or r < 0:
+        raise ValueError(f"predict_one: distance_m must be finite and >= 0, got {distance_m!r}")
+    d = d % 360.0
+    dirdis = torch.tensor([[d / 360.0, r / 10.0]], dtype=torch.float32)
+    model.eval()
+    dev = next((p.device for p in model.parameters()), torch.device("cpu"))
+    with torch.no_grad():
+        if spec.name in IMAGE_MODELS:
+            rgb, dep = prepare_image(spec.name, (spec.image_height, spec.image_width), rgb=panorama_rgb,
+                                     depth_m=depth_m, direction_deg=d)
+            img = normalise_images(None if rgb is None else rgb[None], None if dep is None else dep[None])
+            out = model(dirdis.to(dev), img.to(dev))
+        else:
+            out = model(dirdis.to(dev))
+    return float(_to_db(out, getattr(model, "n_bins", 0))[0])
