@@ -59,7 +59,7 @@ from _results import machine, update_section
 from anavi import stages
 from anavi.acoustics import labels as labels_mod
 from anavi.acoustics.backends.pra import PyroomacousticsBackend, wall_polygons
-from anavi.acoustics.backends.rlr import RlrBackend, material_database, material_label
+from anavi.acoustics.backends.rlr import RlrBackend, material_database
 from anavi.acoustics.labels import PARAMETER_KEYS, parameter_keys
 from anavi.acoustics.material_assignment import MaterialTable
 from anavi.config import LabelsParams, PosesParams, PyroomacousticsParams, RirParams, RlrParams, ScenesParams
@@ -150,7 +150,6 @@ def by_pose(rows: list[dict]) -> list[tuple[np.ndarray, np.ndarray]]:
 # ---------------------------------------------------------------------------------------- raw engines
 def raw_rlr(mesh: SceneMesh, table: MaterialTable, params: RlrParams, groups, res: Result) -> None:
     """The engine context built and simulated by hand, as ``RlrBackend`` does internally."""
-    import rlr_audio_propagation as rlr
 
     backend = RlrBackend(params)
     setup, sim = Clock(), Clock()
@@ -159,19 +158,7 @@ def raw_rlr(mesh: SceneMesh, table: MaterialTable, params: RlrParams, groups, re
         for src, lis in groups:
             with setup.time():
                 db_path.write_text(json.dumps(material_database(table)))
-                ctx = rlr.Context(backend._config())
-                ctx.set_material_database_json(str(db_path))
-                ctx.add_object()
-                ctx.add_mesh_vertices(mesh.vertices.ravel().tolist())
-                for mid in np.unique(mesh.material_id):
-                    faces = mesh.faces[mesh.material_id == mid]
-                    ctx.add_mesh_indices(faces.ravel().tolist(), 3, material_label(int(mid)))
-                ctx.finalize_object_mesh(0)
-                ctx.add_source()
-                ctx.set_source_position(0, src.tolist())
-                for k, pos in enumerate(lis):
-                    ctx.add_listener(rlr.ChannelLayout(rlr.ChannelLayoutType.Mono, 1))
-                    ctx.set_listener_position(k, pos.tolist())
+                ctx = backend.build_context(mesh, db_path, src, lis)
             with sim.time():
                 ctx.simulate()
                 irs = [np.asarray(ctx.get_ir_channel(k, 0, 0), dtype=np.float32) for k in range(len(lis))]

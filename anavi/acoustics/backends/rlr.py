@@ -226,28 +226,36 @@ class RlrBackend(AcousticBackend):
         src, lis = check_positions(mesh, source_xyz, listeners_xyz)
         return self._simulate_checked(mesh, materials, src, lis, calls)
 
-    def _simulate_checked(self, mesh, materials, src, lis, calls):
+    def build_context(self, mesh: SceneMesh, material_json: Path, src: np.ndarray, lis: np.ndarray):
+        """A fresh engine context holding the mesh (one face group per material), the source and
+        ``K`` mono listeners; no checks (see :meth:`simulate`).  ``material_json`` is the file of
+        :func:`material_database`.  Returns the ``rlr_audio_propagation.Context``."""
         import rlr_audio_propagation as rlr
+
+        with _quiet_stdout():  # the engine prints "CreateContext: Context created" per context
+            ctx = rlr.Context(self._config())
+        ctx.set_material_database_json(str(material_json))
+        ctx.add_object()
+        ctx.add_mesh_vertices(mesh.vertices.ravel().tolist())
+        for mid in np.unique(mesh.material_id):
+            faces = mesh.faces[mesh.material_id == mid]
+            ctx.add_mesh_indices(faces.ravel().tolist(), 3, material_label(int(mid)))
+        ctx.finalize_object_mesh(0)
+        ctx.add_source()
+        ctx.set_source_position(0, np.asarray(src, dtype=float).tolist())
+        for k, pos in enumerate(np.asarray(lis, dtype=float)):
+            ctx.add_listener(rlr.ChannelLayout(rlr.ChannelLayoutType.Mono, 1))
+            ctx.set_listener_position(k, pos.tolist())
+        return ctx
+
+    def _simulate_checked(self, mesh, materials, src, lis, calls):
 
         max_len = round(self.params.max_ir_length_s * self.sample_rate)
         with tempfile.TemporaryDirectory(prefix="anavi_rlr_") as tmp:
             db_path = Path(tmp) / "materials.json"
             db_path.write_text(json.dumps(material_database(materials)))
             try:
-                with _quiet_stdout():  # the engine prints "CreateContext: Context created" per context
-                    ctx = rlr.Context(self._config())
-                ctx.set_material_database_json(str(db_path))
-                ctx.add_object()
-                ctx.add_mesh_vertices(mesh.vertices.ravel().tolist())
-                for mid in np.unique(mesh.material_id):
-                    faces = mesh.faces[mesh.material_id == mid]
-                    ctx.add_mesh_indices(faces.ravel().tolist(), 3, material_label(int(mid)))
-                ctx.finalize_object_mesh(0)
-                ctx.add_source()
-                ctx.set_source_position(0, src.tolist())
-                for k, pos in enumerate(lis):
-                    ctx.add_listener(rlr.ChannelLayout(rlr.ChannelLayoutType.Mono, 1))
-                    ctx.set_listener_position(k, pos.tolist())
+                ctx = self.build_context(mesh, db_path, src, lis)
             except Exception as err:  # the bindings raise SystemError without a message
                 raise SimulationError(f"rlr: could not build the engine scene ({type(err).__name__}: {err})") from err
             out = []
