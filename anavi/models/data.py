@@ -262,9 +262,8 @@ def load_split(labels_dir: str | Path, views_dir: str | Path | None, split: str
         propagates for files of another schema version).
     """
     from anavi.acoustics.labels import PARAMETER_KEYS
-    from anavi.io import read_dataset
+    from anavi.io import read_dataset, samples_dir
     from anavi.schemas import VIEWS, labels_schema
-    from anavi.io import samples_dir
 
     where = pads.field("split") == split
     labels = read_dataset(samples_dir(labels_dir), labels_schema(PARAMETER_KEYS), filter=where)

@@ -19,6 +19,7 @@ from matplotlib.patches import Arc, Patch, Rectangle
 from matplotlib.transforms import offset_copy
 
 from anavi.acoustics.materials import MATERIAL_NAMES, appearance
+from anavi.plotting import serialised
 from anavi.scenes.categories import MPCAT40
 from anavi.scenes.layout import SceneLayout
 from anavi.scenes.mesh import SceneMesh
@@ -40,6 +41,7 @@ def _darker(rgb: tuple[float, float, float], f: float) -> tuple[float, float, fl
     return tuple(c * f for c in rgb)  # type: ignore[return-value]
 
 
+@serialised
 def render_plan(mesh: SceneMesh, layout: SceneLayout, ax: Axes | None = None,
                 legend: bool = True) -> Axes:
     """Draw a top-down plan of a scene.
@@ -168,6 +170,7 @@ def render_plan(mesh: SceneMesh, layout: SceneLayout, ax: Axes | None = None,
     return ax
 
 
+@serialised
 def plan_png(mesh: SceneMesh, layout: SceneLayout, title: str | None = None, dpi: int = 120) -> bytes:
     """The plan of :func:`render_plan` as PNG bytes."""
     fig = Figure(figsize=(8, 8))

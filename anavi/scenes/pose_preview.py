@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
+from anavi.plotting import serialised
 from anavi.scenes.layout import SceneLayout
 from anavi.scenes.mesh import SceneMesh
 from anavi.scenes.navigability import NavGrid
@@ -53,6 +54,7 @@ def _wall_segments(mesh: SceneMesh, z: float) -> np.ndarray:
     return np.asarray(lines)[:, :, :2] if len(lines) else np.zeros((0, 2, 2))
 
 
+@serialised
 def render_poses(
     grid: NavGrid,
     poses: pa.Table | pd.DataFrame,
@@ -189,6 +191,7 @@ def render_poses(
     return fig
 
 
+@serialised
 def render_poses_png(grid: NavGrid, poses, mesh: SceneMesh | None, layout: SceneLayout | None,
                      n_pairs: int, **kwargs) -> bytes:
     """:func:`render_poses` as PNG bytes; write them with ``atomic_write_bytes``."""

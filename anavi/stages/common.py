@@ -12,6 +12,7 @@ from typing import Any
 import pyarrow as pa
 
 from anavi.io import SAMPLES, atomic_write_bytes, read_table, samples_dir  # noqa: F401 (re-exported)
+from anavi.plotting import serialised
 from anavi.schemas import SCENES
 
 log = logging.getLogger("anavi")
@@ -25,6 +26,7 @@ def stable_seed(*parts: Any) -> int:
     return int.from_bytes(digest[:8], "little") >> 1
 
 
+@serialised
 def png_bytes(fig) -> bytes:
     import matplotlib.pyplot as plt
 

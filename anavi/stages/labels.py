@@ -15,6 +15,7 @@ from anavi.config import (
     block_dict,
 )
 from anavi.io import atomic_write_bytes, write_partition
+from anavi.plotting import serialised
 from anavi.schemas import RIR
 from anavi.stages.common import (
     log,
@@ -115,6 +116,7 @@ def finish_labels(summaries: list[dict], cfg: LabelsParams, out_dir: str | Path)
     return atomic_write_bytes(out_dir / "summary.json", json.dumps(stats, indent=1, sort_keys=True).encode())
 
 
+@serialised
 def _label_histogram(table: pa.Table):
     import matplotlib
 
