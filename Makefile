@@ -25,7 +25,7 @@ repro: install
 	@test -d .dvc || $(BIN)/dvc init --quiet
 	@$(BIN)/dvc config core.analytics false
 	$(BIN)/dvc repro
-	@echo "anavi: pipeline outputs are in data/ (scene plans: data/scenes/plans.png, poses: data/poses/previews.png)"
+	@echo "anavi: pipeline outputs are in data/ (plans: data/scenes/plans.png, poses: data/poses/previews.png, labels: data/labels/histogram.png, views: data/views/contact_sheet.png)"
 
 test: install
 	$(BIN)/python -m pytest -q -m "not slow and not gpu"
