@@ -36,6 +36,21 @@ def png_bytes(fig) -> bytes:
     return buf.getvalue()
 
 
+def load_scene_mesh(mesh_path: str | Path, mesh_sha256: str, scene_id: str):
+    """The ``SceneMesh`` of a scene, checked against the hash recorded in ``scenes.parquet``.
+
+    Raises ``MeshError`` naming the file when it is missing, changed since the scenes stage, or corrupt.
+    """
+    from anavi.scenes.mesh import MeshError, SceneMesh, sha256_file
+
+    mesh_path = Path(mesh_path)
+    if not mesh_path.is_file():
+        raise MeshError(f"{mesh_path}: mesh of scene {scene_id} not found")
+    if sha256_file(mesh_path) != mesh_sha256:
+        raise MeshError(f"{mesh_path}: sha256 differs from scenes.parquet (re-run the scenes stage)")
+    return SceneMesh.load(mesh_path)
+
+
 def read_scenes(scenes_dir: str | Path) -> pa.Table:
     """The ``scenes`` table of a scenes folder."""
     return read_table(Path(scenes_dir) / "scenes.parquet", SCENES)

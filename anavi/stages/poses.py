@@ -16,6 +16,7 @@ from anavi.io import atomic_write_bytes, write_partition, write_table
 from anavi.schemas import NAVIGABILITY, POSES
 from anavi.stages.common import (
     contact_sheet_png,
+    load_scene_mesh,
     log,
     read_scenes,
     samples_dir,
@@ -36,7 +37,6 @@ def build_poses(scene: dict, cfg: PosesParams, scenes_dir: str | Path, out_dir: 
     the ``navigability`` table.
     """
     from anavi.scenes.layout import SceneLayout
-    from anavi.scenes.mesh import MeshError, SceneMesh, sha256_file
     from anavi.scenes.navigability import compute_navigability
     from anavi.scenes.pose_preview import render_poses_png
     from anavi.scenes.sampling import sample_poses
@@ -44,12 +44,7 @@ def build_poses(scene: dict, cfg: PosesParams, scenes_dir: str | Path, out_dir: 
     scenes_dir, out_dir = Path(scenes_dir), Path(out_dir)
     sid, split = scene["scene_id"], scene["split"]
     t0 = time.perf_counter()
-    mesh_path = scenes_dir / scene["mesh_path"]
-    if not mesh_path.is_file():
-        raise MeshError(f"{mesh_path}: mesh of scene {sid} not found")
-    if sha256_file(mesh_path) != scene["mesh_sha256"]:
-        raise MeshError(f"{mesh_path}: sha256 differs from scenes.parquet (re-run the scenes stage)")
-    mesh = SceneMesh.load(mesh_path)
+    mesh = load_scene_mesh(scenes_dir / scene["mesh_path"], scene["mesh_sha256"], sid)
     layout = SceneLayout.load(scenes_dir / scene["layout_path"])
     grid = compute_navigability(mesh, layout, cfg, where=f"scene {sid}")
     n = cfg.samples_per_scene.of(split)

@@ -21,6 +21,7 @@ from anavi.config import (
 from anavi.io import atomic_write_bytes, conform, write_partition
 from anavi.schemas import POSES, RIR
 from anavi.stages.common import (
+    load_scene_mesh,
     read_scenes,
     samples_dir,
     stable_seed,
@@ -90,11 +91,8 @@ def plan_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path) -> l
 def _scene_acoustics(mesh_path: str, mesh_sha256: str, materials_cfg_json: str, allow_default: bool, scene_id: str):
     from anavi.acoustics.material_assignment import assign_materials
     from anavi.config import MaterialRandomisation
-    from anavi.scenes.mesh import MeshError, SceneMesh, sha256_file
 
-    if sha256_file(mesh_path) != mesh_sha256:
-        raise MeshError(f"{mesh_path}: sha256 differs from scenes.parquet (re-run the scenes stage)")
-    mesh = SceneMesh.load(mesh_path)
+    mesh = load_scene_mesh(mesh_path, mesh_sha256, scene_id)
     cfg = MaterialRandomisation.model_validate_json(materials_cfg_json)
     return assign_materials(mesh, cfg, stable_seed("materials", scene_id), allow_default)
 

@@ -20,6 +20,7 @@ from anavi.config import (
 from anavi.io import atomic_write_bytes, write_partition
 from anavi.schemas import POSES, VIEWS
 from anavi.stages.common import (
+    load_scene_mesh,
     read_scenes,
     samples_dir,
     stable_seed,
@@ -95,15 +96,9 @@ def render_chunk(chunk: ViewsChunk, cfg: ViewsParams) -> pa.Table:
     of a chunk: ``VIEWS`` rows.  Randomisation (when enabled) is seeded per ``pose_id``, so a
     panorama does not depend on how the positions were chunked."""
     from anavi.scenes.layout import SceneLayout
-    from anavi.scenes.mesh import MeshError, SceneMesh, sha256_file
     from anavi.vision import Renderer, ceiling_lights, encode_panorama
 
-    mesh_path = Path(chunk.mesh_path)
-    if not mesh_path.is_file():
-        raise MeshError(f"{mesh_path}: mesh of scene {chunk.scene_id} not found")
-    if sha256_file(mesh_path) != chunk.mesh_sha256:
-        raise MeshError(f"{mesh_path}: sha256 differs from scenes.parquet (re-run the scenes stage)")
-    mesh = SceneMesh.load(mesh_path)
+    mesh = load_scene_mesh(chunk.mesh_path, chunk.mesh_sha256, chunk.scene_id)
     renderer = Renderer(mesh, cfg, lights_xyz=ceiling_lights(mesh, SceneLayout.load(chunk.layout_path)))
     rows = []
     for cam in chunk.rows:
