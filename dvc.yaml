@@ -81,3 +81,39 @@ stages:
       - rir.reciprocity
     outs:
       - data/views
+  train:
+    # one stage per model of params.yaml train.models (train@pano, train@dirdismlp, ...): each depends
+    # only on its own entry, so changing one model's settings retrains that model alone
+    foreach: ${train.models}
+    do:
+      cmd: anavi train ${key} --no-progress
+      deps:
+        - data/labels
+        - data/views
+        - anavi/models/nets.py
+        - anavi/models/baselines.py
+        - anavi/models/bins.py
+        - anavi/models/data.py
+        - anavi/models/train.py
+        - anavi/vision/ego.py
+        - anavi/stages/train.py
+        - flows/train.py
+      params:
+        - train.models.${key}
+      outs:
+        - data/train/${key}:
+            persist: true
+
+# `dvc plots show`: validation loss per epoch of every trained model (list a new model here too)
+plots:
+  - train_val_loss:
+      x: epoch
+      y:
+        data/train/dirdismlp/metrics.csv: val_loss
+        data/train/pano/metrics.csv: val_loss
+        data/train/ego/metrics.csv: val_loss
+        data/train/pano_depth/metrics.csv: val_loss
+        data/train/pano_rgbd/metrics.csv: val_loss
+        data/train/pano_ce16/metrics.csv: val_loss
+        data/train/pano_ce64/metrics.csv: val_loss
+        data/train/pano_ce128/metrics.csv: val_loss

@@ -113,3 +113,22 @@ views:
   preview_scenes: 6
   chunk_poses: 16              # robot positions per task (results cached by Prefect, like rir)
   task_runner: {kind: dask, workers: 2, retries: 2, retry_delay_s: 1.0}
+
+train:
+  # One entry per trained model (a DVC `train` stage each: data/train/<key>/).  Keys name the run; `name`
+  # (the network) defaults to the key.  Unset fields take the paper's settings (anavi/config.py ModelSpec):
+  # Huber delta 0.1, AdamW lr 0.01 (weight decay 0.01), x0.95 every 10 epochs, batch 64, seed 42.
+  # Embedded default: ResNet-18 encoders frozen at their seeded random initialisation (no ImageNet file
+  # on this machine, and a CPU budget of minutes); features are computed once per panorama.
+  # Paper scale: params-paper.yaml (weights: imagenet, frozen: false, 256 x 1024 panoramas).
+  models:
+    heuristic: {}              # 120 - 20 log10(r); no training
+    dislinreg: {}              # least squares on distance
+    dirdismlp: {epochs: 100, patience: 20}
+    pano: {frozen: true, epochs: 60, patience: 15}
+    ego: {frozen: true, epochs: 60, patience: 15}
+    pano_depth: {frozen: true, epochs: 60, patience: 15}
+    pano_rgbd: {frozen: true, epochs: 60, patience: 15}
+    pano_ce16: {frozen: true, epochs: 60, patience: 15}
+    pano_ce64: {frozen: true, epochs: 60, patience: 15}
+    pano_ce128: {frozen: true, epochs: 60, patience: 15}

@@ -101,6 +101,107 @@ def cmd_views(args) -> None:
           f"({summary['n_chunks_computed']} chunks rendered, {summary['n_chunks_cached']} from cache)")
 
 
+def cmd_train(args) -> None:
+    from flows.train import run_train
+
+    out = args.out or f"data/train/{args.model}"
+    s = run_train(args.model, _params(args).train, args.labels, args.views, out, device=args.device,
+                  progress=not args.no_progress)
+    print(f"anavi train: {args.model} ({s['model']}) best epoch {s['best_epoch']}, val MAE "
+          f"{s['best_val_mae_db']:.2f} dB on {s['n_val']} samples; wrote {out}/best.pt")
+
+
+def _read_panorama(path: str):
+    import numpy as np
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as im:
+            im = im.convert("RGB")
+            if im.width % 4:  # four 90-degree views side by side: the width must split in four
+                im = im.resize((max(4, round(im.width / 4) * 4), im.height), Image.Resampling.BILINEAR)
+            return np.asarray(im, dtype=np.uint8).copy()
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: no such panorama file") from None
+    except (UnidentifiedImageError, OSError) as err:
+        raise ValueError(f"{path}: cannot decode the panorama image ({type(err).__name__})") from None
+
+
+def _read_depth(path: str):
+    import numpy as np
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        if path.endswith(".npy"):
+            d = np.load(path, allow_pickle=False).astype(np.float64)
+        else:
+            with Image.open(path) as im:
+                d = np.asarray(im, dtype=np.float64) / 1000.0  # 16-bit PNG in millimetres
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: no such depth file") from None
+    except (UnidentifiedImageError, OSError, ValueError) as err:
+        raise ValueError(f"{path}: cannot read the depth panorama ({type(err).__name__})") from None
+    if d.ndim != 2:
+        raise ValueError(f"{path}: depth must be one channel (H, W), got shape {d.shape}")
+    return d
+
+
+def cmd_predict(args) -> None:
+    import math
+
+    import numpy as np
+
+    from anavi.models.nets import IMAGE_MODELS
+    from anavi.models.train import load_checkpoint, predict_grid, predict_one
+
+    if args.checkpoint:
+        expect = _params(args).train.spec(args.model).name if args.model else None
+        path = args.checkpoint
+    elif args.model:
+        expect, path = _params(args).train.spec(args.model).name, f"data/train/{args.model}/best.pt"
+    else:
+        raise ValueError("give a MODEL key of params train.models or --checkpoint PATH")
+    model, spec = load_checkpoint(path, expect_name=expect)
+    for name, v in (("--direction", args.direction), ("--distance", args.distance)):
+        if v is not None and not math.isfinite(v):
+            raise ValueError(f"{name} must be a finite number, got {v}")
+    if args.distance is not None and args.distance < 0:
+        raise ValueError(f"--distance must be >= 0 m, got {args.distance}")
+    visual = spec.name in IMAGE_MODELS
+    needs_rgb = visual and spec.name != "pano_depth"
+    needs_depth = spec.name in ("pano_depth", "pano_rgbd")
+    if needs_rgb and not args.panorama:
+        raise ValueError(f"model {spec.name} needs --panorama FILE")
+    if needs_depth and not args.depth:
+        raise ValueError(f"model {spec.name} needs --depth FILE (.npy metres or 16-bit PNG millimetres)")
+    rgb = _read_panorama(args.panorama) if args.panorama else None
+    depth = _read_depth(args.depth) if needs_depth else None
+    if args.direction is not None and args.distance is not None:
+        d = args.direction % 360.0
+        note = f" (direction {args.direction:g} taken as {d:g})" if d != args.direction else ""
+        db = predict_one((model, spec), rgb if needs_rgb else None, d, args.distance, depth_m=depth)
+        print(f"{db:.2f} dB  ({spec.name} at direction {d:g} deg, distance {args.distance:g} m){note}")
+    elif not args.grid:
+        raise ValueError("give --direction DEG and --distance M, or --grid PNG")
+    if args.grid:
+        from anavi.io import atomic_write_bytes
+        from anavi.models.pictures import grid_directions, prediction_grid_png
+
+        width = rgb.shape[1] // 4 if rgb is not None else (depth.shape[1] // 4 if depth is not None else 256)
+        dirs = grid_directions(width, args.grid_directions)
+        dists = np.linspace(0.0, 10.0, args.grid_distances)
+        grid = predict_grid((model, spec), rgb if needs_rgb else None, dirs, dists, depth_m=depth)
+        title = f"{spec.name}: predicted max dB at a listener ({path})"
+        atomic_write_bytes(Path(args.grid), prediction_grid_png(rgb, dirs, dists, grid, title))
+        print(f"grid of {len(dirs)} directions x {len(dists)} distances (0-10 m): "
+              f"{grid.min():.1f}-{grid.max():.1f} dB; wrote {args.grid}")
+        step = max(1, len(dirs) // 8)
+        print("  dist(m) \\ dir(deg) " + " ".join(f"{d:6.0f}" for d in dirs[::step]))
+        for r in sorted({int(np.argmin(np.abs(dists - x))) for x in (1, 2, 4, 6, 8, 10)}):
+            row = grid[::step, r]
+            print(f"  {dists[r]:18.2f} " + " ".join(f"{v:6.1f}" for v in row))
+
+
 # ---------------------------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="anavi", description=__doc__.splitlines()[0])
@@ -152,6 +253,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--poses", default="data/poses")
     p.add_argument("--out", default="data/views")
     p.set_defaults(func=cmd_views)
+
+    p = sub.add_parser("train", help="train one model of params train.models into data/train/MODEL")
+    p.add_argument("model", metavar="MODEL", help="key in params.yaml train.models")
+    p.add_argument("--labels", default="data/labels")
+    p.add_argument("--views", default="data/views")
+    p.add_argument("--out", default=None, help="output folder (default: data/train/MODEL)")
+    p.add_argument("--device", default=None, choices=["cpu", "cuda"], help="default: CUDA when available")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("predict", help="predicted max dB at a listener from a robot panorama (or a --grid heatmap)")
+    p.add_argument("model", metavar="MODEL", nargs="?", default=None,
+                   help="key in params train.models (checkpoint data/train/MODEL/best.pt)")
+    p.add_argument("--checkpoint", default=None, help="checkpoint file (default: data/train/MODEL/best.pt)")
+    p.add_argument("--panorama", default=None, help="RGB panorama image (4 views side by side; any size)")
+    p.add_argument("--depth", default=None, help="depth panorama for depth models: .npy (m) or 16-bit PNG (mm)")
+    p.add_argument("--direction", type=float, default=None,
+                   help="listener direction, degrees CCW from +x (taken modulo 360: -90 is 270)")
+    p.add_argument("--distance", type=float, default=None, help="robot -> listener distance, m (>= 0)")
+    p.add_argument("--grid", default=None, metavar="PNG",
+                   help="save the prediction over all directions x 0-10 m as a heatmap picture")
+    p.add_argument("--grid-directions", type=int, default=128)
+    p.add_argument("--grid-distances", type=int, default=41)
+    p.set_defaults(func=cmd_predict)
     return parser
 
 

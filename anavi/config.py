@@ -10,6 +10,7 @@ Units are in the field names: ``_m`` metres, ``_m2`` square metres, ``_deg`` deg
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -270,6 +271,247 @@ class ViewsParams(_Block):
     task_runner: TaskRunnerParams = TaskRunnerParams(kind="dask")
 
 
+ModelName = Literal["heuristic", "dislinreg", "dirdismlp", "pano", "ego", "pano_depth", "pano_rgbd",
+                    "pano_ce16", "pano_ce64", "pano_ce128"]
+
+
+class ModelSpec(_Block):
+    """One model: which network, its weights, input size and training settings (paper defaults).
+
+    ``image_height`` x ``image_width`` is the panorama size the images are resized to, px (the ego view
+    is ``image_height`` x ``image_width // 4``).  ``weights: imagenet`` loads torchvision's ResNet-18 file
+    from ``weights_path`` (default: the torch hub cache) and never downloads.
+    """
+
+    name: ModelName
+    weights: Literal["imagenet", "none"] = "none"
+    weights_path: str | None = None
+    frozen: bool = False
+    image_height: PositiveInt = 64
+    image_width: PositiveInt = 256
+    epochs: PositiveInt = 50
+    batch_size: PositiveInt = 64
+    lr: PositiveFloat = 0.01
+    weight_decay: NonNegFloat = 0.01
+    huber_delta: PositiveFloat = 0.1
+    lr_step_epochs: PositiveInt = 10
+    lr_gamma: float = Field(0.95, gt=0, le=1)
+    patience: PositiveInt = 10  # epochs without validation improvement before stopping
+    seed: int = 42
+
+
+class TrainParams(_Block):
+    """The ``train`` block: one entry per trained model, keyed by a run name (``data/train/<key>``).
+
+    Each entry holds :class:`ModelSpec` fields; ``name`` (the network) defaults to the key, so
+    ``pano: {frozen: true}`` and ``pano_e2e: {name: pano, frozen: false}`` are both valid.
+    """
+
+    models: dict[str, ModelSpec] = Field(default_factory=dict)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _name_from_key(cls, data: Any) -> Any:
+        if isinstance(data, dict) and isinstance(data.get("models"), dict):
+            models = {}
+            for key, entry in data["models"].items():
+                if entry is None:
+                    entry = {}
+                if isinstance(entry, dict) and "name" not in entry:
+                    entry = {"name": key, **entry}
+                models[key] = entry
+            data = {**data, "models": models}
+        return data
+
+    @field_validator("models")
+    @classmethod
+    def _keys(cls, v: dict[str, ModelSpec]) -> dict[str, ModelSpec]:
+        import re
+
+        for key in v:
+            if not re.fullmatch(r"[a-z][a-z0-9_]*", key):
+                raise ValueError(f"model key {key!r} must be lower-case letters, digits and _ (it names a folder)")
+        return v
+
+    def spec(self, key: str) -> ModelSpec:
+        """The spec of run ``key``; KeyError naming the known keys when absent."""
+        if key not in self.models:
+            raise KeyError(f"train.models has no model {key!r} (known: {', '.join(self.models) or 'none'})")
+        return self.models[key]
+
+
+class RecordingsTrimParams(_Block):
+    """How the ``recordings`` stage finds the robot sound in a recording (``anavi.recordings.trim``).
+
+    Frames of ``frame_s`` every ``hop_s``; a frame is active from ``on_db`` above the noise floor (the
+    ``noise_percentile`` of the frame levels) until it falls below ``off_db`` above it (hysteresis).
+    Active stretches closer than ``merge_gap_s`` are joined.  A spoken marker ("Action", "Cut") is a
+    stretch of ``marker_min_s`` .. ``marker_max_s`` with at least ``marker_band_fraction`` of its energy
+    in ``marker_band_hz``; the robot sound must last ``min_sound_s`` (the energy method joins gaps up to
+    ``energy_merge_gap_s``).
+    """
+
+    frame_s: PositiveFloat = 0.02
+    hop_s: PositiveFloat = 0.005
+    noise_percentile: Annotated[float, Field(ge=0, le=50)] = 10.0
+    on_db: PositiveFloat = 12.0
+    off_db: PositiveFloat = 6.0
+    merge_gap_s: NonNegFloat = 0.1
+    marker_band_hz: tuple[PositiveFloat, PositiveFloat] = (300.0, 3400.0)
+    marker_min_s: PositiveFloat = 0.08
+    marker_max_s: PositiveFloat = 1.2
+    marker_band_fraction: Annotated[float, Field(gt=0, le=1)] = 0.55
+    min_sound_s: PositiveFloat = 0.5
+    energy_merge_gap_s: NonNegFloat = 0.3
+
+    @field_validator("marker_band_hz")
+    @classmethod
+    def _range(cls, v, info):
+        return _ordered_range(v, info.field_name)
+
+    @model_validator(mode="after")
+    def _limits(self) -> RecordingsTrimParams:
+        if self.off_db > self.on_db:
+            raise ValueError("off_db must not exceed on_db (hysteresis)")
+        if self.hop_s > self.frame_s:
+            raise ValueError("hop_s must not exceed frame_s")
+        if self.marker_min_s >= self.marker_max_s:
+            raise ValueError("marker_min_s must be smaller than marker_max_s")
+        return self
+
+
+class RecordingsCompareParams(_Block):
+    """Which model predicts the listener level of the recordings that have a panorama.
+
+    ``model``: ``none`` (no comparison table), ``heuristic`` (``120 - 20 log10 r``, no checkpoint) or
+    ``checkpoint`` (a trained model's ``checkpoint``, e.g. ``data/train/pano/model.pt``).  ``level`` is the
+    measured level compared (a column of ``recordings.parquet``).
+    """
+
+    model: Literal["none", "heuristic", "checkpoint"] = "heuristic"
+    checkpoint: str | None = None
+    level: Literal["lafmax_db", "lzfmax_db", "laeq_db", "lzeq_db"] = "lafmax_db"
+
+    @model_validator(mode="after")
+    def _checkpoint(self) -> RecordingsCompareParams:
+        if self.model == "checkpoint" and not self.checkpoint:
+            raise ValueError("model: checkpoint needs a checkpoint path")
+        return self
+
+
+class RecordingsParams(_Block):
+    """The ``recordings`` block: real recordings listed in a manifest CSV -> trimmed, calibrated levels.
+
+    ``manifest`` is relative to the repository root; the audio, calibration and panorama files it names
+    are relative to the manifest's folder and must lie inside it.  ``channel`` picks the channel of
+    multichannel files (``mean`` or an index) unless the manifest row names one.  A recording is
+    ``silent`` when its peak is below ``silence_dbfs``; clipped (flagged) when ``clip_min_run``
+    consecutive samples reach ``clip_level`` of full scale.  A calibration tone must peak within
+    ``tone_tolerance`` (relative) of its nominal frequency with ``tone_purity`` of its power there.
+    """
+
+    manifest: str = "data/recordings_demo/manifest.csv"
+    channel: Literal["mean"] | NonNegInt = "mean"
+    silence_dbfs: Annotated[float, Field(lt=0, allow_inf_nan=False)] = -80.0
+    clip_level: Annotated[float, Field(gt=0, le=1)] = 0.999
+    clip_min_run: PositiveInt = 3
+    tone_tolerance: Annotated[float, Field(gt=0, lt=1)] = 0.05
+    tone_purity: Annotated[float, Field(gt=0, le=1)] = 0.9
+    trimmed_subtype: Literal["PCM_16", "PCM_24"] = "PCM_24"
+    pictures: bool = True
+    trim: RecordingsTrimParams = RecordingsTrimParams()
+    compare: RecordingsCompareParams = RecordingsCompareParams()
+    task_runner: TaskRunnerParams = TaskRunnerParams(kind="threads")
+
+
+class EvaluateParams(_Block):
+    """The ``evaluate`` block: metrics, plots and acoustic maps of the trained models on held-out scenes.
+
+    ``models`` are run names under ``data/train`` (keys of ``train.models``); empty: every key of
+    ``train.models`` (or, without that block, every run folder holding a ``best.pt``).  ``eps_grid`` is
+    in normalised units (1/128 = 1 dB): the paper's grid plus 1, 3 and 5 dB.  ``distance_bins_m`` are
+    ascending edges, m; the last bin is open.  ``label_noise_sd_db`` is the sd of one simulated label
+    (benchmarks/RESULTS.md, ray-count study: 0.81 dB at 5,000 rays, one call); it is divided by
+    sqrt(``rir.calls_per_sample``).  ``baselines`` are the distance baselines every model is compared
+    with (``bootstrap`` paired resamples for the 95 % interval).  ``map_models`` are the runs whose
+    acoustic maps are drawn next to the simulator's, with cells at or above ``mark_db`` marked.
+    """
+
+    split: Literal["train", "val", "test"] = "test"
+    models: list[str] = []
+    baselines: list[str] = ["heuristic", "dislinreg"]
+    eps_grid: list[Annotated[float, Field(gt=0, le=1)]] = [
+        0.001, 0.007, 1 / 128, 0.009, 0.01, 0.02, 3 / 128, 0.025, 0.03, 5 / 128, 0.07, 0.1, 0.3, 0.5, 1.0]
+    distance_bins_m: list[NonNegFloat] = [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]
+    label_noise_sd_db: PositiveFloat = 0.81
+    bootstrap: NonNegInt = 1000
+    seed: NonNegInt = 0
+    device: Literal["cpu", "cuda", "auto"] = "cpu"
+    batch_size: PositiveInt = 256
+    map_models: list[str] = ["pano", "heuristic"]
+    mark_db: float = Field(96.0, ge=0, le=128)
+    task_runner: TaskRunnerParams = TaskRunnerParams(kind="threads", workers=2)
+
+    @field_validator("distance_bins_m")
+    @classmethod
+    def _ascending(cls, v: list[float]) -> list[float]:
+        if not v or any(b <= a for a, b in itertools.pairwise(v)):
+            raise ValueError(f"distance_bins_m must be strictly ascending edges, got {v}")
+        return v
+
+    @field_validator("eps_grid")
+    @classmethod
+    def _nonempty(cls, v: list[float]) -> list[float]:
+        if not v:
+            raise ValueError("eps_grid must list at least one epsilon")
+        return v
+
+
+class ReportParams(_Block):
+    """The ``report`` block: ``data/report/report.md`` and a self-contained ``report.html`` (figures embedded)."""
+
+    title: str = "anavi: robot noise awareness from what the robot sees"
+
+
+class MapAnchor(_Block):
+    """One anchor of the ``maps`` stage given by hand: a listener (``fixed_listener`` map) or a robot
+    (``fixed_robot`` map) at ``(x, y)`` m in a test scene (snapped to its navigability cell)."""
+
+    scene_id: str
+    kind: Literal["fixed_listener", "fixed_robot"]
+    x: float = Field(allow_inf_nan=False)
+    y: float = Field(allow_inf_nan=False)
+
+
+class MapsParams(_Block):
+    """The ``maps`` block: acoustic maps of test scenes (simulator ground truth) with a panorama per cell.
+
+    ``scenes`` lists test scene ids (empty: the first ``n_scenes`` test scenes by id).  Coarse cells lie
+    on a lattice of ``spacing_m`` over the largest navigable component; the spacing grows until at most
+    ``max_cells_per_scene`` cells remain.  Per scene ``listeners_per_scene`` fixed-listener and
+    ``robots_per_scene`` fixed-robot anchors are drawn (farthest-point, seeded by ``seed``) unless
+    ``anchors`` names some for that scene and kind.  The simulator is the ``rir`` block's (backend,
+    materials, ``trim_floor_db``) with ``indirect_ray_count`` rays for ``rlr``, ``calls`` engine calls
+    per cell; ``reciprocity_checks`` cells per scene are also simulated in the forward direction.
+    Pictures outline cells at or above ``mark_db``.
+    """
+
+    scenes: list[str] = []
+    n_scenes: NonNegInt = 3
+    spacing_m: PositiveFloat = 0.5
+    max_cells_per_scene: PositiveInt = 100
+    listeners_per_scene: NonNegInt = 3
+    robots_per_scene: NonNegInt = 1
+    anchors: list[MapAnchor] = []
+    seed: NonNegInt = 0
+    indirect_ray_count: PositiveInt = 1000
+    calls: PositiveInt = 1
+    reciprocity_checks: NonNegInt = 3
+    mark_db: float = Field(96.0, allow_inf_nan=False)
+    chunk_cells: PositiveInt = 24      # panoramas per render task
+    task_runner: TaskRunnerParams = TaskRunnerParams(kind="dask")
+
+
 class Params(_Block):
     """The whole ``params.yaml``: one block per stage."""
 
@@ -278,6 +520,11 @@ class Params(_Block):
     rir: RirParams = RirParams()
     labels: LabelsParams = LabelsParams()
     views: ViewsParams = ViewsParams()
+    maps: MapsParams = MapsParams()
+    train: TrainParams = TrainParams()
+    recordings: RecordingsParams = RecordingsParams()
+    evaluate: EvaluateParams = EvaluateParams()
+    report: ReportParams = ReportParams()
 
 
 def _format_error(source: str, err: ValidationError, prefix: str = "") -> str:

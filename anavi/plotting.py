@@ -8,6 +8,7 @@ previews).  Every function that builds or saves a figure is decorated with :func
 from __future__ import annotations
 
 import functools
+import io
 import threading
 from collections.abc import Callable
 from typing import TypeVar
@@ -26,3 +27,14 @@ def serialised(fn: F) -> F:
             return fn(*args, **kwargs)
 
     return wrapper  # type: ignore[return-value]
+
+
+@serialised
+def png_bytes(fig) -> bytes:
+    """PNG bytes of a Matplotlib figure (110 dpi, tight box, no software tag so the bytes are stable); closes it."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
+    plt.close(fig)
+    return buf.getvalue()

@@ -5,7 +5,8 @@
 * :mod:`anavi.models.bins` -- dB <-> class bins of the ``pano_ceM`` ablation.
 * :mod:`anavi.models.data` -- :class:`AnpDataset`, :func:`load_split`.
 * :mod:`anavi.models.train` -- :class:`ModelSpec`, :func:`train_model`, :func:`load_checkpoint`,
-  :func:`predict`, :func:`predict_one`.
+  :func:`predict`, :func:`predict_one`, :func:`predict_grid`.
+* :mod:`anavi.models.pictures` -- the direction x distance prediction heatmap of ``anavi predict --grid``.
 """
 
 from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic, heuristic_db
@@ -25,6 +26,7 @@ from anavi.models.train import (
     build_model,
     load_checkpoint,
     predict,
+    predict_grid,
     predict_one,
     train_model,
 )
@@ -32,6 +34,6 @@ from anavi.models.train import (
 __all__ = [
     "MODEL_NAMES", "AnpDataset", "AnpNet", "CheckpointError", "DataError", "DirDisMlp", "DisLinReg", "Heuristic",
     "ImageEncoder", "ModelSpec", "WeightsError", "bin_centroid", "build_model", "db_to_bin", "encode_images",
-    "heuristic_db", "load_checkpoint", "load_imagenet_weights", "load_split", "predict", "predict_one",
+    "heuristic_db", "load_checkpoint", "load_imagenet_weights", "load_split", "predict", "predict_grid", "predict_one",
     "train_model",
 ]

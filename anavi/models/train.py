@@ -15,15 +15,15 @@ import csv
 import math
 import time
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import torch
 import torch.nn.functional as F
-from pydantic import BaseModel, ConfigDict, Field, PositiveInt
 from torch import nn
 from torch.utils.data import DataLoader
 
+from anavi.config import ModelSpec
 from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic
 from anavi.models.bins import DB_RANGE, bin_centroid
 from anavi.models.data import AnpDataset, normalise_images, prepare_image
@@ -31,40 +31,14 @@ from anavi.models.nets import IMAGE_MODELS, AnpNet, encode_images, load_imagenet
 
 __all__ = [
     "IMAGENET_FILE", "CheckpointError", "ModelSpec", "build_model", "default_imagenet_path", "load_checkpoint",
-    "predict", "predict_one", "train_model",
+    "predict", "predict_grid", "predict_one", "train_model",
 ]
 
 IMAGENET_FILE = "resnet18-f37072fd.pth"
 METRICS_FIELDS = ("epoch", "train_loss", "val_loss", "val_mae_db", "lr", "seconds")
 
-ModelName = Literal["heuristic", "dislinreg", "dirdismlp", "pano", "ego", "pano_depth", "pano_rgbd",
-                    "pano_ce16", "pano_ce64", "pano_ce128"]
-
-
 class CheckpointError(ValueError):
     """A checkpoint that cannot be loaded: corrupt, or of another model."""
-
-
-class ModelSpec(BaseModel):
-    """One model: which network, its weights, input size and training settings (paper defaults)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    name: ModelName
-    weights: Literal["imagenet", "none"] = "none"
-    weights_path: str | None = None  # local ResNet-18 state dict; None: the torch hub cache file
-    frozen: bool = False
-    image_height: PositiveInt = 64  # panorama resize, px (ego: image_height x image_width // 4)
-    image_width: PositiveInt = 256
-    epochs: PositiveInt = 50
-    batch_size: PositiveInt = 64
-    lr: float = Field(0.01, gt=0)
-    weight_decay: float = Field(0.01, ge=0)
-    huber_delta: float = Field(0.1, gt=0)
-    lr_step_epochs: PositiveInt = 10
-    lr_gamma: float = Field(0.95, gt=0, le=1)
-    patience: PositiveInt = 10  # epochs without validation improvement before stopping
-    seed: int = 42
 
 
 def default_imagenet_path() -> Path:
@@ -410,3 +384,59 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
         else:
             out = model(dirdis.to(dev))
     return float(_to_db(out, getattr(model, "n_bins", 0))[0])
+
+
+def predict_grid(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_rgb: np.ndarray | None,
+                 directions_deg: np.ndarray, distances_m: np.ndarray, depth_m: np.ndarray | None = None,
+                 batch_size: int = 4096) -> np.ndarray:
+    """Predicted max dB over a grid of listener directions x distances for one robot panorama.
+
+    The panorama is encoded once (once per direction for ``ego``, whose crop follows the direction);
+    the head then runs on every (direction, distance) pair.
+
+    Parameters
+    ----------
+    checkpoint : checkpoint path, or ``(model, spec)`` from :func:`load_checkpoint`
+    panorama_rgb : (H, 4W, 3) uint8 panorama of any size; None for non-visual and depth-only models
+    directions_deg : (D,) listener directions, degrees CCW from +x (taken modulo 360)
+    distances_m : (R,) horizontal distances, m (finite, >= 0)
+    depth_m : (H, 4W) metric depth, m, for ``pano_depth`` / ``pano_rgbd``
+
+    Returns
+    -------
+    (D, R) float64 array of dB in [0, 128].
+
+    Raises
+    ------
+    ValueError
+        Non-finite directions, negative or non-finite distances, or a missing/ill-shaped image.
+    """
+    model, spec = load_checkpoint(checkpoint) if isinstance(checkpoint, (str, Path)) else checkpoint
+    dirs = np.asarray(directions_deg, dtype=np.float64).ravel()
+    dists = np.asarray(distances_m, dtype=np.float64).ravel()
+    if not np.isfinite(dirs).all():
+        raise ValueError("predict_grid: directions must be finite")
+    if not np.isfinite(dists).all() or (dists < 0).any():
+        raise ValueError("predict_grid: distances must be finite and >= 0 m")
+    dirs = np.mod(dirs, 360.0)
+    dd, rr = np.meshgrid(dirs, dists, indexing="ij")  # (D, R)
+    dirdis = torch.from_numpy(np.stack([dd.ravel() / 360.0, rr.ravel() / 10.0], 1).astype(np.float32))
+    m = getattr(model, "n_bins", 0)
+    model.eval()
+    dev = next((p.device for p in model.parameters()), torch.device("cpu"))
+    with torch.no_grad():
+        if spec.name in IMAGE_MODELS:
+            size = (spec.image_height, spec.image_width)
+            if spec.name == "ego":
+                imgs = [prepare_image("ego", size, rgb=panorama_rgb, direction_deg=d)[0] for d in dirs]
+                feats = encode_images(model, normalise_images(torch.stack(imgs), None).to(dev))
+                feats = feats.repeat_interleave(len(dists), dim=0)  # row k = direction k // R
+            else:
+                rgb, dep = prepare_image(spec.name, size, rgb=panorama_rgb, depth_m=depth_m)
+                img = normalise_images(None if rgb is None else rgb[None], None if dep is None else dep[None])
+                feats = encode_images(model, img.to(dev)).expand(len(dirdis), -1)
+            outs = [model.head(feats[i:i + batch_size], dirdis[i:i + batch_size].to(dev))
+                    for i in range(0, len(dirdis), batch_size)]
+        else:
+            outs = [model(dirdis[i:i + batch_size].to(dev)) for i in range(0, len(dirdis), batch_size)]
+    return _to_db(torch.cat(outs), m).reshape(len(dirs), len(dists))

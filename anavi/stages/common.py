@@ -12,7 +12,7 @@ from typing import Any
 import pyarrow as pa
 
 from anavi.io import SAMPLES, atomic_write_bytes, read_table, samples_dir  # noqa: F401 (re-exported)
-from anavi.plotting import serialised
+from anavi.plotting import png_bytes  # noqa: F401 (re-exported)
 from anavi.schemas import SCENES
 
 log = logging.getLogger("anavi")
@@ -24,16 +24,6 @@ def stable_seed(*parts: Any) -> int:
     """A 63-bit seed from any printable parts (independent of Python's hash randomisation)."""
     digest = hashlib.sha256("\x1f".join(str(p) for p in parts).encode()).digest()
     return int.from_bytes(digest[:8], "little") >> 1
-
-
-@serialised
-def png_bytes(fig) -> bytes:
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
-    plt.close(fig)
-    return buf.getvalue()
 
 
 def load_scene_mesh(mesh_path: str | Path, mesh_sha256: str, scene_id: str):

@@ -26,7 +26,13 @@ TINY = {
     "rir": {"rlr": {"indirect_ray_count": 500, "max_ir_length_s": 1.0}, "chunk_poses": 2,
             "task_runner": {"kind": "dask", "workers": 2, "retries": 2, "retry_delay_s": 0.2}},
     "views": {"width_px": 64, "height_px": 64, "task_runner": {"kind": "threads", "workers": 2}},
+    "train": {"models": {
+        "heuristic": {}, "dislinreg": {}, "dirdismlp": {"epochs": 5},
+        **{m: {"frozen": True, "epochs": 3, "image_height": 32, "image_width": 128}
+           for m in ("pano", "ego", "pano_depth", "pano_rgbd", "pano_ce16", "pano_ce64", "pano_ce128")},
+    }},
 }
+TINY_MODELS = tuple(TINY["train"]["models"])
 
 
 def write_params(folder: Path, data: dict) -> Path:
@@ -70,3 +76,11 @@ def pipeline(workdir, prefect_server) -> Path:
     for stage in ("scenes", "poses", "rir", "labels", "views"):
         assert run_cli(workdir, stage) == 0, stage
     return workdir
+
+
+@pytest.fixture(scope="session")
+def trained(pipeline) -> Path:
+    """Every model of the tiny params trained by ``anavi train KEY`` into data/train/KEY; the project folder."""
+    for key in TINY_MODELS:
+        assert run_cli(pipeline, "train", key, "--no-progress") == 0, key
+    return pipeline
