@@ -115,3 +115,19 @@ views:
   preview_scenes: 6
   chunk_poses: 16              # robot positions per task (results cached by Prefect, like rir)
   task_runner: {kind: dask, workers: 2, retries: 2, retry_delay_s: 1.0}
+
+train:
+  # The paper's models: ResNet-18 from ImageNet weights (a local torchvision file, never downloaded:
+  # place resnet18-f37072fd.pth in ~/.cache/torch/hub/checkpoints or set weights_path), trained end to
+  # end on 256 x 1024 panoramas; Huber 0.1, AdamW 0.01, x0.95 every 10 epochs, batch 64 (ModelSpec defaults).
+  models:
+    heuristic: {}
+    dislinreg: {}
+    dirdismlp: {epochs: 200, patience: 20}
+    pano: &paper_image {weights: imagenet, frozen: false, image_height: 256, image_width: 1024, epochs: 100, patience: 10}
+    ego: *paper_image
+    pano_depth: *paper_image
+    pano_rgbd: *paper_image
+    pano_ce16: *paper_image
+    pano_ce64: *paper_image
+    pano_ce128: *paper_image
