@@ -12,7 +12,7 @@ export PREFECT_HOME := $(CURDIR)/.prefect
 export PREFECT_LOGGING_LEVEL := CRITICAL
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
-.PHONY: install repro test test-all bench clean-data
+.PHONY: install browser repro test test-all bench clean-data
 
 install: $(STAMP)
 
@@ -21,17 +21,28 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	@touch $(STAMP)
 
+# Headless Chromium for the report's screenshot test (Debian's package; skipped where it cannot be installed).
+browser:
+	@test -x /usr/bin/chromium || command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "anavi: installing Debian chromium (report screenshot test)"; \
+	    apt-get install -y -qq --no-install-recommends chromium >/dev/null 2>&1 || \
+	    { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq --no-install-recommends chromium >/dev/null 2>&1; } || \
+	    echo "anavi: could not install chromium; the report screenshot test will be skipped"; \
+	  else echo "anavi: no chromium and no root apt-get; the report screenshot test will be skipped"; fi; }
+
 repro: install
 	@test -d .dvc || $(BIN)/dvc init --quiet
 	@$(BIN)/dvc config core.analytics false
 	$(BIN)/dvc repro
-	@echo "anavi: pipeline outputs are in data/ (plans: data/scenes/plans.png, poses: data/poses/previews.png, labels: data/labels/histogram.png, views: data/views/contact_sheet.png)"
+	@echo "anavi: pipeline outputs are in data/ (plans: data/scenes/plans.png, poses: data/poses/previews.png, labels: data/labels/histogram.png, views: data/views/contact_sheet.png, maps: data/maps/maps.png, plan: data/plan/pareto.png)"
+	@echo "anavi: the report is $(CURDIR)/data/report/report.html (markdown: data/report/report.md)"
 
-test: install
+test: install browser
 	$(BIN)/python -m pytest -q -m "not slow and not gpu"
 
-test-all: install
+test-all: install browser
 	$(BIN)/python -m pytest -q
 
 bench: install
-	$(BIN)/python benchmarks/run_all.py
+	for b in benchmarks/bench_*.py; do $(BIN)/python $$b || exit 1; done
