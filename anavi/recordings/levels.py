@@ -1,0 +1,349 @@
+"""Sound levels of a recording: calibration, IEC 61672-1 weightings, fast time weighting, dB SPL.
+
+Units and references
+    Samples ``x`` are full-scale digital units.  A calibration offset ``offset_db`` turns them into sound
+    pressure: ``L = 20 log10(rms(x)) + offset_db`` is dB SPL re 20 uPa (``p = x * 20e-6 * 10**(offset_db/20)``
+    Pa).  Uncalibrated recordings use ``offset_db = 0``: their levels are dB re full scale (dBFS, an RMS of 1
+    reads 0 dB) and must be flagged as such by the caller.
+
+Calibration (:func:`tone_calibration`)
+    A recording of a calibrator (e.g. 94 dB SPL at 1 kHz) gives ``offset_db = level_db - 20 log10(rms)``
+    over its steady part (the longest run of 100 ms blocks within 1 dB of the median level of the
+    blocks less than 2 dB below the loudest).  It must be a tone: its Welch
+    spectrum peaks within ``tolerance`` (relative) of the nominal frequency, with at least ``purity`` of the
+    power (DC excluded) within +-max(tolerance x f, 3 bins) of the peak; otherwise the calibration is refused.
+
+Frequency weightings (:func:`weighting_sos`)
+    A and C from the analogue poles of IEC 61672-1:2013 Annex E (f1 = 20.598997 Hz, f2 = 107.65265 Hz,
+    f3 = 737.86223 Hz, f4 = 12194.217 Hz; A: four zeros at 0 Hz, double poles at f1 and f4, single poles at
+    f2 and f3; C: two zeros at 0 Hz, double poles at f1 and f4), mapped to digital filters by the bilinear
+    transform (``scipy.signal.bilinear_zpk``) with the f4 pole pre-warped, and normalised to the standard's
+    value at 1 kHz.  The bilinear transform squeezes the response towards Nyquist (at 48 kHz a plain
+    design is -1.2 dB off at 10 kHz), so the weighting runs at an internal rate of at least
+    :data:`MIN_FILTER_RATE_HZ` (the signal is upsampled by an integer factor with ``resample_poly``): the
+    magnitude is then within 0.16 dB of the standard up to 12.5 kHz (measured against the analogue
+    formula; -0.5 dB at 16 kHz), well inside the class-1 tolerances.  Z is no weighting.
+
+Time weighting and levels (:func:`levels`)
+    Fast (F): exponential averaging of the squared weighted signal with tau = 125 ms,
+    ``y[n] = a y[n-1] + (1 - a) x[n]^2``, ``a = exp(-1 / (tau fs))``, started at zero ``preroll_s`` before
+    the segment (the filters and the average run over the pre-roll, as a sound level meter that was on
+    before the event).  ``LXFmax`` is the maximum of ``10 log10(y)`` within the segment, ``LXeq`` the
+    energy mean over it, ``LXpeak`` the largest ``|x|`` (``LCpeak`` on the oversampled C-weighted signal).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from scipy import signal
+
+from anavi.acoustics.labels import max_db
+from anavi.config import LabelsParams
+from anavi.recordings.audio import RecordingError
+
+__all__ = [
+    "FAST_TAU_S",
+    "MIN_FILTER_RATE_HZ",
+    "P_REF_PA",
+    "ToneCalibration",
+    "c_weighting_db",
+    "energy_mean_db",
+    "levels",
+    "time_weighted",
+    "tone_calibration",
+    "weight",
+    "weighting_db",
+    "weighting_sos",
+]
+
+P_REF_PA = 20e-6  # reference sound pressure, Pa
+FAST_TAU_S = 0.125  # IEC 61672-1 fast time constant, s
+MIN_FILTER_RATE_HZ = 96000.0  # the weighting filters run at no less than this rate, Hz
+
+# IEC 61672-1:2013 Annex E pole frequencies (Hz) and normalisation constants at 1 kHz (dB).
+_F1, _F2, _F3, _F4 = 20.598997, 107.65265, 737.86223, 12194.217
+_A1000_DB, _C1000_DB = -2.000, -0.062
+_PAPER = LabelsParams()  # the paper's constants (rho, c, clip, 120 dB offset) for fft_max_db
+
+_STEADY_BLOCK_S = 0.1
+_STEADY_WITHIN_DB = 1.0
+_MIN_TONE_S = 0.25
+
+
+# ---------------------------------------------------------------------------------- weightings
+def weighting_db(kind: str, f_hz: float | np.ndarray) -> np.ndarray:
+    """The standard's A or C weighting (analogue formula of IEC 61672-1 Annex E), dB.
+
+    Parameters
+    ----------
+    kind : ``"A"``, ``"C"`` or ``"Z"`` (0 dB)
+    f_hz : float or array, Hz
+
+    Returns
+    -------
+    array of the shape of ``f_hz``, dB (``-inf`` at 0 Hz for A and C)
+    """
+    f2 = np.asarray(f_hz, dtype=np.float64) ** 2
+    kind = kind.upper()
+    with np.errstate(divide="ignore"):
+        if kind == "Z":
+            return np.zeros_like(f2)
+        if kind == "C":
+            r = _F4**2 * f2 / ((f2 + _F1**2) * (f2 + _F4**2))
+            return 20.0 * np.log10(r) - _C1000_DB
+        if kind == "A":
+            r = _F4**2 * f2**2 / ((f2 + _F1**2) * np.sqrt((f2 + _F2**2) * (f2 + _F3**2)) * (f2 + _F4**2))
+            return 20.0 * np.log10(r) - _A1000_DB
+    raise ValueError(f"weighting must be A, C or Z, got {kind!r}")
+
+
+def c_weighting_db(f_hz: float | np.ndarray) -> np.ndarray:
+    """:func:`weighting_db` ``("C", f_hz)``."""
+    return weighting_db("C", f_hz)
+
+
+def _oversampling(fs: float) -> int:
+    return max(1, math.ceil(MIN_FILTER_RATE_HZ / fs - 1e-9))
+
+
+@lru_cache(maxsize=32)
+def weighting_sos(kind: str, sample_rate: float) -> tuple[np.ndarray, int]:
+    """Digital A or C weighting filter for a signal at ``sample_rate``.
+
+    Parameters
+    ----------
+    kind : ``"A"`` or ``"C"``
+    sample_rate : float, Hz, of the signal
+
+    Returns
+    -------
+    sos : (3, 6) or (2, 6) float64 second-order sections at the internal rate ``k * sample_rate``
+    k : int, the upsampling factor (``ceil(MIN_FILTER_RATE_HZ / sample_rate)``, at least 1)
+    """
+    kind = kind.upper()
+    k = _oversampling(float(sample_rate))
+    fs = float(sample_rate) * k
+    w = 2.0 * math.pi
+    f4 = fs / math.pi * math.tan(math.pi * _F4 / fs)  # pre-warped: the f4 corner lands where the standard has it
+    if kind == "A":
+        zeros, poles = [0.0] * 4, [-w * _F1] * 2 + [-w * _F2, -w * _F3] + [-w * f4] * 2
+    elif kind == "C":
+        zeros, poles = [0.0] * 2, [-w * _F1] * 2 + [-w * f4] * 2
+    else:
+        raise ValueError(f"weighting filter must be A or C, got {kind!r}")
+    z, p, g = signal.bilinear_zpk(zeros, poles, 1.0, fs)
+    sos = signal.zpk2sos(z, p, g)
+    _, h = signal.sosfreqz(sos, worN=[1000.0], fs=fs)
+    target = 10.0 ** (float(weighting_db(kind, 1000.0)) / 20.0)
+    sos[0, :3] *= target / abs(h[0])
+    return sos, k
+
+
+def weight(x: np.ndarray, sample_rate: float, kind: str) -> tuple[np.ndarray, float]:
+    """A-, C- or Z-weighted signal.
+
+    Parameters
+    ----------
+    x : (N,) float
+    sample_rate : float, Hz
+    kind : ``"A"``, ``"C"`` or ``"Z"``
+
+    Returns
+    -------
+    y : (N * k,) float64, at the internal rate (Z: ``x`` itself, k = 1)
+    rate : float, Hz, the rate of ``y``
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if kind.upper() == "Z":
+        return x, float(sample_rate)
+    sos, k = weighting_sos(kind, float(sample_rate))
+    up = signal.resample_poly(x, k, 1) if k > 1 else x
+    return signal.sosfilt(sos, up), float(sample_rate) * k
+
+
+def time_weighted(x: np.ndarray, sample_rate: float, tau_s: float = FAST_TAU_S) -> np.ndarray:
+    """Exponential time weighting of ``x^2``: ``y[n] = a y[n-1] + (1 - a) x[n]^2``, ``a = exp(-1/(tau fs))``.
+
+    Parameters
+    ----------
+    x : (N,) float, (weighted) signal
+    sample_rate : float, Hz
+    tau_s : float, time constant, s (0.125 fast, 1.0 slow)
+
+    Returns
+    -------
+    (N,) float64 mean square, starting from 0 before the first sample.
+    """
+    a = math.exp(-1.0 / (tau_s * float(sample_rate)))
+    return signal.lfilter([1.0 - a], [1.0, -a], np.asarray(x, dtype=np.float64) ** 2)
+
+
+def _db_power(ms: float, offset_db: float) -> float:
+    return 10.0 * math.log10(ms) + offset_db if ms > 0 else -math.inf
+
+
+def _db_amp(a: float, offset_db: float) -> float:
+    return 20.0 * math.log10(a) + offset_db if a > 0 else -math.inf
+
+
+def energy_mean_db(levels_db: np.ndarray, durations_s: np.ndarray) -> float:
+    """Energy (time-weighted power) mean of levels: ``10 log10(sum T_i 10^(L_i/10) / sum T_i)``, dB."""
+    lv, t = np.asarray(levels_db, dtype=np.float64), np.asarray(durations_s, dtype=np.float64)
+    return float(10.0 * np.log10(np.sum(t * 10.0 ** (lv / 10.0)) / np.sum(t)))
+
+
+def levels(x: np.ndarray, sample_rate: float, start_s: float, end_s: float, offset_db: float = 0.0,
+           *, preroll_s: float = 1.0) -> dict[str, float]:
+    """Levels of the segment ``[start_s, end_s)`` of a recording.
+
+    Parameters
+    ----------
+    x : (N,) float, the whole recording, full scale
+    sample_rate : float, Hz
+    start_s, end_s : float, s, the segment (``0 <= start_s < end_s``)
+    offset_db : float, calibration: dB SPL = dBFS + offset_db (0: uncalibrated, levels in dBFS)
+    preroll_s : float, s, how long before the segment the filters and the fast average start
+
+    Returns
+    -------
+    dict with ``laeq_db, lceq_db, lzeq_db, lafmax_db, lcfmax_db, lzfmax_db, lcpeak_db, lzpeak_db`` (dB SPL or
+    dBFS per ``offset_db``), ``fft_max_db`` and ``fft_max_db_unclipped`` (the paper's label formula on the
+    segment's digital samples, dB, independent of calibration) and ``loudness_lufs`` (BS.1770 integrated
+    loudness of the segment, LUFS; NaN when the segment is shorter than 0.4 s, -inf when gated silent).
+    """
+    fs = float(sample_rate)
+    x = np.asarray(x, dtype=np.float64)
+    i0, i1 = round(start_s * fs), round(end_s * fs)
+    i0, i1 = max(0, i0), min(x.size, i1)
+    if i1 <= i0:
+        raise RecordingError(f"empty segment [{start_s:.3f}, {end_s:.3f}) s")
+    p0 = max(0, i0 - round(preroll_s * fs))
+    win = x[p0:i1]
+    seg = x[i0:i1]
+    out: dict[str, float] = {}
+    for kind in ("A", "C", "Z"):
+        y, rate = weight(win, fs, kind)
+        k = round(rate / fs)
+        s0 = (i0 - p0) * k
+        ys = y[s0:]
+        tag = kind.lower()
+        out[f"l{tag}eq_db"] = _db_power(float(np.mean(ys * ys)), offset_db)
+        out[f"l{tag}fmax_db"] = _db_power(float(time_weighted(y, rate)[s0:].max()), offset_db)
+        if kind != "A":
+            out[f"l{tag}peak_db"] = _db_amp(float(np.abs(ys).max()), offset_db)
+    out["fft_max_db"] = max_db(seg, _PAPER)
+    w = np.fft.rfft(seg)
+    pmax = float((w.real**2 + w.imag**2).max()) / (_PAPER.rho_kg_m3 * _PAPER.c_m_s)
+    out["fft_max_db_unclipped"] = 10.0 * math.log10(pmax) + _PAPER.db_offset if pmax > 0 else -math.inf
+    out["loudness_lufs"] = _lufs(seg, fs)
+    return out
+
+
+def _lufs(seg: np.ndarray, fs: float) -> float:
+    import pyloudnorm
+
+    meter = pyloudnorm.Meter(round(fs))
+    if seg.size < round(meter.block_size * fs) + 1:
+        return math.nan
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # pyloudnorm warns about clipped input; clipping is flagged elsewhere
+        return float(meter.integrated_loudness(seg))
+
+
+# --------------------------------------------------------------------------------- calibration
+@dataclass(frozen=True)
+class ToneCalibration:
+    """The calibration a reference-tone recording gives.
+
+    Attributes
+    ----------
+    offset_db : float, dB SPL = dBFS + offset_db
+    tone_dbfs : float, RMS level of the tone's steady part, dBFS
+    peak_hz : float, frequency of the spectral peak, Hz
+    purity : float, fraction of the power (DC excluded) near the peak
+    steady_s : float, length of the steady part used, s
+    """
+
+    offset_db: float
+    tone_dbfs: float
+    peak_hz: float
+    purity: float
+    steady_s: float
+
+
+def tone_calibration(x: np.ndarray, sample_rate: float, level_db: float, freq_hz: float = 1000.0, *,
+                     where: str = "calibration", tolerance: float = 0.05, purity: float = 0.9,
+                     silence_dbfs: float = -80.0) -> ToneCalibration:
+    """Calibration offset from a recording of a reference tone of known level.
+
+    Parameters
+    ----------
+    x : (N,) float, the tone recording, full scale
+    sample_rate : float, Hz
+    level_db : float, dB SPL of the calibrator (e.g. 94.0)
+    freq_hz : float, Hz, its nominal frequency (e.g. 1000.0)
+    where : named in errors (the calibration file and the row using it)
+    tolerance : the peak must lie within ``tolerance * freq_hz`` of ``freq_hz``
+    purity : least fraction of the power within +-max(tolerance x f, 3 bins) of the peak
+    silence_dbfs : a recording whose peak is below this is an absent tone
+
+    Returns
+    -------
+    ToneCalibration
+
+    Raises
+    ------
+    RecordingError
+        ``calibration tone absent`` (silent, or no steady part of 0.25 s) or ``not a tone`` (peak elsewhere,
+        or too little of the power near it).
+    """
+    fs = float(sample_rate)
+    x = np.asarray(x, dtype=np.float64)
+    if not freq_hz > 0 or freq_hz >= fs / 2:
+        raise RecordingError(f"{where}: calibration_hz {freq_hz:g} Hz must lie between 0 and Nyquist ({fs / 2:g} Hz)")
+    peak = float(np.abs(x).max()) if x.size else 0.0
+    if peak <= 0 or 20 * math.log10(peak) < silence_dbfs:
+        raise RecordingError(f"{where}: calibration tone absent (the recording is silent)")
+    blk = max(1, round(_STEADY_BLOCK_S * fs))
+    nb = x.size // blk
+    if nb < 1:
+        raise RecordingError(f"{where}: calibration tone absent (recording shorter than {_STEADY_BLOCK_S} s)")
+    ms = np.mean(x[: nb * blk].reshape(nb, blk) ** 2, axis=1)
+    with np.errstate(divide="ignore"):
+        lv = 10.0 * np.log10(ms)
+    ref = float(np.median(lv[lv >= lv.max() - 2.0]))
+    steady = np.abs(lv - ref) <= _STEADY_WITHIN_DB
+    # the longest run of steady blocks
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], steady.astype(np.int8), [0]])))
+    starts, ends = edges[0::2], edges[1::2]
+    j = int(np.argmax(ends - starts))
+    b0, b1 = int(starts[j]), int(ends[j])
+    if (b1 - b0) * blk / fs < _MIN_TONE_S:
+        raise RecordingError(f"{where}: calibration tone absent (no steady part of {_MIN_TONE_S} s; "
+                             "is it a tone recording?)")
+    part = x[b0 * blk: b1 * blk]
+    part = part - part.mean()
+    nperseg = min(part.size, 1 << math.floor(math.log2(max(8.0, fs / 4))))
+    f, pxx = signal.welch(part, fs=fs, nperseg=nperseg, window="hann", detrend=False)
+    pxx[f < 20.0] = 0.0
+    total = float(pxx.sum())
+    if total <= 0:
+        raise RecordingError(f"{where}: calibration tone absent (no power above 20 Hz)")
+    kpk = int(np.argmax(pxx))
+    fpk = float(f[kpk])
+    if abs(fpk - freq_hz) > tolerance * freq_hz:
+        raise RecordingError(f"{where}: not a tone at {freq_hz:g} Hz (spectral peak at {fpk:.0f} Hz)")
+    half = max(tolerance * freq_hz, 3 * fs / nperseg)
+    near = float(pxx[np.abs(f - fpk) <= half].sum()) / total
+    if near < purity:
+        raise RecordingError(f"{where}: not a tone (only {100 * near:.0f}% of its power lies near {fpk:.0f} Hz, "
+                             f"{100 * purity:.0f}% needed)")
+    tone_dbfs = 10.0 * math.log10(float(np.mean(part**2)))
+    return ToneCalibration(offset_db=float(level_db) - tone_dbfs, tone_dbfs=tone_dbfs, peak_hz=fpk, purity=near,
+                           steady_s=part.size / fs)
