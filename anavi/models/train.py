@@ -332,11 +332,14 @@ def predict(model: nn.Module, ds: AnpDataset, device: str | torch.device | None 
     """Predicted max dB of every sample of ``ds``, shape (N,) float64.
 
     Regression: ``128 * y_hat`` clamped to [0, 128]; ``pano_ceM``: the centroid of the argmax bin.
+    Image models run their encoder once per stored image (one panorama serves all its listeners), in
+    eval mode, which gives the same numbers as a forward pass per sample.
     """
     dev = _device(device)
-    model = model.to(dev)
+    model = model.to(dev).eval()
     m = getattr(model, "n_bins", 0)
-    _, pred = _evaluate(model, ds, m, 0.1, dev, batch_size)
+    data = _Features(ds, _cache_features(model, ds, dev)) if isinstance(model, AnpNet) else ds
+    _, pred = _evaluate(model, data, m, 0.1, dev, batch_size)
     return pred
 
 

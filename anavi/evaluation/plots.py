@@ -1,0 +1,229 @@
+"""Figures of the evaluation (PNG bytes) and the long tables ``dvc plots`` draws from.
+
+Every figure function holds :data:`anavi.plotting.MPL_LOCK` (``@serialised``) and returns PNG bytes.
+
+* :func:`distance_vs_db_png` -- the paper's main figure: distance vs dB, true labels (blue) with each
+  model's predictions (red), one panel per model;
+* :func:`eps_curves_png` -- epsilon-accuracy of all models in one chart, with the label-noise ceiling;
+* :func:`ablations_png` -- the ablation overlays (bins 16/64/128, ego vs pano, RGB vs depth vs RGB-D);
+* :func:`label_histogram_png` -- the simulated label distribution against the paper's modes.
+
+The ``*_rows`` functions return the same data as long tables (a ``series`` column names the curve)
+for the CSV files that ``dvc plots`` reads with the templates in ``anavi/evaluation/dvc_templates``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from anavi.evaluation.metrics import PAPER_MODES_DB, fmt
+from anavi.plotting import png_bytes, serialised
+
+__all__ = [
+    "ABLATIONS", "PAPER_MODES_DB", "PRED_COLOUR", "TRUE_COLOUR", "ablation_groups", "ablations_png",
+    "distance_rows", "distance_vs_db_png", "eps_curves_png", "histogram_rows", "label_histogram_png",
+    "training_curves_png",
+]
+
+TRUE_COLOUR = "tab:blue"
+PRED_COLOUR = "tab:red"
+# the paper's ablations: network names compared in one panel each
+ABLATIONS: dict[str, tuple[str, ...]] = {
+    "bins (cross-entropy, m bins) vs regression": ("pano_ce16", "pano_ce64", "pano_ce128", "pano"),
+    "ego view vs panorama": ("ego", "pano"),
+    "RGB vs depth vs RGB-D": ("pano", "pano_depth", "pano_rgbd"),
+}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _grid(n: int, max_cols: int = 5) -> tuple[int, int]:
+    cols = min(max_cols, max(n, 1))
+    return -(-max(n, 1) // cols), cols
+
+
+@serialised
+def distance_vs_db_png(distance_m: Any, true_db: Any, preds: Mapping[str, Any],
+                       titles: Mapping[str, str] | None = None) -> bytes:
+    """Distance vs dB, true labels in blue and predictions in red, one panel per model.
+
+    Parameters
+    ----------
+    distance_m : (N,) robot -> listener distance, m
+    true_db : (N,) labels, dB
+    preds : model -> (N,) predicted dB (one panel each, in this order)
+    titles : model -> panel title (default: the model name)
+    """
+    plt = _pyplot()
+    r, t = np.asarray(distance_m, float), np.asarray(true_db, float)
+    rows, cols = _grid(len(preds))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 2.8 * rows), sharex=True, sharey=True, squeeze=False)
+    for ax in axes.flat[len(preds):]:
+        ax.set_visible(False)
+    for ax, (name, p) in zip(axes.flat, preds.items()):
+        ax.scatter(r, t, s=7, c=TRUE_COLOUR, alpha=0.55, lw=0, label="simulated (true)")
+        ax.scatter(r, np.asarray(p, float), s=7, c=PRED_COLOUR, alpha=0.55, lw=0, label="predicted")
+        ax.set_title((titles or {}).get(name, name), fontsize=9)
+        ax.set_ylim(0, 128)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("distance (m)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("max dB")
+    axes.flat[0].legend(fontsize=7, loc="lower left", markerscale=2)
+    fig.suptitle(f"Distance vs max dB on the held-out samples (N = {len(t)})", fontsize=10)
+    fig.tight_layout()
+    return png_bytes(fig)
+
+
+def _eps_axis(ax, grid_db: Sequence[float]) -> None:
+    ax.set_xscale("log")
+    ax.set_xlabel("epsilon (dB; 1 dB = 1/128 in normalised units)")
+    ax.set_ylabel("epsilon-accuracy")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlim(min(grid_db) * 0.8, max(grid_db) * 1.25)
+    ax.grid(alpha=0.3, which="both")
+    for d in (1, 3, 5):
+        ax.axvline(d, color="0.6", lw=0.8, ls=":")
+
+
+@serialised
+def eps_curves_png(metrics: Mapping[str, Any], models: Sequence[str] | None = None, title: str | None = None,
+                   ax=None) -> bytes | None:
+    """epsilon-accuracy curves of ``models`` (default all) of an ``evaluate_models`` result, plus the
+    label-noise ceiling (dashed grey: a predictor of the noise-free label).
+
+    With ``ax`` given, draws into it and returns None; else returns PNG bytes.
+    """
+    plt = _pyplot()
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    grid_db = [e * 128.0 for e in metrics["eps_grid"]]
+    keys = metrics["eps_keys"]
+    names = list(models) if models is not None else list(metrics["models"])
+    cmap = plt.get_cmap("tab10" if len(names) <= 10 else "tab20")
+    for i, name in enumerate(names):
+        m = metrics["models"][name]
+        acc = [np.nan if m["eps_accuracy"][k] is None else m["eps_accuracy"][k] for k in keys]
+        ax.plot(grid_db, acc, marker="o", ms=3, lw=1.5, color=cmap(i % cmap.N),
+                label=f"{name} (MAE {fmt(m['mae_db'], 'mae_db')} dB)")
+    noise = metrics["label_noise"]
+    ax.plot(grid_db, [noise["perfect"][k] for k in keys], color="0.35", ls="--", lw=1.2,
+            label=f"label-noise ceiling (sd {noise['sd_db']:.2f} dB)")
+    _eps_axis(ax, grid_db)
+    ax.set_title(title or f"epsilon-accuracy on the held-out samples (N = {metrics['n_samples']})", fontsize=10)
+    if own:
+        ax.legend(fontsize=7, bbox_to_anchor=(1.02, 1), loc="upper left")
+    else:
+        ax.legend(fontsize=7, loc="lower right")
+    if own:
+        return png_bytes(fig)
+    return None
+
+
+def ablation_groups(networks: Mapping[str, str]) -> dict[str, list[str]]:
+    """The ablation panels that can be drawn: title -> run names (in :data:`ABLATIONS` order) whose network
+    belongs to the panel; panels with fewer than two runs are left out."""
+    out = {}
+    for title, nets in ABLATIONS.items():
+        runs = [r for net in nets for r, n in networks.items() if n == net]
+        if len(runs) >= 2:
+            out[title] = runs
+    return out
+
+
+@serialised
+def ablations_png(metrics: Mapping[str, Any], groups: Mapping[str, Sequence[str]]) -> bytes | None:
+    """One epsilon-accuracy panel per ablation group (title -> run names); None when ``groups`` is empty."""
+    if not groups:
+        return None
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(groups), figsize=(5.2 * len(groups), 4.2), squeeze=False)
+    for ax, (title, runs) in zip(axes[0], groups.items()):
+        eps_curves_png(metrics, runs, title=title, ax=ax)
+    fig.tight_layout()
+    return png_bytes(fig)
+
+
+@serialised
+def label_histogram_png(db_by_split: Mapping[str, Any], bin_db: float = 2.0,
+                        paper_modes_db: Sequence[float] = PAPER_MODES_DB) -> bytes:
+    """Histogram (density) of the simulated labels of each split with the paper's modes marked.
+
+    Parameters
+    ----------
+    db_by_split : split (or any series name) -> (N,) labels, dB
+    bin_db : bin width, dB
+    paper_modes_db : the paper's label modes, dB (dashed lines)
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4))
+    bins = np.arange(0.0, 128.0 + bin_db, bin_db)
+    for name, db in db_by_split.items():
+        v = np.asarray(db, float)
+        ax.hist(v, bins=bins, density=True, histtype="stepfilled", alpha=0.35, label=f"{name} (N = {v.size})")
+    for mode in paper_modes_db:
+        ax.axvline(mode, color="k", ls="--", lw=1)
+        ax.text(mode, ax.get_ylim()[1] * 0.97, f" paper mode {mode:g} dB", fontsize=8, va="top")
+    ax.set_xlim(0, 128)
+    ax.set_xlabel("max dB (the paper's label)")
+    ax.set_ylabel("density")
+    ax.set_title("Simulated label distribution against the paper's modes", fontsize=10)
+    ax.legend(fontsize=8)
+    return png_bytes(fig)
+
+
+def histogram_rows(db_by_split: Mapping[str, Any], bin_db: float = 2.0) -> list[dict[str, Any]]:
+    """Long table of the label histograms: series, db (bin centre), count, density (per dB)."""
+    bins = np.arange(0.0, 128.0 + bin_db, bin_db)
+    rows = []
+    for name, db in db_by_split.items():
+        v = np.asarray(db, float)
+        counts, _ = np.histogram(v, bins=bins)
+        for lo, c in zip(bins[:-1], counts):
+            rows.append({"series": name, "db": float(lo + bin_db / 2), "count": int(c),
+                         "density": float(c / (v.size * bin_db)) if v.size else math.nan})
+    return rows
+
+
+def distance_rows(sample_id: Sequence[str], distance_m: Any, true_db: Any,
+                  preds: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Long table for the distance-vs-dB plot: series (``true`` or a model), sample_id, distance_m, db."""
+    r, t = np.asarray(distance_m, float), np.asarray(true_db, float)
+    rows = [{"series": "true", "sample_id": s, "distance_m": float(a), "db": float(b)}
+            for s, a, b in zip(sample_id, r, t)]
+    for name, p in preds.items():
+        rows += [{"series": name, "sample_id": s, "distance_m": float(a), "db": float(b)}
+                 for s, a, b in zip(sample_id, r, np.asarray(p, float))]
+    return rows
+
+
+@serialised
+def training_curves_png(curves: Mapping[str, tuple[Sequence[float], Sequence[float]]]) -> bytes | None:
+    """Validation MAE per epoch of each run (run -> (epochs, val MAE in dB)); None when no run has two epochs."""
+    curves = {k: v for k, v in curves.items() if len(v[0]) >= 2}
+    if not curves:
+        return None
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4))
+    cmap = plt.get_cmap("tab10" if len(curves) <= 10 else "tab20")
+    for i, (name, (ep, mae)) in enumerate(curves.items()):
+        ax.plot(ep, mae, lw=1.4, color=cmap(i % cmap.N), label=name)
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("validation MAE (dB)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, bbox_to_anchor=(1.02, 1), loc="upper left")
+    ax.set_title("Training: validation MAE per epoch", fontsize=10)
+    return png_bytes(fig)

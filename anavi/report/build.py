@@ -1,0 +1,600 @@
+"""The report: a document of headings, paragraphs, tables and figures built from pipeline outputs only,
+rendered as markdown (``report.md``, figures as files beside it) and as one self-contained HTML page
+(``report.html``: inline CSS, figures base64-embedded).
+
+:func:`build_report` is pure: a :class:`ReportInputs` (what the stages wrote, already read) in, a list of
+blocks out.  Every number comes from ``inputs`` and is formatted by :func:`anavi.evaluation.metrics.fmt`,
+so the report's numbers equal ``metrics.json`` rounded.  A section whose stage has not run says "not run".
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import yaml
+
+from anavi.evaluation.metrics import EPS_DB_KEYS, PAPER_MODES_DB, eps_key, fmt, label_noise_ceiling
+
+__all__ = ["Bullets", "Code", "Figure", "Heading", "Para", "ReportInputs", "Table", "build_report",
+           "render_html", "render_markdown"]
+
+NOT_RUN = "not run"
+
+
+# ------------------------------------------------------------------------------------------- blocks
+@dataclass(frozen=True)
+class Heading:
+    level: int
+    text: str
+
+
+@dataclass(frozen=True)
+class Para:
+    """A paragraph; ``**bold**`` and ```code``` are the only inline markup."""
+
+    text: str
+
+
+@dataclass(frozen=True)
+class Bullets:
+    items: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table of formatted cells; ``numeric`` columns are right-aligned."""
+
+    headers: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    numeric: tuple[bool, ...]
+    caption: str = ""
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A PNG figure written as ``figures/<name>`` beside ``report.md`` and embedded in ``report.html``."""
+
+    name: str
+    caption: str
+    png: bytes = field(repr=False)
+
+
+@dataclass(frozen=True)
+class Code:
+    text: str
+    lang: str = ""
+
+
+Block = Heading | Para | Bullets | Table | Figure | Code
+
+
+def table(rows: Sequence[Mapping[str, Any]], columns: Sequence[str], headers: Sequence[str] | None = None,
+          caption: str = "") -> Table:
+    """A :class:`Table` of ``rows`` (cells by :func:`fmt` keyed on the column name)."""
+    heads = tuple(headers) if headers is not None else tuple(columns)
+    cells = tuple(tuple(fmt(r.get(c), c) for c in columns) for r in rows)
+    numeric = tuple(bool(rows) and all(_numeric(r.get(c)) for r in rows) for c in columns)
+    return Table(heads, cells, numeric, caption)
+
+
+def _numeric(v: Any) -> bool:
+    return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
+
+
+# ------------------------------------------------------------------------------------------- inputs
+@dataclass
+class ReportInputs:
+    """What the report is made of (every field read from a stage's outputs by ``anavi.stages.report``).
+
+    Attributes
+    ----------
+    metrics : ``data/evaluate/metrics.json``
+    figures : evaluate figures, name (``eps_accuracy``, ``distance_vs_db``, ``ablations``,
+        ``label_histogram``, ...) -> PNG bytes
+    train : run name -> ``data/train/<run>/summary.json``
+    training_curves : PNG of the validation curves (or None)
+    maps : the ``maps`` entry of ``metrics.json`` (or None: not run)
+    map_figures : file name -> PNG bytes of ``data/evaluate/maps/*.png``
+    recordings : rows of ``data/recordings/recordings.parquet`` (None: not run)
+    recordings_comparison : rows of the measured-vs-predicted table (None: absent)
+    action_profiles : rows of the action-profiles table (None: absent)
+    reference_table : rows of the paper's apartment table recomputed (None: unavailable)
+    plan : ``data/plan/summary.json`` (None: not run)
+    plan_figures : file name -> PNG bytes of ``data/plan/*.png``
+    params : block name -> the block as plain data (what produced the outputs)
+    code : ``{"describe", "commit", "dirty", "anavi"}``
+    """
+
+    metrics: dict[str, Any]
+    figures: dict[str, bytes] = field(default_factory=dict)
+    train: dict[str, dict[str, Any]] = field(default_factory=dict)
+    training_curves: bytes | None = None
+    maps: dict[str, Any] | None = None
+    map_figures: dict[str, bytes] = field(default_factory=dict)
+    recordings: list[dict[str, Any]] | None = None
+    recordings_comparison: list[dict[str, Any]] | None = None
+    action_profiles: list[dict[str, Any]] | None = None
+    reference_table: list[dict[str, Any]] | None = None
+    plan: dict[str, Any] | None = None
+    plan_figures: dict[str, bytes] = field(default_factory=dict)
+    params: dict[str, Any] = field(default_factory=dict)
+    code: dict[str, Any] = field(default_factory=dict)
+
+
+# ------------------------------------------------------------------------------------------ content
+MODEL_TABLE = ("model", "network", "n", "mae_db", "rmse_db", "bias_db", "r2", "acc_1db", "acc_3db", "acc_5db")
+MODEL_HEADERS = ("model", "network", "N", "MAE (dB)", "RMSE (dB)", "bias (dB)", "R²", "acc ≤1 dB", "acc ≤3 dB",
+                 "acc ≤5 dB")
+
+
+def _pct(x: float | None) -> str:
+    return "n/a" if x is None else f"{100 * x:.1f} %"
+
+
+def _baseline_runs(metrics: Mapping[str, Any]) -> list[str]:
+    return [b for b in metrics.get("baselines", []) if b in metrics["models"]]
+
+
+def _strongest_baseline(metrics: Mapping[str, Any]) -> str | None:
+    runs = _baseline_runs(metrics)
+    return min(runs, key=lambda r: metrics["models"][r]["mae_db"]) if runs else None
+
+
+def verdict_sentence(run: str, base: str, c: Mapping[str, Any]) -> str:
+    """One plain sentence: how model ``run`` compares with baseline ``base`` (``vs_baselines`` entry ``c``)."""
+    gain, (lo, hi) = c["mae_gain_db"], c["mae_gain_ci95_db"]
+    how = {"better": "beats", "worse": "is worse than", "no_clear_difference": "is not clearly different from"}
+    if c["verdict"] == "better":
+        size = f" by {fmt(gain, '_db')} dB of MAE"
+    elif c["verdict"] == "worse":
+        size = f" by {fmt(-gain, '_db')} dB of MAE"
+    else:
+        size = f" (MAE gain {fmt(gain, '_db')} dB)"
+    return (f"`{run}` {how[c['verdict']]} `{base}`{size}: 95 % interval of the MAE gain {fmt(lo, '_db')} to "
+            f"{fmt(hi, '_db')} dB, lower MAE on {c['scenes_better']} of {c['n_scenes']} test scenes, accuracy "
+            f"within 1 / 3 / 5 dB {_signed_pts(c['acc_1db_gain'])} / {_signed_pts(c['acc_3db_gain'])} / "
+            f"{_signed_pts(c['acc_5db_gain'])} points.")
+
+
+def _are(items: Sequence[Any]) -> str:
+    return "is" if len(items) == 1 else "are"
+
+
+def _signed_pts(x: float | None) -> str:
+    return "n/a" if x is None else f"{100 * x:+.1f}"
+
+
+def _summary_section(inp: ReportInputs) -> list[Block]:
+    m = inp.metrics
+    models = m["models"]
+    out: list[Block] = [Heading(2, "Summary")]
+    scenes = ", ".join(f"`{s}`" for s in m["scenes"])
+    out.append(Para(f"{len(models)} models evaluated on **{m['n_samples']} held-out samples** of the "
+                    f"`{m.get('split', 'test')}` split ({m['n_scenes']} scenes never seen in training: {scenes})."))
+    best = min(models, key=lambda r: math.inf if models[r]["mae_db"] is None else models[r]["mae_db"])
+    out.append(Para(f"Lowest MAE: `{best}` with {fmt(models[best]['mae_db'], '_db')} dB; accuracy within 1 dB "
+                    f"{fmt(models[best]['acc_1db'])}, within 5 dB {fmt(models[best]['acc_5db'])}."))
+    strongest = _strongest_baseline(m)
+    if strongest is None:
+        out.append(Para("Distance baselines (heuristic, dislinreg): not run, so no model is compared with them."))
+        return out
+    others = [r for r in models if r not in _baseline_runs(m)]
+    verdicts = {r: models[r]["vs_baselines"][strongest]["verdict"] for r in others}
+    better = [r for r in others if verdicts[r] == "better"]
+    worse = [r for r in others if verdicts[r] == "worse"]
+    tie = [r for r in others if verdicts[r] == "no_clear_difference"]
+
+    def names(rs: list[str]) -> str:
+        return ", ".join(f"`{r}`" for r in rs) or "none"
+
+    out.append(Para(
+        f"**Against the distance baselines.** The stronger distance baseline here is `{strongest}` (MAE "
+        f"{fmt(models[strongest]['mae_db'], '_db')} dB). Of the {len(others)} other models, **{len(better)} beat it** "
+        f"(95 % interval of the MAE gain above zero): {names(better)}; {len(tie)} {_are(tie)} not clearly "
+        f"different: {names(tie)}; {len(worse)} {_are(worse)} worse: {names(worse)}."))
+    out.append(Bullets(tuple(verdict_sentence(r, strongest, models[r]["vs_baselines"][strongest]) for r in others)))
+    for b in _baseline_runs(m):
+        if b == strongest:
+            continue
+        cmp = {r: models[r]["vs_baselines"][b] for r in others if b in models[r]["vs_baselines"]}
+        won = [r for r, c in cmp.items() if c["verdict"] == "better"]
+        gains = [cmp[r]["mae_gain_db"] for r in won]
+        rng = f" by {fmt(min(gains), '_db')} to {fmt(max(gains), '_db')} dB of MAE" if gains else ""
+        out.append(Para(f"Against the weaker baseline `{b}` (MAE {fmt(models[b]['mae_db'], '_db')} dB), "
+                        f"{len(won)} of {len(cmp)} models are better{rng}; the table in "
+                        f"*Against the distance baselines* gives every pair."))
+    return out
+
+
+def _noise_sentence(m: Mapping[str, Any]) -> tuple[str, dict[str, float]]:
+    noise = m["label_noise"]
+    sd = noise["sd_db"]
+    acc = {}
+    for k, e in EPS_DB_KEYS.items():
+        key = eps_key(e)
+        acc[k] = noise["perfect"][key] if key in noise["perfect"] else float(label_noise_ceiling([e], sd)["perfect"][0])
+    res1 = noise["resimulation"].get(eps_key(1 / 128))
+    text = (f"**Label noise.** One simulated label carries a random error of sd {fmt(noise['sd_one_call_db'], '_db')} dB "
+            f"(benchmarks/RESULTS.md, ray-count study: 5,000 rays, one `simulate()` call); these labels average "
+            f"{noise['calls']} call(s), so their noise is sd {fmt(sd, '_db')} dB. A predictor that knew the noise-free "
+            f"label exactly would still score only P(|N(0, {fmt(sd, '_db')})| ≤ ε): **{fmt(acc['acc_1db'])} within 1 dB**, "
+            f"{fmt(acc['acc_3db'])} within 3 dB, {fmt(acc['acc_5db'])} within 5 dB (the dashed curve in the figures)"
+            + (f"; two simulations of the same pair agree within 1 dB in {fmt(res1)} of cases "
+               f"(sd √2 × {fmt(sd, '_db')} dB)." if res1 is not None else "."))
+    return text, acc
+
+
+def _models_section(inp: ReportInputs) -> list[Block]:
+    m = inp.metrics
+    rows = [{"model": r, **e} for r, e in m["models"].items()]
+    text, ceiling = _noise_sentence(m)
+    out: list[Block] = [
+        Heading(2, "Models on the held-out test scenes"),
+        table(rows, MODEL_TABLE, MODEL_HEADERS, caption="models"),
+        Para("MAE, RMSE and bias (prediction − label) in dB; R² = 1 − SS_res / SS_tot; acc ≤ x dB is the "
+             "ε-accuracy |y − ŷ| ≤ x/128 (inclusive)."),
+        Para(text),
+        table([{"model": "label-noise ceiling (perfect predictor)", **ceiling}], ("model", *EPS_DB_KEYS),
+              ("", "acc ≤1 dB", "acc ≤3 dB", "acc ≤5 dB"), caption="label_noise"),
+    ]
+    if "eps_accuracy" in inp.figures:
+        out.append(Figure("eps_accuracy.png", "ε-accuracy of every model over the paper's ε grid plus 1, 3 and 5 dB "
+                          "(log scale in dB); dashed: the label-noise ceiling.", inp.figures["eps_accuracy"]))
+    grid_rows = [{"model": r, **e["eps_accuracy"]} for r, e in m["models"].items()]
+    heads = ["model"] + [f"{e * 128:.3g} dB" for e in m["eps_grid"]]
+    out.append(Heading(3, "ε-accuracy over the whole grid"))
+    out.append(Para("Columns are ε in dB (the paper's normalised ε × 128): "
+                    + ", ".join(f"{e:g}" for e in m["eps_grid"]) + " in normalised units."))
+    out.append(table(grid_rows, ["model", *m["eps_keys"]], heads, caption="eps_accuracy"))
+    if "distance_vs_db" in inp.figures:
+        out.append(Figure("distance_vs_db.png", "Distance vs max dB: simulated labels (blue) and each model's "
+                          "predictions (red), the paper's main figure.", inp.figures["distance_vs_db"]))
+    return out
+
+
+BASE_COLUMNS = ("model", "baseline", "mae_gain_db", "ci95_low_db", "ci95_high_db", "acc_1db_gain", "acc_3db_gain",
+                "acc_5db_gain", "scenes", "verdict")
+BASE_HEADERS = ("model", "baseline", "MAE gain (dB)", "95 % low", "95 % high", "Δacc ≤1 dB", "Δacc ≤3 dB",
+                "Δacc ≤5 dB", "scenes better", "verdict")
+
+
+def _baselines_section(inp: ReportInputs) -> list[Block]:
+    m = inp.metrics
+    out: list[Block] = [Heading(2, "Against the distance baselines")]
+    if not _baseline_runs(m):
+        return out + [Para(f"Distance baselines: {NOT_RUN}.")]
+    rows = []
+    for r, e in m["models"].items():
+        for b, c in e["vs_baselines"].items():
+            lo, hi = c["mae_gain_ci95_db"]
+            rows.append({"model": r, "baseline": b, "mae_gain_db": c["mae_gain_db"], "ci95_low_db": lo,
+                         "ci95_high_db": hi, "acc_1db_gain": c["acc_1db_gain"], "acc_3db_gain": c["acc_3db_gain"],
+                         "acc_5db_gain": c["acc_5db_gain"], "scenes": f"{c['scenes_better']} / {c['n_scenes']}",
+                         "verdict": c["verdict"].replace("_", " ")})
+    out.append(Para("MAE gain = MAE(baseline) − MAE(model): positive means the model is better. The 95 % interval "
+                    "is a paired bootstrap over samples; samples of one scene are correlated, so with few test "
+                    "scenes the interval is optimistic. Δacc: accuracy(model) − accuracy(baseline)."))
+    out.append(table(rows, BASE_COLUMNS, BASE_HEADERS, caption="vs_baselines"))
+    return out
+
+
+def _pivot(m: Mapping[str, Any], name: str, key: str = "mae_db") -> Table:
+    groups = list(next(iter(m["models"].values()))[name])
+    n = next(iter(m["models"].values()))[name]
+    heads = ("model", *[f"{g} (N={n[g]['n']})" for g in groups])
+    rows = tuple((r, *[fmt(e[name][g][key], key) for g in groups]) for r, e in m["models"].items())
+    return Table(heads, rows, (False, *[True] * len(groups)), caption=name)
+
+
+def _breakdown_section(inp: ReportInputs) -> list[Block]:
+    m = inp.metrics
+    out: list[Block] = [Heading(2, "Where the errors are"),
+                        Para("MAE (dB) per group of test samples; N is the group's size.")]
+    titles = {"by_distance": "By distance (m)", "by_line_of_sight": "Line of sight vs not",
+              "by_same_room": "Same room vs not", "by_scene": "Per test scene"}
+    for name, title in titles.items():
+        out += [Heading(3, title), _pivot(m, name)]
+    out.append(Heading(3, "Accuracy within 3 dB, line of sight vs not"))
+    out.append(_pivot(m, "by_line_of_sight", "acc_3db"))
+    return out
+
+
+def _ablations_section(inp: ReportInputs) -> list[Block]:
+    from anavi.evaluation.plots import ablation_groups
+
+    m = inp.metrics
+    groups = ablation_groups({r: e["network"] for r, e in m["models"].items()})
+    out: list[Block] = [Heading(2, "Ablations")]
+    if not groups:
+        return out + [Para(f"Ablations: {NOT_RUN} (fewer than two models of any ablation group were evaluated).")]
+    for title, runs in groups.items():
+        rows = [{"model": r, **m["models"][r]} for r in runs]
+        out += [Heading(3, title), table(rows, MODEL_TABLE, MODEL_HEADERS, caption=f"ablation: {title}")]
+    if "ablations" in inp.figures:
+        out.append(Figure("ablations.png", "ε-accuracy of the ablations: bins 16/64/128 vs regression, ego view vs "
+                          "panorama, RGB vs depth vs RGB-D.", inp.figures["ablations"]))
+    return out
+
+
+LABEL_COLUMNS = ("series", "n", "mean_db", "sd_db", "p05_db", "p50_db", "p95_db", "min_db", "max_db", "modes",
+                 "frac_ge_96db")
+LABEL_HEADERS = ("labels", "N", "mean (dB)", "sd (dB)", "5 % (dB)", "median (dB)", "95 % (dB)", "min (dB)",
+                 "max (dB)", "modes (dB)", "≥ 96 dB")
+
+
+def _labels_section(inp: ReportInputs) -> list[Block]:
+    labels = inp.metrics.get("labels") or {}
+    out: list[Block] = [Heading(2, "Simulated labels vs the paper")]
+    if not labels:
+        return out + [Para(f"Label distribution: {NOT_RUN}.")]
+    rows = []
+    for s, d in labels.items():
+        modes = " and ".join(fmt(x, "_db") for x in (d["mode1_db"], d["mode2_db"]) if x is not None) or "n/a"
+        rows.append({"series": f"simulated, {s}", **d, "modes": modes})
+    rows.append({"series": "paper (Matterport3D, 7,500 test samples)", "n": None, "mean_db": None, "sd_db": None,
+                 "p05_db": None, "p50_db": None, "p95_db": None, "min_db": None, "max_db": None,
+                 "modes": " and ".join(f"{x:g}" for x in PAPER_MODES_DB), "frac_ge_96db": None})
+    out.append(table(rows, LABEL_COLUMNS, LABEL_HEADERS, caption="labels"))
+    a = labels.get("all", next(iter(labels.values())))
+    n_modes = sum(x is not None for x in (a["mode1_db"], a["mode2_db"]))
+    out.append(Para(f"The paper's label histogram is bimodal, with modes near {PAPER_MODES_DB[0]:g} and "
+                    f"{PAPER_MODES_DB[1]:g} dB (only the modes are published; n/a: not reported). The simulated labels "
+                    f"here have {n_modes} mode(s) and {_pct(a['frac_ge_96db'])} of them reach 96 dB, the paper's "
+                    f"loudness mark."))
+    if "label_histogram" in inp.figures:
+        out.append(Figure("label_histogram.png", "Simulated label distribution per split; dashed: the paper's modes.",
+                          inp.figures["label_histogram"]))
+    return out
+
+
+def _maps_section(inp: ReportInputs) -> list[Block]:
+    out: list[Block] = [Heading(2, "Acoustic maps")]
+    if not inp.maps:
+        return out + [Para(f"Acoustic maps: {NOT_RUN}.")]
+    mark = fmt(inp.maps.get("mark_db", 96.0), "_db")
+    out.append(Para("Each simulator map of the `maps` stage (fixed listener: the robot at every coarse cell, each "
+                    "with its own panorama; fixed robot: one panorama, the listener at every cell) beside the maps "
+                    f"of {', '.join(f'`{m}`' for m in inp.maps.get('models', [])) or 'no model'} on the same cells. "
+                    f"Error = model − simulator (dB) over the cells where both have a value; loud cells: ≥ {mark} dB; "
+                    "agreement: share of cells where model and simulator agree on being loud."))
+    by_model = [{"model": k, **v} for k, v in inp.maps.get("by_model", {}).items()]
+    if by_model:
+        out.append(table(by_model, ("model", "n_maps", "n_cells", "mae_db", "rmse_db", "bias_db", "loud_agreement"),
+                         ("model", "maps", "cells", "MAE (dB)", "RMSE (dB)", "bias (dB)", "loud agreement"),
+                         caption="maps_by_model"))
+    rows = inp.maps.get("maps", [])
+    if rows:
+        out.append(table(rows, ("map_id", "kind", "model", "n_cells", "mae_db", "rmse_db", "bias_db",
+                                "loud_cells_true", "loud_cells_pred", "loud_agreement"),
+                         ("map", "kind", "model", "cells", "MAE (dB)", "RMSE (dB)", "bias (dB)", "loud (sim)",
+                          "loud (model)", "agreement"), caption="maps"))
+    for name, png in sorted(inp.map_figures.items()):
+        out.append(Figure(f"maps_{name}", f"Acoustic map `{name.removesuffix('.png')}`: simulator and models "
+                          f"(cells ≥ {mark} dB outlined), error maps below.", png))
+    return out
+
+
+def _records_table(rows: Sequence[Mapping[str, Any]], prefer: Sequence[str], caption: str) -> Table:
+    cols = [c for c in prefer if any(c in r for r in rows)]
+    return table(rows, cols, caption=caption)
+
+
+def _recordings_section(inp: ReportInputs) -> list[Block]:
+    out: list[Block] = [Heading(2, "Real recordings")]
+    if inp.recordings is None:
+        return out + [Para(f"Real recordings (`recordings` stage): {NOT_RUN}.")]
+    ok = [r for r in inp.recordings if r.get("status") == "ok"]
+    bad = [r for r in inp.recordings if r.get("status") != "ok"]
+    out.append(Para(f"{len(inp.recordings)} recordings in the manifest: {len(ok)} processed, {len(bad)} with errors."))
+    if ok:
+        out.append(_records_table(ok, ("recording_id", "session", "role", "robot", "action", "speed", "distance_m",
+                                       "direction", "line_of_sight", "outside_room", "level_unit", "laeq_db",
+                                       "lafmax_db", "lzfmax_db", "flags"), "recordings"))
+    if bad:
+        out.append(Bullets(tuple(f"`{r.get('recording_id')}`: {r.get('error')}" for r in bad)))
+    if inp.action_profiles:
+        out += [Heading(3, "Source level per robot action"),
+                _records_table(inp.action_profiles, ("robot", "action", "speed", "velocity_m_s", "level_unit", "n",
+                                                     "laeq_db", "lafmax_db", "lzfmax_db"), "action_profiles")]
+    if inp.recordings_comparison:
+        out += [Heading(3, "Measured vs predicted at the listener"),
+                Para("Predicted level by the paper's linear approximation (normalised prediction × source level) and "
+                     "by the physical one (source level + predicted max dB − 120 dB); errors are measured − predicted."),
+                _records_table(inp.recordings_comparison,
+                               ("recording_id", "robot", "direction", "distance_m", "model", "level", "measured_db",
+                                "source_db", "predicted_max_db", "predicted_normalised", "paper_linear_db",
+                                "error_linear_db", "physical_db", "error_physical_db", "error"), "recordings_comparison")]
+    if inp.reference_table:
+        out += [Heading(3, "The paper's real-world table, recomputed"),
+                Para("The paper's apartment table (predicted dB = printed normalised value × the origin's real dB) "
+                     "recomputed from its own numbers, beside the printed values."),
+                _records_table(inp.reference_table,
+                               ("position", "predicted_max_db_ir", "predicted_normalised", "normalised_untruncated",
+                                "stretch_real_db", "stretch_pred_db_printed", "stretch_pred_db", "stretch_error_db",
+                                "go2_real_db", "go2_pred_db_printed", "go2_pred_db", "go2_error_db",
+                                "stretch_physical_db", "go2_physical_db"), "reference_table")]
+    return out
+
+
+def _flatten(d: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    out = []
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out += _flatten(v, key + ".")
+        elif isinstance(v, (list, tuple)) and v and all(isinstance(x, Mapping) for x in v):
+            continue  # tables are shown separately
+        else:
+            out.append((key, v))
+    return out
+
+
+PLAN_SKIP = ("params",)  # shown under Provenance
+
+
+def _is_table(v: Any) -> bool:
+    return isinstance(v, Mapping) and bool(v) and all(isinstance(x, Mapping) for x in v.values())
+
+
+def _plan_section(inp: ReportInputs) -> list[Block]:
+    out: list[Block] = [Heading(2, "Noise-aware planning")]
+    if inp.plan is None:
+        return out + [Para(f"Planning (`plan` stage): {NOT_RUN}.")]
+    plan = {k: v for k, v in inp.plan.items() if k not in PLAN_SKIP}
+    if "n_triples" in plan and "sources" in plan:
+        out.append(Para(f"{plan['n_triples']} random (start, goal, listener) queries on the test scenes; every "
+                        f"path planned with each cost source is judged by the `{plan.get('judge', 'simulator')}` "
+                        f"maps. d_exposure / d_peak: change of the listener's sound exposure / peak level against "
+                        "the shortest path (negative: quieter), dB; time overhead against the shortest path, %."))
+    scalars = [(k, v) for k, v in _flatten({k: v for k, v in plan.items() if not _is_table(v)})
+               if not isinstance(v, (list, tuple))]
+    if scalars:
+        out.append(Table(("quantity", "value"), tuple((k, _cell(k, v)) for k, v in scalars), (False, True),
+                         caption="plan"))
+    for k, v in plan.items():
+        rows = None
+        if _is_table(v):
+            rows = [{k: name, **dict(_flatten(d))} for name, d in v.items()]
+        elif isinstance(v, list) and v and all(isinstance(x, Mapping) for x in v):
+            rows = [dict(_flatten(x)) for x in v]
+        if rows:
+            cols = list(dict.fromkeys(c for r in rows for c in r))
+            out += [Heading(3, k.replace("_", " ")), table(rows, cols, caption=f"plan: {k}")]
+    for name, png in inp.plan_figures.items():
+        out.append(Figure(f"plan_{name.replace('/', '_')}", f"Planning: `{name.removesuffix('.png')}`.", png))
+    return out
+
+
+def _cell(key: str, v: Any) -> str:
+    return str(v) if isinstance(v, str) else fmt(v, key)
+
+
+def _training_section(inp: ReportInputs) -> list[Block]:
+    out: list[Block] = [Heading(2, "Training")]
+    if not inp.train:
+        return out + [Para(f"Training summaries: {NOT_RUN}.")]
+    rows = []
+    for run, s in inp.train.items():
+        spec = s.get("spec", {})
+        rows.append({"model": run, "network": s.get("model", spec.get("name")), "weights": spec.get("weights"),
+                     "frozen": str(spec.get("frozen")), "image": f"{spec.get('image_height')}x{spec.get('image_width')}",
+                     "n_train": s.get("n_train"), "epochs_run": s.get("epochs_run"), "best_epoch": s.get("best_epoch"),
+                     "best_val_mae_db": s.get("best_val_mae_db"), "seconds": s.get("seconds_train"),
+                     "device": s.get("device")})
+    out.append(table(rows, ("model", "network", "weights", "frozen", "image", "n_train", "epochs_run", "best_epoch",
+                            "best_val_mae_db", "seconds", "device"),
+                     ("model", "network", "weights", "frozen", "image (px)", "N train", "epochs", "best epoch",
+                      "val MAE (dB)", "train time (s)", "device"), caption="train"))
+    if inp.training_curves is not None:
+        out.append(Figure("training_curves.png", "Validation MAE per epoch (from data/train/*/metrics.csv).",
+                          inp.training_curves))
+    return out
+
+
+def _provenance_section(inp: ReportInputs) -> list[Block]:
+    c = inp.code
+    out: list[Block] = [Heading(2, "Provenance")]
+    out.append(Para(f"Code: anavi {c.get('anavi', 'unknown')}, `git describe`: `{c.get('describe', 'unknown')}`, "
+                    f"commit `{c.get('commit', 'unknown')}`" + (" (with uncommitted changes)" if c.get("dirty") else "")
+                    + ". Generated by `anavi report` from the outputs of the pipeline's stages only (data/evaluate, "
+                    "data/train, data/labels, data/recordings, data/plan)."))
+    if inp.params:
+        out.append(Para("The params that produced them (`params.yaml`, validated):"))
+        out.append(Code(yaml.safe_dump(inp.params, sort_keys=False, default_flow_style=None, width=100), "yaml"))
+    return out
+
+
+def build_report(inp: ReportInputs, title: str) -> list[Block]:
+    """The report's blocks, in order: summary, models, baselines, breakdowns, ablations, labels, maps,
+    recordings, planning, training, provenance."""
+    blocks: list[Block] = [Heading(1, title)]
+    for section in (_summary_section, _models_section, _baselines_section, _breakdown_section, _ablations_section,
+                    _labels_section, _maps_section, _recordings_section, _plan_section, _training_section,
+                    _provenance_section):
+        blocks += section(inp)
+    return blocks
+
+
+# ---------------------------------------------------------------------------------------- rendering
+def _md_cell(s: str) -> str:
+    return s.replace("|", "\\|").replace("\n", " ")
+
+
+def render_markdown(blocks: Sequence[Block], figures_dir: str = "figures") -> str:
+    """Markdown of the blocks; figures are linked as ``<figures_dir>/<name>``."""
+    out: list[str] = []
+    for b in blocks:
+        if isinstance(b, Heading):
+            out.append("#" * b.level + " " + b.text)
+        elif isinstance(b, Para):
+            out.append(b.text)
+        elif isinstance(b, Bullets):
+            out.append("\n".join(f"- {x}" for x in b.items))
+        elif isinstance(b, Table):
+            lines = ["| " + " | ".join(_md_cell(h) for h in b.headers) + " |",
+                     "| " + " | ".join("---:" if n else "---" for n in b.numeric) + " |"]
+            lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in b.rows]
+            out.append("\n".join(lines))
+        elif isinstance(b, Figure):
+            out.append(f"![{b.caption}]({figures_dir}/{b.name})\n\n*{b.caption}*")
+        elif isinstance(b, Code):
+            out.append(f"```{b.lang}\n{b.text.rstrip()}\n```")
+    return "\n\n".join(out) + "\n"
+
+
+_INLINE = re.compile(r"\*\*(.+?)\*\*|`([^`]+)`")
+
+
+def _inline(text: str) -> str:
+    parts, pos = [], 0
+    for m in _INLINE.finditer(text):
+        parts.append(html.escape(text[pos:m.start()]))
+        parts.append(f"<strong>{_inline(m.group(1))}</strong>" if m.group(1) is not None
+                     else f"<code>{html.escape(m.group(2))}</code>")
+        pos = m.end()
+    parts.append(html.escape(text[pos:]))
+    return "".join(parts)
+
+
+_NUM = ' class="num"'
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
+
+
+def render_html(blocks: Sequence[Block], title: str, version: str = "") -> str:
+    """One self-contained HTML page of the blocks (inline CSS, figures as base64 ``data:`` URLs)."""
+    from anavi.report.templates import CSS, PAGE
+
+    body: list[str] = []
+    toc = [b.text for b in blocks if isinstance(b, Heading) and b.level == 2]
+    for b in blocks:
+        if isinstance(b, Heading):
+            body.append(f'<h{b.level} id="{_slug(b.text)}">{_inline(b.text)}</h{b.level}>')
+            if b.level == 1 and toc:
+                body.append('<nav class="toc">' + " · ".join(f'<a href="#{_slug(t)}">{html.escape(t)}</a>'
+                                                             for t in toc) + "</nav>")
+        elif isinstance(b, Para):
+            body.append(f"<p>{_inline(b.text)}</p>")
+        elif isinstance(b, Bullets):
+            body.append("<ul>" + "".join(f"<li>{_inline(x)}</li>" for x in b.items) + "</ul>")
+        elif isinstance(b, Table):
+            head = "".join(f"<th>{html.escape(h)}</th>" for h in b.headers)
+            rows = "".join("<tr>" + "".join(f"<td{_NUM if n else ''}>{_inline(c)}</td>"
+                                            for c, n in zip(row, b.numeric)) + "</tr>" for row in b.rows)
+            body.append(f'<div class="table-wrap"><table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody>'
+                        f"</table></div>")
+        elif isinstance(b, Figure):
+            data = base64.b64encode(b.png).decode()
+            body.append(f'<figure><img src="data:image/png;base64,{data}" alt="{html.escape(b.caption)}">'
+                        f"<figcaption>{_inline(b.caption)}</figcaption></figure>")
+        elif isinstance(b, Code):
+            body.append(f"<pre><code>{html.escape(b.text)}</code></pre>")
+    return PAGE.substitute(title=html.escape(title), css=CSS, body="\n".join(body), version=html.escape(version))

@@ -1,0 +1,406 @@
+"""The ``evaluate`` stage: every trained model on the held-out split -> ``data/evaluate/``.
+
+* :func:`plan_evaluate` -- which runs of ``data/train`` to evaluate (params ``evaluate.models``, else
+  ``train.models``, else every run folder holding a ``best.pt``);
+* :func:`predict_run` -- one unit: load a run's ``best.pt``, predict the split's samples (dB);
+* :func:`map_scene` -- one unit: the acoustic maps of ``evaluate.map_models`` on one scene's simulator
+  maps (``data/maps``), their error maps and pictures, :func:`maps_metrics` of all of them;
+* :func:`finish_evaluate` -- metrics (:func:`anavi.evaluation.metrics.evaluate_models`) into
+  ``metrics.json``, tables (``tables/*.md``, ``tables/*.csv``), figures and their ``dvc plots`` CSVs
+  (``plots/``), every prediction (``predictions.parquet``) and ``summary.json`` (timings, inputs).
+
+Outputs (``data/evaluate/``): ``metrics.json``; ``tables/{models,eps_accuracy,vs_baselines,by_distance,
+by_line_of_sight,by_same_room,by_scene,labels}.{md,csv}`` and ``tables/ablations.md``;
+``plots/{distance_vs_db,eps_accuracy,ablations,label_histogram}.png`` with
+``plots/{distance_vs_db,eps_accuracy,label_histogram}.csv``; ``predictions.parquet``; ``summary.json``;
+with the ``maps`` stage's output: ``maps/<map_id>.png`` (simulator, ``evaluate.map_models`` and their error
+maps, cells >= ``evaluate.mark_db`` outlined), ``tables/maps.{md,csv}`` and a ``maps`` entry in ``metrics.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.dataset as pads
+
+from anavi.config import EvaluateParams, TrainParams, block_dict
+from anavi.io import atomic_write_bytes, read_dataset, samples_dir, write_table
+from anavi.schemas import PREDICTIONS
+
+log = logging.getLogger("anavi")
+
+BREAKDOWN_TABLES = ("by_distance", "by_line_of_sight", "by_same_room", "by_scene")
+
+
+def plan_evaluate(cfg: EvaluateParams, train: TrainParams | None, train_dir: str | Path) -> list[tuple[str, str]]:
+    """(run name, checkpoint path) of every run to evaluate, in params order.
+
+    Raises
+    ------
+    FileNotFoundError
+        A listed run has no ``best.pt`` (names the file), or no run exists at all.
+    """
+    train_dir = Path(train_dir)
+    if cfg.models:
+        runs = list(cfg.models)
+    elif train is not None and train.models:
+        runs = list(train.models)
+    else:
+        runs = sorted(p.parent.name for p in train_dir.glob("*/best.pt"))
+        if not runs:
+            raise FileNotFoundError(f"{train_dir}: no trained model (no */best.pt; run the train stage)")
+    out = []
+    for run in runs:
+        ck = train_dir / run / "best.pt"
+        if not ck.is_file():
+            raise FileNotFoundError(f"{ck}: no checkpoint of model {run!r} (run the train stage)")
+        out.append((run, str(ck)))
+    return out
+
+
+def read_samples(labels_dir: str | Path, poses_dir: str | Path, split: str):
+    """The held-out samples of ``split``: labels joined with the poses' line of sight and same room.
+
+    A swapped sample (``{sample_id}-swap``, reciprocity) takes the flags of its pose pair (both are symmetric).
+
+    Returns
+    -------
+    (EvalSamples, labels table in the same order, calls per label (median of ``n_calls``))
+
+    Raises
+    ------
+    anavi.models.data.DataError
+        No labels for the split, or a sample without a poses row (names it).
+    """
+    from anavi.evaluation.metrics import EvalSamples
+    from anavi.models.data import DataError, load_split
+    from anavi.schemas import POSES
+
+    labels, _ = load_split(labels_dir, None, split)
+    poses = read_dataset(samples_dir(poses_dir), POSES, filter=pads.field("split") == split)
+    flags = {sid: (los, same) for sid, los, same in zip(poses.column("sample_id").to_pylist(),
+                                                       poses.column("line_of_sight").to_pylist(),
+                                                       poses.column("same_room").to_pylist())}
+    sids = labels.column("sample_id").to_pylist()
+    los, same = [], []
+    for sid in sids:
+        key = sid.removesuffix("-swap")
+        if key not in flags:
+            raise DataError(f"{samples_dir(poses_dir)}: no poses row for sample {sid!r} of split {split!r}")
+        los.append(flags[key][0])
+        same.append(flags[key][1])
+
+    def col(name: str) -> np.ndarray:
+        return labels.column(name).to_numpy(zero_copy_only=False)
+
+    samples = EvalSamples(
+        sample_id=np.asarray(sids, dtype=object), scene_id=col("scene_id").astype(object),
+        pose_id=col("pose_id").astype(object), distance_m=col("distance_m").astype(np.float64),
+        direction_deg=col("direction_deg").astype(np.float64), true_db=col("max_db").astype(np.float64),
+        line_of_sight=np.asarray(los, dtype=bool), same_room=np.asarray(same, dtype=bool))
+    calls = int(np.median(col("n_calls"))) if labels.num_rows else 1
+    return samples, labels, max(calls, 1)
+
+
+def _device(name: str) -> str:
+    if name == "auto":
+        import torch
+
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    return name
+
+
+def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_dir: str | Path, split: str,
+                device: str = "cpu", batch_size: int = 256) -> dict[str, Any]:
+    """One unit: the predictions of run ``run`` on every sample of ``split``.
+
+    Returns
+    -------
+    dict with ``model`` (run name), ``network``, ``spec`` (JSON), ``sample_ids`` (N,), ``pred_db`` (N,) list
+    of float dB, ``n_images``, ``seconds``.
+
+    Raises
+    ------
+    anavi.models.train.CheckpointError, anavi.models.data.DataError
+        Unreadable checkpoint, or views missing for a sample (names the file or pose).
+    """
+    from anavi.models.data import AnpDataset, load_split
+    from anavi.models.nets import IMAGE_MODELS
+    from anavi.models.train import load_checkpoint, predict
+
+    t0 = time.perf_counter()
+    model, spec = load_checkpoint(checkpoint)
+    visual = spec.name in IMAGE_MODELS
+    labels, views = load_split(labels_dir, views_dir if visual else None, split)
+    ds = AnpDataset(labels, views, spec)
+    pred = predict(model, ds, device=_device(device), batch_size=batch_size)
+    secs = time.perf_counter() - t0
+    log.info("evaluate %s (%s): %d samples, %d images, %.1f s", run, spec.name, len(ds), ds.n_images, secs)
+    return {"model": run, "network": spec.name, "spec": json.loads(spec.model_dump_json()),
+            "sample_ids": list(ds.sample_ids), "pred_db": [float(x) for x in pred], "n_images": ds.n_images,
+            "seconds": secs}
+
+
+def _align(samples, result: dict) -> np.ndarray:
+    order = {sid: i for i, sid in enumerate(result["sample_ids"])}
+    missing = [s for s in samples.sample_id if s not in order]
+    if missing or len(order) != len(samples):
+        raise ValueError(f"model {result['model']}: predictions do not cover the split's samples "
+                         f"(e.g. {missing[0] if missing else 'extra samples'!r})")
+    pred = np.asarray(result["pred_db"], dtype=np.float64)
+    return pred[[order[s] for s in samples.sample_id]]
+
+
+def label_distributions(labels_dir: str | Path) -> dict[str, np.ndarray]:
+    """``max_db`` (dB) of every labelled sample: ``all`` and one entry per split present."""
+    from anavi.acoustics.labels import PARAMETER_KEYS
+    from anavi.schemas import labels_schema
+
+    table = read_dataset(samples_dir(labels_dir), labels_schema(PARAMETER_KEYS))
+    db = table.column("max_db").to_numpy()
+    split = np.asarray(table.column("split").to_pylist(), dtype=object)
+    out = {"all": db}
+    for s in ("train", "val", "test"):
+        if (split == s).any():
+            out[s] = db[split == s]
+    return out
+
+
+def _write_table(out: Path, name: str, rows: list[dict], columns, md_headers=None, md: bool = True) -> list[str]:
+    from anavi.evaluation.metrics import to_csv, to_markdown
+
+    files = [f"tables/{name}.csv"]
+    atomic_write_bytes(out / files[0], to_csv(rows, columns))
+    if md:
+        files.append(f"tables/{name}.md")
+        atomic_write_bytes(out / files[1], to_markdown(rows, columns, md_headers).encode())
+    return files
+
+
+def write_tables(metrics: dict, labels: dict, out_dir: str | Path) -> list[str]:
+    """Markdown and CSV tables of ``metrics`` (and the label distribution) under ``out_dir/tables``."""
+    from anavi.evaluation import metrics as M
+    from anavi.evaluation.plots import ablation_groups
+
+    out = Path(out_dir)
+    files = _write_table(out, "models", M.model_rows(metrics), M.MODEL_COLUMNS)
+    files += _write_table(out, "vs_baselines", M.baseline_rows(metrics), M.BASELINE_COLUMNS)
+    for name in BREAKDOWN_TABLES:
+        files += _write_table(out, name, M.breakdown_rows(metrics, name), M.BREAKDOWN_COLUMNS)
+    eps_long = M.eps_rows(metrics)
+    files += _write_table(out, "eps_accuracy", eps_long, ("series", "eps", "eps_db", "accuracy"), md=False)
+    wide = [{"model": run, **{k: m["eps_accuracy"][k] for k in metrics["eps_keys"]}}
+            for run, m in metrics["models"].items()]
+    wide += [{"model": f"label noise ceiling ({kind})", **metrics["label_noise"][kind]}
+             for kind in ("perfect", "resimulation")]
+    heads = ["model"] + [f"{e * M.DB_NORM:.3g} dB" for e in metrics["eps_grid"]]
+    files.append("tables/eps_accuracy.md")
+    atomic_write_bytes(out / files[-1], M.to_markdown(wide, ["model", *metrics["eps_keys"]], heads).encode())
+    rows = M.model_rows(metrics)
+    parts = []
+    for title, runs in ablation_groups({r: m["network"] for r, m in metrics["models"].items()}).items():
+        parts.append(f"**{title}**\n\n" + M.to_markdown([r for r in rows if r["model"] in runs], M.MODEL_COLUMNS))
+    files.append("tables/ablations.md")
+    atomic_write_bytes(out / files[-1], ("\n".join(parts) if parts else "not run (fewer than two "
+                                         "models of any ablation group)\n").encode())
+    lab_rows = [{"series": k, **v} for k, v in labels.items()]
+    files += _write_table(out, "labels", lab_rows, ("series", *M.LABEL_KEYS))
+    return files
+
+
+def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | Path, poses_dir: str | Path,
+                    out_dir: str | Path, label_calls: int | None = None, maps: dict | None = None) -> dict:
+    """Metrics, tables, figures and predictions of the finished units into ``out_dir``.
+
+    Parameters
+    ----------
+    cfg : the ``evaluate`` block
+    results : :func:`predict_run` results, in plan order
+    labels_dir, poses_dir : the ``labels`` and ``poses`` stage folders
+    out_dir : the (staging) output folder
+    label_calls : simulator calls averaged per label (default: the labels' ``n_calls``)
+    maps : :func:`maps_metrics` of the acoustic maps (their pictures already in ``out_dir/maps``), or None
+
+    Returns
+    -------
+    The metrics (the content of ``metrics.json``).
+    """
+    from anavi.evaluation import metrics as M
+    from anavi.evaluation import plots as P
+
+    out = Path(out_dir)
+    t0 = time.perf_counter()
+    samples, _, calls = read_samples(labels_dir, poses_dir, cfg.split)
+    preds = {r["model"]: _align(samples, r) for r in results}
+    networks = {r["model"]: r["network"] for r in results}
+    metrics = M.evaluate_models(samples, preds, networks, cfg.eps_grid, cfg.distance_bins_m, cfg.baselines,
+                                cfg.label_noise_sd_db, label_calls or calls, cfg.bootstrap, cfg.seed)
+    dists = label_distributions(labels_dir)
+    metrics["labels"] = M.label_distribution_summary(dists)
+    metrics["split"] = cfg.split
+    if maps is not None:
+        metrics["maps"] = maps
+    atomic_write_bytes(out / "metrics.json", json.dumps(metrics, indent=1, allow_nan=False).encode())
+    files = ["metrics.json", *write_tables(metrics, metrics["labels"], out)]
+    if maps is not None:
+        files += _write_table(out, "maps", maps["maps"], MAP_COLUMNS)
+        files += sorted(f"maps/{p.name}" for p in (out / "maps").glob("*.png"))
+
+    (out / "plots").mkdir(parents=True, exist_ok=True)
+    titles = {r: f"{r} (MAE {M.fmt(m['mae_db'], 'mae_db')} dB)" for r, m in metrics["models"].items()}
+    figs = {
+        "distance_vs_db": P.distance_vs_db_png(samples.distance_m, samples.true_db, preds, titles),
+        "eps_accuracy": P.eps_curves_png(metrics),
+        "ablations": P.ablations_png(metrics, P.ablation_groups(networks)),
+        "label_histogram": P.label_histogram_png({k: v for k, v in dists.items() if k != "all"}),
+    }
+    for name, png in figs.items():
+        if png is not None:
+            files.append(f"plots/{name}.png")
+            atomic_write_bytes(out / files[-1], png)
+    csvs = {
+        "distance_vs_db": (P.distance_rows(list(samples.sample_id), samples.distance_m, samples.true_db, preds),
+                           ("series", "sample_id", "distance_m", "db")),
+        "eps_accuracy": (M.eps_rows(metrics), ("series", "eps", "eps_db", "accuracy")),
+        "label_histogram": (P.histogram_rows({k: v for k, v in dists.items() if k != "all"}),
+                            ("series", "db", "count", "density")),
+    }
+    for name, (rows, cols) in csvs.items():
+        files.append(f"plots/{name}.csv")
+        atomic_write_bytes(out / files[-1], M.to_csv(rows, cols))
+
+    n = len(samples)
+    table = pa.table({
+        "sample_id": np.tile(samples.sample_id, len(preds)).tolist(),
+        "scene_id": np.tile(samples.scene_id, len(preds)).tolist(),
+        "split": [cfg.split] * (n * len(preds)),
+        "pose_id": np.tile(samples.pose_id, len(preds)).tolist(),
+        "model": [r for r in preds for _ in range(n)],
+        "network": [networks[r] for r in preds for _ in range(n)],
+        "distance_m": np.tile(samples.distance_m, len(preds)),
+        "direction_deg": np.tile(samples.direction_deg, len(preds)),
+        "line_of_sight": np.tile(samples.line_of_sight, len(preds)),
+        "same_room": np.tile(samples.same_room, len(preds)),
+        "true_db": np.tile(samples.true_db, len(preds)),
+        "pred_db": np.concatenate([preds[r] for r in preds]) if preds else np.zeros(0),
+        "error_db": np.concatenate([preds[r] - samples.true_db for r in preds]) if preds else np.zeros(0),
+    })
+    write_table(table, out / "predictions.parquet", PREDICTIONS, params=block_dict(cfg))
+    files.append("predictions.parquet")
+    secs = time.perf_counter() - t0
+    summary = {"split": cfg.split, "n_samples": n, "models": list(preds), "networks": networks,
+               "specs": {r["model"]: r["spec"] for r in results},
+               "predict_seconds": {r["model"]: round(r["seconds"], 3) for r in results},
+               "finish_seconds": round(secs, 3), "files": files}
+    atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=1).encode())
+    best = min(preds, key=lambda r: metrics["models"][r]["mae_db"] or math.inf) if preds else None
+    log.info("evaluate: %d models on %d %s samples; best MAE %s (%s dB); wrote %d files in %.1f s", len(preds), n,
+             cfg.split, best, M.fmt(metrics["models"][best]["mae_db"], "mae_db") if best else "n/a", len(files), secs)
+    return metrics
+
+
+# ------------------------------------------------------------------------------------------ acoustic maps
+MAP_COLUMNS = ("map_id", "scene_id", "kind", "model", "network", "n_cells", "mae_db", "rmse_db", "bias_db",
+               "loud_cells_true", "loud_cells_pred", "loud_agreement")
+
+
+def plan_map_scenes(cfg: EvaluateParams, units: list[tuple[str, str]], maps_dir: str | Path) -> list[str]:
+    """Scene ids of the simulator maps in ``maps_dir`` (index order), after checking that every
+    ``cfg.map_models`` run is among the evaluated ``units``.
+
+    Raises
+    ------
+    KeyError
+        A map model that is not evaluated (names it and the evaluated runs).
+    anavi.maps.MapError
+        A missing or unreadable maps index.
+    """
+    from anavi.maps import load_index
+
+    runs = [r for r, _ in units]
+    for run in cfg.map_models:
+        if run not in runs:
+            raise KeyError(f"evaluate.map_models: {run!r} is not an evaluated model (evaluated: {', '.join(runs)})")
+    return list(dict.fromkeys(e["scene_id"] for e in load_index(maps_dir).get("maps", [])))
+
+
+def map_scene(scene_id: str, cfg: EvaluateParams, checkpoints: dict[str, str], maps_dir: str | Path,
+              poses_dir: str | Path, scenes_dir: str | Path | None, out_dir: str | Path) -> list[dict[str, Any]]:
+    """One unit: the maps of ``cfg.map_models`` on every simulator map of one scene, their error maps and
+    pictures (``maps/<map_id>.png``: simulator and models with cells >= ``cfg.mark_db`` outlined, and
+    model - simulator below).
+
+    Returns
+    -------
+    one row (:data:`MAP_COLUMNS`) per (map, model): MAE / RMSE / bias (model - simulator) over the cells
+    where both have a value, dB; cells at or above ``mark_db`` in the simulator's and in the model's map,
+    and the fraction of cells where both agree on it.
+    """
+    from anavi.maps import difference, load_grid, load_maps, map_png, model_map
+    from anavi.models.train import load_checkpoint
+
+    t0 = time.perf_counter()
+    grid = load_grid(poses_dir, scene_id)
+    mesh = _scene_mesh(scenes_dir, scene_id)
+    models = {run: load_checkpoint(checkpoints[run]) for run in cfg.map_models}
+    rows = []
+    out = Path(out_dir)
+    for sim in load_maps(maps_dir, scene_id=scene_id):
+        predicted = [model_map(model, spec, maps_dir, sim, name=run) for run, (model, spec) in models.items()]
+        for run, pm in zip(models, predicted):
+            d = difference(pm, sim)
+            err = d.max_db[np.isfinite(d.max_db)]
+            both = np.isfinite(sim.max_db) & np.isfinite(pm.max_db)
+            t_loud, p_loud = sim.max_db[both] >= cfg.mark_db, pm.max_db[both] >= cfg.mark_db
+            rows.append({"map_id": sim.map_id, "scene_id": scene_id, "kind": sim.kind, "model": run,
+                         "network": models[run][1].name, "n_cells": int(err.size),
+                         "mae_db": float(np.abs(err).mean()) if err.size else math.nan,
+                         "rmse_db": float(np.sqrt(np.mean(err**2))) if err.size else math.nan,
+                         "bias_db": float(err.mean()) if err.size else math.nan,
+                         "loud_cells_true": int(t_loud.sum()), "loud_cells_pred": int(p_loud.sum()),
+                         "loud_agreement": float(np.mean(t_loud == p_loud)) if both.any() else math.nan})
+        titles = ["simulator", *models]
+        png = map_png(grid, [sim, *predicted], titles, reference=sim, mesh=mesh, mark_db=cfg.mark_db,
+                      suptitle=f"{sim.map_id}: {sim.kind.replace('_', ' ')} map, scene {scene_id}")
+        atomic_write_bytes(out / "maps" / f"{sim.map_id or scene_id + '-' + sim.kind}.png", png)
+    log.info("evaluate maps %s: %d maps x %d models in %.1f s", scene_id, len(rows) // max(len(models), 1),
+             len(models), time.perf_counter() - t0)
+    return rows
+
+
+def _scene_mesh(scenes_dir: str | Path | None, scene_id: str):
+    """The scene's mesh for the walls of the map pictures, or None when the scenes folder is not given."""
+    if scenes_dir is None:
+        return None
+    from anavi.stages.common import load_scene_mesh, read_scenes
+
+    for s in read_scenes(scenes_dir).to_pylist():
+        if s["scene_id"] == scene_id:
+            return load_scene_mesh(Path(scenes_dir) / s["mesh_path"], s["mesh_sha256"], scene_id)
+    return None
+
+
+def maps_metrics(cfg: EvaluateParams, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The ``maps`` entry of ``metrics.json``: per map and model rows, and per model the errors over all
+    cells of all maps (``by_model``: n_cells, mae_db, rmse_db, bias_db, loud_agreement)."""
+    from anavi.evaluation.metrics import jsonable
+
+    by_model = {}
+    for run in dict.fromkeys(r["model"] for r in rows):
+        rs = [r for r in rows if r["model"] == run and r["n_cells"]]
+        n = sum(r["n_cells"] for r in rs)
+        w = [r["n_cells"] / n for r in rs] if n else []
+        by_model[run] = {
+            "n_maps": len(rs), "n_cells": n,
+            "mae_db": sum(x * r["mae_db"] for x, r in zip(w, rs)) if n else math.nan,
+            "rmse_db": math.sqrt(sum(x * r["rmse_db"] ** 2 for x, r in zip(w, rs))) if n else math.nan,
+            "bias_db": sum(x * r["bias_db"] for x, r in zip(w, rs)) if n else math.nan,
+            "loud_agreement": sum(x * r["loud_agreement"] for x, r in zip(w, rs)) if n else math.nan}
+    return jsonable({"mark_db": cfg.mark_db, "models": list(cfg.map_models), "by_model": by_model, "maps": rows})

@@ -1,0 +1,169 @@
+"""The ``report`` stage: pipeline outputs -> ``data/report/{report.md, report.html, figures/*.png}``.
+
+:func:`read_report_inputs` reads what the stages wrote (``data/evaluate`` is required; ``data/train``,
+``data/recordings`` and ``data/plan`` are optional and their sections say "not run" when absent);
+:func:`write_report` renders and writes.  The report names the params and the code version that produced it.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import math
+import subprocess
+from pathlib import Path
+from typing import Any
+
+from anavi import __version__
+from anavi.config import Params, ReportParams, block_dict
+from anavi.io import atomic_write_bytes
+
+log = logging.getLogger("anavi")
+
+EVALUATE_FIGURES = ("eps_accuracy", "distance_vs_db", "ablations", "label_histogram")
+PLAN_EXAMPLES = 4  # example path pictures of data/plan shown in the report
+
+
+def code_version(root: str | Path = ".") -> dict[str, Any]:
+    """``{"describe", "commit", "dirty", "anavi"}`` of the git checkout at ``root`` ("unknown" outside git)."""
+
+    def git(*args: str) -> str | None:
+        try:
+            res = subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, timeout=10, check=False)
+        except (OSError, subprocess.TimeoutExpired):
+            return None
+        return res.stdout.strip() if res.returncode == 0 else None
+
+    commit = git("rev-parse", "HEAD")
+    status = git("status", "--porcelain", "--untracked-files=no")
+    return {"describe": git("describe", "--always", "--dirty", "--tags") or "unknown", "commit": commit or "unknown",
+            "dirty": bool(status), "anavi": __version__}
+
+
+def _json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except OSError as err:
+        raise FileNotFoundError(f"{path}: cannot read ({err.strerror})") from None
+    except ValueError as err:
+        raise ValueError(f"{path}: not valid JSON ({err})") from None
+
+
+def _clean(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def _rows(table) -> list[dict[str, Any]]:
+    return [{k: _clean(v) for k, v in r.items()} for r in table.to_pylist()]
+
+
+def _recordings(recordings_dir: Path) -> dict[str, list[dict[str, Any]]] | None:
+    """Rows of every anavi table (by its ``anavi.table`` metadata) directly in ``recordings_dir``;
+    None when ``recordings.parquet`` is absent (the stage has not run)."""
+    import pyarrow.parquet as pq
+
+    from anavi.io import read_table
+    from anavi.schemas import TABLES
+
+    if not (recordings_dir / "recordings.parquet").is_file():
+        return None
+    out: dict[str, list[dict[str, Any]]] = {}
+    for f in sorted(recordings_dir.glob("*.parquet")):
+        name = (pq.read_schema(f).metadata or {}).get(b"anavi.table", b"").decode()
+        if name in ("recordings", "recordings_comparison", "action_profiles"):
+            out[name] = _rows(read_table(f, TABLES[name]))
+    return out
+
+
+def _reference_table() -> list[dict[str, Any]] | None:
+    try:
+        from anavi.recordings.reference import reproduce_apartment_table
+    except ImportError:
+        return None
+    df = reproduce_apartment_table()
+    return [{k: _clean(v) for k, v in r.items()} for r in df.to_dict("records")]
+
+
+def _training_curves(train_dir: Path, runs: list[str]) -> bytes | None:
+    from anavi.evaluation.plots import training_curves_png
+
+    curves = {}
+    for run in runs:
+        f = train_dir / run / "metrics.csv"
+        if not f.is_file():
+            continue
+        with f.open() as fh:
+            rows = [r for r in csv.DictReader(fh) if r.get("val_mae_db") not in (None, "", "nan")]
+        curves[run] = ([int(r["epoch"]) for r in rows], [float(r["val_mae_db"]) for r in rows])
+    return training_curves_png(curves)
+
+
+def read_report_inputs(params: Params, evaluate_dir: str | Path, train_dir: str | Path | None = None,
+                       recordings_dir: str | Path | None = None, plan_dir: str | Path | None = None,
+                       root: str | Path = "."):
+    """Everything the report shows, read from the stage folders.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``evaluate_dir/metrics.json`` is missing (run the evaluate stage).
+    """
+    from anavi.report.build import ReportInputs
+
+    ev = Path(evaluate_dir)
+    metrics_path = ev / "metrics.json"
+    if not metrics_path.is_file():
+        raise FileNotFoundError(f"{metrics_path}: no metrics (run the evaluate stage)")
+    metrics = _json(metrics_path)
+    figures = {n: (ev / "plots" / f"{n}.png").read_bytes() for n in EVALUATE_FIGURES
+               if (ev / "plots" / f"{n}.png").is_file()}
+    inp = ReportInputs(metrics=metrics, figures=figures, maps=metrics.get("maps"),
+                       params={name: block_dict(getattr(params, name)) for name in type(params).model_fields},
+                       code=code_version(root))
+    if inp.maps:
+        inp.map_figures = {p.name: p.read_bytes() for p in sorted((ev / "maps").glob("*.png"))}
+    if train_dir is not None:
+        td = Path(train_dir)
+        runs = [r for r in metrics["models"] if (td / r / "summary.json").is_file()]
+        inp.train = {r: _json(td / r / "summary.json") for r in runs}
+        inp.training_curves = _training_curves(td, [r for r in metrics["models"] if (td / r / "metrics.csv").is_file()])
+    if recordings_dir is not None:
+        rec = _recordings(Path(recordings_dir))
+        if rec is not None:
+            inp.recordings = rec.get("recordings", [])
+            inp.recordings_comparison = rec.get("recordings_comparison")
+            inp.action_profiles = rec.get("action_profiles")
+            inp.reference_table = _reference_table()
+    if plan_dir is not None and (Path(plan_dir) / "summary.json").is_file():
+        inp.plan = _json(Path(plan_dir) / "summary.json")
+        pd_ = Path(plan_dir)
+        pictures = [p.name for p in sorted(pd_.glob("*.png"))]
+        pictures += [str(p) for p in (inp.plan.get("pictures") or [])[:PLAN_EXAMPLES]
+                     if isinstance(p, str) and (pd_ / p).is_file()]
+        inp.plan_figures = {p: (pd_ / p).read_bytes() for p in dict.fromkeys(pictures)}
+    return inp
+
+
+def write_report(inp, cfg: ReportParams, out_dir: str | Path) -> dict[str, Any]:
+    """Render ``inp`` into ``out_dir``: ``report.md``, ``figures/*.png`` (the figures it links) and ``report.html``.
+
+    Returns
+    -------
+    ``{"report_md", "report_html", "figures", "sections"}`` (paths relative to ``out_dir``).
+    """
+    from anavi.report.build import Figure, Heading, build_report, render_html, render_markdown
+
+    out = Path(out_dir)
+    blocks = build_report(inp, cfg.title)
+    figures = [b for b in blocks if isinstance(b, Figure)]
+    for f in figures:
+        atomic_write_bytes(out / "figures" / f.name, f.png)
+    atomic_write_bytes(out / "report.md", render_markdown(blocks, "figures").encode())
+    atomic_write_bytes(out / "report.html", render_html(blocks, cfg.title, inp.code.get("anavi", "")).encode())
+    sections = [b.text for b in blocks if isinstance(b, Heading) and b.level == 2]
+    log.info("report: %d sections, %d figures -> %s", len(sections), len(figures), out / "report.html")
+    return {"report_md": "report.md", "report_html": "report.html",
+            "figures": [f"figures/{f.name}" for f in figures], "sections": sections}

@@ -1,0 +1,110 @@
+"""A tiny project on disk for the evaluate and report tests: labels, views and poses of three splits
+(two test scenes) written with the real writers, and checkpoints of a few models trained for a few epochs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pyarrow as pa
+
+from anavi.acoustics.labels import PARAMETER_KEYS
+from anavi.io import conform, samples_dir, write_dataset
+from anavi.schemas import POSES, VIEWS, labels_schema
+from tests.models import make_tables
+
+LABELS = labels_schema(PARAMETER_KEYS)
+SCENES = {"train": ["home_0001"], "val": ["home_0002"], "test": ["home_0003", "office_0004"]}
+RUNS = {"heuristic": {}, "dislinreg": {}, "dirdismlp": {"epochs": 3},
+        "pano": {"frozen": True, "epochs": 3}, "ego": {"frozen": True, "epochs": 3}}
+
+
+def _poses(labels: pa.Table) -> pa.Table:
+    rows = []
+    for i, r in enumerate(labels.to_pylist()):
+        rows.append({
+            "sample_id": r["sample_id"], "scene_id": r["scene_id"], "split": r["split"], "pose_id": r["pose_id"],
+            "centre_index": 0, "source_x": r["source_x"], "source_y": r["source_y"], "source_z": r["source_z"],
+            "listener_x": r["listener_x"], "listener_y": r["listener_y"], "listener_z": r["listener_z"],
+            "camera_z": 1.5, "source_floor_z": 0.0, "listener_floor_z": 0.0, "source_row": 0, "source_col": 0,
+            "listener_row": 0, "listener_col": 1, "component_id": 0, "distance_m": r["distance_m"],
+            "direction_deg": r["direction_deg"], "height_diff_m": 0.0, "geodesic_m": r["distance_m"],
+            "line_of_sight": i % 2 == 0, "source_room_id": 0, "listener_room_id": 0 if i % 3 else 1,
+            "same_room": i % 3 != 0,
+        })
+    return conform(pa.Table.from_pylist(rows), POSES, "poses")
+
+
+def make_project(root: Path, n_poses: int = 6, per_pose: int = 4, runs: tuple[str, ...] = tuple(RUNS)
+                 ) -> dict[str, Path]:
+    """Write ``root/data/{labels,views,poses,train}`` (checkpoints of ``runs``) and return the folders by stage name."""
+    from anavi.config import ModelSpec
+    from anavi.models.data import AnpDataset, load_split
+    from anavi.models.nets import IMAGE_MODELS
+    from anavi.models.train import train_model
+
+    d = {name: root / "data" / name for name in ("labels", "views", "poses", "train", "evaluate", "report")}
+    labels, views = [], []
+    seed = 0
+    for split, scenes in SCENES.items():
+        for scene in scenes:
+            lab, vw = make_tables(n_poses=n_poses, per_pose=per_pose, h=16, w4=64, seed=seed, split=split,
+                                  scene_id=scene)
+            labels.append(lab)
+            views.append(vw)
+            seed += 1
+    lab, vw = pa.concat_tables(labels), pa.concat_tables(views)
+    write_dataset(lab, samples_dir(d["labels"]), LABELS)
+    write_dataset(conform(vw, VIEWS, "views"), samples_dir(d["views"]), VIEWS)
+    write_dataset(_poses(lab), samples_dir(d["poses"]), POSES)
+    for run in runs:
+        kw = RUNS[run]
+        spec = ModelSpec(name=run, image_height=16, image_width=64, batch_size=16, **kw)
+        vis = run in IMAGE_MODELS
+        tr = AnpDataset(*load_split(d["labels"], d["views"] if vis else None, "train"), spec)
+        va = AnpDataset(*load_split(d["labels"], d["views"] if vis else None, "val"), spec)
+        train_model(spec, tr, va, d["train"] / run, device="cpu", progress=False)
+    return d
+
+
+def make_maps(root: Path) -> dict[str, Path]:
+    """A ``maps`` stage output for one box scene with a doorway (test split), run unit by unit on tiny
+    settings (300 rays, 16 x 64 px panoramas, ~12 cells); returns its ``map_scenes``, ``map_poses`` (the grid)
+    and ``maps`` folders."""
+    import numpy as np
+
+    from anavi import stages
+    from anavi.acoustics.materials import MATERIAL_NAMES
+    from anavi.config import parse_params
+    from anavi.io import write_table
+    from anavi.scenes.boxes import two_rooms
+    from anavi.scenes.layout import SceneLayout
+    from anavi.scenes.navigability import compute_navigability
+    from anavi.schemas import SCENES
+
+    params = parse_params({
+        "rir": {"rlr": {"indirect_ray_count": 300, "max_ir_length_s": 0.3}},
+        "views": {"width_px": 16, "height_px": 16},
+        "maps": {"spacing_m": 1.0, "max_cells_per_scene": 12, "listeners_per_scene": 1, "robots_per_scene": 1,
+                 "indirect_ray_count": 300, "reciprocity_checks": 0, "chunk_cells": 12,
+                 "task_runner": {"kind": "sequential"}},
+    }, "tiny")
+    d = {"map_scenes": root / "maps_scenes", "map_poses": root / "maps_poses", "maps": root / "maps"}
+    sid, mesh = "rooms_test", two_rooms(8.0, 4.0, 2.8, door=(1.0, 2.0))
+    sha = mesh.save(d["map_scenes"] / "meshes" / f"{sid}.ply")
+    SceneLayout(scene_id=sid, kind="imported").save(d["map_scenes"] / "layouts" / f"{sid}.json")
+    lo, hi = mesh.bounds
+    row = {"scene_id": sid, "split": "test", "origin": "imported", "kind": "imported", "mesh_path": f"meshes/{sid}.ply",
+           "mesh_sha256": sha, "layout_path": f"layouts/{sid}.json", "generator_version": "test", "seed": -1,
+           "source_file": None, "n_vertices": len(mesh.vertices), "n_faces": len(mesh.faces), "floor_area_m2": 0.0,
+           "n_rooms": 0, "ceiling_height_m": None, "bbox_min_x": float(lo[0]), "bbox_min_y": float(lo[1]),
+           "bbox_min_z": float(lo[2]), "bbox_max_x": float(hi[0]), "bbox_max_y": float(hi[1]),
+           "bbox_max_z": float(hi[2]), "materials": ",".join(MATERIAL_NAMES[i] for i in np.unique(mesh.material_id))}
+    write_table(pa.Table.from_pylist([row], schema=SCENES), d["map_scenes"] / "scenes.parquet", SCENES)
+    compute_navigability(mesh, None, params.poses, sid).save_npz(d["map_poses"] / "grids" / f"{sid}.npz")
+    settings = stages.MapsSettings.from_params(params)
+    scenes = stages.plan_maps(params, d["map_scenes"], d["map_poses"])
+    results = {}
+    for unit in stages.maps_units(scenes, params.maps):
+        results[unit.name] = stages.write_maps_unit(stages.run_maps_unit(unit, settings), unit, settings, d["maps"])
+    stages.finish_maps(scenes, results, settings, d["maps"], {"n_units": len(results)}, 0.0, 0.0)
+    return d

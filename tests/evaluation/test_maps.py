@@ -1,0 +1,59 @@
+"""The evaluate stage's acoustic-maps part on a tiny maps folder: model maps of the chosen runs beside the
+simulator's, error numbers, pictures, and the ``maps`` entry of metrics.json."""
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from anavi import stages
+from anavi.config import EvaluateParams
+from anavi.maps import load_maps
+from anavi.models.baselines import heuristic_db
+from tests.evaluation import make_maps, make_project
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory):
+    root = tmp_path_factory.mktemp("evaluate-maps")
+    return {**make_project(root, runs=("heuristic", "pano")), **make_maps(root)}
+
+
+def test_map_models_must_be_evaluated(project):
+    units = stages.plan_evaluate(EvaluateParams(), None, project["train"])
+    assert stages.plan_map_scenes(EvaluateParams(), units, project["maps"]) == ["rooms_test"]
+    with pytest.raises(KeyError, match="evaluate.map_models: 'pano_ce16' is not an evaluated model"):
+        stages.plan_map_scenes(EvaluateParams(map_models=["pano_ce16"]), units, project["maps"])
+
+
+def test_map_scene_rows_pictures_and_metrics(project, tmp_path):
+    cfg = EvaluateParams(map_models=["pano", "heuristic"], mark_db=60.0, bootstrap=0)
+    units = stages.plan_evaluate(cfg, None, project["train"])
+    rows = stages.map_scene("rooms_test", cfg, dict(units), project["maps"], project["map_poses"],
+                            project["map_scenes"], tmp_path)
+    sims = load_maps(project["maps"], scene_id="rooms_test")
+    assert len(sims) == 2 and len(rows) == 2 * len(sims)
+    assert [(r["map_id"], r["model"]) for r in rows] == [(s.map_id, m) for s in sims for m in ("pano", "heuristic")]
+    for sim in sims:
+        # the heuristic's map error, recomputed from the simulator map's own geometry
+        h = next(r for r in rows if r["map_id"] == sim.map_id and r["model"] == "heuristic")
+        pred = np.clip(heuristic_db(sim.distance_m), 0, 128)
+        ok = np.isfinite(sim.max_db)
+        assert h["n_cells"] == ok.sum()
+        assert h["mae_db"] == pytest.approx(np.abs(pred - sim.max_db)[ok].mean(), abs=1e-4)  # float32 model
+        assert h["bias_db"] == pytest.approx((pred - sim.max_db)[ok].mean(), abs=1e-4)
+        assert h["loud_cells_true"] == int((sim.max_db[ok] >= 60.0).sum())
+        with Image.open(tmp_path / "maps" / f"{sim.map_id}.png") as im:
+            assert im.format == "PNG" and im.width > 600
+    m = stages.maps_metrics(cfg, rows)
+    assert list(m["by_model"]) == ["pano", "heuristic"] and m["mark_db"] == 60.0
+    assert m["by_model"]["heuristic"]["n_cells"] == sum(r["n_cells"] for r in rows if r["model"] == "heuristic")
+    json.dumps(m, allow_nan=False)
+
+    results = [stages.predict_run(r, ck, project["labels"], project["views"], "test") for r, ck in units]
+    metrics = stages.finish_evaluate(cfg, results, project["labels"], project["poses"], tmp_path, maps=m)
+    on_disk = json.loads((tmp_path / "metrics.json").read_text())
+    assert on_disk["maps"] == m == metrics["maps"]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert "tables/maps.md" in summary["files"] and f"maps/{sims[0].map_id}.png" in summary["files"]

@@ -1,0 +1,191 @@
+"""The report on a tiny project: numbers equal metrics.json, every figure it names exists, optional sections
+say "not run" (or show the recordings and planning outputs when present), and Chromium renders report.html."""
+
+import json
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+from PIL import Image
+
+from anavi import stages
+from anavi.config import EvaluateParams, Params
+from anavi.evaluation.metrics import fmt
+from anavi.io import write_table
+from anavi.schemas import RECORDINGS
+from tests.evaluation import make_project
+
+CHROMIUM = Path("/usr/bin/chromium")
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory):
+    d = make_project(tmp_path_factory.mktemp("report"))
+    cfg = EvaluateParams(bootstrap=100)
+    results = [stages.predict_run(r, ck, d["labels"], d["views"], "test")
+               for r, ck in stages.plan_evaluate(cfg, None, d["train"])]
+    d["metrics"] = stages.finish_evaluate(cfg, results, d["labels"], d["poses"], d["evaluate"])
+    return d
+
+
+def build(project, out: Path, recordings=None, plan=None) -> dict:
+    inp = stages.read_report_inputs(Params(), project["evaluate"], project["train"], recordings, plan)
+    return stages.write_report(inp, Params().report, out)
+
+
+@pytest.fixture(scope="module")
+def report(project, tmp_path_factory):
+    out = tmp_path_factory.mktemp("out")
+    written = build(project, out, out / "no_recordings", out / "no_plan")
+    return out, written
+
+
+def md_tables(md: str) -> list[list[dict[str, str]]]:
+    """Every markdown table of a document as rows of {header: cell}."""
+    tables, lines = [], md.splitlines()
+    i = 0
+    while i < len(lines) - 1:
+        if lines[i].startswith("| ") and re.fullmatch(r"\|( ?-{3,}:? \|)+", lines[i + 1].replace("---:", "---")):
+            head = [c.strip() for c in lines[i].strip("|").split(" | ")]
+            rows, i = [], i + 2
+            while i < len(lines) and lines[i].startswith("| "):
+                rows.append(dict(zip(head, (c.strip() for c in lines[i].strip("|").split(" | ")))))
+                i += 1
+            tables.append(rows)
+        else:
+            i += 1
+    return tables
+
+
+def test_model_numbers_equal_metrics_json(project, report):
+    out, _ = report
+    metrics = json.loads((project["evaluate"] / "metrics.json").read_text())
+    md = (out / "report.md").read_text()
+    models = next(t for t in md_tables(md) if t and "MAE (dB)" in t[0] and t[0]["model"] in metrics["models"])
+    assert [r["model"] for r in models] == list(metrics["models"])
+    keys = {"MAE (dB)": "mae_db", "RMSE (dB)": "rmse_db", "bias (dB)": "bias_db", "R²": "r2", "acc ≤1 dB": "acc_1db",
+            "acc ≤3 dB": "acc_3db", "acc ≤5 dB": "acc_5db", "N": "n"}
+    for row in models:
+        m = metrics["models"][row["model"]]
+        for head, key in keys.items():
+            assert row[head] == fmt(m[key], key), (row["model"], head)
+            if key != "n" and m[key] is not None:  # the printed number is the JSON value rounded
+                assert float(row[head]) == pytest.approx(m[key], abs=0.006)
+    base = next(t for t in md_tables(md) if t and "MAE gain (dB)" in t[0])
+    for row in base:
+        c = metrics["models"][row["model"]]["vs_baselines"][row["baseline"]]
+        assert row["MAE gain (dB)"] == fmt(c["mae_gain_db"], "mae_gain_db")
+        assert row["verdict"] == c["verdict"].replace("_", " ")
+    # the summary states the comparison with the stronger distance baseline plainly
+    strongest = min(metrics["baselines"], key=lambda b: metrics["models"][b]["mae_db"])
+    assert f"The stronger distance baseline here is `{strongest}`" in md
+    assert re.search(r"\*\*\d+ beat it\*\*", md)
+    noise = metrics["label_noise"]
+    assert f"sd {fmt(noise['sd_db'], 'sd_db')} dB" in md
+    assert f"**{fmt(noise['perfect']['eps_0_0078125'])} within 1 dB**" in md
+
+
+def test_every_figure_named_exists_and_html_is_self_contained(report):
+    out, written = report
+    md = (out / "report.md").read_text()
+    named = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+    assert set(named) == set(written["figures"]) and len(named) >= 4
+    for rel in named:
+        with Image.open(out / rel) as im:
+            assert im.format == "PNG" and im.width > 300
+    html = (out / "report.html").read_text()
+    srcs = re.findall(r'<img src="([^"]+)"', html)
+    assert len(srcs) == len(named) and all(s.startswith("data:image/png;base64,") for s in srcs)
+    links = re.findall(r'(?:href|src)="([^"]+)"', html)
+    assert all(u.startswith(("#", "data:image/png;base64,")) for u in links)  # nothing outside the file
+    assert "<link" not in html and "<script" not in html
+    for section in ("Summary", "Ablations", "Provenance"):
+        assert f">{section}</h2>" in html
+
+
+def test_optional_sections_say_not_run(report):
+    out, _ = report
+    md = (out / "report.md").read_text()
+    for line in ("Acoustic maps: not run.", "Real recordings (`recordings` stage): not run.",
+                 "Planning (`plan` stage): not run."):
+        assert line in md
+    assert "## Provenance" in md and "anavi 0.1.0" in md and "evaluate:" in md  # params and code version
+
+
+def _recordings_table(n: int = 2) -> pa.Table:
+    rows = []
+    for i in range(n):
+        row = {f.name: None for f in RECORDINGS}
+        row.update({"line": i + 2, "recording_id": f"take{i}", "file": f"take{i}.wav", "session": "bedroom",
+                    "role": "listener", "robot": "stretch", "action": "forward", "speed": "fast",
+                    "distance_m": 1.0 + i, "direction": f"{i + 1}m-west", "direction_deg": 180.0, "device": "phone",
+                    "calibration": "offset", "status": "ok", "flags": "", "level_unit": "dB SPL",
+                    "lafmax_db": 54.2 - 2 * i, "laeq_db": 50.0 - 2 * i})
+        rows.append(row)
+    return pa.Table.from_pylist(rows, schema=RECORDINGS)
+
+
+def test_recordings_and_plan_sections_when_present(project, tmp_path):
+    rec, plan = tmp_path / "recordings", tmp_path / "plan"
+    write_table(_recordings_table(), rec / "recordings.parquet", RECORDINGS)
+    plan.mkdir()
+    (plan / "summary.json").write_text(json.dumps({"n_triples": 12, "noise_lambda": 0.5,
+                                                   "sources": {"simulator": {"d_exposure_db_mean": -3.25}}}))
+    shutil.copy(project["evaluate"] / "plots" / "eps_accuracy.png", plan / "pareto.png")
+    written = build(project, tmp_path / "out", rec, plan)
+    md = (tmp_path / "out" / "report.md").read_text()
+    assert "2 recordings in the manifest: 2 processed, 0 with errors." in md
+    recs = next(t for t in md_tables(md) if t and "recording_id" in t[0])
+    assert [r["lafmax_db"] for r in recs] == ["54.20", "52.20"]
+    assert "| n_triples | 12 |" in md
+    sources = next(t for t in md_tables(md) if t and "sources" in t[0])
+    assert sources == [{"sources": "simulator", "d_exposure_db_mean": "-3.25"}]
+    assert "figures/plan_pareto.png" in written["figures"] and (tmp_path / "out" / "figures" / "plan_pareto.png").is_file()
+    assert "not run" not in md.split("## Real recordings")[1].split("## Training")[0]
+
+
+@pytest.mark.skipif(not CHROMIUM.exists(), reason="/usr/bin/chromium is not installed (headless screenshot test)")
+def test_chromium_renders_the_figures(report, tmp_path):
+    out, _ = report
+    shot = tmp_path / "shot.png"
+    cmd = [str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           f"--user-data-dir={tmp_path / 'chrome'}", f"--screenshot={shot}", "--window-size=1280,2000",
+           (out / "report.html").resolve().as_uri()]
+    subprocess.run(cmd, capture_output=True, timeout=120, check=False)
+    assert shot.is_file(), "chromium wrote no screenshot"
+    with Image.open(shot) as im:
+        rgb = np.asarray(im.convert("RGB"))
+    assert rgb.shape[:2] == (2000, 1280)
+    flat = rgb.reshape(-1, 3).astype(int)
+    non_white = np.mean(flat.sum(axis=1) < 720)
+    colours = len(np.unique(flat[:, 0] * 65536 + flat[:, 1] * 256 + flat[:, 2]))
+    r, g, b = flat.T
+    figure_colours = ((r > g + 60) & (r > b + 60)).sum() + ((b > r + 60) & (b > g + 20)).sum()
+    assert non_white > 0.05, non_white  # text, tables and figures, not a blank page
+    assert colours > 500, colours  # anti-aliased figures, not flat text only
+    assert figure_colours > 500, figure_colours  # the plotted curves (tab:red / tab:blue) are on screen
+
+
+def test_maps_section_numbers(project, tmp_path):
+    rows = [{"map_id": f"rooms-{k}-0", "scene_id": "rooms", "kind": k, "model": m, "network": m, "n_cells": n,
+             "mae_db": mae, "rmse_db": mae + 1, "bias_db": -mae / 2, "loud_cells_true": 3, "loud_cells_pred": 2,
+             "loud_agreement": 0.9}
+            for k, n in (("fixed_listener", 10), ("fixed_robot", 30)) for m, mae in (("pano", 4.0), ("heuristic", 20.0))]
+    maps = stages.maps_metrics(EvaluateParams(), rows)
+    inp = stages.read_report_inputs(Params(), project["evaluate"], None)
+    inp.maps, inp.map_figures = maps, {"rooms-fixed_listener-0.png": (project["evaluate"] / "plots" / "eps_accuracy.png")
+                                       .read_bytes()}
+    written = stages.write_report(inp, Params().report, tmp_path)
+    md = (tmp_path / "report.md").read_text()
+    by_model = next(t for t in md_tables(md) if t and "loud agreement" in t[0])
+    assert [(r["model"], r["cells"], r["MAE (dB)"]) for r in by_model] == [("pano", "40", "4.00"),
+                                                                           ("heuristic", "40", "20.00")]
+    per_map = next(t for t in md_tables(md) if t and "loud (sim)" in t[0])
+    assert len(per_map) == 4 and per_map[0]["map"] == "rooms-fixed_listener-0"
+    assert "figures/maps_rooms-fixed_listener-0.png" in written["figures"]
+    assert "Acoustic maps: not run." not in md and "Training summaries: not run." in md
