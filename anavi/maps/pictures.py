@@ -1,0 +1,280 @@
+"""Pictures of acoustic maps over the bird's-eye view of a scene.
+
+:func:`map_png` draws one or more maps of one scene side by side: each map's raster
+(:meth:`~anavi.maps.LevelMap.raster`) in dB on one shared colour scale, over the navigability grid
+(floor the robot cannot use in grey) and the walls at mid robot height from the mesh (as the poses
+preview draws them), the anchor (listener: white star; robot: black triangle), the sampled cells
+(small dots) and the cells at or above ``mark_db`` (black outline of the region, squares on the
+sampled cells; the paper marks >= 96 dB).  With ``reference`` (usually the simulator's map) a second
+row shows each other map's error ``map - reference`` on a diverging scale (red: too loud).
+:func:`error_png` draws only the error maps.  Drawing holds :data:`anavi.plotting.MPL_LOCK`.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import LineCollection
+from matplotlib.colors import ListedColormap, Normalize
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from anavi.maps.levelmap import LevelMap, MapError, difference
+from anavi.plotting import serialised
+from anavi.scenes.navigability import NavGrid
+
+__all__ = ["error_png", "map_figure", "map_png", "stack_pngs"]
+
+_BACKGROUND = ListedColormap(["#ffffff", "#d4d4d4", "#ececec"])  # no floor, floor not navigable, other component
+_LEVEL_CMAP = "viridis"
+_ERROR_CMAP = "RdBu_r"
+
+
+def _walls(grid: NavGrid, mesh) -> np.ndarray:
+    if mesh is None:
+        return np.zeros((0, 2, 2))
+    from anavi.scenes.pose_preview import _wall_segments
+
+    fz = grid.floor_z[grid.navigable] if grid.navigable.any() else grid.floor_z[grid.has_floor]
+    return _wall_segments(mesh, float(np.median(fz)) + 0.5 if len(fz) else 0.5)
+
+
+def _background(ax, grid: NavGrid) -> None:
+    code = np.zeros(grid.shape, dtype=np.int8)
+    code[grid.has_floor] = 1
+    code[grid.navigable] = 2
+    xmin, xmax, ymin, ymax = grid.extent()
+    ax.imshow(code, origin="lower", extent=(xmin, xmax, ymin, ymax), cmap=_BACKGROUND, vmin=0, vmax=2,
+              interpolation="nearest", zorder=0)
+
+
+def _scale_bar(ax, grid: NavGrid) -> None:
+    from anavi.scenes.pose_preview import _nice_length
+
+    xmin, xmax, ymin, ymax = grid.extent()
+    span = xmax - xmin
+    bar = _nice_length(span)
+    bx, by = xmin + 0.03 * span, ymin + 0.04 * (ymax - ymin)
+    ax.plot([bx, bx + bar], [by, by], color="black", lw=3, solid_capstyle="butt", zorder=7)
+    ax.text(bx + bar / 2, by + 0.015 * (ymax - ymin), f"{bar:g} m", ha="center", va="bottom", fontsize=7,
+            zorder=7, bbox={"boxstyle": "round,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8})
+
+
+def _anchor(ax, lm: LevelMap) -> None:
+    x, y = lm.anchor_xyz[:2]
+    if lm.kind == "fixed_listener":
+        ax.scatter([x], [y], marker="*", s=220, facecolors="white", edgecolors="black", linewidths=1.2, zorder=9)
+    else:
+        ax.scatter([x], [y], marker="^", s=120, facecolors="black", edgecolors="white", linewidths=1.2, zorder=9)
+
+
+def _panel(ax, grid: NavGrid, lm: LevelMap, raster: np.ndarray, cmap, norm, walls: np.ndarray,
+           mark_db: float | None, title: str):
+    _background(ax, grid)
+    xmin, xmax, ymin, ymax = grid.extent()
+    im = ax.imshow(np.ma.masked_invalid(raster), origin="lower", extent=(xmin, xmax, ymin, ymax), cmap=cmap,
+                   norm=norm, interpolation="nearest", zorder=1)
+    if len(walls):
+        ax.add_collection(LineCollection(walls, colors="#222222", linewidths=0.8, zorder=3))
+    x, y = lm.cells_xyz[:, 0], lm.cells_xyz[:, 1]
+    ax.scatter(x, y, s=2, color="black", alpha=0.35, linewidths=0, zorder=4)
+    if mark_db is not None:
+        with np.errstate(invalid="ignore"):
+            loud = raster >= mark_db
+        if loud.any() and not loud[np.isfinite(raster)].all():
+            X, Y = grid.cell_centres()
+            ax.contour(X, Y, loud.astype(float), levels=[0.5], colors="black", linewidths=1.1, zorder=5)
+        hot = np.isfinite(lm.max_db) & (lm.max_db >= mark_db)
+        if hot.any():
+            ax.scatter(x[hot], y[hot], marker="s", s=16, facecolors="none", edgecolors="black", linewidths=0.8,
+                       zorder=6)
+    _anchor(ax, lm)
+    _scale_bar(ax, grid)
+    ax.set_xlim(xmin, xmax)
+    ax.set_ylim(ymin, ymax)
+    ax.set_aspect("equal")
+    ax.set_title(title, fontsize=8)
+    ax.tick_params(labelsize=7)
+    return im
+
+
+def _level_title(lm: LevelMap, title: str | None, mark_db: float | None) -> str:
+    head = title or f"{lm.scene_id} {lm.kind} ({lm.source})"
+    v = lm.max_db[np.isfinite(lm.max_db)]
+    if not len(v):
+        return f"{head}\nno values"
+    loud = f", {int((v >= mark_db).sum())} cells >= {mark_db:g} dB" if mark_db is not None else ""
+    return f"{head}\n{len(lm)} cells, {v.min():.1f}-{v.max():.1f} dB{loud}"
+
+
+def _error_title(d: LevelMap) -> str:
+    v = d.max_db[np.isfinite(d.max_db)]
+    stats = f"MAE {np.abs(v).mean():.1f} dB, bias {v.mean():+.1f} dB" if len(v) else "no common values"
+    return f"error: {d.source}\n{stats}"
+
+
+@serialised
+def map_figure(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | None = None, *,
+               reference: LevelMap | None = None, mesh=None, mark_db: float | None = 96.0,
+               vmin: float | None = None, vmax: float | None = None, error_limit_db: float | None = None,
+               suptitle: str | None = None, ncols: int | None = None, errors_only: bool = False) -> Figure:
+    """The figure of :func:`map_png` (Agg canvas, not registered with pyplot: nothing to close).
+
+    Parameters
+    ----------
+    grid : the scene's NavGrid (every map must be of this scene)
+    maps : LevelMaps of one scene, drawn left to right
+    titles : one title per map (default: scene, kind and source)
+    reference : a map to compare against (usually the simulator's); adds one error panel
+        (``map - reference``, dB) per other map
+    mesh : SceneMesh for the walls (optional)
+    mark_db : outline cells at or above this level, dB (None: no marks)
+    vmin, vmax : dB range of the colour scale (default: the range of all maps' values)
+    error_limit_db : +- range of the error scale (default: the largest |error|, at least 1 dB)
+    suptitle : figure title
+    ncols : panels per row (default: all level panels in one row)
+    errors_only : draw only the error panels (needs ``reference``)
+    """
+    maps = list(maps)
+    if not maps:
+        raise MapError("map_png: no maps to draw")
+    if titles is not None and len(titles) != len(maps):
+        raise MapError(f"map_png: {len(titles)} titles for {len(maps)} maps")
+    scene = {m.scene_id for m in maps} | ({reference.scene_id} if reference is not None else set())
+    if len(scene) > 1:
+        raise MapError(f"map_png: maps of several scenes ({', '.join(sorted(scene))}); draw one scene per picture")
+    if errors_only and reference is None:
+        raise MapError("map_png: errors_only needs a reference map")
+    titles = list(titles) if titles is not None else [None] * len(maps)
+    rasters = [m.raster(grid) for m in maps]
+    panels = [] if errors_only else [("level", m, r, _level_title(m, t, mark_db)) for m, r, t in zip(maps, rasters, titles)]
+    if reference is not None:
+        for m, t in zip(maps, titles):
+            if m is reference:
+                continue
+            d = difference(m, reference)
+            if t:
+                d = d.with_values(d.max_db, f"{t} - {reference.source}")
+            panels.append(("error", d, d.raster(grid), _error_title(d)))
+    if not panels:
+        raise MapError("map_png: nothing to draw (the only map is the reference)")
+
+    finite = np.concatenate([m.max_db[np.isfinite(m.max_db)] for m in maps] + [np.zeros(0)])
+    lo = float(np.floor(finite.min())) if vmin is None and len(finite) else (vmin if vmin is not None else 0.0)
+    hi = float(np.ceil(finite.max())) if vmax is None and len(finite) else (vmax if vmax is not None else 128.0)
+    if hi <= lo:
+        hi = lo + 1.0
+    level_norm = Normalize(lo, hi)
+    errs = [p[1].max_db[np.isfinite(p[1].max_db)] for p in panels if p[0] == "error"]
+    emax = error_limit_db
+    if emax is None:
+        allerr = np.concatenate(errs) if errs else np.zeros(0)
+        emax = max(1.0, float(np.ceil(np.abs(allerr).max()))) if len(allerr) else 1.0
+    error_norm = Normalize(-emax, emax)
+
+    n_level = sum(p[0] == "level" for p in panels)
+    cols = ncols or max(n_level, len(panels) - n_level, 1)
+    rows = -(-len(panels) // cols)
+    if not errors_only and reference is not None and ncols is None:  # levels in row 1, errors below
+        rows = 2 if n_level and len(panels) > n_level else 1
+    xmin, xmax, ymin, ymax = grid.extent()
+    w_m, h_m = xmax - xmin, ymax - ymin
+    pw = 4.2
+    ph = float(np.clip(pw * h_m / max(w_m, 1e-6), 2.2, 6.5)) + 0.6
+    fig = Figure(figsize=(pw * cols + 1.2, ph * rows + (0.5 if suptitle else 0.0)), dpi=110, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, squeeze=False)
+    walls = _walls(grid, mesh)
+    slots: list[tuple[int, int]] = []
+    if not errors_only and reference is not None and ncols is None and rows == 2:
+        slots = [(0, c) for c in range(n_level)] + [(1, c) for c in range(len(panels) - n_level)]
+    else:
+        slots = [(k // cols, k % cols) for k in range(len(panels))]
+    used = set(slots)
+    level_axes, error_axes, level_im, error_im = [], [], None, None
+    for (kind, lm, raster, title), (r, c) in zip(panels, slots):
+        ax = axes[r][c]
+        if kind == "level":
+            level_im = _panel(ax, grid, lm, raster, _LEVEL_CMAP, level_norm, walls, mark_db, title)
+            level_axes.append(ax)
+        else:
+            error_im = _panel(ax, grid, lm, raster, _ERROR_CMAP, error_norm, walls, None, title)
+            error_axes.append(ax)
+    for r in range(rows):
+        for c in range(cols):
+            if (r, c) not in used:
+                axes[r][c].set_axis_off()
+    if level_im is not None:
+        fig.colorbar(level_im, ax=level_axes, shrink=0.85, label="max dB (labels' units)")
+    if error_im is not None:
+        fig.colorbar(error_im, ax=error_axes, shrink=0.85, label="error, dB (map - reference)")
+    handles = [Line2D([], [], marker="*", ls="", markersize=11, markerfacecolor="white", markeredgecolor="black",
+                      label="listener (anchor)"),
+               Line2D([], [], marker="^", ls="", markersize=8, markerfacecolor="black", markeredgecolor="white",
+                      label="robot (anchor)"),
+               Line2D([], [], marker=".", ls="", color="black", alpha=0.5, label="sampled cell")]
+    if mark_db is not None and not errors_only:
+        handles.append(Line2D([], [], marker="s", ls="-", color="black", markerfacecolor="none",
+                              label=f">= {mark_db:g} dB"))
+    fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize=7, frameon=False)
+    if suptitle:
+        fig.suptitle(suptitle, fontsize=10)
+    return fig
+
+
+@serialised
+def map_png(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | None = None, *,
+            reference: LevelMap | None = None, mesh=None, mark_db: float | None = 96.0, vmin: float | None = None,
+            vmax: float | None = None, error_limit_db: float | None = None, suptitle: str | None = None,
+            ncols: int | None = None) -> bytes:
+    """One or more maps of one scene side by side over its bird's-eye view, as PNG bytes.
+
+    See :func:`map_figure` for the parameters; write the bytes with ``anavi.io.atomic_write_bytes``.
+
+    Raises
+    ------
+    MapError
+        No maps, maps of several scenes, or titles that do not match the maps.
+    """
+    fig = map_figure(grid, maps, titles, reference=reference, mesh=mesh, mark_db=mark_db, vmin=vmin, vmax=vmax,
+                     error_limit_db=error_limit_db, suptitle=suptitle, ncols=ncols)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None})
+    return buf.getvalue()
+
+
+@serialised
+def error_png(grid: NavGrid, maps: Sequence[LevelMap], reference: LevelMap, titles: Sequence[str] | None = None, *,
+              mesh=None, limit_db: float | None = None, suptitle: str | None = None,
+              ncols: int | None = None) -> bytes:
+    """Error maps ``map - reference`` (dB, diverging scale: red too loud, blue too quiet) as PNG bytes."""
+    fig = map_figure(grid, maps, titles, reference=reference, mesh=mesh, mark_db=None, error_limit_db=limit_db,
+                     suptitle=suptitle, ncols=ncols, errors_only=True)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None})
+    return buf.getvalue()
+
+
+def stack_pngs(pngs: Sequence[bytes], gap_px: int = 12) -> bytes:
+    """PNG pictures stacked top to bottom (centred, white background) into one PNG."""
+    from PIL import Image
+
+    images = []
+    for b in pngs:
+        with Image.open(io.BytesIO(b)) as im:
+            images.append(im.convert("RGB"))
+    if not images:
+        raise MapError("stack_pngs: no pictures")
+    width = max(im.width for im in images)
+    height = sum(im.height for im in images) + gap_px * (len(images) - 1)
+    sheet = Image.new("RGB", (width, height), "white")
+    y = 0
+    for im in images:
+        sheet.paste(im, ((width - im.width) // 2, y))
+        y += im.height + gap_px
+    buf = io.BytesIO()
+    sheet.save(buf, format="PNG")
+    return buf.getvalue()

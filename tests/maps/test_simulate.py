@@ -1,0 +1,92 @@
+"""Simulator maps: the robot's cell is the loudest, one reciprocal context agrees with forward pairs, and
+the values are the labels stage's ``max_db`` (tiny RLR settings: 300 rays, 0.3 s IRs)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from anavi.acoustics.backends import make_backend
+from anavi.acoustics.labels import max_db
+from anavi.acoustics.material_assignment import MaterialTable, assign_materials
+from anavi.acoustics.storage import decode_ir, encode_ir
+from anavi.config import LabelsParams, MaterialRandomisation, PosesParams, RirParams, RlrParams
+from anavi.maps import MapError, cell_points, coarse_cells, map_rir_params, simulate_map, simulate_pairs
+from anavi.scenes.boxes import shoebox
+from anavi.scenes.navigability import compute_navigability
+
+RIR = RirParams(rlr=RlrParams(indirect_ray_count=300, max_ir_length_s=0.3))
+
+
+@pytest.fixture(scope="module")
+def scene():
+    mesh = shoebox(6.0, 4.0, 2.8)  # carpet, gypsum board, acoustic tiles
+    grid = compute_navigability(mesh, None, PosesParams(), "shoebox")
+    mesh, materials = assign_materials(mesh, MaterialRandomisation(), 0)
+    cells, _ = coarse_cells(grid, 1.0)
+    return mesh, materials, grid, cells, make_backend(RIR)
+
+
+@pytest.mark.parametrize("k", [0, 12, 20])
+def test_fixed_robot_map_is_loudest_at_the_robot(k):
+    """Near-anechoic box (absorption 0.99): the map follows the inverse-square law, loudest at the robot.
+
+    (With real materials the paper's label is set by the reverberant field and barely changes with
+    distance in one room, FACTS.md: there the robot's cell is only among the loudest.)"""
+    mesh = shoebox(6.0, 4.0, 2.8)
+    grid = compute_navigability(mesh, None, PosesParams(), "box")
+    cells, _ = coarse_cells(grid, 1.0)
+    materials = MaterialTable.uniform(mesh.material_id, absorption=0.99)
+    robot = cell_points(grid, cells[k:k + 1], 0.3)[0]
+    listeners = cell_points(grid, cells, 1.5)
+    lm = simulate_map(make_backend(RIR), mesh, materials, "box", "fixed_robot", robot, cells, listeners,
+                      anchor_ij=tuple(cells[k]))
+    assert lm.source == "simulator" and len(lm) == len(cells) and np.isfinite(lm.max_db).all()
+    assert int(np.argmax(lm.max_db)) == k
+    assert lm.max_db[k] - np.delete(lm.max_db, k).max() > 1.0  # by a margin above the label noise
+    free_field = -20.0 * np.log10(np.linalg.norm(listeners - robot, axis=1))  # dB re 1 m
+    slope = np.polyfit(free_field, lm.max_db, 1)[0]
+    assert 0.6 < slope < 1.2, slope
+
+
+def test_one_reciprocal_context_agrees_with_forward_pairs(scene):
+    mesh, materials, grid, cells, _ = scene
+    backend = make_backend(map_rir_params(RIR, 500))
+    listener = cell_points(grid, cells[:1], 1.5)[0]
+    pick = np.arange(1, len(cells), max(1, len(cells) // 8))[:8]
+    robots = cell_points(grid, cells[pick], 0.3)
+    lm = simulate_map(backend, mesh, materials, "shoebox", "fixed_listener", listener, cells[pick], robots)
+    fwd = simulate_pairs(backend, mesh, materials, robots, np.tile(listener, (len(pick), 1)))
+    diff = lm.max_db - fwd
+    # FACTS.md: reciprocity holds to the engine's random error (one call: ~1.1 dB sd at 1,000 rays, more
+    # at 500; measured here mean |diff| 1.0 dB at 500 and 1,000 rays, 1.5-2.0 dB through a doorway)
+    assert np.abs(diff).mean() < 1.5, diff
+    assert abs(diff.mean()) < 1.0, diff  # no bias between the directions
+    assert np.abs(diff).max() < 4.0, diff
+
+
+def test_values_are_the_labels_stage_max_db(scene):
+    mesh, materials, grid, cells, backend = scene
+    src = cell_points(grid, cells[:1], 0.3)[0]
+    lis = cell_points(grid, cells[:4], 1.5)
+    labels = LabelsParams()
+    lm = simulate_map(backend, mesh, materials, "shoebox", "fixed_robot", src, cells[:4], lis, labels=labels,
+                      trim_floor_db=-90.0)
+    irs = backend.simulate(mesh, materials, src, lis)[0]  # a fresh context reproduces the IRs bit for bit
+    want = [max_db(decode_ir(*encode_ir(ir, -90.0), len(ir)), labels) for ir in irs]
+    np.testing.assert_allclose(lm.max_db, want, atol=1e-9)
+    assert lm.meta["n_receivers"] == 4 and lm.meta["engine"] == "rlr"
+
+
+def test_map_rir_params_changes_only_the_ray_count():
+    rir = RirParams()
+    out = map_rir_params(rir, 1000)
+    assert out.rlr.indirect_ray_count == 1000
+    assert out.model_copy(update={"rlr": rir.rlr}) == rir
+    assert map_rir_params(rir, None) is rir
+
+
+def test_bad_kind_is_a_clear_error(scene):
+    mesh, materials, _, cells, backend = scene
+    with pytest.raises(MapError, match="kind must be one of"):
+        simulate_map(backend, mesh, materials, "shoebox", "fixed_sofa", np.zeros(3), cells, np.zeros((len(cells), 3)))
