@@ -45,7 +45,7 @@ poses:
   source_height_m: 0.3         # robot noise source above the floor (paper: 0.0)
   listener_height_m: 1.5
   camera_height_m: 1.5
-  samples_per_scene: {train: 120, val: 60, test: 60}     # paper: 5000 / 500 / 500
+  samples_per_scene: {train: 100, val: 50, test: 50}     # paper: 5000 / 500 / 500 (the make repro budget sets these)
   preview_pairs: 12
   task_runner: {kind: threads, workers: 2, retries: 2, retry_delay_s: 1.0}
 
@@ -114,6 +114,56 @@ views:
   chunk_poses: 16              # robot positions per task (results cached by Prefect, like rir)
   task_runner: {kind: dask, workers: 2, retries: 2, retry_delay_s: 1.0}
 
+recordings:
+  # Real recordings (anavi/recordings): one manifest row per recording (columns: anavi/schemas.py
+  # RECORDINGS_MANIFEST); audio, calibration tones and panoramas are paths inside the manifest's folder.
+  # The embedded default is the synthetic demo session of scripts/make_demo_recordings.py.
+  manifest: data/recordings_demo/manifest.csv
+  channel: mean                # multichannel files: mean | channel index (a manifest row may name its own)
+  silence_dbfs: -80.0          # peak below this: a silent file (error)
+  clip_level: 0.999            # clipped (flagged) when clip_min_run samples in a row reach this (full scale)
+  clip_min_run: 3
+  tone_tolerance: 0.05         # a calibration tone peaks within 5 % of calibration_hz ...
+  tone_purity: 0.9             # ... with 90 % of its power there, or it is refused as "not a tone"
+  trimmed_subtype: PCM_24      # trimmed/<recording_id>.flac
+  pictures: true               # pictures/<recording_id>.png: waveform + spectrogram with the segment shaded
+  trim:                        # "Action" ... "Cut" markers, else energy detection (anavi/recordings/trim.py)
+    frame_s: 0.02
+    hop_s: 0.005
+    noise_percentile: 10.0     # noise floor: this percentile of the frame levels
+    on_db: 12.0                # active from this far above the floor ...
+    off_db: 6.0                # ... until below this (hysteresis)
+    merge_gap_s: 0.1
+    marker_band_hz: [300.0, 3400.0]
+    marker_min_s: 0.08         # a spoken marker lasts 0.08-1.2 s with >= 55 % of its energy in the band
+    marker_max_s: 1.2
+    marker_band_fraction: 0.55
+    min_sound_s: 0.5           # the robot sound lasts at least this
+    energy_merge_gap_s: 0.3
+  compare:                     # measured vs predicted listener level (recordings with a panorama)
+    model: checkpoint          # none | heuristic | checkpoint (then checkpoint: data/train/<model>/best.pt)
+    checkpoint: data/train/pano/best.pt
+    level: lafmax_db           # lafmax_db | lzfmax_db | laeq_db | lzeq_db
+  task_runner: {kind: threads, workers: 2, retries: 1, retry_delay_s: 1.0}
+
+maps:
+  # Acoustic maps of test scenes (anavi/maps): the simulator's max-dB label at every coarse cell for a fixed
+  # listener (robot at every cell) or a fixed robot (listener at every cell), with a panorama per cell.
+  scenes: []                   # test scene ids; empty: the first n_scenes test scenes by id
+  n_scenes: 3
+  spacing_m: 0.5               # coarse-cell lattice over the largest navigable component ...
+  max_cells_per_scene: 40      # ... grown until at most this many cells remain (the stage's time budget)
+  listeners_per_scene: 3       # fixed-listener maps per scene (anchors drawn farthest-point, seeded)
+  robots_per_scene: 1          # fixed-robot maps per scene
+  anchors: []                  # by hand: [{scene_id, kind: fixed_listener|fixed_robot, x, y}] replace drawn ones
+  seed: 0
+  indirect_ray_count: 1000     # rlr rays for the maps (rir.rlr otherwise); ~0.1 s per cell and map
+  calls: 1                     # engine calls averaged per cell
+  reciprocity_checks: 3        # cells per scene also simulated forward (summary.json: reciprocity)
+  mark_db: 96.0                # pictures outline cells at or above this level (the paper's mark)
+  chunk_cells: 20              # panoramas per render task
+  task_runner: {kind: dask, workers: 2, retries: 2, retry_delay_s: 1.0}
+
 train:
   # One entry per trained model (a DVC `train` stage each: data/train/<key>/).  Keys name the run; `name`
   # (the network) defaults to the key.  Unset fields take the paper's settings (anavi/config.py ModelSpec):
@@ -132,3 +182,44 @@ train:
     pano_ce16: {frozen: true, epochs: 60, patience: 15}
     pano_ce64: {frozen: true, epochs: 60, patience: 15}
     pano_ce128: {frozen: true, epochs: 60, patience: 15}
+
+evaluate:
+  split: test                  # held-out scenes
+  models: []                   # run names under data/train; empty: every key of train.models
+  baselines: [heuristic, dislinreg]   # the distance baselines every model is compared with
+  # epsilon grid (normalised units, 1/128 = 1 dB): the paper's grid plus 1, 3 and 5 dB
+  eps_grid: [0.001, 0.007, 0.0078125, 0.009, 0.01, 0.02, 0.0234375, 0.025, 0.03, 0.0390625, 0.07, 0.1, 0.3, 0.5, 1.0]
+  distance_bins_m: [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]   # ascending edges; the last bin is open
+  label_noise_sd_db: 0.81      # one simulated label at 5,000 rays (benchmarks/RESULTS.md, ray-count study)
+  bootstrap: 1000              # paired bootstrap resamples of the model-vs-baseline MAE gain
+  seed: 0
+  device: cpu                  # cpu | cuda | auto
+  batch_size: 256
+  map_models: [pano, heuristic]   # runs whose acoustic maps are drawn beside the simulator's
+  mark_db: 96.0                # cells at or above this level are marked on the maps (the paper's mark)
+  task_runner: {kind: threads, workers: 2, retries: 1, retry_delay_s: 1.0}
+
+report:
+  title: "anavi: robot noise awareness from what the robot sees"
+
+plan:
+  # Noise-aware planning (anavi/planning), evaluated on the fixed-listener maps of the maps stage and judged
+  # by the simulator.  Cost = time + noise_lambda x exposure (anavi/planning/cost.py): exposure in seconds at
+  # exposure_ref_db, energy-summed over the path; lambda is seconds of travel per second at that level.
+  seed: 0
+  lattice_m: 0.2               # planning graph: blocks of 2 x 2 grid cells (a multiple of poses.cell_size_m)
+  actions:                     # speeds and their source levels (LAeq at the robot, dB SPL); levels are
+    - {name: slow, speed_m_s: 0.25, source_db: 62.0}    # replaced by data/recordings/action_profiles.csv
+    - {name: normal, speed_m_s: 0.5, source_db: 70.0}   # rows of `robot` when that file has them
+    - {name: fast, speed_m_s: 1.0, source_db: 76.0}     # (paper: Stretch fast forward 76 dB)
+  robot: stretch
+  exposure_ref_db: 30.0
+  noise_lambda: 1.0
+  preset: null                 # video_call | sleeping | headphones | empty_home: lambda + hard limit instead
+  lambda_grid: [0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0]   # the Pareto curve
+  cost_sources: [simulator, anp, distance]   # simulator: ground truth (and the judge); anp: `model`
+  model: pano                  # data/train/<model>/best.pt
+  n_triples: 60                # random start/goal/listener triples over the test scenes of data/maps
+  min_start_goal_m: 3.0
+  example_pictures: 3
+  task_runner: {kind: sequential, workers: 1, retries: 0, retry_delay_s: 1.0}
