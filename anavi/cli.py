@@ -101,6 +101,26 @@ def cmd_views(args) -> None:
           f"({summary['n_chunks_computed']} chunks rendered, {summary['n_chunks_cached']} from cache)")
 
 
+def cmd_recordings(args) -> None:
+    from flows.recordings import run_recordings
+
+    cfg = _params(args).recordings
+    summary = run_recordings(cfg, args.manifest or cfg.manifest, args.out, root=Path.cwd())
+    extra = f", {summary['comparison']['n_rows']} compared" if "comparison" in summary else ""
+    print(f"anavi recordings: wrote {summary['n_ok']} of {summary['n_rows']} recordings to {args.out} "
+          f"({summary['n_errors']} errors, {len(summary['flagged'])} flagged, "
+          f"{summary['n_action_profiles']} action profiles{extra}; see {args.out}/summary.json)")
+
+
+def cmd_maps(args) -> None:
+    from flows.maps import run_maps
+
+    summary = run_maps(_params(args), args.scenes, args.poses, args.out)
+    print(f"anavi maps: wrote {summary['n_maps']} maps of {summary['n_scenes']} test scenes "
+          f"({summary['n_cells']} cells with panoramas) to {args.out} in {summary['seconds']:.0f} s "
+          f"({summary['n_units_cached']} of {summary['n_units']} units from cache)")
+
+
 def cmd_train(args) -> None:
     from flows.train import run_train
 
@@ -202,6 +222,93 @@ def cmd_predict(args) -> None:
             print(f"  {dists[r]:18.2f} " + " ".join(f"{v:6.1f}" for v in row))
 
 
+def _xy_arg(text: str, name: str, extra: int = 0) -> list[float]:
+    """``x,y`` (plus up to ``extra`` more numbers) of a plan option, as floats; ValueError naming the option."""
+    parts = [t.strip() for t in str(text).split(",")]
+    try:
+        vals = [float(t) for t in parts]
+    except ValueError:
+        vals = []
+    if not 2 <= len(vals) <= 2 + extra:
+        form = "x,y" + ",weight" * extra
+        raise ValueError(f"{name} must be {form} (numbers, m), got {text!r}")
+    return vals
+
+
+def cmd_plan(args) -> None:
+    params = _params(args)
+    if args.scene is None:
+        if any(v for v in (args.start, args.goal, args.listener)):
+            raise ValueError("--start, --goal and --listener plan one query: give --scene too")
+        from flows.plan import run_plan
+
+        out = args.out or "data/plan"
+        s = run_plan(params.plan, params.poses.max_step_m, args.poses, args.maps, args.train, args.recordings, out)
+        parts = [f"{k} {v['d_exposure_db_mean']:+.1f} dB exposure, {v['time_overhead_pct_mean']:+.0f}% time"
+                 for k, v in s["sources"].items()]
+        print(f"anavi plan: {s['n_triples']} triples judged by the simulator at lambda {s['noise_lambda']:g}: "
+              + "; ".join(parts) + f"; wrote {out}")
+        return
+    from anavi.planning import Listener
+    from anavi.stages.plan import plan_query
+
+    if args.start is None or args.goal is None or not args.listener:
+        raise ValueError("a plan query needs --start x,y, --goal x,y and at least one --listener x,y[,weight]")
+    listeners = []
+    for k, text in enumerate(args.listener):
+        v = _xy_arg(text, f"--listener {k}", extra=1)
+        listeners.append(Listener((v[0], v[1]), v[2] if len(v) > 2 else 1.0, None, f"L{k}"))
+    lam = None
+    if args.noise_lambda is not None:
+        try:
+            lam = float(args.noise_lambda)
+        except ValueError:
+            raise ValueError(f"--lambda must be a number, got {args.noise_lambda!r}") from None
+    limit = None
+    if args.limit is not None:
+        try:
+            limit = float(args.limit)
+        except ValueError:
+            raise ValueError(f"--limit must be a number (dB), got {args.limit!r}") from None
+    picture = args.out or f"plan-{args.scene}.png"
+    q = plan_query(args.scene, _xy_arg(args.start, "--start"), _xy_arg(args.goal, "--goal"), listeners, params.plan,
+                   max_step_m=params.poses.max_step_m, listener_height_m=params.poses.listener_height_m,
+                   cost=args.cost, noise_lambda=lam, preset=args.preset, limit_db=limit, poses_dir=args.poses,
+                   maps_dir=args.maps, train_dir=args.train, recordings_dir=args.recordings, picture=picture)
+    what = f"preset {q['preset']}" if q["preset"] else f"lambda {q['noise_lambda']:g}"
+    lim = f", limit {q['limit_db']:g} dB" if q["limit_db"] is not None else ""
+    print(f"anavi plan: {args.scene}, {q['source']} cost, {what}{lim}")
+    for name in ("shortest", "quiet"):
+        p, n = q[name], q["noise"][name]
+        shares = ", ".join(f"{k} {100 * v:.0f}%" for k, v in p.action_shares().items() if v > 0)
+        lv = "; ".join(f"{li.name}: exposure {e:.1f} dB, Leq {lq:.1f} dB, peak {pk:.1f} dB"
+                       for li, e, lq, pk in zip(q["listeners"], n.exposure_db, n.leq_db, n.peak_db))
+        print(f"  {name:8s} {p.time_s:6.1f} s {p.length_m:5.1f} m ({shares}) | {lv}")
+    print(f"  wrote {picture}")
+
+
+def cmd_evaluate(args) -> None:
+    from flows.evaluate import run_evaluate
+
+    params = _params(args)
+    maps = Path(args.maps) if args.maps and Path(args.maps).is_dir() else None
+    m = run_evaluate(params.evaluate, params.train, args.labels, args.views, args.poses, args.train, maps, args.out,
+                     scenes_dir=args.scenes if Path(args.scenes).is_dir() else None)
+    best = min(m["models"], key=lambda r: m["models"][r]["mae_db"] if m["models"][r]["mae_db"] is not None
+               else float("inf"))
+    print(f"anavi evaluate: {len(m['models'])} models on {m['n_samples']} {params.evaluate.split} samples "
+          f"({m['n_scenes']} scenes); lowest MAE {best} {m['models'][best]['mae_db']:.2f} dB; "
+          f"wrote {args.out}/metrics.json")
+
+
+def cmd_report(args) -> None:
+    from flows.report import run_report
+
+    w = run_report(_params(args), args.evaluate, args.train, args.recordings, args.plan, args.out, root=Path.cwd())
+    print(f"anavi report: {len(w['sections'])} sections, {len(w['figures'])} figures; "
+          f"open {Path(args.out) / w['report_html']} (markdown: {Path(args.out) / w['report_md']})")
+
+
 # ---------------------------------------------------------------------------------------------- main
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="anavi", description=__doc__.splitlines()[0])
@@ -254,6 +361,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="data/views")
     p.set_defaults(func=cmd_views)
 
+    p = sub.add_parser("recordings", help="trim, calibrate and level the real recordings of a manifest into "
+                       "data/recordings (levels, action profiles, comparison with a model)")
+    p.add_argument("--manifest", default=None, help="manifest CSV (default: params recordings.manifest)")
+    p.add_argument("--out", default="data/recordings")
+    p.set_defaults(func=cmd_recordings)
+
+    p = sub.add_parser("maps", help="acoustic maps of test scenes (simulator) with a panorama per cell into data/maps")
+    p.add_argument("--scenes", default="data/scenes")
+    p.add_argument("--poses", default="data/poses")
+    p.add_argument("--out", default="data/maps")
+    p.set_defaults(func=cmd_maps)
+
     p = sub.add_parser("train", help="train one model of params train.models into data/train/MODEL")
     p.add_argument("model", metavar="MODEL", help="key in params.yaml train.models")
     p.add_argument("--labels", default="data/labels")
@@ -277,6 +396,43 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid-directions", type=int, default=128)
     p.add_argument("--grid-distances", type=int, default=41)
     p.set_defaults(func=cmd_predict)
+
+    p = sub.add_parser("plan", help="noise-aware paths: the plan stage into data/plan, or one query with --scene")
+    p.add_argument("--scene", default=None, help="plan one query in this scene (else: run the plan stage)")
+    p.add_argument("--start", default=None, metavar="X,Y", help="start point, m")
+    p.add_argument("--goal", default=None, metavar="X,Y", help="goal point, m")
+    p.add_argument("--listener", action="append", default=[], metavar="X,Y[,WEIGHT]",
+                   help="a listener and its weight (default 1; inf: their exposure first); repeatable")
+    p.add_argument("--lambda", dest="noise_lambda", default=None, help="noise weight lambda >= 0 (s per s at 30 dB)")
+    p.add_argument("--preset", default=None, help="video_call, sleeping, headphones or empty_home (lambda + limit)")
+    p.add_argument("--limit", default=None, metavar="DB", help="hard limit at every listener, dB (overrides the preset's)")
+    p.add_argument("--cost", default="simulator", help="cost source: simulator (maps stage), anp (trained model) or distance")
+    p.add_argument("--out", default=None,
+                   help="query: the picture (default plan-SCENE.png); stage: the output folder (default data/plan)")
+    p.add_argument("--poses", default="data/poses")
+    p.add_argument("--maps", default="data/maps")
+    p.add_argument("--train", default="data/train")
+    p.add_argument("--recordings", default="data/recordings")
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("evaluate", help="metrics, tables, figures and acoustic maps of every trained model on the "
+                       "held-out split into data/evaluate")
+    p.add_argument("--labels", default="data/labels")
+    p.add_argument("--views", default="data/views")
+    p.add_argument("--poses", default="data/poses")
+    p.add_argument("--train", default="data/train")
+    p.add_argument("--maps", default="data/maps", help="simulator maps of the maps stage (skipped when absent)")
+    p.add_argument("--scenes", default="data/scenes", help="scene meshes (walls of the map pictures)")
+    p.add_argument("--out", default="data/evaluate")
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("report", help="data/report/report.md and a self-contained report.html from the outputs")
+    p.add_argument("--evaluate", default="data/evaluate")
+    p.add_argument("--train", default="data/train")
+    p.add_argument("--recordings", default="data/recordings")
+    p.add_argument("--plan", default="data/plan")
+    p.add_argument("--out", default="data/report")
+    p.set_defaults(func=cmd_report)
     return parser
 
 

@@ -384,7 +384,7 @@ class RecordingsCompareParams(_Block):
     """Which model predicts the listener level of the recordings that have a panorama.
 
     ``model``: ``none`` (no comparison table), ``heuristic`` (``120 - 20 log10 r``, no checkpoint) or
-    ``checkpoint`` (a trained model's ``checkpoint``, e.g. ``data/train/pano/model.pt``).  ``level`` is the
+    ``checkpoint`` (a trained model's ``checkpoint``, e.g. ``data/train/pano/best.pt``).  ``level`` is the
     measured level compared (a column of ``recordings.parquet``).
     """
 
@@ -499,7 +499,7 @@ class MapsParams(_Block):
     scenes: list[str] = []
     n_scenes: NonNegInt = 3
     spacing_m: PositiveFloat = 0.5
-    max_cells_per_scene: PositiveInt = 100
+    max_cells_per_scene: PositiveInt = 40
     listeners_per_scene: NonNegInt = 3
     robots_per_scene: NonNegInt = 1
     anchors: list[MapAnchor] = []
@@ -508,8 +508,63 @@ class MapsParams(_Block):
     calls: PositiveInt = 1
     reciprocity_checks: NonNegInt = 3
     mark_db: float = Field(96.0, allow_inf_nan=False)
-    chunk_cells: PositiveInt = 24      # panoramas per render task
+    chunk_cells: PositiveInt = 20      # panoramas per render task
     task_runner: TaskRunnerParams = TaskRunnerParams(kind="dask")
+
+
+class PlanActionParams(_Block):
+    """One robot action of the planner: a speed and the level of its sound at the robot (dB SPL)."""
+
+    name: str = Field(min_length=1)
+    speed_m_s: PositiveFloat
+    source_db: float = Field(ge=0, le=200, allow_inf_nan=False)
+
+
+class PlanParams(_Block):
+    """The ``plan`` block: noise-aware planning evaluated on the listeners of the ``maps`` stage.
+
+    The planning graph merges ``lattice_m`` x ``lattice_m`` blocks of the navigability grid (a whole
+    multiple of ``poses.cell_size_m``).  ``actions`` give the speeds and their source levels; a level is
+    replaced by the ``recordings`` stage's action profile of ``robot`` when that file has one.  Cost =
+    time + ``noise_lambda`` x exposure re ``exposure_ref_db`` (see ``anavi.planning.cost``); ``preset``
+    (``video_call``, ``sleeping``, ``headphones``, ``empty_home``) replaces ``noise_lambda`` and adds its
+    hard limit.  ``n_triples`` random start/goal/listener triples (start and goal at least
+    ``min_start_goal_m`` apart) are planned with every source of ``cost_sources`` (``anp`` uses the
+    trained ``model``, ``data/train/<model>/best.pt``) at ``noise_lambda`` and over ``lambda_grid``, and
+    judged by the simulator's maps.
+    """
+
+    seed: NonNegInt = 0
+    lattice_m: PositiveFloat = 0.2
+    actions: list[PlanActionParams] = [
+        PlanActionParams(name="slow", speed_m_s=0.25, source_db=62.0),
+        PlanActionParams(name="normal", speed_m_s=0.5, source_db=70.0),
+        PlanActionParams(name="fast", speed_m_s=1.0, source_db=76.0),
+    ]
+    robot: str = "stretch"
+    exposure_ref_db: float = Field(30.0, allow_inf_nan=False)
+    noise_lambda: NonNegFloat = 1.0
+    preset: Literal["video_call", "sleeping", "headphones", "empty_home"] | None = None
+    lambda_grid: list[NonNegFloat] = [0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0]
+    cost_sources: list[Literal["simulator", "anp", "distance"]] = ["simulator", "anp", "distance"]
+    model: str = "pano"
+    n_triples: PositiveInt = 60
+    min_start_goal_m: NonNegFloat = 3.0
+    example_pictures: NonNegInt = 3
+    task_runner: TaskRunnerParams = TaskRunnerParams(kind="sequential")
+
+    @model_validator(mode="after")
+    def _lists(self) -> PlanParams:
+        names = [a.name for a in self.actions]
+        if not names or len(set(names)) != len(names):
+            raise ValueError("actions must be a non-empty list with unique names")
+        if not self.lambda_grid:
+            raise ValueError("lambda_grid must not be empty")
+        if not self.cost_sources or len(set(self.cost_sources)) != len(self.cost_sources):
+            raise ValueError("cost_sources must be a non-empty list without repeats")
+        if "simulator" not in self.cost_sources:
+            raise ValueError("cost_sources must include simulator (the judge)")
+        return self
 
 
 class Params(_Block):
@@ -525,6 +580,7 @@ class Params(_Block):
     recordings: RecordingsParams = RecordingsParams()
     evaluate: EvaluateParams = EvaluateParams()
     report: ReportParams = ReportParams()
+    plan: PlanParams = PlanParams()
 
 
 def _format_error(source: str, err: ValidationError, prefix: str = "") -> str:

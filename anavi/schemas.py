@@ -184,13 +184,209 @@ VIEWS = pa.schema(
     metadata={"anavi.table": "views"},
 )
 
+
+# ---------------------------------------------------------------------------------------- recordings
+# The manifest of real recordings is a CSV written by people (``recordings.manifest`` in params.yaml), one
+# row per recording; ``anavi.recordings.manifest`` parses it into RECORDINGS_MANIFEST rows.  A manifest
+# without one of MANIFEST_REQUIRED_COLUMNS is rejected as a whole; the other columns may be left out.
+# Paths (file, calibration_file, panorama) are relative to the manifest's folder and must lie inside it.
+# direction is degrees (CCW from east, i.e. +x = east, +y = north) or a compass phrase such as
+# ``1m-south-1m-east``, ``0.5m S`` or ``origin``; calibration is ``tone`` (calibration_file recorded at
+# calibration_level_db dB SPL, nominal calibration_hz), ``offset`` (dB SPL = dBFS + calibration_offset_db)
+# or ``none`` (uncalibrated: levels in dBFS, flagged).
+MANIFEST_REQUIRED_COLUMNS: tuple[str, ...] = (
+    "file", "session", "role", "robot", "action", "speed", "distance_m", "direction", "line_of_sight",
+    "outside_room", "device", "calibration",
+)
+
+RECORDINGS_MANIFEST = pa.schema(
+    [
+        pa.field("line", pa.int32(), nullable=False),  # line of the CSV (header = line 1)
+        pa.field("recording_id", pa.string(), nullable=False),  # default: the file's stem; unique
+        pa.field("file", pa.string(), nullable=False),  # audio (WAV/FLAC/OGG), relative to the manifest folder
+        pa.field("session", pa.string(), nullable=False),
+        pa.field("role", pa.string(), nullable=False),  # source (at the robot) | listener
+        pa.field("robot", pa.string(), nullable=False),
+        pa.field("action", pa.string(), nullable=False),
+        pa.field("speed", pa.string(), nullable=False),  # slow | normal | fast | any label
+        pa.field("take", pa.int32(), nullable=True),
+        pa.field("velocity_m_s", pa.float64(), nullable=True),
+        pa.field("distance_m", pa.float64(), nullable=True),  # horizontal robot -> microphone, m
+        pa.field("direction", pa.string(), nullable=False),  # as written in the manifest
+        pa.field("direction_deg", pa.float64(), nullable=True),  # [0, 360) CCW from east; null at the origin
+        pa.field("offset_x_m", pa.float64(), nullable=True),  # microphone - robot, east, m
+        pa.field("offset_y_m", pa.float64(), nullable=True),  # microphone - robot, north, m
+        pa.field("line_of_sight", pa.bool_(), nullable=True),
+        pa.field("outside_room", pa.bool_(), nullable=True),
+        pa.field("device", pa.string(), nullable=False),
+        pa.field("calibration", pa.string(), nullable=False),  # tone | offset | none
+        pa.field("calibration_file", pa.string(), nullable=True),
+        pa.field("calibration_level_db", pa.float64(), nullable=True),  # dB SPL of the tone
+        pa.field("calibration_hz", pa.float64(), nullable=True),  # nominal tone frequency, Hz
+        pa.field("calibration_offset_db", pa.float64(), nullable=True),  # dB SPL - dBFS
+        pa.field("trim_start_s", pa.float64(), nullable=True),
+        pa.field("trim_end_s", pa.float64(), nullable=True),
+        pa.field("channel", pa.string(), nullable=True),  # mean | channel index; null: params default
+        pa.field("panorama", pa.string(), nullable=True),  # RGB panorama at the robot (anavi convention)
+        pa.field("panorama_rotation_deg", pa.float64(), nullable=True),  # panorama frame CCW from the compass frame
+        pa.field("notes", pa.string(), nullable=True),
+    ],
+    metadata={"anavi.table": "recordings_manifest"},
+)
+
+# One row per manifest row, processed or not (status error with a one-line message naming the line).
+# Levels are dB SPL re 20 uPa when calibrated, dB re full scale (dBFS: a full-scale RMS of 1 is 0 dB) when
+# the manifest says calibration none (level_unit tells which).  Z/A/C: IEC 61672-1 frequency weightings;
+# F: fast time weighting (125 ms exponential); eq: equivalent (energy mean) level over the trimmed segment;
+# peak: largest |sample| (C-weighted for lcpeak_db).  fft_max_db is the paper's label formula applied to the
+# trimmed digital samples (10 log10(clip(max |FFT|^2 / (rho c))) + 120, uncalibrated as in the paper);
+# loudness_lufs is ITU-R BS.1770 integrated loudness of the trimmed samples (re full scale).
+RECORDING_LEVEL_KEYS: tuple[str, ...] = (
+    "laeq_db", "lceq_db", "lzeq_db", "lafmax_db", "lcfmax_db", "lzfmax_db", "lcpeak_db", "lzpeak_db",
+    "fft_max_db", "fft_max_db_unclipped", "loudness_lufs",
+)
+
+RECORDINGS = pa.schema(
+    # the manifest's columns, except its requested trim bounds: trim_start_s / trim_end_s below are the
+    # bounds used (the requested ones when trim_method is manifest)
+    [f for f in RECORDINGS_MANIFEST if f.name not in ("trim_start_s", "trim_end_s")]
+    + [
+        pa.field("status", pa.string(), nullable=False),  # ok | error
+        pa.field("error", pa.string(), nullable=True),
+        pa.field("flags", pa.string(), nullable=False),  # ';'-separated: clipped, uncalibrated, whole_file
+        pa.field("sample_rate", pa.int32(), nullable=True),  # Hz
+        pa.field("n_channels", pa.int32(), nullable=True),
+        pa.field("duration_s", pa.float64(), nullable=True),
+        pa.field("peak_dbfs", pa.float64(), nullable=True),  # of the whole file, all channels
+        pa.field("clipped_fraction", pa.float64(), nullable=True),  # samples at clip_level, all channels
+        pa.field("trim_method", pa.string(), nullable=True),  # manifest | markers | energy | whole
+        pa.field("trim_start_s", pa.float64(), nullable=True),
+        pa.field("trim_end_s", pa.float64(), nullable=True),
+        pa.field("marker_start_s", pa.float64(), nullable=True),  # end of the "Action" marker (markers only)
+        pa.field("marker_end_s", pa.float64(), nullable=True),  # start of the "Cut" marker
+        pa.field("calibrated", pa.bool_(), nullable=True),
+        pa.field("level_unit", pa.string(), nullable=True),  # dB SPL | dBFS
+        pa.field("level_offset_db", pa.float64(), nullable=True),  # level = dBFS + this (0 uncalibrated)
+    ]
+    + [pa.field(k, pa.float64(), nullable=True) for k in RECORDING_LEVEL_KEYS]
+    + [
+        pa.field("trimmed_path", pa.string(), nullable=True),  # FLAC, relative to the recordings folder
+        pa.field("picture_path", pa.string(), nullable=True),  # PNG, relative to the recordings folder
+    ],
+    metadata={"anavi.table": "recordings"},
+)
+
+# Source level per robot action (recordings of role source): what the planner reads.  dB means are
+# arithmetic means of the takes' levels; sd is the sample standard deviation (ddof 1; NaN for one take).
+ACTION_PROFILES = pa.schema(
+    [
+        pa.field("robot", pa.string(), nullable=False),
+        pa.field("action", pa.string(), nullable=False),
+        pa.field("speed", pa.string(), nullable=False),
+        pa.field("velocity_m_s", pa.float64(), nullable=True),  # mean of the takes that give one
+        pa.field("level_unit", pa.string(), nullable=False),  # dB SPL | dBFS
+        pa.field("n", pa.int32(), nullable=False),  # takes
+        pa.field("laeq_db", pa.float64(), nullable=False),
+        pa.field("laeq_sd_db", pa.float64(), nullable=False),
+        pa.field("lafmax_db", pa.float64(), nullable=False),
+        pa.field("lafmax_sd_db", pa.float64(), nullable=False),
+        pa.field("lzfmax_db", pa.float64(), nullable=False),
+        pa.field("lzfmax_sd_db", pa.float64(), nullable=False),
+        pa.field("sessions", pa.string(), nullable=False),  # ','-separated
+        pa.field("recording_ids", pa.string(), nullable=False),  # ','-separated
+    ],
+    metadata={"anavi.table": "action_profiles"},
+)
+
+# Measured vs predicted listener level (listener recordings with a panorama), as the paper's real-world
+# table: paper_linear_db = predicted_max_db / 128 x source_db (the paper's linear approximation);
+# physical_db = source_db + predicted_max_db - 120 (the label is the level of a 120 dB impulse).
+# Errors are measured - predicted, as in the paper.
+RECORDINGS_COMPARISON = pa.schema(
+    [
+        pa.field("recording_id", pa.string(), nullable=False),
+        pa.field("session", pa.string(), nullable=False),
+        pa.field("robot", pa.string(), nullable=False),
+        pa.field("action", pa.string(), nullable=False),
+        pa.field("speed", pa.string(), nullable=False),
+        pa.field("direction", pa.string(), nullable=False),
+        pa.field("distance_m", pa.float64(), nullable=False),
+        pa.field("direction_deg", pa.float64(), nullable=False),
+        pa.field("model", pa.string(), nullable=False),
+        pa.field("level", pa.string(), nullable=False),  # which RECORDINGS level column is compared
+        pa.field("level_unit", pa.string(), nullable=False),
+        pa.field("measured_db", pa.float64(), nullable=False),
+        pa.field("source_db", pa.float64(), nullable=True),
+        pa.field("source_from", pa.string(), nullable=True),  # session | profile
+        pa.field("predicted_max_db", pa.float64(), nullable=True),
+        pa.field("predicted_normalised", pa.float64(), nullable=True),
+        pa.field("paper_linear_db", pa.float64(), nullable=True),
+        pa.field("physical_db", pa.float64(), nullable=True),
+        pa.field("error_linear_db", pa.float64(), nullable=True),
+        pa.field("error_physical_db", pa.float64(), nullable=True),
+        pa.field("error", pa.string(), nullable=True),  # why a row has no prediction
+    ],
+    metadata={"anavi.table": "recordings_comparison"},
+)
+
+# One row per coarse cell of a test scene's acoustic maps (the ``maps`` stage, ``maps/cells``): the cell
+# and the panorama rendered there, encoded as in ``VIEWS`` (see ``anavi.maps.cells``).
+MAP_CELLS = pa.schema(
+    [
+        pa.field("scene_id", pa.string(), nullable=False),
+        pa.field("split", pa.string(), nullable=False),
+        pa.field("cell_index", pa.int32(), nullable=False),  # position in the scene's coarse cells
+        pa.field("row", pa.int32(), nullable=False),  # navigability grid cell
+        pa.field("col", pa.int32(), nullable=False),
+        pa.field("x", pa.float64(), nullable=False),  # cell centre, m
+        pa.field("y", pa.float64(), nullable=False),
+        pa.field("floor_z", pa.float64(), nullable=False),
+        pa.field("room_id", pa.int32(), nullable=False),  # -1: not inside a room
+        pa.field("source_z", pa.float64(), nullable=False),  # robot noise source above this cell, m
+        pa.field("listener_z", pa.float64(), nullable=False),  # a listener standing on this cell, m
+        pa.field("camera_x", pa.float64(), nullable=False),  # the panorama's camera, m
+        pa.field("camera_y", pa.float64(), nullable=False),
+        pa.field("camera_z", pa.float64(), nullable=False),
+        pa.field("pitch_deg", pa.float64(), nullable=False),
+        pa.field("height_px", pa.int32(), nullable=False),
+        pa.field("width_px", pa.int32(), nullable=False),
+        pa.field("rgb_png", pa.binary(), nullable=False),
+        pa.field("depth_f16", pa.binary(), nullable=False),
+        pa.field("material_ids_i16", pa.binary(), nullable=False),
+        pa.field("category_ids_i16", pa.binary(), nullable=False),
+    ],
+    metadata={"anavi.table": "map_cells"},
+)
+
 # Hive partition columns of each partitioned table, outermost first.
 PARTITIONED: dict[str, tuple[str, ...]] = {
     "poses": ("split", "scene_id"),
     "rir": ("split", "scene_id"),
     "labels": ("split", "scene_id"),
     "views": ("split", "scene_id"),
+    "map_cells": ("split", "scene_id"),
 }
+
+# One row per (held-out sample, model): the prediction next to the label and the sample's geometry.
+PREDICTIONS = pa.schema(
+    [
+        pa.field("sample_id", pa.string(), nullable=False),
+        pa.field("scene_id", pa.string(), nullable=False),
+        pa.field("split", pa.string(), nullable=False),
+        pa.field("pose_id", pa.string(), nullable=False),
+        pa.field("model", pa.string(), nullable=False),  # run name (data/train/<model>)
+        pa.field("network", pa.string(), nullable=False),  # pano, heuristic, ...
+        pa.field("distance_m", pa.float64(), nullable=False),
+        pa.field("direction_deg", pa.float64(), nullable=False),
+        pa.field("line_of_sight", pa.bool_(), nullable=False),
+        pa.field("same_room", pa.bool_(), nullable=False),
+        pa.field("true_db", pa.float64(), nullable=False),  # label max_db
+        pa.field("pred_db", pa.float64(), nullable=False),
+        pa.field("error_db", pa.float64(), nullable=False),  # pred_db - true_db
+    ],
+    metadata={"anavi.table": "predictions"},
+)
+
 
 TABLES: dict[str, pa.Schema] = {
     "scenes": SCENES,
@@ -198,6 +394,11 @@ TABLES: dict[str, pa.Schema] = {
     "poses": POSES,
     "rir": RIR,
     "views": VIEWS,
+    "map_cells": MAP_CELLS,
+    "recordings": RECORDINGS,
+    "action_profiles": ACTION_PROFILES,
+    "recordings_comparison": RECORDINGS_COMPARISON,
+    "predictions": PREDICTIONS,
 }
 
 

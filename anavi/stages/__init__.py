@@ -11,8 +11,42 @@ Only this package and ``cli.py`` read or write files named by params.
 
 from anavi.acoustics.storage import decode_ir, encode_ir
 from anavi.stages.common import SAMPLES, contact_sheet_png, png_bytes, read_scenes, samples_dir, stable_seed
+from anavi.stages.evaluate import (
+    PREDICTIONS,
+    finish_evaluate,
+    map_scene,
+    maps_metrics,
+    plan_evaluate,
+    plan_map_scenes,
+    predict_run,
+    read_samples,
+)
 from anavi.stages.labels import finish_labels, label_partition, plan_labels
+from anavi.stages.maps import (
+    MapsScene,
+    MapsSettings,
+    MapsUnit,
+    finish_maps,
+    maps_unit_key,
+    maps_units,
+    plan_maps,
+    run_maps_unit,
+    simulate_level_map,
+    write_maps_unit,
+)
+from anavi.stages.plan import finish_plan, plan_plan, plan_query, plan_scene
 from anavi.stages.poses import build_poses, finish_poses, plan_poses
+from anavi.stages.recordings import (
+    RecordingsPlan,
+    calibrate_recordings,
+    calibration_for,
+    finish_recordings,
+    make_predictor,
+    plan_recordings,
+    predictor_checkpoint,
+    process_recording,
+)
+from anavi.stages.report import code_version, read_report_inputs, write_report
 from anavi.stages.rir import (
     RirChunk,
     finish_rir,
@@ -46,4 +80,12 @@ __all__ = [
     "import_meshes", "import_scene_id", "label_partition", "plan_labels", "plan_poses", "plan_rir",
     "plan_scenes", "plan_views", "render_chunk", "ViewsChunk", "views_unit_key", "write_views_chunk", "png_bytes", "read_scenes", "rir_unit_key", "robot_positions",
     "samples_dir", "simulate_chunk", "split_counts", "stable_seed", "write_rir_chunk",
+    "PREDICTIONS", "finish_evaluate", "map_scene", "maps_metrics", "plan_evaluate", "plan_map_scenes",
+    "predict_run", "read_samples",
+    "code_version", "read_report_inputs", "write_report",
+    "MapsScene", "MapsSettings", "MapsUnit", "finish_maps", "maps_unit_key", "maps_units", "plan_maps",
+    "run_maps_unit", "simulate_level_map", "write_maps_unit",
+    "RecordingsPlan", "calibrate_recordings", "calibration_for", "finish_recordings", "make_predictor",
+    "plan_recordings", "predictor_checkpoint", "process_recording",
+    "finish_plan", "plan_plan", "plan_query", "plan_scene",
 ]

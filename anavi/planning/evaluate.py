@@ -1,0 +1,306 @@
+"""Batch evaluation of the planner: random start/goal/listener triples, every cost source, one judge.
+
+For each triple the *shortest* path (lambda = 0: fastest, top speed, no limits: what a noise-unaware
+robot drives) and, for each cost source (``simulator``, a model, ``distance``) and each lambda, the
+*quiet* path planned with that source's noise field are judged by the simulator's field: their
+sound exposure level and peak level at the listener, their travel time.  The differences to the
+shortest path (``d_exposure_db``, ``d_peak_db``, ``time_overhead_pct``) are averaged per source and
+lambda (the Pareto curve) and, at the stage's lambda, reported in the summary.
+
+Pure functions: graphs, noise fields and a ``numpy.random.Generator`` in, rows (dicts) out.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from anavi.planning.actions import Action
+from anavi.planning.cost import EXPOSURE_REF_DB, EdgeCosts, Listener, NoiseField, edge_costs
+from anavi.planning.graph import NoFeasiblePath, PlanGraph, PlanningError
+from anavi.planning.search import PlannedPath, plan_path
+
+#: Columns of the per-path results table, in order (``share_<action>`` columns follow).
+RESULT_COLUMNS = (
+    "triple", "scene_id", "listener", "listener_x", "listener_y", "start_x", "start_y", "goal_x", "goal_y",
+    "source", "noise_lambda", "main", "limit_db", "feasible", "time_s", "length_m", "exposure_db", "leq_db",
+    "peak_db", "predicted_exposure_db", "predicted_peak_db", "shortest_time_s", "shortest_exposure_db",
+    "shortest_peak_db", "time_overhead_pct", "d_exposure_db", "d_peak_db", "path_changed", "plan_ms",
+)
+
+
+#: A quiet path counts as changed (not just another shortest path) when it takes this much longer ...
+CHANGED_TIME = 1e-3
+#: ... or its exposure differs from the shortest path's by more than this, dB.
+CHANGED_DB = 0.01
+#: Time budgets (overhead vs the shortest path, %) at which the summary compares the sources' Pareto fronts.
+BUDGETS_PCT = (10.0, 25.0, 50.0, 100.0, 200.0)
+
+
+@dataclass(frozen=True)
+class Triple:
+    """One query of the evaluation: a scene, a listener (index into the scene's anchors), start and goal nodes."""
+
+    triple: int
+    scene_id: str
+    listener: int
+    start: int
+    goal: int
+
+
+def sample_triples(scene_id: str, graph: PlanGraph, fields: Sequence[Sequence[NoiseField]], n: int,
+                   rng: np.random.Generator, min_start_goal_m: float, first_id: int = 0,
+                   max_tries: int = 200) -> list[Triple]:
+    """``n`` random (listener, start, goal) triples of one scene.
+
+    The listener is drawn uniformly among the scene's anchors; start and goal uniformly among the nodes
+    where every field of that listener has a value, in the largest component of those nodes, at least
+    ``min_start_goal_m`` apart (straight line).
+
+    Parameters
+    ----------
+    scene_id : the scene
+    graph : its planning graph
+    fields : per listener anchor, the noise fields of every cost source (each with that one listener)
+    n : number of triples
+    rng : random generator
+    min_start_goal_m : smallest straight-line start-goal distance, m
+    first_id : id of the first triple
+    max_tries : draws per triple before giving up
+
+    Raises
+    ------
+    PlanningError
+        When a listener's map leaves no two nodes that far apart.
+    """
+    cand = []
+    for k, fs in enumerate(fields):
+        known = np.all([np.isfinite(f.max_db).all(axis=0) for f in fs], axis=0)
+        nodes = np.flatnonzero(known)
+        if len(nodes) < 2:
+            raise PlanningError(f"scene {scene_id}: the noise maps of listener {k} cover fewer than 2 nodes")
+        comp = graph.component[nodes]
+        main = np.bincount(comp).argmax()
+        cand.append(nodes[comp == main])
+    out = []
+    for t in range(n):
+        for _ in range(max_tries):
+            k = int(rng.integers(len(fields)))
+            s, g = (int(v) for v in rng.choice(cand[k], 2, replace=False))
+            if math.dist(graph.xy[s], graph.xy[g]) >= min_start_goal_m:
+                out.append(Triple(first_id + t, scene_id, k, s, g))
+                break
+        else:
+            raise PlanningError(f"scene {scene_id}: found no start and goal {min_start_goal_m:g} m apart on the "
+                                f"noise maps in {max_tries} draws (lower plan.min_start_goal_m)")
+    return out
+
+
+class CostCache:
+    """Edge costs per (listener, source, lambda, limit), computed once per scene."""
+
+    def __init__(self, graph: PlanGraph, actions: Sequence[Action], ref_db: float) -> None:
+        self.graph, self.actions, self.ref_db = graph, tuple(actions), ref_db
+        self._c: dict[tuple, EdgeCosts] = {}
+
+    def get(self, key: tuple, field: NoiseField, lam: float) -> EdgeCosts:
+        if key not in self._c:
+            self._c[key] = edge_costs(self.graph, field, self.actions, lam, self.ref_db)
+        return self._c[key]
+
+
+def _with_limit(field: NoiseField, limit_db: float | None) -> NoiseField:
+    return field.with_listeners([Listener(li.xy, li.weight, limit_db, li.name) for li in field.listeners])
+
+
+def _xy(graph: PlanGraph, node: int) -> tuple[float, float]:
+    return float(graph.xy[node, 0]), float(graph.xy[node, 1])
+
+
+def evaluate_triple(triple: Triple, graph: PlanGraph, fields: Mapping[str, NoiseField], judge_source: str,
+                    actions: Sequence[Action], lambdas: Sequence[float], main_lambda: float,
+                    limit_db: float | None = None, ref_db: float = EXPOSURE_REF_DB,
+                    cache: CostCache | None = None) -> tuple[list[dict], dict[str, PlannedPath]]:
+    """Plan and judge one triple with every source and lambda.
+
+    Parameters
+    ----------
+    triple : the query
+    graph : the scene's planning graph
+    fields : source name -> noise field of the triple's listener (weight 1)
+    judge_source : the key of ``fields`` that judges every path (``simulator``)
+    actions : the robot's actions
+    lambdas : the Pareto grid (planned without limits)
+    main_lambda : the stage's lambda (planned with ``limit_db``)
+    limit_db : hard limit at the listener for the main lambda's paths (None: none)
+    ref_db : exposure reference level, dB
+    cache : edge costs shared between the triples of a scene
+
+    Returns
+    -------
+    (rows, paths): one row per (source, lambda) plus the ``shortest`` row; the main lambda's paths by
+    source plus ``shortest`` (for pictures).
+    """
+    cache = cache or CostCache(graph, actions, ref_db)
+    judge_field = fields[judge_source]
+    li = judge_field.listeners[0]
+    start, goal = _xy(graph, triple.start), _xy(graph, triple.goal)
+    base = {"triple": triple.triple, "scene_id": triple.scene_id, "listener": triple.listener,
+            "listener_x": li.xy[0], "listener_y": li.xy[1], "start_x": start[0], "start_y": start[1],
+            "goal_x": goal[0], "goal_y": goal[1]}
+
+    def run(source: str, lam: float, limit: float | None) -> tuple[PlannedPath | None, float]:
+        f = fields[source] if limit is None else _with_limit(fields[source], limit)
+        costs = cache.get((triple.listener, source, float(lam), limit), f, lam)
+        t0 = time.perf_counter()
+        try:
+            p = plan_path(graph, f, actions, start, goal, lam, ref_db, costs=costs)
+        except NoFeasiblePath:
+            p = None
+        return p, (time.perf_counter() - t0) * 1e3
+
+    shortest, ms = run(judge_source, 0.0, None)
+    assert shortest is not None  # no limits: endpoints are connected by construction
+    sj = shortest.judge(judge_field)
+    ref = {"shortest_time_s": shortest.time_s, "shortest_exposure_db": float(sj.exposure_db[0]),
+           "shortest_peak_db": float(sj.peak_db[0])}
+    rows = [_row(base, "shortest", 0.0, False, None, shortest, judge_field, judge_field, ref, shortest, ms)]
+    paths: dict[str, PlannedPath] = {"shortest": shortest}
+    grid = sorted({float(v) for v in lambdas})
+    for source in fields:
+        for lam in grid:
+            p, ms = run(source, lam, None)
+            rows.append(_row(base, source, lam, False, None, p, fields[source], judge_field, ref, shortest, ms))
+        p, ms = run(source, main_lambda, limit_db)
+        rows.append(_row(base, source, main_lambda, True, limit_db, p, fields[source], judge_field, ref, shortest,
+                         ms))
+        if p is not None:
+            paths[source] = p
+    return rows, paths
+
+
+def _row(base: dict, source: str, lam: float, main: bool, limit: float | None, path: PlannedPath | None,
+         own: NoiseField, judge_field: NoiseField, ref: dict, shortest: PlannedPath, ms: float) -> dict:
+    row = {**base, "source": source, "noise_lambda": float(lam), "main": bool(main),
+           "limit_db": float("nan") if limit is None else float(limit), "feasible": path is not None, **ref,
+           "plan_ms": round(ms, 3)}
+    nan = float("nan")
+    if path is None:
+        row.update({k: nan for k in ("time_s", "length_m", "exposure_db", "leq_db", "peak_db",
+                                     "predicted_exposure_db", "predicted_peak_db", "time_overhead_pct",
+                                     "d_exposure_db", "d_peak_db")})
+        row["path_changed"] = False
+        row.update({f"share_{a.name}": nan for a in shortest.actions})
+        return row
+    j, own_j = path.judge(judge_field), path.judge(own)
+    row.update({
+        "time_s": path.time_s, "length_m": path.length_m, "exposure_db": float(j.exposure_db[0]),
+        "leq_db": float(j.leq_db[0]), "peak_db": float(j.peak_db[0]),
+        "predicted_exposure_db": float(own_j.exposure_db[0]), "predicted_peak_db": float(own_j.peak_db[0]),
+        "time_overhead_pct": 100.0 * (path.time_s / ref["shortest_time_s"] - 1.0) if ref["shortest_time_s"] > 0
+        else 0.0,
+        "d_exposure_db": float(j.exposure_db[0]) - ref["shortest_exposure_db"],
+        "d_peak_db": float(j.peak_db[0]) - ref["shortest_peak_db"],
+        "path_changed": bool(path.time_s > ref["shortest_time_s"] * (1 + CHANGED_TIME)
+                             or abs(float(j.exposure_db[0]) - ref["shortest_exposure_db"]) > CHANGED_DB),
+    })
+    row.update({f"share_{k}": v for k, v in path.action_shares().items()})
+    return row
+
+
+def _mean(rows: Sequence[Mapping], key: str) -> float:
+    v = np.array([r[key] for r in rows], dtype=np.float64)
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if len(v) else float("nan")
+
+
+def _sd(rows: Sequence[Mapping], key: str) -> float:
+    v = np.array([r[key] for r in rows], dtype=np.float64)
+    v = v[np.isfinite(v)]
+    return float(v.std(ddof=1)) if len(v) > 1 else float("nan")
+
+
+def pareto_points(rows: Sequence[Mapping]) -> list[dict]:
+    """Means over triples per (source, lambda) of the Pareto rows (``main`` False, feasible, not ``shortest``)."""
+    out = []
+    keys = sorted({(r["source"], r["noise_lambda"]) for r in rows if not r["main"] and r["source"] != "shortest"},
+                  key=lambda k: (k[0], k[1]))
+    for src, lam in keys:
+        sel = [r for r in rows if r["source"] == src and r["noise_lambda"] == lam and not r["main"] and r["feasible"]]
+        out.append({"source": src, "noise_lambda": lam, "n": len(sel),
+                    "time_overhead_pct": _mean(sel, "time_overhead_pct"), "d_exposure_db": _mean(sel, "d_exposure_db"),
+                    "d_peak_db": _mean(sel, "d_peak_db"), "time_s": _mean(sel, "time_s"),
+                    "exposure_db": _mean(sel, "exposure_db"),
+                    "path_changed_fraction": _mean([{"v": float(r["path_changed"])} for r in sel], "v")})
+    return out
+
+
+def at_budget(points: Sequence[Mapping], budgets_pct: Sequence[float] = BUDGETS_PCT) -> dict[str, dict[str, float]]:
+    """Per source, the best mean exposure change of any lambda whose mean time overhead fits each budget.
+
+    Compares cost sources at equal time cost instead of equal lambda (a source whose levels sit higher,
+    e.g. the distance heuristic, needs a smaller lambda for the same trade-off).  A budget no lambda fits
+    gives 0 dB (the shortest path, lambda = 0).
+
+    Returns
+    -------
+    ``{source: {"<budget>%": d_exposure_db}}``
+    """
+    out: dict[str, dict[str, float]] = {}
+    for src in dict.fromkeys(p["source"] for p in points):
+        pts = [p for p in points if p["source"] == src and np.isfinite(p["time_overhead_pct"])
+               and np.isfinite(p["d_exposure_db"])]
+        out[src] = {f"{b:g}%": float(min([0.0] + [p["d_exposure_db"] for p in pts if p["time_overhead_pct"] <= b]))
+                    for b in budgets_pct}
+    return out
+
+
+def summarise(rows: Sequence[Mapping]) -> dict:
+    """The averages the report shows: per source at the main lambda, and paired comparisons of sources.
+
+    Returns
+    -------
+    dict with ``n_triples``, ``shortest`` (mean time, exposure and peak), ``sources`` (per source:
+    ``n_feasible``, mean and sd of ``d_exposure_db``, ``d_peak_db``, ``time_overhead_pct``, mean exposure,
+    peak and time, the fraction of changed paths, the model error of the predicted exposure) and
+    ``comparisons`` (``<a>_vs_<b>``: mean per-triple difference of judged exposure and time overhead,
+    fraction of triples where ``a`` is quieter, on triples where both are feasible) and
+    ``at_time_budget`` (:func:`at_budget` of the Pareto points).
+    """
+    shortest = [r for r in rows if r["source"] == "shortest"]
+    main = [r for r in rows if r["main"]]
+    sources = list(dict.fromkeys(r["source"] for r in main))
+    out: dict = {"n_triples": len(shortest),
+                 "shortest": {"time_s": _mean(shortest, "time_s"), "length_m": _mean(shortest, "length_m"),
+                              "exposure_db": _mean(shortest, "exposure_db"), "peak_db": _mean(shortest, "peak_db")},
+                 "sources": {}, "comparisons": {}}
+    for src in sources:
+        sel = [r for r in main if r["source"] == src]
+        ok = [r for r in sel if r["feasible"]]
+        err = [{"e": r["predicted_exposure_db"] - r["exposure_db"]} for r in ok]
+        out["sources"][src] = {
+            "n": len(sel), "n_feasible": len(ok),
+            **{f"{k}_mean": _mean(ok, k) for k in ("d_exposure_db", "d_peak_db", "time_overhead_pct",
+                                                   "exposure_db", "peak_db", "time_s")},
+            **{f"{k}_sd": _sd(ok, k) for k in ("d_exposure_db", "d_peak_db", "time_overhead_pct")},
+            "path_changed_fraction": _mean([{"v": float(r["path_changed"])} for r in ok], "v"),
+            "predicted_minus_judged_exposure_db_mean": _mean(err, "e"),
+        }
+    for i, a in enumerate(sources):
+        for b in sources[i + 1:]:
+            ra = {r["triple"]: r for r in main if r["source"] == a and r["feasible"]}
+            rb = {r["triple"]: r for r in main if r["source"] == b and r["feasible"]}
+            both = sorted(set(ra) & set(rb))
+            diff = [{"e": ra[t]["exposure_db"] - rb[t]["exposure_db"],
+                     "t": ra[t]["time_overhead_pct"] - rb[t]["time_overhead_pct"],
+                     "q": float(ra[t]["exposure_db"] < rb[t]["exposure_db"] - 1e-9),
+                     "s": float(abs(ra[t]["exposure_db"] - rb[t]["exposure_db"]) <= 1e-9)} for t in both]
+            out["comparisons"][f"{a}_vs_{b}"] = {
+                "n": len(both), "d_exposure_db_mean": _mean(diff, "e"), "d_time_overhead_pct_mean": _mean(diff, "t"),
+                f"{a}_quieter_fraction": _mean(diff, "q"), "same_exposure_fraction": _mean(diff, "s")}
+    out["at_time_budget"] = at_budget(pareto_points(rows))
+    return out

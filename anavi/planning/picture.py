@@ -1,0 +1,167 @@
+"""Pictures of plans: the bird's-eye noise map with the shortest and the quiet paths (the paper's
+Figure 8), and the Pareto curve of travel time against exposure over lambda."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from anavi.planning.cost import Listener, NoiseField
+from anavi.planning.graph import PlanGraph
+from anavi.planning.search import PlannedPath
+from anavi.plotting import png_bytes, serialised
+
+#: Line colour of each path name (others cycle through the tab10 colours).
+PATH_COLOURS = {"shortest": "#ffffff", "quiet": "#00e676", "simulator": "#2ca02c", "anp": "#1f77b4", "distance": "#ff7f0e"}
+#: Line width of the slowest, second slowest, ... action (slower: thicker; the rest: the last width).
+ACTION_WIDTH = (4.0, 2.6, 1.5)
+
+
+def node_raster(graph: PlanGraph, values: np.ndarray) -> np.ndarray:
+    """(R, C) raster of per-node values (N,) painted over every grid cell of each node; NaN elsewhere."""
+    out = np.full(graph.grid.shape, np.nan)
+    nav = graph.node_of >= 0
+    out[nav] = np.asarray(values, dtype=np.float64)[graph.node_of[nav]]
+    return out
+
+
+def listener_level_raster(graph: PlanGraph, field: NoiseField, source_db: float) -> np.ndarray:
+    """(R, C) level at the listeners when the robot at each cell emits ``source_db``, dB SPL.
+
+    With several listeners their levels are energy-summed: ``10 log10(sum_i 10^(L_i / 10))``.
+    """
+    level = source_db + field.max_db - 120.0  # (L, N)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        total = 10.0 * np.log10(np.sum(10.0 ** (level / 10.0), axis=0))
+    return node_raster(graph, total)
+
+
+@serialised
+def plan_figure(graph: PlanGraph, level_raster: np.ndarray, paths: Mapping[str, PlannedPath],
+                listeners: Sequence[Listener], title: str = "", level_label: str = "level at the listener (dB)",
+                labels: Mapping[str, str] | None = None):
+    """The bird's-eye picture of a query.
+
+    Parameters
+    ----------
+    graph : planning graph (its grid gives the extent, floor and walls)
+    level_raster : (R, C) dB beneath the paths (e.g. :func:`listener_level_raster`), NaN off the map
+    paths : name -> path, drawn in order (``shortest`` white, dashed); segment width shows the action
+        (slower: thicker)
+    listeners : drawn as stars with their weights
+    title : figure title
+    level_label : colour bar label
+    labels : legend text per path name (default: the name, time and peak are up to the caller)
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+
+    grid = graph.grid
+    ext = grid.extent()
+    aspect = (ext[3] - ext[2]) / max(ext[1] - ext[0], 1e-9)
+    width = 13.0 if aspect < 0.5 else 9.0
+    fig, ax = plt.subplots(figsize=(width, max(4.0, min(10.0, 0.85 * width * aspect + 2.2))))
+    base = np.where(grid.has_floor, np.where(grid.navigable, 0.75, 0.45), 1.0)
+    ax.imshow(base, origin="lower", extent=ext, cmap="gray", vmin=0, vmax=1, interpolation="nearest")
+    ras = np.ma.masked_invalid(level_raster)
+    im = ax.imshow(ras, origin="lower", extent=ext, cmap="magma", interpolation="nearest", alpha=0.9)
+    fig.colorbar(im, ax=ax, shrink=0.8, label=level_label)
+    tab = plt.get_cmap("tab10")
+    labels = dict(labels or {})
+    for k, (name, path) in enumerate(paths.items()):
+        colour = PATH_COLOURS.get(name, tab(k % 10))
+        if len(path.xy) < 2:
+            continue
+        segs = np.stack([path.xy[:-1], path.xy[1:]], axis=1)
+        order = np.argsort([a.speed_m_s for a in path.actions])  # slowest first -> thickest
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        widths = [ACTION_WIDTH[min(int(rank[a]), len(ACTION_WIDTH) - 1)] for a in path.action]
+        if name == "shortest":
+            ax.add_collection(LineCollection(segs, colors="black", linewidths=np.array(widths) + 1.5, zorder=3))
+            lc = LineCollection(segs, colors=colour, linewidths=widths, linestyles="--", zorder=3)
+        else:
+            lc = LineCollection(segs, colors=colour, linewidths=widths, zorder=4)
+        ax.add_collection(lc)
+        ax.plot([], [], color=colour if name != "shortest" else "black", lw=2.5,
+                ls="--" if name == "shortest" else "-", label=labels.get(name, name))
+    first = next(iter(paths.values()), None)
+    if first is not None and len(first.xy):
+        ax.plot(*first.xy[0], marker="o", ms=9, mfc="#2ca02c", mec="black", zorder=5, ls="none", label="start")
+        ax.plot(*first.xy[-1], marker="s", ms=9, mfc="#d62728", mec="black", zorder=5, ls="none", label="goal")
+    for i, li in enumerate(listeners):
+        ax.plot(*li.xy, marker="*", ms=18, mfc="#00e5ff", mec="black", zorder=6, ls="none",
+                label="listener" if i == 0 else None)
+        w = "inf" if np.isinf(li.weight) else f"{li.weight:g}"
+        lim = f", <= {li.limit_db:g} dB" if li.limit_db is not None else ""
+        ax.annotate(f"{li.name or i} (w {w}{lim})", li.xy, xytext=(6, 6), textcoords="offset points",
+                    fontsize=8, color="black", bbox={"boxstyle": "round", "fc": "white", "alpha": 0.8}, zorder=7)
+    if first is not None and first.actions:
+        speeds = sorted(first.actions, key=lambda a: -a.speed_m_s)
+        note = "line width: " + ", ".join(f"{a.name} {a.speed_m_s:g} m/s" for a in reversed(speeds)) + \
+            " (thicker = slower)"
+        ax.text(0.01, 0.01, note, transform=ax.transAxes, fontsize=7, va="bottom",
+                bbox={"fc": "white", "alpha": 0.8, "lw": 0})
+    ax.set_xlim(ext[0], ext[1])
+    ax.set_ylim(ext[2], ext[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title, fontsize=9)
+    h_in = ax.get_position().height * fig.get_figheight()  # below the x label: 0.55 in under the axes
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.55 / h_in), ncol=2, framealpha=0.9)
+    return fig
+
+
+def plan_png(*args, **kwargs) -> bytes:
+    """PNG bytes of :func:`plan_figure` (same arguments)."""
+    return png_bytes(plan_figure(*args, **kwargs))
+
+
+@serialised
+def pareto_figure(points: Sequence[Mapping], main_lambda: float | None = None, title: str = ""):
+    """Mean time overhead against mean exposure change, one curve per cost source over lambda.
+
+    Parameters
+    ----------
+    points : rows with ``source``, ``noise_lambda``, ``time_overhead_pct``, ``d_exposure_db`` (means over
+        triples, judged by the simulator) and optionally ``d_peak_db``
+    main_lambda : lambda of the stage's quiet paths (circled)
+    title : figure title
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    tab = plt.get_cmap("tab10")
+    sources = list(dict.fromkeys(p["source"] for p in points))
+    for k, src in enumerate(sources):
+        pts = sorted((p for p in points if p["source"] == src), key=lambda p: p["noise_lambda"])
+        x = [p["time_overhead_pct"] for p in pts]
+        y = [p["d_exposure_db"] for p in pts]
+        colour = PATH_COLOURS.get(src, tab(k % 10))
+        ax.plot(x, y, marker="o", color=colour, label=f"{src} cost")
+        for p in pts:
+            ax.annotate(f"{p['noise_lambda']:g}", (p["time_overhead_pct"], p["d_exposure_db"]), fontsize=6,
+                        xytext=(3, 3), textcoords="offset points", color=colour)
+            if main_lambda is not None and np.isclose(p["noise_lambda"], main_lambda):
+                ax.plot(p["time_overhead_pct"], p["d_exposure_db"], marker="o", ms=12, mfc="none", mec=colour)
+    ax.axhline(0, color="k", lw=0.8)
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_xlabel("travel time overhead vs shortest path (%, mean over triples)")
+    ax.set_ylabel("exposure change vs shortest path (dB, simulator judge)")
+    ax.set_title(title or "Pareto curve over lambda (labels: lambda; circled: the stage's lambda)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def pareto_png(*args, **kwargs) -> bytes:
+    """PNG bytes of :func:`pareto_figure` (same arguments)."""
+    return png_bytes(pareto_figure(*args, **kwargs))

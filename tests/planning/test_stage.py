@@ -1,0 +1,197 @@
+"""The ``plan`` stage and the ``anavi plan`` query end to end on a synthetic project.
+
+The project holds the two-route scene's grid (``poses/grids``), a ``maps`` folder with two
+fixed-listener simulator maps written through ``anavi.maps`` (``maps.json`` + ``levels/*.npz``), and a
+non-visual model checkpoint (``dirdismlp``, seeded) standing in for the trained ANP of ``plan.model``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+import yaml
+
+from anavi.config import PlanParams
+from anavi.maps import LevelMap
+from anavi.stages.plan import finish_plan, load_actions, plan_plan, plan_scene
+from tests.planning.conftest import two_route_scene
+
+SCENE = "tworoute_0000"
+
+
+def _project(root: Path) -> Path:
+    grid, max_db, lxy, _, _ = two_route_scene()
+    (root / "poses" / "grids").mkdir(parents=True)
+    grid.save_npz(root / "poses" / "grids" / f"{SCENE}.npz")
+    # coarse cells every 5th navigable cell; listeners in room 1 and in the south-west
+    rows, cols = np.nonzero(grid.navigable)
+    keep = (rows % 5 == 0) & (cols % 5 == 0)
+    ij = np.column_stack([rows[keep], cols[keep]])
+    x, y = grid.cell_to_world(ij[:, 0], ij[:, 1])
+    xyz = np.column_stack([x, y, np.full(len(x), 0.3)])
+    index = {"maps": [], "scenes": []}
+    for k, anchor in enumerate([lxy, (1.0, 1.0)]):
+        if k == 0:
+            vals = max_db[ij[:, 0], ij[:, 1]]
+        else:  # a listener in the open hall: free-field-ish fall-off
+            vals = 100.0 - 20 * np.log10(np.maximum(np.hypot(x - anchor[0], y - anchor[1]), 0.5))
+        ar, ac = (int(v) for v in grid.world_to_cell(*anchor))
+        lm = LevelMap(SCENE, "fixed_listener", np.array([anchor[0], anchor[1], 1.5]), ij, xyz, vals, "simulator",
+                      "test", f"{SCENE}-fixed_listener-{k}", (ar, ac))
+        rel = f"levels/{lm.map_id}.npz"
+        lm.save_npz(root / "maps" / rel, grid)
+        index["maps"].append({"map_id": lm.map_id, "scene_id": SCENE, "kind": lm.kind, "file": rel})
+    (root / "maps" / "maps.json").write_text(json.dumps(index))
+    from anavi.models.train import ModelSpec, build_model
+
+    torch.manual_seed(0)
+    spec = ModelSpec(name="dirdismlp")
+    model = build_model(spec, load_weights=False)
+    (root / "train" / "mlp").mkdir(parents=True)
+    torch.save({"spec": spec.model_dump(), "state_dict": model.state_dict(), "epoch": 0, "val_loss": 0.0},
+               root / "train" / "mlp" / "best.pt")
+    params = {"plan": {"model": "mlp", "n_triples": 8, "min_start_goal_m": 4.0, "example_pictures": 2,
+                       "lambda_grid": [0.1, 1.0, 10.0]}}
+    (root / "params.yaml").write_text(yaml.safe_dump(params))
+    return root
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory) -> Path:
+    return _project(tmp_path_factory.mktemp("planproject"))
+
+
+def test_stage_functions_end_to_end(project, tmp_path):
+    cfg = PlanParams(model="mlp", n_triples=8, min_start_goal_m=4.0, example_pictures=2, lambda_grid=[0.1, 1.0, 10.0])
+    actions, origin = load_actions(cfg, project / "recordings")  # absent: params levels
+    assert set(origin.values()) == {"params"}
+    units = plan_plan(cfg, project / "maps")
+    assert [u["scene_id"] for u in units] == [SCENE] and units[0]["n_triples"] == 8
+    out = tmp_path / "plan"
+    res = plan_scene(units[0], cfg, 0.2, project / "poses", project / "maps", project / "train", actions, out)
+    finish_plan([res], cfg, actions, origin, out)
+    for f in ("results.csv", "pareto.csv", "pareto.png", "summary.json", *res["pictures"]):
+        assert (out / f).is_file(), f
+    assert len(res["pictures"]) == 2
+    df = pd.read_csv(out / "results.csv")
+    assert df["triple"].nunique() == 8
+    assert set(df["source"]) == {"shortest", "simulator", "anp", "distance"}
+    main = df[df["main"]]
+    assert len(main) == 8 * 3 and main["feasible"].all()
+    # the oracle (planned on the judge's own field) never hears more than the shortest path ... up to its
+    # own trade-off: its cost (time + lambda exposure) is never worse than the shortest path's
+    sim = main[main["source"] == "simulator"]
+    assert (sim["time_s"] >= sim["shortest_time_s"] - 1e-6).all()
+    assert (sim["d_exposure_db"] <= 1e-6).all()
+    s = json.loads((out / "summary.json").read_text())
+    assert s["n_triples"] == 8 and s["judge"] == "simulator"
+    assert set(s["sources"]) == {"simulator", "anp", "distance"}
+    assert s["sources"]["simulator"]["d_exposure_db_mean"] == pytest.approx(sim["d_exposure_db"].mean(), abs=1e-3)
+    assert "anp_vs_distance" in s["comparisons"] and "simulator_vs_anp" in s["comparisons"]
+    assert {p["noise_lambda"] for p in s["pareto"]} == {0.1, 1.0, 10.0}
+    assert set(s["presets"]) == {"video_call", "sleeping", "headphones", "empty_home"}
+
+
+def _cli(project: Path, *args: str) -> int:
+    from anavi.cli import main
+
+    old = Path.cwd()
+    os.chdir(project)
+    try:
+        return main(["plan", "--poses", "poses", "--maps", "maps", "--train", "train", "--recordings", "recordings",
+                     *args])
+    finally:
+        os.chdir(old)
+
+
+@pytest.mark.parametrize("cost", ["simulator", "anp", "distance"])
+def test_cli_query(project, tmp_path, capsys, cost):
+    pic = tmp_path / f"q-{cost}.png"
+    rc = _cli(project, "--scene", SCENE, "--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "5.0,6.5,2",
+              "--preset", "video_call", "--cost", cost, "--out", str(pic))
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert "shortest" in out and "quiet" in out and "exposure" in out and "peak" in out
+    assert pic.is_file() and pic.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--start", "5.0,3.5", "--goal", "9.5,6.5", "--listener", "5,6.5"], "start (5.00, 3.50) is not navigable"),
+    (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "50,6.5"], "listener 0 (L0) at (50.00, 6.50) lies outside the map"),
+    (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "5,6.5", "--lambda", "-1"], "lambda must be finite and >= 0"),
+    (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "5,6.5,-2"], "weight must be >= 0"),
+    (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "5,6.5", "--preset", "nap"], "unknown preset 'nap'"),
+    (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "5,6.5", "--cost", "oracle"], "unknown cost source"),
+    (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "5,6.5", "--limit", "5"], "no feasible path"),
+    (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "3,3,1"], "no simulator map of scene"),
+    (["--start", "0.5", "--goal", "9.5,6.5", "--listener", "5,6.5"], "--start must be x,y"),
+])
+def test_cli_bad_input_is_one_line_exit_2(project, capsys, args, message):
+    rc = _cli(project, "--scene", SCENE, *args, "--out", os.devnull)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2
+    assert len(err.splitlines()) == 1 and err.startswith("anavi plan: error:")
+    assert message in err, err
+
+
+def test_cli_unknown_scene(project, capsys):
+    rc = _cli(project, "--scene", "nowhere", "--start", "1,1", "--goal", "2,2", "--listener", "1,2")
+    err = capsys.readouterr().err
+    assert rc == 2 and "has no navigability grid (known: tworoute_0000)" in err
+
+
+@pytest.fixture(scope="module")
+def prefect_server():
+    """A temporary Prefect server for the flow test (patient with a loaded machine)."""
+    from prefect.testing.utilities import prefect_test_harness
+
+    with prefect_test_harness(server_startup_timeout=120):
+        yield
+
+
+@pytest.mark.slow  # a Prefect server start (15-30 s on 2 busy cores); the stage's logic is tested above
+def test_cli_stage_writes_the_plan_folder(project, tmp_path, capsys, prefect_server):
+    out = tmp_path / "plan"
+    rc = _cli(project, "--out", str(out))
+    printed = capsys.readouterr()
+    assert rc == 0, printed.err
+    assert "8 triples judged by the simulator at lambda 1" in printed.out
+    s = json.loads((out / "summary.json").read_text())
+    assert s["n_triples"] == 8 and len(s["pictures"]) == 2 and s["model"] == "mlp"
+    assert all((out / p).is_file() for p in s["pictures"])
+    assert not list(tmp_path.glob(".plan*"))  # the staging folder is gone
+
+
+def test_memoised_encoder_gives_the_same_predictions():
+    from anavi.models.train import ModelSpec, build_model
+    from anavi.stages.plan import _memo_encoder
+
+    torch.manual_seed(0)
+    model = build_model(ModelSpec(name="pano", image_height=32, image_width=128), load_weights=False).eval()
+    images, dirdis = torch.randn(4, 3, 32, 128), torch.rand(4, 2)
+    with torch.no_grad():
+        plain = model(dirdis, images)
+        _memo_encoder(model)
+        memo = model(dirdis, images)
+        other = model(dirdis.flip(0), images)  # same images, other listeners: features from the memo
+        _memo_encoder(model)  # idempotent
+    assert torch.allclose(plain, memo)
+    assert len(model.encoder.memo) == 4 and other.shape == plain.shape
+
+
+def test_query_with_an_infinite_weight_listener(project):
+    from anavi.planning import Listener
+    from anavi.stages.plan import plan_query
+
+    q = plan_query(SCENE, (0.5, 6.5), (9.5, 6.5), [Listener((5.0, 6.5), float("inf"))], PlanParams(),
+                   max_step_m=0.2, listener_height_m=1.5, cost="simulator", noise_lambda=0.0,
+                   poses_dir=project / "poses", maps_dir=project / "maps", recordings_dir=None)
+    rooms = q["graph"].room_of
+    assert 1 in set(rooms(q["shortest"].nodes)) and 1 not in set(rooms(q["quiet"].nodes))
+    assert q["noise"]["quiet"].exposure_db[0] < q["noise"]["shortest"].exposure_db[0] - 10
