@@ -216,7 +216,7 @@ plan:
   exposure_ref_db: 30.0
   noise_lambda: 1.0
   preset: null                 # video_call | sleeping | headphones | empty_home: lambda + hard limit instead
-  lambda_grid: [0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0]   # the Pareto curve
+  lambda_grid: [0.0001, 0.0003, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0]   # the Pareto curve
   cost_sources: [simulator, anp, distance]   # simulator: ground truth (and the judge); anp: `model`
   model: pano                  # data/train/<model>/best.pt
   n_triples: 60                # random start/goal/listener triples over the test scenes of data/maps

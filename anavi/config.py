@@ -545,7 +545,7 @@ class PlanParams(_Block):
     exposure_ref_db: float = Field(30.0, allow_inf_nan=False)
     noise_lambda: NonNegFloat = 1.0
     preset: Literal["video_call", "sleeping", "headphones", "empty_home"] | None = None
-    lambda_grid: list[NonNegFloat] = [0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0]
+    lambda_grid: list[NonNegFloat] = [0.0001, 0.0003, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0]
     cost_sources: list[Literal["simulator", "anp", "distance"]] = ["simulator", "anp", "distance"]
     model: str = "pano"
     n_triples: PositiveInt = 60

@@ -442,6 +442,40 @@ def _is_table(v: Any) -> bool:
     return isinstance(v, Mapping) and bool(v) and all(isinstance(x, Mapping) for x in v.values())
 
 
+def _plan_verdict(plan: Mapping[str, Any]) -> list[Block]:
+    """Plain sentences: what each cost source bought at the stage's lambda, and who is quieter at equal time."""
+    src = plan.get("sources") or {}
+    parts = [f"`{name}` cost: {v['d_exposure_db_mean']:+.2f} dB exposure and {v['d_peak_db_mean']:+.2f} dB peak "
+             f"for {v['time_overhead_pct_mean']:+.0f} % time"
+             for name, v in src.items() if {"d_exposure_db_mean", "d_peak_db_mean", "time_overhead_pct_mean"} <= set(v)]
+    out: list[Block] = []
+    if parts:
+        out.append(Para(f"At lambda {plan.get('noise_lambda', float('nan')):g}, against the shortest path (judged by "
+                        "the simulator): " + "; ".join(parts) + "."))
+    budget = plan.get("at_time_budget") or {}
+    if budget and "distance" in budget:
+        lines = []
+        for level in next(iter(budget.values())):
+            vals = {name: b.get(level) for name, b in budget.items() if b.get(level) is not None}
+            if len(vals) < 2:
+                continue
+            best = min(vals, key=vals.get)
+            lines.append(f"within {level} extra time, the quietest is `{best}` (" +
+                         ", ".join(f"`{n}` {v:+.2f} dB" for n, v in vals.items()) + ")")
+        anp = [k for k in budget if k not in ("distance", "simulator")]
+        if lines:
+            verdict = ""
+            if anp:
+                wins = sum(1 for level in budget[anp[0]]
+                           if budget[anp[0]].get(level) is not None and budget["distance"].get(level) is not None
+                           and budget[anp[0]][level] < budget["distance"][level])
+                verdict = (f" The vision-informed (`{anp[0]}`) cost beats the distance cost at {wins} of "
+                           f"{len(budget[anp[0]])} time budgets.")
+            out.append(Para("Best exposure change over lambda at a given time budget: " + "; ".join(lines) + "."
+                            + verdict))
+    return out
+
+
 def _plan_section(inp: ReportInputs) -> list[Block]:
     out: list[Block] = [Heading(2, "Noise-aware planning")]
     if inp.plan is None:
@@ -452,6 +486,7 @@ def _plan_section(inp: ReportInputs) -> list[Block]:
                         f"path planned with each cost source is judged by the `{plan.get('judge', 'simulator')}` "
                         f"maps. d_exposure / d_peak: change of the listener's sound exposure / peak level against "
                         "the shortest path (negative: quieter), dB; time overhead against the shortest path, %."))
+        out += _plan_verdict(plan)
     scalars = [(k, v) for k, v in _flatten({k: v for k, v in plan.items() if not _is_table(v)})
                if not isinstance(v, (list, tuple))]
     if scalars:

@@ -254,7 +254,7 @@ def _example_png(graph, grid, level_map, fields: dict, paths: dict, actions, lam
     title = (f"{triple.scene_id} triple {triple.triple}: quiet paths at lambda {lam:g}{lim} per cost source, "
              "judged by the simulator")
     return plan_png(graph, raster, paths, judge.listeners, title=title,
-                    level_label=f"simulated level at the listener, robot {fast.name} ({fast.source_db:g} dB), dB",
+                    level_label=f"simulated level at the listener, robot {fast.name} ({fast.source_db:.1f} dB), dB",
                     labels=labels)
 
 
@@ -427,7 +427,7 @@ def plan_query(scene_id: str, start_xy, goal_xy, listeners: list, cfg: PlanParam
         what = f"preset {preset}" if preset else f"lambda {lam:g}"
         png = plan_png(graph, listener_level_raster(graph, field, fast.source_db), {"shortest": shortest,
                        "quiet": quiet}, limited.listeners, title=f"{scene_id}: {cost} cost, {what}{lim}",
-                       level_label=f"{cost} level at the listeners, robot {fast.name} ({fast.source_db:g} dB), dB",
+                       level_label=f"{cost} level at the listeners, robot {fast.name} ({fast.source_db:.1f} dB), dB",
                        labels=labels)
         atomic_write_bytes(Path(picture), png)
         out["picture"] = str(picture)
