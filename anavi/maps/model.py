@@ -113,7 +113,7 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
         An image model without ``maps_dir``, or a cell/anchor without a stored panorama.
     """
     from anavi.models.nets import IMAGE_MODELS
-    from anavi.models.train import _to_db, load_checkpoint
+    from anavi.models.train import load_checkpoint, outputs_to_db
 
     if isinstance(model, (str, Path)):
         model, spec = load_checkpoint(model)
@@ -162,6 +162,6 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
                     outs = [model(dirdis[i:i + bs].to(dev), images(idx[i:i + bs])) for i in range(0, len(idx), bs)]
         else:
             outs = [model(dirdis[i:i + bs].to(dev)) for i in range(0, len(dirdis), bs)]
-    db = _to_db(torch.cat(outs), m) if outs else np.zeros(0)
+    db = outputs_to_db(torch.cat(outs), m) if outs else np.zeros(0)
     return level_map.with_values(db, name or spec.name, spec=spec.model_dump(),
                                  seconds=round(time.perf_counter() - t0, 3))

@@ -36,10 +36,10 @@ _ERROR_CMAP = "RdBu_r"
 def _walls(grid: NavGrid, mesh) -> np.ndarray:
     if mesh is None:
         return np.zeros((0, 2, 2))
-    from anavi.scenes.pose_preview import _wall_segments
+    from anavi.scenes.pose_preview import wall_segments
 
     fz = grid.floor_z[grid.navigable] if grid.navigable.any() else grid.floor_z[grid.has_floor]
-    return _wall_segments(mesh, float(np.median(fz)) + 0.5 if len(fz) else 0.5)
+    return wall_segments(mesh, float(np.median(fz)) + 0.5 if len(fz) else 0.5)
 
 
 def _background(ax, grid: NavGrid) -> None:
@@ -52,11 +52,11 @@ def _background(ax, grid: NavGrid) -> None:
 
 
 def _scale_bar(ax, grid: NavGrid) -> None:
-    from anavi.scenes.pose_preview import _nice_length
+    from anavi.scenes.pose_preview import nice_length
 
     xmin, xmax, ymin, ymax = grid.extent()
     span = xmax - xmin
-    bar = _nice_length(span)
+    bar = nice_length(span)
     bx, by = xmin + 0.03 * span, ymin + 0.04 * (ymax - ymin)
     ax.plot([bx, bx + bar], [by, by], color="black", lw=3, solid_capstyle="butt", zorder=7)
     ax.text(bx + bar / 2, by + 0.015 * (ymax - ymin), f"{bar:g} m", ha="center", va="bottom", fontsize=7,

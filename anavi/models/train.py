@@ -120,7 +120,11 @@ def _loss(out: torch.Tensor, batch: dict[str, torch.Tensor], m: int, delta: floa
     return F.huber_loss(out[:, 0], batch["y"].to(device), delta=delta)
 
 
-def _to_db(out: torch.Tensor, m: int) -> np.ndarray:
+def outputs_to_db(out: torch.Tensor, m: int) -> np.ndarray:
+    """Model outputs (N, 1) regression or (N, m) logits -> (N,) float64 dB in [0, 128].
+
+    Regression: ``128 * y_hat`` clamped; ``pano_ceM`` (``m`` > 0): the centroid of the argmax bin.
+    """
     if m:
         return bin_centroid(out.argmax(dim=1).cpu().numpy(), m)
     return np.clip(out[:, 0].double().cpu().numpy() * DB_RANGE, 0.0, DB_RANGE)
@@ -138,7 +142,7 @@ def _evaluate(model: nn.Module, data, m: int, delta: float, device, batch_size: 
             k = len(batch["y"])
             losses += float(_loss(out, batch, m, delta, device)) * k
             n += k
-            preds.append(_to_db(out, m))
+            preds.append(outputs_to_db(out, m))
     return losses / max(n, 1), np.concatenate(preds) if preds else np.zeros(0)
 
 
@@ -386,7 +390,7 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
             out = model(dirdis.to(dev), img.to(dev))
         else:
             out = model(dirdis.to(dev))
-    return float(_to_db(out, getattr(model, "n_bins", 0))[0])
+    return float(outputs_to_db(out, getattr(model, "n_bins", 0))[0])
 
 
 def predict_grid(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_rgb: np.ndarray | None,
@@ -442,4 +446,4 @@ def predict_grid(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_
                     for i in range(0, len(dirdis), batch_size)]
         else:
             outs = [model(dirdis[i:i + batch_size].to(dev)) for i in range(0, len(dirdis), batch_size)]
-    return _to_db(torch.cat(outs), m).reshape(len(dirs), len(dists))
+    return outputs_to_db(torch.cat(outs), m).reshape(len(dirs), len(dists))

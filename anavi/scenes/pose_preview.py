@@ -42,14 +42,14 @@ def _pick_pairs(df: pd.DataFrame, n_pairs: int) -> pd.DataFrame:
     return pool.iloc[idx]
 
 
-def _nice_length(span_m: float) -> float:
+def nice_length(span_m: float) -> float:
     """The longest of 0.5, 1, 2, 5, 10, ... m that fits in a fifth of ``span_m``."""
     nice = [0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0]
     fits = [v for v in nice if v <= span_m / 5]
     return fits[-1] if fits else nice[0]
 
 
-def _wall_segments(mesh: SceneMesh, z: float) -> np.ndarray:
+def wall_segments(mesh: SceneMesh, z: float) -> np.ndarray:
     lines = trimesh.intersections.mesh_plane(mesh.to_trimesh(), plane_normal=[0, 0, 1], plane_origin=[0, 0, z])
     return np.asarray(lines)[:, :, :2] if len(lines) else np.zeros((0, 2, 2))
 
@@ -104,7 +104,7 @@ def render_poses(
     if mesh is not None:
         fz = grid.floor_z[grid.navigable] if grid.navigable.any() else grid.floor_z[grid.has_floor]
         z = float(np.median(fz)) + 0.5 if len(fz) else 0.5
-        seg = _wall_segments(mesh, z)
+        seg = wall_segments(mesh, z)
         if len(seg):
             ax.add_collection(LineCollection(seg, colors="#333333", linewidths=0.8, zorder=2))
 
@@ -155,7 +155,7 @@ def render_poses(
 
     # scale bar, bottom left
     span = xmax - xmin
-    bar = _nice_length(span)
+    bar = nice_length(span)
     bx, by = xmin + 0.03 * span, ymin + 0.04 * (ymax - ymin)
     ax.plot([bx, bx + bar], [by, by], color="black", lw=3, solid_capstyle="butt", zorder=7)
     ax.text(bx + bar / 2, by + 0.015 * (ymax - ymin), f"{bar:g} m", ha="center", va="bottom", fontsize=8,

@@ -251,9 +251,9 @@ def _renderer(mesh_path: str, mesh_sha256: str, layout_path: str, views_json: st
 
 
 def _acoustics(sc: MapsScene, rir: RirParams):
-    from anavi.stages.rir import _scene_acoustics  # the rir stage's materials, per scene, cached
+    from anavi.stages.rir import scene_acoustics  # the rir stage's materials, per scene, cached
 
-    return _scene_acoustics(sc.mesh_path, sc.mesh_sha256, rir.materials.model_dump_json(),
+    return scene_acoustics(sc.mesh_path, sc.mesh_sha256, rir.materials.model_dump_json(),
                             rir.allow_default_material, sc.scene_id)
 
 

@@ -88,7 +88,8 @@ def plan_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path) -> l
 
 
 @lru_cache(maxsize=4)
-def _scene_acoustics(mesh_path: str, mesh_sha256: str, materials_cfg_json: str, allow_default: bool, scene_id: str):
+def scene_acoustics(mesh_path: str, mesh_sha256: str, materials_cfg_json: str, allow_default: bool, scene_id: str):
+    """(SceneMesh, MaterialTable) of a scene, checked against its hash; cached per process (also used by maps)."""
     from anavi.acoustics.material_assignment import assign_materials
     from anavi.config import MaterialRandomisation
 
@@ -106,7 +107,7 @@ def simulate_chunk(chunk: RirChunk, cfg: RirParams) -> pa.Table:
     """
     from anavi.acoustics.backends import make_backend
 
-    mesh, materials = _scene_acoustics(chunk.mesh_path, chunk.mesh_sha256, cfg.materials.model_dump_json(),
+    mesh, materials = scene_acoustics(chunk.mesh_path, chunk.mesh_sha256, cfg.materials.model_dump_json(),
                                        cfg.allow_default_material, chunk.scene_id)
     backend = make_backend(cfg)
     settings_hash = backend.settings_hash()
@@ -123,7 +124,7 @@ def simulate_chunk(chunk: RirChunk, cfg: RirParams) -> pa.Table:
                 pcm, scale = encode_ir(ir, cfg.trim_floor_db)
                 base = {
                     "scene_id": chunk.scene_id, "split": chunk.split, "call": c,
-                    "sample_rate": backend.sample_rate, "ir_length": int(len(ir)), "ir_scale": scale,
+                    "sample_rate": backend.sample_rate, "ir_length": len(ir), "ir_scale": scale,
                     "ir_pcm": pcm, "engine": backend.name, "engine_settings_hash": settings_hash,
                     "material_hash": materials.hash(), "mesh_sha256": chunk.mesh_sha256,
                 }
