@@ -207,8 +207,8 @@ def _summary_section(inp: ReportInputs) -> list[Block]:
         gains = [cmp[r]["mae_gain_db"] for r in won]
         rng = f" by {fmt(min(gains), '_db')} to {fmt(max(gains), '_db')} dB of MAE" if gains else ""
         out.append(Para(f"Against the weaker baseline `{b}` (MAE {fmt(models[b]['mae_db'], '_db')} dB), "
-                        f"{len(won)} of {len(cmp)} models are better{rng}; the table in "
-                        f"*Against the distance baselines* gives every pair."))
+                        f"{len(won)} of {len(cmp)} models are better{rng}; the section "
+                        "'Against the distance baselines' gives every pair."))
     return out
 
 
