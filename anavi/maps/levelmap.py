@@ -243,19 +243,9 @@ class LevelMap:
         MapError
             When the file is missing, not an NPZ, or lacks one of the map's arrays.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise MapError(f"{path}: map file not found (run the maps stage)")
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                missing = [k for k in _NPZ_KEYS if k not in z.files]
-                if missing:
-                    raise MapError(f"{path}: not a map file (no {missing[0]!r} array)")
-                d = {k: z[k] for k in _NPZ_KEYS}
-        except MapError:
-            raise
-        except Exception as err:  # noqa: BLE001 (zipfile, ValueError, OSError on corrupt files)
-            raise MapError(f"{path}: not a readable NPZ ({type(err).__name__}: {err})") from None
+        from anavi.io.npz import read_npz
+
+        d = read_npz(path, _NPZ_KEYS, "map file", MapError)
         meta = json.loads(str(d["meta_json"]))
         return cls(scene_id=meta["scene_id"], kind=meta["kind"], anchor_xyz=d["anchor_xyz"],
                    cells_ij=d["cells_ij"].astype(np.int64), cells_xyz=d["cells_xyz"], max_db=d["max_db"],

@@ -224,19 +224,9 @@ class NavGrid:
         NavigabilityError
             When the file is missing, is not an NPZ, or lacks one of the grid's arrays.
         """
-        path = Path(path)
-        if not path.is_file():
-            raise NavigabilityError(f"{path}: navigability grid not found")
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                missing = [k for k in _NPZ_KEYS if k not in z.files]
-                if missing:
-                    raise NavigabilityError(f"{path}: not a navigability grid (no {missing[0]!r} array)")
-                d = {k: z[k] for k in _NPZ_KEYS}
-        except NavigabilityError:
-            raise
-        except Exception as err:  # noqa: BLE001 (zipfile, ValueError, OSError on corrupt files)
-            raise NavigabilityError(f"{path}: not a readable NPZ ({type(err).__name__}: {err})") from None
+        from anavi.io.npz import read_npz
+
+        d = read_npz(path, _NPZ_KEYS, "navigability grid", NavigabilityError)
         return cls(
             origin_xy=tuple(d["origin_xy"].tolist()),
             cell_size_m=float(d["cell_size_m"]),

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import os
 import shutil
 from pathlib import Path
 
 import pytest
 import yaml
+
+from tests.conftest import run_cli
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -42,32 +43,12 @@ def write_params(folder: Path, data: dict) -> Path:
 
 
 @pytest.fixture(scope="session")
-def prefect_server():
-    """One temporary Prefect server for the whole session (instead of one per flow run)."""
-    from prefect.testing.utilities import prefect_test_harness
-
-    with prefect_test_harness(server_startup_timeout=120):
-        yield
-
-
-@pytest.fixture(scope="session")
 def workdir(tmp_path_factory) -> Path:
     """A project folder with the repository's data/imports and tiny params."""
     d = tmp_path_factory.mktemp("project")
     shutil.copytree(ROOT / "data" / "imports", d / "data" / "imports")
     write_params(d, TINY)
     return d
-
-
-def run_cli(workdir: Path, *args: str) -> int:
-    from anavi.cli import main
-
-    old = Path.cwd()
-    os.chdir(workdir)
-    try:
-        return main(["--params", "params.yaml", *args])
-    finally:
-        os.chdir(old)
 
 
 @pytest.fixture(scope="session")

@@ -10,14 +10,6 @@ import yaml
 from tests.maps.conftest import TINY
 
 
-@pytest.fixture(scope="module")
-def prefect_server():
-    from prefect.testing.utilities import prefect_test_harness
-
-    with prefect_test_harness(server_startup_timeout=120):
-        yield
-
-
 @pytest.mark.slow
 def test_cli_maps_writes_the_stage_and_reruns_from_cache(project, prefect_server, tmp_path, capsys):
     from anavi.cli import main

@@ -146,15 +146,6 @@ def test_cli_unknown_scene(project, capsys):
     assert rc == 2 and "has no navigability grid (known: tworoute_0000)" in err
 
 
-@pytest.fixture(scope="module")
-def prefect_server():
-    """A temporary Prefect server for the flow test (patient with a loaded machine)."""
-    from prefect.testing.utilities import prefect_test_harness
-
-    with prefect_test_harness(server_startup_timeout=120):
-        yield
-
-
 @pytest.mark.slow  # a Prefect server start (15-30 s on 2 busy cores); the stage's logic is tested above
 def test_cli_stage_writes_the_plan_folder(project, tmp_path, capsys, prefect_server):
     out = tmp_path / "plan"

@@ -2,41 +2,22 @@
 
 from __future__ import annotations
 
-import os
 import shutil
 from pathlib import Path
 
 import pytest
 import yaml
 
+from tests.conftest import run_cli  # noqa: F401 (re-exported for the tests here)
+
 ROOT = Path(__file__).resolve().parents[2]
 DEMO = ROOT / "data" / "recordings_demo"
-
-
-@pytest.fixture(scope="session")
-def prefect_server():
-    """One temporary Prefect server for the whole session (instead of one per flow run)."""
-    from prefect.testing.utilities import prefect_test_harness
-
-    with prefect_test_harness(server_startup_timeout=120):
-        yield
 
 
 def write_params(folder: Path, recordings: dict) -> Path:
     path = folder / "params.yaml"
     path.write_text(yaml.safe_dump({"recordings": recordings}, sort_keys=False))
     return path
-
-
-def run_cli(workdir: Path, *args: str) -> int:
-    from anavi.cli import main
-
-    old = Path.cwd()
-    os.chdir(workdir)
-    try:
-        return main(["--params", "params.yaml", *args])
-    finally:
-        os.chdir(old)
 
 
 @pytest.fixture
