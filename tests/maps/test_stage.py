@@ -40,7 +40,9 @@ def test_stage_writes_maps_of_test_scenes_only(maps_dir, project):
     summary = json.loads((maps_dir / "summary.json").read_text())
     scene = summary["scenes"]["rooms_test"]
     assert scene["n_cells"] == index["scenes"][0]["n_cells"] <= 14 and scene["n_maps"] == 3
-    assert summary["reciprocity"]["n_pairs"] == 2 and summary["reciprocity"]["mean_abs_diff_db"] < 5.0
+    # the summary's bookkeeping only: 2 single-call pairs at 300 rays cannot test reciprocity (a label
+    # behind a doorway spreads by up to 6 dB sd per call); test_simulate.py tests it at 3 standard errors
+    assert summary["reciprocity"]["n_pairs"] == 2 and 0.0 <= summary["reciprocity"]["mean_abs_diff_db"] < 20.0
 
 
 def test_map_rasters_have_the_navigability_grid_shape(maps_dir, project):
