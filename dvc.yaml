@@ -47,6 +47,7 @@ stages:
       - anavi/stages/common.py
       - anavi/stages/rir.py
       - anavi/acoustics/storage.py
+      - anavi/acoustics/label_quality.py
       - flows/rir.py
     params:
       - rir
@@ -56,7 +57,9 @@ stages:
     cmd: anavi labels
     deps:
       - data/rir
+      - data/poses
       - anavi/acoustics/labels.py
+      - anavi/acoustics/label_quality.py
       - anavi/stages/common.py
       - anavi/stages/labels.py
       - anavi/acoustics/storage.py
@@ -78,7 +81,7 @@ stages:
     params:
       - views
       - poses.camera_height_m
-      - rir.reciprocity
+      - labels.reciprocity
     outs:
       - data/views
   recordings:

@@ -79,8 +79,10 @@ rir:
     energy_thres: 1.0e-7
     time_thres_s: 4.0
     air_absorption: true
-  calls_per_sample: 1          # average K simulate() calls per pair (label noise ~ 1/sqrt(K))
-  reciprocity: true            # also store each pair swapped (listener as robot), as the paper did
+  fidelities:                  # the paper: every label one call at SoundSpaces' 5,000 rays
+    paper: {rays: 5000, calls: 1}
+  split_fidelity: {train: paper, val: paper, test: paper}
+  checks: {calibration_pairs: 0, calibration_extra_calls: 0, noise_pairs: 100, noise_extra_calls: 2, seed: 0}
   trim_floor_db: -90.0         # IRs are cut after their last sample above this level re their peak
   allow_default_material: true
   materials: {enabled: false, choose_among_candidates: true, coefficient_noise_std: 0.05, seed: 0}
@@ -97,6 +99,8 @@ labels:
   octave_bands_hz: [125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0]
   c50_ms: 50.0
   direct_window_ms: 2.5
+  reciprocity: true            # also store each pair swapped (listener as robot), as the paper did
+  bias_correction: auto
 
 views:
   width_px: 256                # per pinhole view (90 degree FoV); the panorama is 256 x 1024

@@ -5,8 +5,8 @@
 
 scenes:
   seed: 0
-  n_scenes: 12                 # procedural scenes, split by split_ratios (paper: 59/11/15)
-  split_ratios: {train: 59, val: 11, test: 15}
+  n_scenes: 43                 # procedural scenes, split by split_ratios (paper: 59/11/15 Matterport3D scans)
+  split_ratios: {train: 30, val: 6, test: 7}   # + the imported living room in test: 30/6/8
   office_fraction: 0.25        # share of offices among procedural scenes (the rest are homes)
   n_spaces: [2, 12]            # rooms, corridors and halls per scene
   home_area_m2: [30, 200]
@@ -45,7 +45,7 @@ poses:
   source_height_m: 0.3         # robot noise source above the floor (paper: 0.0)
   listener_height_m: 1.5
   camera_height_m: 1.5
-  samples_per_scene: {train: 100, val: 50, test: 50}     # paper: 5000 / 500 / 500 (the make repro budget sets these)
+  samples_per_scene: {train: 84, val: 50, test: 50}      # pairs (paper: 5000 / 500 / 500); x2 samples by reciprocity
   preview_pairs: 12
   task_runner: {kind: threads, workers: 2, retries: 2, retry_delay_s: 1.0}
 
@@ -77,8 +77,18 @@ rir:
     energy_thres: 1.0e-7
     time_thres_s: 4.0
     air_absorption: true
-  calls_per_sample: 1          # average K simulate() calls per pair (label noise ~ 1/sqrt(K))
-  reciprocity: false           # also store each pair swapped (listener as robot), as the paper did
+  # Label fidelities (benchmarks/RESULTS.md, "Labelled data at scale"): training labels cheap and many,
+  # test labels at SoundSpaces' setting and averaged; the checks measure what that costs.
+  fidelities:
+    cheap: {rays: 2000, ray_depth: 50, calls: 1}     # ~0.07 core-s per pair; bias per path type calibrated
+    reference: {rays: 5000, calls: 2}                # SoundSpaces 2.0's rays and depth, mean of 2 calls
+  split_fidelity: {train: cheap, val: cheap, test: reference}
+  checks:                      # simulated beside the labels (labels/summary.json, the report)
+    calibration_pairs: 30      # train pairs also at the test fidelity: the cheap labels' bias per path type
+    calibration_extra_calls: 2 # ... and 2 more cheap calls: the training labels' noise
+    noise_pairs: 30            # test pairs with more calls: the test labels' measured noise
+    noise_extra_calls: 2
+    seed: 0
   trim_floor_db: -90.0         # IRs are cut after their last sample above this level re their peak
   allow_default_material: true
   materials: {enabled: false, choose_among_candidates: true, coefficient_noise_std: 0.05, seed: 0}
@@ -95,10 +105,12 @@ labels:
   octave_bands_hz: [125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0]
   c50_ms: 50.0
   direct_window_ms: 2.5
+  reciprocity: true            # every simulated pair also gives the swapped sample (robot <-> listener)
+  bias_correction: auto        # auto: add the calibrated per-path-type bias when it helps on held-out pairs | off
 
 views:
-  width_px: 256                # per pinhole view (90 degree FoV); the panorama is 256 x 1024
-  height_px: 256
+  width_px: 128                # per pinhole view (90 degree FoV): 128 x 512 panoramas (paper: 256 x 1024);
+  height_px: 128               # the models read 64 x 256
   ambient: 0.35
   light_intensity: 1.0
   textures: true
@@ -190,7 +202,6 @@ evaluate:
   # epsilon grid (normalised units, 1/128 = 1 dB): the paper's grid plus 1, 3 and 5 dB
   eps_grid: [0.001, 0.007, 0.0078125, 0.009, 0.01, 0.02, 0.0234375, 0.025, 0.03, 0.0390625, 0.07, 0.1, 0.3, 0.5, 1.0]
   distance_bins_m: [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]   # ascending edges; the last bin is open
-  label_noise_sd_db: 0.81      # one simulated label at 5,000 rays (benchmarks/RESULTS.md, ray-count study)
   bootstrap: 1000              # paired bootstrap resamples of the model-vs-baseline MAE gain
   seed: 0
   device: cpu                  # cpu | cuda | auto

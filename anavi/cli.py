@@ -26,6 +26,8 @@ def _environment() -> None:
     # Prefect's own logs (task tracebacks) stay quiet: anavi prints one line per error itself.
     os.environ.setdefault("PREFECT_LOGGING_LEVEL", "CRITICAL")
     os.environ.setdefault("PREFECT_LOGGING_TO_API_ENABLED", "false")
+    # a loaded 2-core machine can take more than Prefect's default 20 s to start the temporary API server
+    os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "120")
     os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "warning")
 
 
@@ -86,7 +88,7 @@ def cmd_rir(args) -> None:
 def cmd_labels(args) -> None:
     from flows.labels import run_labels
 
-    summaries = run_labels(_params(args).labels, args.rir, args.out)
+    summaries = run_labels(_params(args).labels, args.rir, args.poses, args.out)
     n = sum(s["n_samples"] for s in summaries)
     bad = sum(len(s["rejected"]) for s in summaries)
     print(f"anavi labels: wrote {n} labelled samples to {args.out}" + (f" ({bad} IRs rejected)" if bad else ""))
@@ -96,7 +98,7 @@ def cmd_views(args) -> None:
     from flows.views import run_views
 
     params = _params(args)
-    summary = run_views(params.views, params.poses, params.rir.reciprocity, args.scenes, args.poses, args.out)
+    summary = run_views(params.views, params.poses, params.labels.reciprocity, args.scenes, args.poses, args.out)
     print(f"anavi views: wrote {summary['n_views']} panoramas to {args.out} "
           f"({summary['n_chunks_computed']} chunks rendered, {summary['n_chunks_cached']} from cache)")
 
@@ -352,6 +354,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("labels", help="max-dB labels and acoustic parameters of every IR into data/labels")
     p.add_argument("--rir", default="data/rir")
+    p.add_argument("--poses", default="data/poses", help="poses folder (path types, geodesic distances)")
     p.add_argument("--out", default="data/labels")
     p.set_defaults(func=cmd_labels)
 

@@ -207,19 +207,95 @@ class MaterialRandomisation(_Block):
     seed: NonNegInt = 0
 
 
+class FidelityParams(_Block):
+    """One label fidelity: how hard the engine works per (robot, listener) pair.
+
+    ``rays``: RLR indirect rays (``rir.rlr.indirect_ray_count``; pyroomacoustics: ``n_rays``);
+    ``ray_depth``: RLR indirect ray depth (bounces), ``None`` keeps ``rir.rlr.indirect_ray_depth``;
+    ``calls``: engine calls averaged per pair (successive calls on one context are distinct draws).
+    Cost per pair ~ ``rays x calls`` (and ~ ``ray_depth``); label noise ~ 1 / sqrt(``calls``).
+    """
+
+    rays: PositiveInt
+    ray_depth: PositiveInt | None = None
+    calls: PositiveInt = 1
+
+
+
+class RirChecksParams(_Block):
+    """Label-quality checks the ``rir`` stage simulates beside the labels (stratified by path type:
+    line of sight / same room / other room, all listeners of the chosen robot positions).
+
+    * calibration: ``calibration_pairs`` train pairs simulated at the test split's fidelity too (the
+      bias of the cheap labels, per path type), with ``calibration_extra_calls`` more calls at the train
+      fidelity (the training labels' noise);
+    * noise: ``noise_pairs`` test pairs with ``noise_extra_calls`` more calls at the test fidelity (the
+      test labels' noise sd, its confidence interval and the perfect predictor's epsilon-accuracy).
+    """
+
+    calibration_pairs: NonNegInt = 36
+    calibration_extra_calls: NonNegInt = 2
+    noise_pairs: NonNegInt = 30
+    noise_extra_calls: NonNegInt = 4
+    seed: NonNegInt = 0
+
+
+def _default_fidelities() -> dict[str, FidelityParams]:
+    return {"cheap": FidelityParams(rays=1000), "reference": FidelityParams(rays=5000, calls=2)}
+
+
 class RirParams(_Block):
-    """The ``rir`` block: room impulse responses for every (robot, listener) pair."""
+    """The ``rir`` block: room impulse responses for every (robot, listener) pair.
+
+    ``split_fidelity`` names, per split, one of ``fidelities``; the test split must use the costliest
+    fidelity (its labels are the yardstick of every model).
+    """
 
     backend: Literal["rlr", "pyroomacoustics"] = "rlr"
     rlr: RlrParams = RlrParams()
     pyroomacoustics: PyroomacousticsParams = PyroomacousticsParams()
-    calls_per_sample: PositiveInt = 1
-    reciprocity: bool = False
+    fidelities: dict[str, FidelityParams] = Field(default_factory=_default_fidelities)
+    split_fidelity: dict[Literal["train", "val", "test"], str] = {"train": "cheap", "val": "cheap",
+                                                                   "test": "reference"}
+    checks: RirChecksParams = RirChecksParams()
     trim_floor_db: Annotated[float, Field(lt=0, allow_inf_nan=False)] = -90.0
     allow_default_material: bool = True
     materials: MaterialRandomisation = MaterialRandomisation()
     chunk_poses: PositiveInt = 8
     task_runner: TaskRunnerParams = TaskRunnerParams(kind="dask")
+
+    @model_validator(mode="after")
+    def _fidelity_names(self) -> RirParams:
+        missing = [s for s in SPLITS if s not in self.split_fidelity]
+        if missing:
+            raise ValueError(f"split_fidelity: no fidelity for split {missing[0]!r}")
+        for split, name in self.split_fidelity.items():
+            if name not in self.fidelities:
+                known = ", ".join(sorted(self.fidelities)) or "none"
+                raise ValueError(f"split_fidelity.{split}: unknown fidelity {name!r} (rir.fidelities has {known})")
+        test = self.fidelity_cost(self.fidelity("test"))
+        for split in ("train", "val"):
+            if self.fidelity_cost(self.fidelity(split)) > test:
+                raise ValueError(f"split_fidelity.test: {self.split_fidelity['test']!r} is cheaper than the {split} "
+                                 f"split's {self.split_fidelity[split]!r}: test labels must be made at the "
+                                 "reference setting")
+        return self
+
+    def fidelity(self, split: str) -> FidelityParams:
+        """The fidelity of ``split``."""
+        return self.fidelities[self.split_fidelity[split]]
+
+    def fidelity_cost(self, fid: FidelityParams) -> int:
+        """Relative engine work per pair: rays x calls x ray depth (depth ``None``: ``rlr.indirect_ray_depth``)."""
+        return fid.rays * fid.calls * (fid.ray_depth or self.rlr.indirect_ray_depth)
+
+    def with_fidelity(self, fid: FidelityParams) -> RirParams:
+        """This block with the backend's ray settings of ``fid`` (what a backend is built from)."""
+        rlr = {"indirect_ray_count": fid.rays}
+        if fid.ray_depth is not None:
+            rlr["indirect_ray_depth"] = fid.ray_depth
+        return self.model_copy(update={"rlr": self.rlr.model_copy(update=rlr),
+                                       "pyroomacoustics": self.pyroomacoustics.model_copy(update={"n_rays": fid.rays})})
 
 
 class LabelsParams(_Block):
@@ -234,6 +310,8 @@ class LabelsParams(_Block):
     octave_bands_hz: list[PositiveFloat] = [125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0]
     c50_ms: PositiveFloat = 50.0
     direct_window_ms: PositiveFloat = 2.5
+    reciprocity: bool = True  # every simulated pair also gives the swapped sample (robot <-> listener)
+    bias_correction: Literal["auto", "off"] = "auto"  # auto: per path type, when it helps on held-out pairs
 
     @field_validator("intensity_clip", "audible_band_hz")
     @classmethod
@@ -430,9 +508,9 @@ class EvaluateParams(_Block):
     ``models`` are run names under ``data/train`` (keys of ``train.models``); empty: every key of
     ``train.models`` (or, without that block, every run folder holding a ``best.pt``).  ``eps_grid`` is
     in normalised units (1/128 = 1 dB): the paper's grid plus 1, 3 and 5 dB.  ``distance_bins_m`` are
-    ascending edges, m; the last bin is open.  ``label_noise_sd_db`` is the sd of one simulated label
-    (benchmarks/RESULTS.md, ray-count study: 0.81 dB at 5,000 rays, one call); it is divided by
-    sqrt(``rir.calls_per_sample``).  ``baselines`` are the distance baselines every model is compared
+    ascending edges, m; the last bin is open.  The labels' noise (the ceiling of every model) is not a
+    parameter: the rir stage measures it (``rir.checks``, ``labels/summary.json``).  ``baselines`` are the
+    distance baselines every model is compared
     with (``bootstrap`` paired resamples for the 95 % interval).  ``map_models`` are the runs whose
     acoustic maps are drawn next to the simulator's, with cells at or above ``mark_db`` marked.
     """
@@ -443,7 +521,6 @@ class EvaluateParams(_Block):
     eps_grid: list[Annotated[float, Field(gt=0, le=1)]] = [
         0.001, 0.007, 1 / 128, 0.009, 0.01, 0.02, 3 / 128, 0.025, 0.03, 5 / 128, 0.07, 0.1, 0.3, 0.5, 1.0]
     distance_bins_m: list[NonNegFloat] = [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]
-    label_noise_sd_db: PositiveFloat = 0.81
     bootstrap: NonNegInt = 1000
     seed: NonNegInt = 0
     device: Literal["cpu", "cuda", "auto"] = "cpu"

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-SCHEMA_VERSION = "1"
+SCHEMA_VERSION = "2"
 
 SCENES = pa.schema(
     [
@@ -104,16 +104,23 @@ POSES = pa.schema(
 )
 
 
-# One row per simulated IR realisation: (sample, call).  ``calls_per_sample`` > 1 gives several
-# realisations of the same pair (the engine's random error averages out in ``labels``).
+# One row per simulated IR realisation: (sample, call).  A sample's label is the mean over its calls
+# (the fidelity of its split: ``rir.split_fidelity``).  ``data/rir/samples`` holds the label rows
+# (``purpose`` "label"); ``data/rir/checks`` holds the label-quality checks of ``rir.checks`` in the same
+# schema: "noise" rows are further calls (call >= the fidelity's calls) of a pair on the same context,
+# "calibration" rows a train pair simulated again at the test fidelity.
+RIR_PURPOSES = ("label", "noise", "calibration")
 RIR = pa.schema(
     [
-        pa.field("sample_id", pa.string(), nullable=False),  # POSES.sample_id, or {sample_id}-swap
+        pa.field("sample_id", pa.string(), nullable=False),  # POSES.sample_id
         pa.field("scene_id", pa.string(), nullable=False),
         pa.field("split", pa.string(), nullable=False),
-        pa.field("pose_id", pa.string(), nullable=False),  # robot position; {sample_id}-swap if swapped
-        pa.field("call", pa.int16(), nullable=False),  # realisation index 0..calls_per_sample-1
-        pa.field("swapped", pa.bool_(), nullable=False),  # robot and listener exchanged (reciprocity)
+        pa.field("pose_id", pa.string(), nullable=False),  # robot position
+        pa.field("call", pa.int16(), nullable=False),  # successive engine call on one context, from 0
+        pa.field("purpose", pa.string(), nullable=False),  # label | noise | calibration
+        pa.field("fidelity", pa.string(), nullable=False),  # name in rir.fidelities
+        pa.field("rays", pa.int32(), nullable=False),  # indirect rays (pyroomacoustics: n_rays)
+        pa.field("ray_depth", pa.int32(), nullable=False),  # indirect ray depth (bounces; 0: not applicable)
         pa.field("source_x", pa.float64(), nullable=False),  # m
         pa.field("source_y", pa.float64(), nullable=False),
         pa.field("source_z", pa.float64(), nullable=False),
@@ -132,13 +139,18 @@ RIR = pa.schema(
     metadata={"anavi.table": "rir"},
 )
 
+#: path types of a pair (labels ``path_type``; the strata of the rir checks)
+PATH_TYPES = ("line_of_sight", "same_room", "other_room")
+
 LABEL_GEOMETRY = [
-    pa.field("sample_id", pa.string(), nullable=False),
+    pa.field("sample_id", pa.string(), nullable=False),  # POSES.sample_id, or {sample_id}-swap
     pa.field("scene_id", pa.string(), nullable=False),
     pa.field("split", pa.string(), nullable=False),
-    pa.field("pose_id", pa.string(), nullable=False),
-    pa.field("swapped", pa.bool_(), nullable=False),
+    pa.field("pose_id", pa.string(), nullable=False),  # robot position; {sample_id}-swap if swapped
+    pa.field("swapped", pa.bool_(), nullable=False),  # robot and listener exchanged (reciprocity)
     pa.field("n_calls", pa.int16(), nullable=False),
+    pa.field("fidelity", pa.string(), nullable=False),  # rir.fidelities name the IRs were made with
+    pa.field("rays", pa.int32(), nullable=False),
     pa.field("source_x", pa.float64(), nullable=False),
     pa.field("source_y", pa.float64(), nullable=False),
     pa.field("source_z", pa.float64(), nullable=False),
@@ -147,6 +159,11 @@ LABEL_GEOMETRY = [
     pa.field("listener_z", pa.float64(), nullable=False),
     pa.field("distance_m", pa.float64(), nullable=False),  # horizontal robot -> listener
     pa.field("direction_deg", pa.float64(), nullable=False),  # [0, 360), CCW from +x
+    pa.field("line_of_sight", pa.bool_(), nullable=False),  # POSES (symmetric, so also for swapped)
+    pa.field("same_room", pa.bool_(), nullable=False),
+    pa.field("geodesic_m", pa.float64(), nullable=False),
+    pa.field("path_type", pa.string(), nullable=False),  # PATH_TYPES
+    pa.field("bias_correction_db", pa.float64(), nullable=False),  # added to max_db (0: none)
 ]
 
 
@@ -154,11 +171,14 @@ def labels_schema(parameter_keys: tuple[str, ...]) -> pa.Schema:
     """The ``labels`` table for a list of acoustic-parameter keys (see ``anavi.acoustics.labels``).
 
     Every parameter is the mean over the sample's calls (``max_db`` as the mean of per-call labels
-    in dB); ``max_db_call_sd`` is their standard deviation (NaN for one call).
+    in dB, plus ``bias_correction_db``); ``max_db_raw`` is that mean before the correction and
+    ``max_db_call_sd`` the calls' standard deviation (NaN for one call).  ``y`` and ``audible_y`` are
+    the training targets (``max_db / db_norm``, clamped to [0, 1]).
     """
     fields = list(LABEL_GEOMETRY)
     fields += [pa.field(k, pa.float64(), nullable=False) for k in parameter_keys]
-    fields.append(pa.field("max_db_call_sd", pa.float64(), nullable=False))
+    fields += [pa.field("max_db_raw", pa.float64(), nullable=False),
+               pa.field("max_db_call_sd", pa.float64(), nullable=False)]
     return pa.schema(fields, metadata={"anavi.table": "labels"})
 
 

@@ -71,13 +71,11 @@ def run_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path, out_d
             counts = run_cached_chunks(
                 retrying(simulate_chunk_task, cfg.task_runner), chunks,
                 write,
-                "rir", "sample", size=lambda c: c.n_samples, cfg=cfg,
+                "rir", "IR", size=lambda c: c.n_irs(cfg), cfg=cfg,
             )
-            summary = {
-                **counts, "n_samples": sum(c.n_samples for c in chunks),
-                "backend": cfg.backend, "calls_per_sample": cfg.calls_per_sample,
-                "reciprocity": cfg.reciprocity, "seconds": round(time.perf_counter() - t0, 2),
-            }
+            summary = {**counts, **stages.rir_summary(chunks, cfg),
+                       "n_samples": sum(c.n_samples for c in chunks if c.purpose == "label"),
+                       "seconds": round(time.perf_counter() - t0, 2)}
             stages.finish_rir(summary, tmp)
         log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s", len(chunks),
                  summary["n_chunks_cached"], summary["n_chunks_computed"], summary["n_rows"], summary["seconds"])

@@ -35,9 +35,24 @@ def test_defaults_follow_the_paper():
         ({"scenes": {"imports": [{"path": "x.obj", "up_axis": "w"}]}}, "scenes.imports.0.up_axis:"),
         ({"scenes": {"imports": [{"path": "x.obj", "units": "mm", "unit_scale": 0.001}]}}, "scenes.imports.0:"),
         ({"poses": {"cell_size_m": float("nan")}}, "poses.cell_size_m:"),
+        ({"rir": {"split_fidelity": {"train": "fast", "val": "cheap", "test": "reference"}}},
+         "rir: Value error, split_fidelity.train: unknown fidelity 'fast' (rir.fidelities has cheap, reference)"),
+        ({"rir": {"fidelities": {"cheap": {"rays": 0}, "reference": {"rays": 5000}}}}, "rir.fidelities.cheap.rays:"),
+        ({"rir": {"fidelities": {"cheap": {"rays": 100, "calls": 0}, "reference": {"rays": 5000}}}},
+         "rir.fidelities.cheap.calls:"),
+        ({"rir": {"split_fidelity": {"train": "cheap", "val": "cheap", "test": "cheap"},
+                  "fidelities": {"cheap": {"rays": 1000}, "reference": {"rays": 5000, "calls": 2}}}}, None),
+        ({"rir": {"split_fidelity": {"train": "reference", "val": "cheap", "test": "cheap"}}},
+         "split_fidelity.test: 'cheap' is cheaper than the train split's 'reference'"),
+        ({"rir": {"split_fidelity": {"train": "cheap", "val": "cheap"}}}, "split_fidelity: no fidelity for split 'test'"),
+        ({"rir": {"checks": {"noise_pairs": -1}}}, "rir.checks.noise_pairs:"),
+        ({"labels": {"bias_correction": "always"}}, "labels.bias_correction:"),
     ],
 )
 def test_bad_params_name_the_key(data, key):
+    if key is None:  # the same fidelity for every split is allowed (the paper's setting)
+        assert parse_params(data, "params.yaml").rir.fidelity("test").rays == 1000
+        return
     with pytest.raises(ConfigError) as err:
         parse_params(data, "params.yaml")
     msg = str(err.value)
@@ -69,5 +84,6 @@ def test_paper_scale_params_validate():
     paper = load_params("params-paper.yaml")
     assert paper.scenes.n_scenes == 85
     assert paper.poses.samples_per_scene.model_dump() == {"train": 5000, "val": 500, "test": 500}
-    assert paper.rir.reciprocity and paper.rir.rlr.indirect_ray_count == 5000
+    assert paper.labels.reciprocity and paper.rir.rlr.indirect_ray_count == 5000
+    assert {s: paper.rir.fidelity(s).rays for s in ("train", "val", "test")} == {"train": 5000, "val": 5000, "test": 5000}
     assert paper.views.width_px == 256 and paper.views.height_px == 256

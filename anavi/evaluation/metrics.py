@@ -276,8 +276,8 @@ def jsonable(x: Any) -> Any:
 
 def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Mapping[str, str],
                     eps_grid: Sequence[float] = DEFAULT_EPS_GRID, distance_edges_m: Sequence[float] = (0, 2, 4, 6, 8, 10),
-                    baselines: Sequence[str] = ("heuristic", "dislinreg"), label_noise_sd_db: float = 0.81,
-                    label_calls: int = 1, n_boot: int = 1000, seed: int = 0, db_norm: float = DB_NORM) -> dict[str, Any]:
+                    baselines: Sequence[str] = ("heuristic", "dislinreg"), label_noise: Mapping[str, Any] | None = None,
+                    n_boot: int = 1000, seed: int = 0, db_norm: float = DB_NORM) -> dict[str, Any]:
     """Every metric of every model, as JSON-able data (the content of ``metrics.json``).
 
     Parameters
@@ -288,9 +288,9 @@ def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Ma
     eps_grid : epsilons of the accuracy curve, normalised units
     distance_edges_m : ascending distance bin edges, m (the last bin is open)
     baselines : network names of the distance baselines every model is compared with (when run)
-    label_noise_sd_db : label noise sd of one simulated label (one ``simulate()`` call), dB
-    label_calls : calls averaged per label; the labels' noise is ``label_noise_sd_db / sqrt(label_calls)``
-        (see :func:`label_noise_ceiling`)
+    label_noise : the measured noise of these labels (``anavi.acoustics.label_quality.LabelNoise`` as a
+        dict: ``label_sd_db`` with its interval ``label_sd_ci_db``, ``call_sd_db``, ``calls``, ...); None
+        when it was not measured (no label-noise ceiling then, see :func:`label_noise_ceiling`)
     n_boot, seed : bootstrap resamples and seed of :func:`baseline_comparison`
 
     Returns
@@ -328,17 +328,17 @@ def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Ma
                                    np.random.default_rng([seed, k, j]), db_norm)
             for j, b in enumerate(base_runs) if b != run}
         out_models[run] = entry
-    if label_calls < 1:
-        raise ValueError(f"evaluate_models: label_calls must be >= 1, got {label_calls}")
-    sd = label_noise_sd_db / math.sqrt(label_calls)
-    ceiling = label_noise_ceiling(eps, sd, db_norm)
+    noise: dict[str, Any] = {"measured": False, "sd_db": None}
+    sd = float((label_noise or {}).get("label_sd_db", float("nan")))
+    if math.isfinite(sd) and sd > 0:
+        ceiling = label_noise_ceiling(eps, sd, db_norm)
+        noise = {**dict(label_noise), "measured": True, "sd_db": sd,
+                 "perfect": dict(zip(keys, ceiling["perfect"].tolist())),
+                 "resimulation": dict(zip(keys, ceiling["resimulation"].tolist()))}
     return jsonable({
         "n_samples": n, "n_scenes": len(scenes), "scenes": scenes, "eps_grid": eps, "eps_keys": keys,
         "distance_bins": bin_keys, "distance_edges_m": [float(e) for e in distance_edges_m],
-        "label_noise": {"sd_one_call_db": label_noise_sd_db, "calls": int(label_calls), "sd_db": sd,
-                        "perfect": dict(zip(keys, ceiling["perfect"].tolist())),
-                        "resimulation": dict(zip(keys, ceiling["resimulation"].tolist()))},
-        "baselines": base_runs, "models": out_models,
+        "label_noise": noise, "baselines": base_runs, "models": out_models,
     })
 
 
@@ -363,8 +363,9 @@ def eps_rows(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
             rows.append({"series": run, "eps": e, "eps_db": round(e * DB_NORM, 6), "accuracy": m["eps_accuracy"][k]})
     for kind in ("perfect", "resimulation"):
         for e, k in zip(metrics["eps_grid"], metrics["eps_keys"]):
-            rows.append({"series": f"label_noise_{kind}", "eps": e, "eps_db": round(e * DB_NORM, 6),
-                         "accuracy": metrics["label_noise"][kind][k]})
+            if metrics["label_noise"].get("measured"):
+                rows.append({"series": f"label_noise_{kind}", "eps": e, "eps_db": round(e * DB_NORM, 6),
+                             "accuracy": metrics["label_noise"][kind][k]})
     return rows
 
 

@@ -120,8 +120,9 @@ def eps_curves_png(metrics: Mapping[str, Any], models: Sequence[str] | None = No
         ax.plot(grid_db, acc, marker="o", ms=3, lw=1.5, color=cmap(i % cmap.N),
                 label=f"{name} (MAE {fmt(m['mae_db'], 'mae_db')} dB)")
     noise = metrics["label_noise"]
-    ax.plot(grid_db, [noise["perfect"][k] for k in keys], color="0.35", ls="--", lw=1.2,
-            label=f"label-noise ceiling (sd {noise['sd_db']:.2f} dB)")
+    if noise.get("measured"):
+        ax.plot(grid_db, [noise["perfect"][k] for k in keys], color="0.35", ls="--", lw=1.2,
+                label=f"label-noise ceiling (measured sd {noise['sd_db']:.2f} dB)")
     _eps_axis(ax, grid_db)
     ax.set_title(title or f"epsilon-accuracy on the held-out samples (N = {metrics['n_samples']})", fontsize=10)
     if own:

@@ -214,16 +214,22 @@ def _summary_section(inp: ReportInputs) -> list[Block]:
 
 def _noise_sentence(m: Mapping[str, Any]) -> tuple[str, dict[str, float]]:
     noise = m["label_noise"]
+    if not noise.get("measured"):
+        return ("**Label noise.** Not measured in this run (`rir.checks.noise_pairs` is 0): no ceiling is "
+                "shown.", {k: float("nan") for k in EPS_DB_KEYS})
     sd = noise["sd_db"]
+    lo, hi = noise["label_sd_ci_db"]
     acc = {}
     for k, e in EPS_DB_KEYS.items():
         key = eps_key(e)
         acc[k] = noise["perfect"][key] if key in noise["perfect"] else float(label_noise_ceiling([e], sd)["perfect"][0])
     res1 = noise["resimulation"].get(eps_key(1 / 128))
-    text = (f"**Label noise.** One simulated label carries a random error of sd {fmt(noise['sd_one_call_db'], '_db')} dB "
-            f"(benchmarks/RESULTS.md, ray-count study: 5,000 rays, one `simulate()` call); these labels average "
-            f"{noise['calls']} call(s), so their noise is sd {fmt(sd, '_db')} dB. A predictor that knew the noise-free "
-            f"label exactly would still score only P(|N(0, {fmt(sd, '_db')})| ≤ ε): **{fmt(acc['acc_1db'])} within 1 dB**, "
+    text = (f"**Label noise (measured).** {noise['n_pairs']} test pairs were simulated with "
+            f"{fmt(noise['n_calls_per_pair'], '_db')} engine calls each at the test fidelity "
+            f"(`{noise['fidelity']}`): one call's label spreads by sd {fmt(noise['call_sd_db'], '_db')} dB, so these "
+            f"labels (the mean of {noise['calls']} calls) carry a random error of sd {fmt(sd, '_db')} dB "
+            f"(95 % interval {fmt(lo, '_db')}-{fmt(hi, '_db')} dB). A predictor that knew the noise-free label "
+            f"exactly would still score only P(|N(0, {fmt(sd, '_db')})| ≤ ε): **{fmt(acc['acc_1db'])} within 1 dB**, "
             f"{fmt(acc['acc_3db'])} within 3 dB, {fmt(acc['acc_5db'])} within 5 dB (the dashed curve in the figures)"
             + (f"; two simulations of the same pair agree within 1 dB in {fmt(res1)} of cases "
                f"(sd √2 × {fmt(sd, '_db')} dB)." if res1 is not None else "."))

@@ -21,7 +21,7 @@ from anavi.stages.evaluate import (
     predict_run,
     read_samples,
 )
-from anavi.stages.labels import finish_labels, label_partition, plan_labels
+from anavi.stages.labels import finish_labels, label_checks, label_partition, plan_labels, swapped_sample
 from anavi.stages.maps import (
     MapsScene,
     MapsSettings,
@@ -49,8 +49,10 @@ from anavi.stages.recordings import (
 from anavi.stages.report import code_version, read_report_inputs, write_report
 from anavi.stages.rir import (
     RirChunk,
+    checks_dir,
     finish_rir,
     plan_rir,
+    rir_summary,
     rir_unit_key,
     simulate_chunk,
     write_rir_chunk,
@@ -79,7 +81,8 @@ __all__ = [
     "decode_ir", "encode_ir", "finish_labels", "finish_poses", "finish_rir", "finish_scenes", "finish_views",
     "import_meshes", "import_scene_id", "label_partition", "plan_labels", "plan_poses", "plan_rir",
     "plan_scenes", "plan_views", "render_chunk", "ViewsChunk", "views_unit_key", "write_views_chunk", "png_bytes", "read_scenes", "rir_unit_key", "robot_positions",
-    "samples_dir", "simulate_chunk", "split_counts", "stable_seed", "write_rir_chunk",
+    "samples_dir", "simulate_chunk", "split_counts", "stable_seed", "write_rir_chunk", "checks_dir", "rir_summary",
+    "label_checks", "swapped_sample",
     "PREDICTIONS", "finish_evaluate", "map_scene", "maps_metrics", "plan_evaluate", "plan_map_scenes",
     "predict_run", "read_samples",
     "code_version", "read_report_inputs", "write_report",

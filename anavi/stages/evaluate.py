@@ -198,8 +198,9 @@ def write_tables(metrics: dict, labels: dict, out_dir: str | Path) -> list[str]:
     files += _write_table(out, "eps_accuracy", eps_long, ("series", "eps", "eps_db", "accuracy"), md=False)
     wide = [{"model": run, **{k: m["eps_accuracy"][k] for k in metrics["eps_keys"]}}
             for run, m in metrics["models"].items()]
-    wide += [{"model": f"label noise ceiling ({kind})", **metrics["label_noise"][kind]}
-             for kind in ("perfect", "resimulation")]
+    if metrics["label_noise"].get("measured"):
+        wide += [{"model": f"label noise ceiling ({kind})", **metrics["label_noise"][kind]}
+                 for kind in ("perfect", "resimulation")]
     heads = ["model"] + [f"{e * M.DB_NORM:.3g} dB" for e in metrics["eps_grid"]]
     files.append("tables/eps_accuracy.md")
     atomic_write_bytes(out / files[-1], M.to_markdown(wide, ["model", *metrics["eps_keys"]], heads).encode())
@@ -213,6 +214,17 @@ def write_tables(metrics: dict, labels: dict, out_dir: str | Path) -> list[str]:
     lab_rows = [{"series": k, **v} for k, v in labels.items()]
     files += _write_table(out, "labels", lab_rows, ("series", *M.LABEL_KEYS))
     return files
+
+
+def measured_label_noise(labels_dir: str | Path, split: str) -> dict | None:
+    """The measured noise of ``split``'s labels (``labels/summary.json``: the fidelity of the split's
+    labels and its noise check), or None when the rir stage did not measure it."""
+    path = Path(labels_dir) / "summary.json"
+    if not path.is_file():
+        return None
+    summary = json.loads(path.read_text())
+    fid = summary.get("splits", {}).get(split, {}).get("fidelity")
+    return summary.get("noise", {}).get(fid) if fid else None
 
 
 def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | Path, poses_dir: str | Path,
@@ -241,7 +253,7 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     preds = {r["model"]: _align(samples, r) for r in results}
     networks = {r["model"]: r["network"] for r in results}
     metrics = M.evaluate_models(samples, preds, networks, cfg.eps_grid, cfg.distance_bins_m, cfg.baselines,
-                                cfg.label_noise_sd_db, label_calls or calls, cfg.bootstrap, cfg.seed)
+                                measured_label_noise(labels_dir, cfg.split), cfg.bootstrap, cfg.seed)
     dists = label_distributions(labels_dir)
     metrics["labels"] = M.label_distribution_summary(dists)
     metrics["split"] = cfg.split

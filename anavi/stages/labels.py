@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyarrow as pa
 
+from anavi.acoustics.labels import normalised_label
 from anavi.acoustics.storage import decode_ir
 from anavi.config import (
     LabelsParams,
@@ -16,11 +18,12 @@ from anavi.config import (
 )
 from anavi.io import atomic_write_bytes, write_partition
 from anavi.plotting import serialised
-from anavi.schemas import RIR
+from anavi.schemas import PATH_TYPES, POSES, RIR
 from anavi.stages.common import (
     log,
     png_bytes,
     samples_dir,
+    stable_seed,
 )
 
 
@@ -34,15 +37,108 @@ def plan_labels(rir_dir: str | Path) -> list[tuple[str, str]]:
     return parts
 
 
-def label_partition(split: str, scene_id: str, cfg: LabelsParams, rir_dir: str | Path,
-                    out_dir: str | Path) -> dict:
-    """Labels and acoustic parameters of every sample of one scene (mean over calls).
+def _pose_geometry(poses_dir: str | Path, split: str | None = None, scene_id: str | None = None) -> dict[str, dict]:
+    """sample_id -> line_of_sight, same_room, geodesic_m, path_type from the poses table."""
+    from anavi.acoustics.label_quality import path_type
+    from anavi.io import read_dataset
 
-    IRs that cannot be analysed (empty, all zeros, non-finite) are rejected and reported in the
-    returned summary (``rejected``: list of {sample_id, call, error}); they are not written as labels.
+    part = {k: v for k, v in (("split", split), ("scene_id", scene_id)) if v is not None}
+    poses = read_dataset(samples_dir(poses_dir), POSES, partition=part)
+    cols = poses.select(["sample_id", "line_of_sight", "same_room", "geodesic_m"]).to_pylist()
+    return {r["sample_id"]: {**r, "path_type": path_type(r["line_of_sight"], r["same_room"])} for r in cols}
+
+
+def _ir_labels(table: pa.Table, cfg: LabelsParams, where: str) -> tuple[list[dict], list[dict | None]]:
+    """(rows without the IR column, acoustic parameters of each IR or None when it cannot be analysed)."""
+    from anavi.acoustics.labels import IRError, acoustic_parameters
+
+    cols = table.drop_columns(["ir_pcm"]).to_pylist()
+    pcm_col = table.column("ir_pcm")
+    out: list[dict | None] = []
+    for i, row in enumerate(cols):
+        ir = decode_ir(pcm_col[i].values.to_numpy(zero_copy_only=False), row["ir_scale"], row["ir_length"])
+        try:
+            out.append(acoustic_parameters(ir, row["sample_rate"], cfg,
+                                           where=f"{where}: sample {row['sample_id']} call {row['call']}"))
+        except IRError as err:
+            row["error"] = str(err)
+            out.append(None)
+    return cols, out
+
+
+def label_checks(cfg: LabelsParams, rir_dir: str | Path, poses_dir: str | Path, seed: int = 0) -> dict:
+    """The label-quality checks of the rir stage: the cheap labels' bias (calibration) and the labels'
+    noise per fidelity, from ``rir_dir/checks`` and the label rows of the same pairs.
+
+    Returns
+    -------
+    dict with ``calibration`` (:class:`~anavi.acoustics.label_quality.Calibration` as a dict, or None
+    without calibration rows), ``noise`` (fidelity -> :class:`LabelNoise` dict) and ``corrections``
+    (fidelity -> path type -> dB added to that fidelity's labels).
     """
+    from anavi.acoustics.label_quality import calibrate, measure_noise
+    from anavi.io import read_dataset
+    from anavi.stages.rir import checks_dir
 
-    from anavi.acoustics.labels import IRError, acoustic_parameters, parameter_keys
+    out: dict[str, Any] = {"calibration": None, "noise": {}, "corrections": {}}
+    cdir = checks_dir(rir_dir)
+    if not cdir.is_dir():
+        return out
+    checks = read_dataset(cdir, RIR)
+    if checks.num_rows == 0:
+        return out
+    ids = pa.array(sorted(set(checks.column("sample_id").to_pylist())))
+    labels = read_dataset(samples_dir(rir_dir), RIR, filter=pa.compute.field("sample_id").isin(ids))
+    geometry = _pose_geometry(poses_dir)
+    rows, params = _ir_labels(pa.concat_tables([labels, checks]), cfg, str(rir_dir))
+    per: dict[tuple[str, str], list[tuple[int, float]]] = {}  # (sample_id, purpose) -> [(call, max_db)]
+    fidelity_of: dict[tuple[str, str], str] = {}
+    for row, par in zip(rows, params):
+        if par is None:
+            continue
+        key = (row["sample_id"], "calibration" if row["purpose"] == "calibration" else "label")
+        per.setdefault(key, []).append((row["call"], par["max_db"]))
+        fidelity_of[key] = row["fidelity"]
+    # noise: pairs with more calls than their fidelity's label calls (label + noise rows of one context)
+    n_label = Counter(r["sample_id"] for r in rows if r["purpose"] == "label")
+    by_fid: dict[str, tuple[list[np.ndarray], list[str], int]] = {}
+    for (sid, kind), calls in sorted(per.items()):
+        if kind != "label" or len(calls) < 2 or sid not in geometry:
+            continue
+        values = np.array([v for _, v in sorted(calls)])
+        fid = fidelity_of[(sid, kind)]
+        groups, types, _ = by_fid.setdefault(fid, ([], [], n_label[sid]))
+        groups.append(values)
+        types.append(geometry[sid]["path_type"])
+    for fid, (groups, types, k) in sorted(by_fid.items()):
+        out["noise"][fid] = measure_noise(groups, types, calls=k, fidelity=fid).to_dict()
+    # calibration: the training label (mean of its label calls) vs the reference (mean of its calls)
+    pairs = sorted(sid for sid, kind in per if kind == "calibration" and (sid, "label") in per and sid in geometry)
+    if pairs:
+        cheap = np.array([np.mean([v for c, v in per[(sid, "label")] if c < n_label[sid]]) for sid in pairs])
+        ref = np.array([np.mean([v for _, v in per[(sid, "calibration")]]) for sid in pairs])
+        types = [geometry[sid]["path_type"] for sid in pairs]
+        rng = np.random.default_rng(stable_seed(seed, "labels-calibration"))
+        cal = calibrate(cheap, ref, types, rng, cheap=fidelity_of[(pairs[0], "label")],
+                        reference=fidelity_of[(pairs[0], "calibration")], mode=cfg.bias_correction)
+        out["calibration"] = cal.to_dict()
+        out["corrections"][cal.cheap] = {t: cal.correction_db(t) for t in PATH_TYPES}
+    return out
+
+
+def label_partition(split: str, scene_id: str, cfg: LabelsParams, rir_dir: str | Path, poses_dir: str | Path,
+                    out_dir: str | Path, corrections: dict[str, dict[str, float]] | None = None) -> dict:
+    """Labels and acoustic parameters of every sample of one scene (mean over its label calls).
+
+    ``corrections`` (fidelity -> path type -> dB, from :func:`label_checks`) is added to ``max_db``
+    (and ``y``) of the samples made at that fidelity.  With ``cfg.reciprocity`` every pair also gives
+    the swapped sample (``{sample_id}-swap``: robot and listener exchanged, the same IRs by acoustic
+    reciprocity for an omnidirectional source and receiver; its panorama is the one rendered at the
+    listener's place).  IRs that cannot be analysed (empty, all zeros, non-finite: e.g. a sealed room)
+    are rejected and reported in the returned summary (``rejected``: list of {sample_id, call, error});
+    such a sample gets no label (nor does its swap).
+    """
+    from anavi.acoustics.labels import parameter_keys
     from anavi.io import read_dataset
     from anavi.schemas import labels_schema
 
@@ -50,50 +146,69 @@ def label_partition(split: str, scene_id: str, cfg: LabelsParams, rir_dir: str |
     schema = labels_schema(keys)
     rir = read_dataset(samples_dir(rir_dir), RIR, partition={"split": split, "scene_id": scene_id})
     rir = rir.sort_by([("sample_id", "ascending"), ("call", "ascending")])
+    geometry = _pose_geometry(poses_dir, split, scene_id)
+    rows, params = _ir_labels(rir, cfg, f"{rir_dir}: scene {scene_id}")
     per_sample: dict[str, list[dict]] = {}
-    geometry: dict[str, dict] = {}
+    first: dict[str, dict] = {}
     rejected = []
-    cols = rir.drop_columns(["ir_pcm"]).to_pylist()
-    pcm_col = rir.column("ir_pcm")
-    for i, row in enumerate(cols):
-        pcm = pcm_col[i].values.to_numpy(zero_copy_only=False)
-        ir = decode_ir(pcm, row["ir_scale"], row["ir_length"])
-        where = f"{rir_dir}: scene {scene_id} sample {row['sample_id']} call {row['call']}"
-        try:
-            params = acoustic_parameters(ir, row["sample_rate"], cfg, where=where)
-        except IRError as err:
-            rejected.append({"sample_id": row["sample_id"], "call": row["call"], "error": str(err)})
+    for row, par in zip(rows, params):
+        if par is None:
+            rejected.append({"sample_id": row["sample_id"], "call": row["call"], "error": row["error"]})
             continue
-        per_sample.setdefault(row["sample_id"], []).append(params)
-        geometry[row["sample_id"]] = row
+        per_sample.setdefault(row["sample_id"], []).append(par)
+        first.setdefault(row["sample_id"], row)
+    bad = {r["sample_id"] for r in rejected}
+    corrections = corrections or {}
     out_rows = []
     for sid, calls in per_sample.items():
-        g = geometry[sid]
-        dx, dy = g["listener_x"] - g["source_x"], g["listener_y"] - g["source_y"]
-        row = {
-            "sample_id": sid, "scene_id": scene_id, "split": split, "pose_id": g["pose_id"],
-            "swapped": g["swapped"], "n_calls": len(calls),
-            **{k: g[k] for k in ("source_x", "source_y", "source_z", "listener_x", "listener_y", "listener_z")},
-            "distance_m": float(np.hypot(dx, dy)),
-            "direction_deg": float(np.degrees(np.arctan2(dy, dx)) % 360.0),
-        }
+        if sid in bad:
+            continue
+        g = first[sid]
+        if sid not in geometry:
+            raise ValueError(f"{rir_dir}: sample {sid} of scene {scene_id} is not in the poses table {poses_dir}")
+        geo = geometry[sid]
+        correction = float(corrections.get(g["fidelity"], {}).get(geo["path_type"], 0.0))
+        row = {"sample_id": sid, "scene_id": scene_id, "split": split, "pose_id": g["pose_id"], "swapped": False,
+               "n_calls": len(calls), "fidelity": g["fidelity"], "rays": g["rays"],
+               **{k: g[k] for k in ("source_x", "source_y", "source_z", "listener_x", "listener_y", "listener_z")},
+               **{k: geo[k] for k in ("line_of_sight", "same_room", "geodesic_m", "path_type")},
+               "bias_correction_db": correction}
         for k in keys:
-            vals = np.array([c[k] for c in calls], dtype=float)
-            row[k] = float(np.mean(vals))
+            row[k] = float(np.mean([c[k] for c in calls]))
         dbs = np.array([c["max_db"] for c in calls])
-        row["y"] = float(np.clip(row["max_db"] / cfg.db_norm, 0, 1))
-        row["audible_y"] = float(np.clip(row["audible_max_db"] / cfg.db_norm, 0, 1))
+        row["max_db_raw"] = row["max_db"]
+        row["max_db"] = row["max_db_raw"] + correction
+        row["y"] = float(normalised_label(row["max_db"], cfg))
+        row["audible_y"] = float(normalised_label(row["audible_max_db"], cfg))
         row["max_db_call_sd"] = float(np.std(dbs, ddof=1)) if len(dbs) > 1 else float("nan")
         out_rows.append(row)
+        if cfg.reciprocity:
+            out_rows.append(swapped_sample(row))
+    for row in out_rows:
+        dx, dy = row["listener_x"] - row["source_x"], row["listener_y"] - row["source_y"]
+        row["distance_m"] = float(np.hypot(dx, dy))
+        row["direction_deg"] = float(np.degrees(np.arctan2(dy, dx)) % 360.0)
+    out_rows.sort(key=lambda r: r["sample_id"])
     if out_rows:
         write_partition(pa.Table.from_pylist(out_rows, schema=schema), samples_dir(out_dir), schema,
                         params=block_dict(cfg))
-    return {"split": split, "scene_id": scene_id, "n_irs": len(cols), "n_samples": len(out_rows),
-            "rejected": rejected}
+    return {"split": split, "scene_id": scene_id, "n_irs": len(rows), "n_pairs": len(per_sample) - len(bad & set(per_sample)),
+            "n_samples": len(out_rows), "rejected": rejected}
 
 
-def finish_labels(summaries: list[dict], cfg: LabelsParams, out_dir: str | Path) -> Path:
-    """Write ``summary.json`` (counts, rejected IRs) and ``histogram.png`` (label distribution)."""
+def swapped_sample(row: dict) -> dict:
+    """The reciprocal sample of a labels row: robot and listener exchanged (``{sample_id}-swap``, its own
+    robot position ``pose_id``), the same label and acoustic parameters."""
+    sid = f"{row['sample_id']}-swap"
+    out = {**row, "sample_id": sid, "pose_id": sid, "swapped": True}
+    for a in ("x", "y", "z"):
+        out[f"source_{a}"], out[f"listener_{a}"] = row[f"listener_{a}"], row[f"source_{a}"]
+    return out
+
+
+def finish_labels(summaries: list[dict], cfg: LabelsParams, out_dir: str | Path, checks: dict | None = None) -> Path:
+    """Write ``summary.json`` (counts per split and fidelity, rejected IRs, the label-quality ``checks`` of
+    :func:`label_checks`: bias calibration and measured noise) and ``histogram.png`` (label distribution)."""
     from anavi.acoustics.labels import parameter_keys
     from anavi.io import read_dataset
     from anavi.schemas import labels_schema
@@ -104,9 +219,13 @@ def finish_labels(summaries: list[dict], cfg: LabelsParams, out_dir: str | Path)
         log.warning("labels: rejected IR %s call %s: %s", r["sample_id"], r["call"], r["error"])
     n = sum(s["n_samples"] for s in summaries)
     stats: dict[str, Any] = {"n_samples": n, "n_irs": sum(s["n_irs"] for s in summaries),
-                             "n_rejected": len(rejected), "rejected": rejected}
+                             "n_pairs": sum(s["n_pairs"] for s in summaries), "reciprocity": cfg.reciprocity,
+                             "n_rejected": len(rejected), "rejected": rejected, **(checks or {})}
     if n:
         table = read_dataset(samples_dir(out_dir), labels_schema(parameter_keys(cfg)))
+        splits = table.group_by(["split", "fidelity"]).aggregate([("sample_id", "count"), ("max_db", "mean")])
+        stats["splits"] = {r["split"]: {"fidelity": r["fidelity"], "n_samples": r["sample_id_count"],
+                                        "max_db_mean": r["max_db_mean"]} for r in splits.to_pylist()}
         db = table.column("max_db").to_numpy()
         aud = table.column("audible_max_db").to_numpy()
         stats.update({"max_db_mean": float(db.mean()), "max_db_sd": float(db.std()),

@@ -65,7 +65,7 @@ class MapsSettings:
         for k in ("task_runner", "preview_scenes", "chunk_poses"):
             views.pop(k, None)
         rir = block_dict(self.rir)
-        for k in ("task_runner", "chunk_poses", "calls_per_sample", "reciprocity"):  # not read by the maps
+        for k in ("task_runner", "chunk_poses", "fidelities", "split_fidelity", "checks"):  # not read by the maps
             rir.pop(k)
         poses = {k: getattr(self.poses, k) for k in ("source_height_m", "listener_height_m", "camera_height_m")}
         return {"maps": maps, "rir": rir, "labels": block_dict(self.labels), "views": views, "poses": poses}

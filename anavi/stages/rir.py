@@ -30,14 +30,23 @@ from anavi.stages.common import (
 
 @dataclass(frozen=True)
 class RirChunk:
-    """A unit of the ``rir`` stage: a few robot positions of one scene with all their listeners."""
+    """A unit of the ``rir`` stage: a few robot positions of one scene with all their listeners.
+
+    ``purpose`` "label" chunks simulate a split's pairs at the split's fidelity; the positions in
+    ``extra_poses`` get ``extra_calls`` further calls on the same context (the noise check).
+    "calibration" chunks simulate train positions again at the test fidelity (the bias check).
+    """
 
     scene_id: str
     split: str
-    index: int  # part number within the scene's partition
+    index: int  # part number within the scene's partition (samples/ for labels, checks/ for calibration)
     mesh_path: str  # absolute or relative to the working directory
     mesh_sha256: str
     poses: tuple[tuple[tuple[str, Any], ...], ...]  # POSES rows as sorted (key, value) tuples
+    fidelity: str = "reference"  # name in rir.fidelities
+    purpose: str = "label"  # label | calibration
+    extra_poses: tuple[str, ...] = ()
+    extra_calls: int = 0
 
     @property
     def rows(self) -> list[dict]:
@@ -47,44 +56,99 @@ class RirChunk:
     def n_samples(self) -> int:
         return len(self.poses)
 
+    def n_irs(self, cfg: RirParams) -> int:
+        """IRs this chunk simulates: pairs x calls, plus the extra calls of its ``extra_poses``."""
+        rows = self.rows
+        extra = sum(r["pose_id"] in set(self.extra_poses) for r in rows) * self.extra_calls
+        return len(rows) * cfg.fidelities[self.fidelity].calls + extra
+
+    def cost(self, cfg: RirParams) -> float:
+        """Relative engine work (IRs x rays x ray depth): the scheduling order, costliest first."""
+        fid = cfg.fidelities[self.fidelity]
+        return float(self.n_irs(cfg)) * fid.rays * (fid.ray_depth or cfg.rlr.indirect_ray_depth)
+
 
 def rir_unit_key(chunk: RirChunk, cfg: RirParams) -> str:
-    """Cache key of a chunk: mesh hash + its poses + engine config + materials + package version."""
+    """Cache key of a chunk: what its IRs depend on (mesh hash, poses, the engine at the chunk's
+    fidelity, calls, materials, codec) + the package version; not how work is spread, nor the
+    other splits' settings."""
+    from anavi.acoustics.backends import make_backend
     from anavi.acoustics.materials import database_hash
 
+    fid = cfg.fidelities[chunk.fidelity]
     payload = {
         "mesh": chunk.mesh_sha256,
         "poses": [sorted(r) for r in chunk.poses],
-        "rir": block_dict(cfg.model_copy(update={"task_runner": cfg.task_runner.model_copy(
-            update={"workers": 1, "address": None})})),  # how work is spread does not change results
-        "materials": database_hash(),
+        "purpose": chunk.purpose, "calls": fid.calls, "extra": [list(chunk.extra_poses), chunk.extra_calls],
+        "engine": make_backend(cfg.with_fidelity(fid)).settings_hash(),
+        "materials": block_dict(cfg.materials), "allow_default_material": cfg.allow_default_material,
+        "trim_floor_db": cfg.trim_floor_db, "material_database": database_hash(),
         "anavi": __version__,
     }
     canon = json.dumps(payload, sort_keys=True, default=str, separators=(",", ":"))
-    return f"rir-{chunk.scene_id}-{chunk.index}-" + hashlib.sha256(canon.encode()).hexdigest()[:24]
+    return f"rir-{chunk.scene_id}-{chunk.purpose}-{chunk.index}-" + hashlib.sha256(canon.encode()).hexdigest()[:24]
+
+
+def _check_poses(cfg: RirParams, rows_by_scene: dict[str, list[dict]], split: str, n_pairs: int,
+                 key: str) -> set[str]:
+    """The robot positions of one split's check subset (``rir.checks``), stratified by path type."""
+    from anavi.acoustics.label_quality import path_type, select_check_poses
+
+    pairs = [(r["pose_id"], path_type(r["line_of_sight"], r["same_room"]))
+             for sid in sorted(rows_by_scene) for r in rows_by_scene[sid] if r["split"] == split]
+    if n_pairs > len(pairs):
+        raise ValueError(f"rir.checks.{key}: {n_pairs} pairs asked, the {split} split has {len(pairs)}")
+    rng = np.random.default_rng(stable_seed(cfg.checks.seed, "rir-checks", key))
+    return set(select_check_poses(pairs, n_pairs, rng))
 
 
 def plan_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path) -> list[RirChunk]:
-    """Chunks of ``cfg.chunk_poses`` robot positions per scene, in scene and pose order."""
+    """Chunks of ``cfg.chunk_poses`` robot positions per scene at each split's fidelity, and the
+    calibration chunks (train positions at the test fidelity), costliest first (so that the last
+    chunks to finish are short ones and the workers stay busy to the end).
+
+    Raises
+    ------
+    ValueError
+        A poses scene missing from the scenes table, or a check subset larger than its split.
+    """
     from anavi.io import read_dataset
 
     scenes = {r["scene_id"]: r for r in read_scenes(scenes_dir).to_pylist()}
     poses = read_dataset(samples_dir(poses_dir), POSES).sort_by([("scene_id", "ascending"), ("sample_id", "ascending")])
-    chunks: list[RirChunk] = []
     by_scene: dict[str, list[dict]] = {}
     for row in poses.to_pylist():
         by_scene.setdefault(row["scene_id"], []).append(row)
-    for sid, rows in sorted(by_scene.items()):
+    for sid in sorted(by_scene):
         if sid not in scenes:
             raise ValueError(f"{poses_dir}: scene {sid!r} is not in {scenes_dir}/scenes.parquet")
+    noise_poses = _check_poses(cfg, by_scene, "test", cfg.checks.noise_pairs if cfg.checks.noise_extra_calls else 0,
+                               "noise_pairs")
+    calib_poses = _check_poses(cfg, by_scene, "train", cfg.checks.calibration_pairs, "calibration_pairs")
+    extra_for = {"test": (noise_poses, cfg.checks.noise_extra_calls),
+                 "train": (calib_poses, cfg.checks.calibration_extra_calls)}
+    chunks: list[RirChunk] = []
+    calibration: list[RirChunk] = []
+    for sid, rows in sorted(by_scene.items()):
+        split = rows[0]["split"]
+        mesh_path = str(Path(scenes_dir) / scenes[sid]["mesh_path"])
         pose_ids = sorted({r["pose_id"] for r in rows})
+        extra_set, extra_calls = extra_for.get(split, (set(), 0))
+        n_label = 0
         for k in range(0, len(pose_ids), cfg.chunk_poses):
             keep = set(pose_ids[k:k + cfg.chunk_poses])
             chunk_rows = tuple(tuple(sorted(r.items())) for r in rows if r["pose_id"] in keep)
-            chunks.append(RirChunk(sid, rows[0]["split"], k // cfg.chunk_poses,
-                                   str(Path(scenes_dir) / scenes[sid]["mesh_path"]),
-                                   scenes[sid]["mesh_sha256"], chunk_rows))
-    return chunks
+            extra = tuple(sorted(keep & extra_set)) if extra_calls else ()
+            chunks.append(RirChunk(sid, split, k // cfg.chunk_poses, mesh_path, scenes[sid]["mesh_sha256"], chunk_rows,
+                                   cfg.split_fidelity[split], "label", extra, extra_calls if extra else 0))
+            n_label += 1
+        calib = [p for p in pose_ids if p in calib_poses]
+        for j, k in enumerate(range(0, len(calib), cfg.chunk_poses)):
+            keep = set(calib[k:k + cfg.chunk_poses])
+            calibration.append(RirChunk(sid, split, n_label + j, mesh_path, scenes[sid]["mesh_sha256"],
+                                        tuple(tuple(sorted(r.items())) for r in rows if r["pose_id"] in keep),
+                                        cfg.split_fidelity["test"], "calibration"))
+    return sorted(chunks + calibration, key=lambda c: -c.cost(cfg))  # stable: ties keep scene and pose order
 
 
 @lru_cache(maxsize=4)
@@ -99,59 +163,87 @@ def scene_acoustics(mesh_path: str, mesh_sha256: str, materials_cfg_json: str, a
 
 
 def simulate_chunk(chunk: RirChunk, cfg: RirParams) -> pa.Table:
-    """Simulate every (robot, listener) pair of a chunk: ``RIR`` rows (one per sample and call).
-
-    With ``cfg.reciprocity`` each pair also yields the swapped sample (robot and listener exchanged,
-    the same IRs by acoustic reciprocity for an omnidirectional source and receiver), with its own
-    ``sample_id``/``pose_id`` ``{sample_id}-swap``: its panorama is rendered at the new robot position.
-    """
+    """Simulate every (robot, listener) pair of a chunk at its fidelity: ``RIR`` rows, one per sample
+    and call.  Calls below the fidelity's ``calls`` are the chunk's ``purpose``; the further calls of
+    ``extra_poses`` (same context, so distinct draws) are "noise" rows."""
     from anavi.acoustics.backends import make_backend
 
+    fid = cfg.fidelities[chunk.fidelity]
     mesh, materials = scene_acoustics(chunk.mesh_path, chunk.mesh_sha256, cfg.materials.model_dump_json(),
                                        cfg.allow_default_material, chunk.scene_id)
-    backend = make_backend(cfg)
+    backend = make_backend(cfg.with_fidelity(fid))
     settings_hash = backend.settings_hash()
+    ray_depth = (fid.ray_depth or cfg.rlr.indirect_ray_depth) if backend.name == "rlr" else 0
     rows: list[dict] = []
     by_pose: dict[str, list[dict]] = {}
     for r in chunk.rows:
         by_pose.setdefault(r["pose_id"], []).append(r)
+    extra = set(chunk.extra_poses)
     for pose_id, pairs in sorted(by_pose.items()):
         src = np.array([pairs[0]["source_x"], pairs[0]["source_y"], pairs[0]["source_z"]])
         lst = np.array([[p["listener_x"], p["listener_y"], p["listener_z"]] for p in pairs])
-        irs = backend.simulate(mesh, materials, src, lst, calls=cfg.calls_per_sample)
+        calls = fid.calls + (chunk.extra_calls if pose_id in extra else 0)
+        irs = backend.simulate(mesh, materials, src, lst, calls=calls)
         for c, per_listener in enumerate(irs):
+            purpose = chunk.purpose if c < fid.calls else "noise"
             for p, ir in zip(pairs, per_listener):
                 pcm, scale = encode_ir(ir, cfg.trim_floor_db)
-                base = {
-                    "scene_id": chunk.scene_id, "split": chunk.split, "call": c,
+                rows.append({
+                    "sample_id": p["sample_id"], "scene_id": chunk.scene_id, "split": chunk.split,
+                    "pose_id": pose_id, "call": c, "purpose": purpose, "fidelity": chunk.fidelity,
+                    "rays": fid.rays, "ray_depth": ray_depth,
+                    **{k: p[k] for k in ("source_x", "source_y", "source_z", "listener_x", "listener_y", "listener_z")},
                     "sample_rate": backend.sample_rate, "ir_length": len(ir), "ir_scale": scale,
                     "ir_pcm": pcm, "engine": backend.name, "engine_settings_hash": settings_hash,
                     "material_hash": materials.hash(), "mesh_sha256": chunk.mesh_sha256,
-                }
-                pos = {"source_x": p["source_x"], "source_y": p["source_y"], "source_z": p["source_z"],
-                       "listener_x": p["listener_x"], "listener_y": p["listener_y"],
-                       "listener_z": p["listener_z"]}
-                rows.append({**base, **pos, "sample_id": p["sample_id"], "pose_id": pose_id, "swapped": False})
-                if cfg.reciprocity:
-                    swapped = {"source_x": pos["listener_x"], "source_y": pos["listener_y"],
-                               "source_z": pos["listener_z"], "listener_x": pos["source_x"],
-                               "listener_y": pos["source_y"], "listener_z": pos["source_z"]}
-                    sid = f"{p['sample_id']}-swap"
-                    rows.append({**base, **swapped, "sample_id": sid, "pose_id": sid, "swapped": True})
+                })
     columns = {f.name: [r[f.name] for r in rows] for f in RIR}
     columns["ir_pcm"] = pa.array(columns["ir_pcm"], type=pa.list_(pa.int16()))
-    return conform(pa.table(columns), RIR, f"rir chunk {chunk.scene_id}/{chunk.index}")
+    return conform(pa.table(columns), RIR, f"rir chunk {chunk.scene_id}/{chunk.purpose}/{chunk.index}")
 
 
 def write_rir_chunk(table: pa.Table, chunk: RirChunk, cfg: RirParams, out_dir: str | Path) -> Path:
-    """Write one chunk's rows as ``samples/split=S/scene_id=ID/part-<index>.parquet`` in ``out_dir``."""
+    """Write one chunk's rows: label rows as ``samples/split=S/scene_id=ID/part-<index>.parquet``, noise
+    and calibration rows as ``checks/...`` (same schema) in ``out_dir``.  Returns the first path written."""
     from anavi.acoustics.backends import make_backend
     from anavi.acoustics.materials import database_hash
 
-    meta = {"rir": block_dict(cfg), "engine": make_backend(cfg).settings(), "material_database": database_hash()}
-    return write_partition(table, samples_dir(out_dir), RIR, part=chunk.index, params=meta)
+    fid = cfg.fidelities[chunk.fidelity]
+    meta = {"rir": block_dict(cfg), "fidelity": chunk.fidelity,
+            "engine": make_backend(cfg.with_fidelity(fid)).settings(), "material_database": database_hash()}
+    purpose = table.column("purpose")
+    label = table.filter(pa.compute.equal(purpose, "label"))
+    checks = table.filter(pa.compute.not_equal(purpose, "label"))
+    paths = []
+    if label.num_rows:
+        paths.append(write_partition(label, samples_dir(out_dir), RIR, part=chunk.index, params=meta))
+    if checks.num_rows:
+        paths.append(write_partition(checks, checks_dir(out_dir), RIR, part=chunk.index, params=meta))
+    return paths[0]
+
+
+def checks_dir(rir_dir: str | Path) -> Path:
+    """The folder of the rir stage's check rows (``purpose`` noise and calibration)."""
+    return Path(rir_dir) / "checks"
+
+
+def rir_summary(chunks: list[RirChunk], cfg: RirParams) -> dict:
+    """What the stage simulates: pairs and IRs per split and purpose, and each split's fidelity."""
+    out: dict[str, Any] = {"backend": cfg.backend, "fidelities": {k: block_dict(v) for k, v in cfg.fidelities.items()},
+                           "split_fidelity": dict(cfg.split_fidelity), "splits": {}}
+    for c in chunks:
+        s = out["splits"].setdefault(c.split, {"fidelity": cfg.split_fidelity[c.split], "pairs": 0, "irs": 0,
+                                               "noise_pairs": 0, "calibration_pairs": 0, "calibration_irs": 0})
+        if c.purpose == "label":
+            s["pairs"] += c.n_samples
+            s["irs"] += c.n_irs(cfg)
+            s["noise_pairs"] += sum(r["pose_id"] in set(c.extra_poses) for r in c.rows)
+        else:
+            s["calibration_pairs"] += c.n_samples
+            s["calibration_irs"] += c.n_irs(cfg)
+    return out
 
 
 def finish_rir(summary: dict, out_dir: str | Path) -> Path:
-    """Write ``summary.json``: counts of chunks, samples and IRs, cached vs computed, seconds."""
+    """Write ``summary.json``: :func:`rir_summary` plus the flow's counts (chunks cached vs computed)."""
     return atomic_write_bytes(Path(out_dir) / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())

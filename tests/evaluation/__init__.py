@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pyarrow as pa
 
 from anavi.acoustics.labels import PARAMETER_KEYS
@@ -34,6 +35,23 @@ def _poses(labels: pa.Table) -> pa.Table:
     return conform(pa.Table.from_pylist(rows), POSES, "poses")
 
 
+#: the measured noise of the test labels, as the labels stage writes it (anavi.acoustics.label_quality)
+TEST_NOISE = {"fidelity": "reference", "calls": 2, "n_pairs": 6, "n_calls_per_pair": 4.0, "dof": 18,
+              "call_sd_db": 0.9, "call_sd_ci_db": [0.7, 1.3], "label_sd_db": 0.9 / 2**0.5,
+              "label_sd_ci_db": [0.7 / 2**0.5, 1.3 / 2**0.5], "by_path_type": {}}
+
+
+def write_labels_summary(labels_dir: Path, lab: pa.Table) -> None:
+    """A ``summary.json`` beside the labels shards with the fields evaluate and report read."""
+    import json
+
+    splits = {s: {"fidelity": "reference" if s == "test" else "cheap", "n_samples": int(n), "max_db_mean": 0.0}
+              for s, n in zip(*np.unique(lab.column("split").to_numpy(zero_copy_only=False), return_counts=True))}
+    summary = {"n_samples": lab.num_rows, "splits": splits, "noise": {"reference": TEST_NOISE}, "calibration": None,
+               "corrections": {}}
+    (labels_dir / "summary.json").write_text(json.dumps(summary))
+
+
 def make_project(root: Path, n_poses: int = 6, per_pose: int = 4, runs: tuple[str, ...] = tuple(RUNS)
                  ) -> dict[str, Path]:
     """Write ``root/data/{labels,views,poses,train}`` (checkpoints of ``runs``) and return the folders by stage name."""
@@ -56,6 +74,7 @@ def make_project(root: Path, n_poses: int = 6, per_pose: int = 4, runs: tuple[st
     write_dataset(lab, samples_dir(d["labels"]), LABELS)
     write_dataset(conform(vw, VIEWS, "views"), samples_dir(d["views"]), VIEWS)
     write_dataset(_poses(lab), samples_dir(d["poses"]), POSES)
+    write_labels_summary(d["labels"], lab)
     for run in runs:
         kw = RUNS[run]
         spec = ModelSpec(name=run, image_height=16, image_width=64, batch_size=16, **kw)

@@ -116,14 +116,15 @@ def test_metrics_json_keys_are_stable():
     preds = {"heuristic": 120 - 20 * np.log10(s.distance_m), "dislinreg": np.full(len(s), 90.0),
              "pano": s.true_db + 1.0}
     nets = {"heuristic": "heuristic", "dislinreg": "dislinreg", "pano": "pano"}
-    m = M.evaluate_models(s, preds, nets, n_boot=50)
+    noise = {"fidelity": "reference", "calls": 2, "call_sd_db": 0.9, "label_sd_db": 0.64, "label_sd_ci_db": [0.5, 0.9]}
+    m = M.evaluate_models(s, preds, nets, label_noise=noise, n_boot=50)
     json.dumps(m, allow_nan=False)  # strict JSON: NaN written as null
     assert list(m) == ["n_samples", "n_scenes", "scenes", "eps_grid", "eps_keys", "distance_bins", "distance_edges_m",
                        "label_noise", "baselines", "models"]
     assert m["eps_keys"] == [M.eps_key(e) for e in M.DEFAULT_EPS_GRID]
     assert m["distance_bins"] == ["0_2m", "2_4m", "4_6m", "6_8m", "8_10m", "10m_up"]
     assert m["baselines"] == ["heuristic", "dislinreg"]
-    assert list(m["label_noise"]) == ["sd_one_call_db", "calls", "sd_db", "perfect", "resimulation"]
+    assert list(m["label_noise"]) == [*noise, "measured", "sd_db", "perfect", "resimulation"]
     for run, e in m["models"].items():
         assert list(e) == list(M.MODEL_KEYS), run
         assert list(e["eps_accuracy"]) == m["eps_keys"]
@@ -142,13 +143,19 @@ def test_metrics_json_keys_are_stable():
     assert m["models"]["pano"]["mae_db"] == pytest.approx(1.0) and m["models"]["pano"]["acc_1db"] == 1.0
     assert m["models"]["pano"]["vs_baselines"]["dislinreg"]["verdict"] == "better"
     # a second run gives the same JSON (seeded bootstrap)
-    assert json.dumps(M.evaluate_models(s, preds, nets, n_boot=50)) == json.dumps(m)
+    assert json.dumps(M.evaluate_models(s, preds, nets, label_noise=noise, n_boot=50)) == json.dumps(m)
 
 
-def test_evaluate_models_label_calls_and_errors():
+def test_evaluate_models_measured_label_noise_and_errors():
     s = _samples()
-    m = M.evaluate_models(s, {"pano": s.true_db}, {"pano": "pano"}, label_noise_sd_db=0.8, label_calls=4, n_boot=0)
-    assert m["label_noise"]["sd_db"] == pytest.approx(0.4) and m["label_noise"]["calls"] == 4
+    noise = {"fidelity": "reference", "calls": 4, "call_sd_db": 0.8, "label_sd_db": 0.4, "label_sd_ci_db": [0.35, 0.47]}
+    m = M.evaluate_models(s, {"pano": s.true_db}, {"pano": "pano"}, label_noise=noise, n_boot=0)
+    assert m["label_noise"]["measured"] and m["label_noise"]["sd_db"] == pytest.approx(0.4)
+    assert m["label_noise"]["calls"] == 4 and m["label_noise"]["label_sd_ci_db"] == [0.35, 0.47]
+    assert m["label_noise"]["perfect"][M.eps_key(1 / 128)] == pytest.approx(0.9876, abs=1e-3)  # erf(1/(0.4 sqrt 2))
+    unmeasured = M.evaluate_models(s, {"pano": s.true_db}, {"pano": "pano"}, n_boot=0)
+    assert unmeasured["label_noise"] == {"measured": False, "sd_db": None}
+    assert not any(r["series"].startswith("label_noise") for r in M.eps_rows(unmeasured))
     assert m["baselines"] == [] and m["models"]["pano"]["vs_baselines"] == {}
     with pytest.raises(ValueError, match="model pano: 3 predictions for 40 samples"):
         M.evaluate_models(s, {"pano": np.zeros(3)}, {"pano": "pano"})

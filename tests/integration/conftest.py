@@ -24,7 +24,9 @@ TINY = {
     },
     "poses": {"samples_per_scene": {"train": 24, "val": 12, "test": 12}, "listeners_per_robot": 4,
               "task_runner": {"kind": "threads", "workers": 2}},
-    "rir": {"rlr": {"indirect_ray_count": 500, "max_ir_length_s": 1.0}, "chunk_poses": 2,
+    "rir": {"rlr": {"max_ir_length_s": 1.0}, "chunk_poses": 2,
+            "fidelities": {"cheap": {"rays": 300, "ray_depth": 30}, "reference": {"rays": 500, "calls": 2}},
+            "checks": {"calibration_pairs": 6, "calibration_extra_calls": 1, "noise_pairs": 6, "noise_extra_calls": 2},
             "task_runner": {"kind": "dask", "workers": 2, "retries": 2, "retry_delay_s": 0.2}},
     "views": {"width_px": 64, "height_px": 64, "task_runner": {"kind": "threads", "workers": 2}},
     "train": {"models": {

@@ -12,28 +12,63 @@ import time
 import numpy as np
 import pandas as pd
 import pyarrow.dataset as ds
+import pytest
 
 from anavi import stages
 from anavi.acoustics.labels import PARAMETER_KEYS, max_db
 from anavi.config import load_params
 from anavi.io import read_dataset
-from anavi.schemas import POSES, RIR, labels_schema
+from anavi.schemas import POSES, RIR, VIEWS, labels_schema
 
 from .conftest import run_cli
 
 
 def test_rir_rows_and_ir_storage(pipeline):
     poses = read_dataset(pipeline / "data/poses/samples", POSES)
-    rir = read_dataset(pipeline / "data/rir/samples", RIR)
-    assert rir.num_rows == poses.num_rows
-    assert sorted(rir.column("sample_id").to_pylist()) == sorted(poses.column("sample_id").to_pylist())
+    rir = read_dataset(pipeline / "data/rir/samples", RIR).to_pandas()
+    cfg = load_params(pipeline / "params.yaml").rir
+    assert sorted(rir.sample_id.unique()) == sorted(poses.column("sample_id").to_pylist())
+    for split, rows in rir.groupby("split"):  # each split at its fidelity: rays and calls per pair
+        fid = cfg.fidelity(split)
+        assert set(rows.fidelity) == {cfg.split_fidelity[split]} and set(rows.rays) == {fid.rays}
+        assert (rows.groupby("sample_id").call.nunique() == fid.calls).all(), split
+    assert set(rir.purpose) == {"label"}
     summary = json.loads((pipeline / "data/rir/summary.json").read_text())
     assert summary["n_samples"] == poses.num_rows
-    row = rir.slice(0, 1).to_pylist()[0]
+    assert summary["splits"]["test"]["fidelity"] == "reference" and summary["splits"]["train"]["fidelity"] == "cheap"
+    row = read_dataset(pipeline / "data/rir/samples", RIR).slice(0, 1).to_pylist()[0]
     ir = stages.decode_ir(np.asarray(row["ir_pcm"]), row["ir_scale"])
     assert 0 < len(ir) <= row["ir_length"]
     assert np.isclose(np.abs(ir).max(), row["ir_scale"], rtol=1e-4)
     assert row["engine"] == "rlr" and len(row["engine_settings_hash"]) == 16
+
+
+def test_checks_are_simulated_beside_the_labels(pipeline):
+    """Noise rows: further calls of test pairs (and of the calibration pairs at the cheap fidelity) on the
+    same context; calibration rows: train pairs again at the test fidelity.  The label rows of those
+    pairs are the first calls of the same contexts, bit for bit."""
+    cfg = load_params(pipeline / "params.yaml").rir
+    checks = read_dataset(pipeline / "data/rir/checks", RIR).to_pandas()
+    labels = read_dataset(pipeline / "data/rir/samples", RIR).to_pandas()
+    noise = checks[checks.purpose == "noise"]
+    calib = checks[checks.purpose == "calibration"]
+    test_noise = noise[noise.split == "test"]
+    assert test_noise.sample_id.nunique() >= cfg.checks.noise_pairs
+    assert set(test_noise.call) == set(range(cfg.fidelity("test").calls,
+                                             cfg.fidelity("test").calls + cfg.checks.noise_extra_calls))
+    assert calib.sample_id.nunique() >= cfg.checks.calibration_pairs and set(calib.split) == {"train"}
+    assert set(calib.fidelity) == {"reference"} and set(calib.call) == set(range(cfg.fidelity("test").calls))
+    assert set(noise[noise.split == "train"].sample_id) == set(calib.sample_id)  # cheap noise on the same pairs
+    poses = {r["sample_id"]: r for r in read_dataset(pipeline / "data/poses/samples", POSES).to_pylist()}
+    kinds = {stages_path_type(poses[s]) for s in calib.sample_id.unique()}
+    assert len(kinds) >= 2  # stratified by path type
+    assert set(checks.sample_id) <= set(labels.sample_id)
+
+
+def stages_path_type(pose: dict) -> str:
+    from anavi.acoustics.label_quality import path_type
+
+    return path_type(pose["line_of_sight"], pose["same_room"])
 
 
 def test_int16_storage_keeps_the_label():
@@ -45,21 +80,63 @@ def test_int16_storage_keeps_the_label():
 
 
 def test_labels_rows_and_ranges(pipeline):
-    rir = read_dataset(pipeline / "data/rir/samples", RIR)
+    poses = read_dataset(pipeline / "data/poses/samples", POSES).to_pandas()
     labels = read_dataset(pipeline / "data/labels/samples", labels_schema(PARAMETER_KEYS)).to_pandas()
-    assert len(labels) == rir.num_rows
+    assert len(labels) == 2 * len(poses)  # reciprocity: every pair also as the swapped sample
     assert labels.max_db.between(0, 128).all() and labels.y.between(0, 1).all()
     np.testing.assert_allclose(labels.y, labels.max_db / 128, atol=1e-12)
-    assert (labels.audible_max_db <= labels.max_db + 1e-9).all()
+    np.testing.assert_allclose(labels.max_db, labels.max_db_raw + labels.bias_correction_db, atol=1e-12)
+    assert (labels.audible_max_db <= labels.max_db_raw + 1e-9).all()
     assert (pipeline / "data/labels/histogram.png").stat().st_size > 10_000
-    assert json.loads((pipeline / "data/labels/summary.json").read_text())["n_rejected"] == 0
+    summary = json.loads((pipeline / "data/labels/summary.json").read_text())
+    assert summary["n_rejected"] == 0 and summary["n_pairs"] == len(poses)
+    cfg = load_params(pipeline / "params.yaml").rir
+    assert {s: v["fidelity"] for s, v in summary["splits"].items()} == dict(cfg.split_fidelity)
+    assert (labels.groupby("split").n_calls.first().to_dict()
+            == {s: cfg.fidelity(s).calls for s in ("train", "val", "test")})
+    merged = labels[~labels.swapped].merge(poses, on="sample_id", suffixes=("", "_pose"))
+    assert (merged.line_of_sight == merged.line_of_sight_pose).all()
+    np.testing.assert_allclose(merged.geodesic_m, merged.geodesic_m_pose)
+
+
+def test_swapped_samples_stay_in_their_split_with_robot_and_listener_exchanged(pipeline):
+    labels = read_dataset(pipeline / "data/labels/samples", labels_schema(PARAMETER_KEYS)).to_pandas()
+    swapped = labels[labels.swapped].set_index("sample_id")
+    orig = labels[~labels.swapped].set_index("sample_id")
+    assert len(swapped) == len(orig)
+    for sid, r in swapped.iterrows():
+        o = orig.loc[sid.removesuffix("-swap")]
+        assert r.split == o.split and r.scene_id == o.scene_id and r.pose_id == sid
+        assert (r.source_x, r.source_y, r.source_z) == (o.listener_x, o.listener_y, o.listener_z)
+        assert (r.listener_x, r.listener_y, r.listener_z) == (o.source_x, o.source_y, o.source_z)
+        assert r.max_db == o.max_db and r.distance_m == pytest.approx(o.distance_m)
+        assert r.direction_deg == pytest.approx((o.direction_deg + 180.0) % 360.0, abs=1e-9)
+    views = read_dataset(pipeline / "data/views/samples", VIEWS).column("pose_id").to_pylist()
+    assert set(swapped.index) <= set(views)  # a panorama at every swapped robot position
+
+
+def test_labels_summary_reports_calibration_and_measured_noise(pipeline):
+    summary = json.loads((pipeline / "data/labels/summary.json").read_text())
+    cal = summary["calibration"]
+    assert cal["cheap"] == "cheap" and cal["reference"] == "reference" and cal["n_pairs"] >= 6
+    assert cal["n_fit"] + cal["n_holdout"] == cal["n_pairs"] and isinstance(cal["applied"], bool)
+    labels = read_dataset(pipeline / "data/labels/samples", labels_schema(PARAMETER_KEYS)).to_pandas()
+    for _, r in labels.iterrows():  # the correction is on the cheap labels only, per path type
+        want = summary["corrections"]["cheap"][r.path_type] if r.fidelity == "cheap" else 0.0
+        assert r.bias_correction_db == pytest.approx(want if cal["applied"] else 0.0)
+    for fid, calls in (("reference", 2), ("cheap", 1)):
+        noise = summary["noise"][fid]
+        assert noise["calls"] == calls and noise["dof"] > 0 and noise["call_sd_db"] > 0
+        lo, hi = noise["label_sd_ci_db"]
+        assert lo < noise["label_sd_db"] < hi
 
 
 def test_labels_rerun_alone_is_identical(pipeline, tmp_path):
     cfg = load_params(pipeline / "params.yaml").labels
     parts = stages.plan_labels(pipeline / "data/rir")
     split, scene = parts[0]
-    stages.label_partition(split, scene, cfg, pipeline / "data/rir", tmp_path)
+    corrections = json.loads((pipeline / "data/labels/summary.json").read_text())["corrections"]
+    stages.label_partition(split, scene, cfg, pipeline / "data/rir", pipeline / "data/poses", tmp_path, corrections)
     f = ds.field("scene_id") == scene
     schema = labels_schema(PARAMETER_KEYS)
     mine = read_dataset(tmp_path / "samples", schema).to_pandas()
@@ -80,12 +157,14 @@ def test_bad_irs_are_rejected_and_reported(pipeline, tmp_path):
     rows[1]["ir_pcm"] = [0] * 100
     rows[2]["ir_scale"] = float("nan")
     write_partition(pa.Table.from_pylist(rows, schema=RIR), tmp_path / "rir" / "samples", RIR)
-    summary = stages.label_partition(split, scene, cfg, tmp_path / "rir", tmp_path / "labels")
+    summary = stages.label_partition(split, scene, cfg, tmp_path / "rir", pipeline / "data/poses", tmp_path / "labels")
     bad = {r["sample_id"] for r in summary["rejected"]}
     assert bad == {rows[0]["sample_id"], rows[1]["sample_id"], rows[2]["sample_id"]}
-    assert summary["n_samples"] == len(rows) - 3
+    n_pairs = len({r["sample_id"] for r in rows})
+    assert summary["n_pairs"] == n_pairs - 3 and summary["n_samples"] == 2 * (n_pairs - 3)  # no swap of a bad pair
     written = read_dataset(tmp_path / "labels" / "samples", labels_schema(PARAMETER_KEYS))
-    assert not bad & set(written.column("sample_id").to_pylist())
+    ids = set(written.column("sample_id").to_pylist())
+    assert not (bad | {f"{b}-swap" for b in bad}) & ids
 
 
 def test_second_run_is_served_from_the_cache(pipeline, tmp_path):
@@ -153,18 +232,3 @@ def test_rir_on_a_dask_cluster_address_equals_the_local_run(pipeline, tmp_path, 
     summary = json.loads((tmp_path / "out/summary.json").read_text())
     assert summary["n_chunks_computed"] == summary["n_chunks"]
     assert read_dataset(tmp_path / "out/samples", RIR).equals(read_dataset(pipeline / "data/rir/samples", RIR))
-
-
-def test_reciprocity_adds_the_swapped_sample(pipeline):
-    cfg = load_params(pipeline / "params.yaml").rir.model_copy(update={"reciprocity": True})
-    chunk = stages.plan_rir(cfg, pipeline / "data/poses", pipeline / "data/scenes")[0]
-    rows = stages.simulate_chunk(chunk, cfg).to_pylist()
-    assert len(rows) == 2 * chunk.n_samples
-    by_id = {r["sample_id"]: r for r in rows}
-    for r in rows:
-        if r["swapped"]:
-            orig = by_id[r["sample_id"].removesuffix("-swap")]
-            assert r["pose_id"] == r["sample_id"]
-            assert (r["source_x"], r["source_y"], r["source_z"]) == (orig["listener_x"], orig["listener_y"],
-                                                                     orig["listener_z"])
-            assert r["ir_pcm"] == orig["ir_pcm"]  # one simulation, both directions (reciprocity)

@@ -21,9 +21,12 @@ from .conftest import run_cli
 def test_one_panorama_per_robot_position(pipeline):
     poses = read_dataset(pipeline / "data/poses/samples", POSES)
     views = read_dataset(pipeline / "data/views/samples", VIEWS)
-    assert sorted(views.column("pose_id").to_pylist()) == sorted(set(poses.column("pose_id").to_pylist()))
+    # a panorama at every robot position, and (labels.reciprocity) at every listener's place for the swapped sample
+    want = set(poses.column("pose_id").to_pylist()) | {f"{s}-swap" for s in poses.column("sample_id").to_pylist()}
+    assert load_params(pipeline / "params.yaml").labels.reciprocity
+    assert sorted(views.column("pose_id").to_pylist()) == sorted(want)
     cfg = load_params(pipeline / "params.yaml").views
-    row = views.slice(0, 1).to_pylist()[0]
+    row = next(r for r in views.to_pylist() if not r["pose_id"].endswith("-swap"))
     pano = decode_panorama(row)
     assert pano["rgb"].shape == (cfg.height_px, 4 * cfg.width_px, 3)
     depth = pano["depth_m"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pyarrow as pa
 
+from anavi.acoustics.label_quality import path_type
 from anavi.acoustics.labels import PARAMETER_KEYS
 from anavi.io import conform
 from anavi.schemas import VIEWS, labels_schema
@@ -37,8 +38,12 @@ def make_tables(n_poses: int = 16, per_pose: int = 4, h: int = 32, w4: int = 128
             row = {"sample_id": f"{pose_id}-l{k:02d}", "scene_id": scene_id, "split": split, "pose_id": pose_id,
                    "swapped": False, "n_calls": 1, "source_x": 0.0, "source_y": 0.0, "source_z": 1.0,
                    "listener_x": r, "listener_y": 0.0, "listener_z": 1.0, "distance_m": r,
-                   "direction_deg": float(rng.uniform(0, 360)), "max_db_call_sd": float("nan")}
+                   "direction_deg": float(rng.uniform(0, 360)), "max_db_call_sd": float("nan"),
+                   "fidelity": "reference" if split == "test" else "cheap", "rays": 5000 if split == "test" else 2000,
+                   "line_of_sight": k % 2 == 0, "same_room": k % 3 != 0, "geodesic_m": r * (1.0 + 0.1 * (k % 2)),
+                   "bias_correction_db": 0.0}
+            row["path_type"] = path_type(row["line_of_sight"], row["same_room"])
             row.update({key: 0.0 for key in PARAMETER_KEYS})
-            row["max_db"] = db
+            row["max_db"] = row["max_db_raw"] = db
             lab.append(row)
     return conform(pa.Table.from_pylist(lab), LABELS, "labels"), conform(pa.Table.from_pylist(views), VIEWS, "views")
