@@ -6,6 +6,11 @@ coefficients in the database's 6 octave bands (125-4000 Hz).  By default they ar
 values; :func:`assign_materials` can randomise them per scene as SoundSpaces 2.0 does for domain
 randomisation: a random choice of material among the category's candidates, plus Gaussian noise on
 the coefficients.
+
+Faces of a scene's own surface materials (a mapping file's named materials and inline coefficients,
+:class:`~anavi.acoustics.materials.SurfaceMaterial`) have the material id ``SURFACE_ID_BASE + k``
+(``SceneMesh.acoustic_ids``); their coefficients are what the scene states, and randomisation leaves
+them alone: they are what the user knows about the room.
 """
 
 from __future__ import annotations
@@ -19,7 +24,9 @@ from anavi.acoustics.backends.base import AcousticInputError, canonical_hash
 from anavi.acoustics.materials import (
     BANDS_HZ,
     MATERIAL_NAMES,
+    SURFACE_ID_BASE,
     MaterialError,
+    SurfaceMaterial,
     candidates,
     material,
     material_id,
@@ -37,16 +44,18 @@ class MaterialTable:
 
     Attributes
     ----------
-    material_ids : (M,) int, distinct indices into ``MATERIAL_NAMES``
+    material_ids : (M,) int, distinct: indices into ``MATERIAL_NAMES``, or ``SURFACE_ID_BASE + k`` for
+        ``surfaces[k]``
     absorption : (M, B) float in [0, 1], energy absorption per band
     scattering : (M, B) float in [0, 1], scattered fraction of reflected energy per band
     transmission : (M, B) float in [0, 1], transmitted energy fraction per band
     bands_hz : (B,) float, band centre frequencies, Hz (the database's, 125-4000 Hz)
+    surfaces : the scene's surface materials (``SceneMesh.surfaces``) that surface ids refer to
 
     Raises
     ------
     AcousticInputError
-        On construction, if shapes disagree, ids repeat or lie outside ``MATERIAL_NAMES``, or a
+        On construction, if shapes disagree, ids repeat or are neither database nor surface ids, or a
         coefficient is not finite or outside [0, 1] (the message names material, field and band).
     """
 
@@ -55,16 +64,22 @@ class MaterialTable:
     scattering: np.ndarray
     transmission: np.ndarray
     bands_hz: tuple[float, ...] = BANDS_HZ
+    surfaces: tuple[SurfaceMaterial, ...] = ()
 
     def __post_init__(self) -> None:
         ids = np.asarray(self.material_ids, dtype=np.int64).ravel()
         object.__setattr__(self, "material_ids", ids)
         object.__setattr__(self, "bands_hz", tuple(float(b) for b in self.bands_hz))
+        object.__setattr__(self, "surfaces", tuple(self.surfaces))
         n, b = len(ids), len(self.bands_hz)
         if len(np.unique(ids)) != n:
             raise AcousticInputError("MaterialTable.material_ids: ids must be distinct")
-        if n and (ids.min() < 0 or ids.max() >= len(MATERIAL_NAMES)):
-            raise AcousticInputError(f"MaterialTable.material_ids: ids outside [0, {len(MATERIAL_NAMES)})")
+        known = (ids >= 0) & (ids < len(MATERIAL_NAMES)) | \
+            (ids >= SURFACE_ID_BASE) & (ids < SURFACE_ID_BASE + len(self.surfaces))
+        if not known.all():
+            raise AcousticInputError(f"MaterialTable.material_ids: id {int(ids[~known][0])} is neither in "
+                                     f"[0, {len(MATERIAL_NAMES)}) nor one of the table's {len(self.surfaces)} "
+                                     f"surface materials ({SURFACE_ID_BASE}+)")
         for key in _COEFFS:
             arr = np.asarray(getattr(self, key), dtype=np.float64)
             if arr.shape != (n, b):
@@ -73,14 +88,22 @@ class MaterialTable:
             if bad.any():
                 i, j = (int(v) for v in np.argwhere(bad)[0])
                 raise AcousticInputError(
-                    f"MaterialTable.{key}: material {self.name_of_row(i, ids)!r} band {self.bands_hz[j]:g} Hz "
+                    f"MaterialTable.{key}: material {self.name_of(int(ids[i]))!r} band {self.bands_hz[j]:g} Hz "
                     f"= {arr[i, j]} outside [0, 1]")
             arr.flags.writeable = False
             object.__setattr__(self, key, arr)
 
-    @staticmethod
-    def name_of_row(i: int, ids: np.ndarray) -> str:
-        return MATERIAL_NAMES[int(ids[i])] if 0 <= ids[i] < len(MATERIAL_NAMES) else f"#{int(ids[i])}"
+    def name_of(self, mat_id: int) -> str:
+        """Name of an id: the database material's, or the surface material's (``names.Panel``)."""
+        if 0 <= mat_id < len(MATERIAL_NAMES):
+            return MATERIAL_NAMES[mat_id]
+        k = mat_id - SURFACE_ID_BASE
+        return self.surfaces[k].name if 0 <= k < len(self.surfaces) else f"#{mat_id}"
+
+    def base_of(self, mat_id: int) -> str:
+        """The database material behind an id (itself, or a surface material's base)."""
+        k = mat_id - SURFACE_ID_BASE
+        return self.surfaces[k].base if 0 <= k < len(self.surfaces) else MATERIAL_NAMES[mat_id]
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -93,8 +116,24 @@ class MaterialTable:
 
     @classmethod
     def for_mesh(cls, mesh: SceneMesh) -> MaterialTable:
-        """The database's coefficients of the materials ``mesh`` uses."""
-        return cls.from_database(np.unique(mesh.material_id))
+        """The coefficients of every acoustic id ``mesh`` uses: the database's, and for its surface
+        materials what they state (the base material's for what they leave out)."""
+        ids = np.unique(mesh.acoustic_ids)
+        rows = {k: [] for k in _COEFFS}
+        for mid in ids:
+            k = int(mid) - SURFACE_ID_BASE
+            coeffs = mesh.surfaces[k].coefficients() if k >= 0 else \
+                {c: getattr(material(MATERIAL_NAMES[int(mid)]), c) for c in _COEFFS}
+            for c in _COEFFS:
+                rows[c].append(coeffs[c])
+        return cls(ids, *(np.array(rows[c], dtype=np.float64).reshape(len(ids), -1) for c in _COEFFS),
+                   surfaces=mesh.surfaces)
+
+    def with_coefficients(self, **arrays: np.ndarray) -> MaterialTable:
+        """A copy with some of ``absorption``, ``scattering``, ``transmission`` replaced ((M, B) each)."""
+        new = {k: arrays.get(k, getattr(self, k)) for k in _COEFFS}
+        return MaterialTable(self.material_ids, new["absorption"], new["scattering"], new["transmission"],
+                             self.bands_hz, self.surfaces)
 
     @classmethod
     def uniform(cls, material_ids, absorption: float, scattering: float = 0.1,
@@ -108,21 +147,20 @@ class MaterialTable:
     # ---------------------------------------------------------------- access
     @property
     def names(self) -> tuple[str, ...]:
-        """(M,) material names."""
-        return tuple(MATERIAL_NAMES[int(i)] for i in self.material_ids)
+        """(M,) material names (a surface material's: where the scene stated it, e.g. ``names.Panel``)."""
+        return tuple(self.name_of(int(i)) for i in self.material_ids)
 
     def row(self, mat_id: int) -> int:
         """Row of material id ``mat_id``; :class:`AcousticInputError` if the table lacks it."""
         hits = np.flatnonzero(self.material_ids == int(mat_id))
         if len(hits) == 0:
-            name = MATERIAL_NAMES[mat_id] if 0 <= mat_id < len(MATERIAL_NAMES) else f"#{mat_id}"
-            raise AcousticInputError(f"materials: the mesh uses material {name!r} (id {mat_id}) "
-                                     "that the MaterialTable does not define")
+            raise AcousticInputError(f"materials: the mesh uses material {self.name_of(int(mat_id))!r} "
+                                     f"(id {mat_id}) that the MaterialTable does not define")
         return int(hits[0])
 
     def check_covers(self, mesh: SceneMesh) -> None:
-        """:class:`AcousticInputError` unless every material id of ``mesh`` is in the table."""
-        for mid in np.unique(mesh.material_id):
+        """:class:`AcousticInputError` unless every acoustic id of ``mesh`` is in the table."""
+        for mid in np.unique(mesh.acoustic_ids):
             self.row(int(mid))
 
     def to_dict(self) -> dict:
@@ -130,7 +168,8 @@ class MaterialTable:
         return {
             "bands_hz": list(self.bands_hz),
             "materials": [
-                {"id": int(mid), "name": MATERIAL_NAMES[int(mid)],
+                {"id": int(mid), "name": self.name_of(int(mid)),
+                 **({"base": self.base_of(int(mid))} if mid >= SURFACE_ID_BASE else {}),
                  **{k: [float(v) for v in getattr(self, k)[i]] for k in _COEFFS}}
                 for i, mid in enumerate(self.material_ids)
             ],
@@ -161,6 +200,9 @@ def assign_materials(
        coefficients (1e-7 .. 1e-2) are left unchanged: additive noise of 0.05 would make walls
        orders of magnitude more transparent.
 
+    Faces of the scene's surface materials (``mesh.surface_id >= 0``: materials its mapping file
+    names or states inline) keep their material and coefficients in both steps.
+
     The draw depends only on ``(params.seed, scene_seed)`` and the mesh's groups.
 
     Parameters
@@ -189,8 +231,9 @@ def assign_materials(
         return mesh, MaterialTable.for_mesh(mesh)
     rng = np.random.default_rng([int(params.seed), int(scene_seed) & 0xFFFFFFFFFFFFFFFF])
     new_ids = mesh.material_id.copy()
+    free = mesh.surface_id < 0
     if params.choose_among_candidates:
-        pairs = np.unique(np.stack([mesh.category_id, mesh.material_id], axis=1), axis=0)
+        pairs = np.unique(np.stack([mesh.category_id[free], mesh.material_id[free]], axis=1), axis=0)
         for cat, mat in pairs:  # sorted: the draw order is deterministic
             name = MPCAT40[int(cat)]
             try:
@@ -205,18 +248,16 @@ def assign_materials(
                     "materials: category %r has no candidate materials; keeping %r "
                     "(rir.allow_default_material is true)", name, options[0])
             choice = options[int(rng.integers(len(options)))]
-            new_ids[(mesh.category_id == cat) & (mesh.material_id == mat)] = material_id(choice)
-    out = SceneMesh(mesh.vertices, mesh.faces, mesh.category_id, new_ids)
+            new_ids[free & (mesh.category_id == cat) & (mesh.material_id == mat)] = material_id(choice)
+    out = mesh.with_materials(new_ids)
     table = MaterialTable.for_mesh(out)
     std = float(params.coefficient_noise_std)
     if std > 0:
         shape = table.absorption.shape
-        table = MaterialTable(
-            table.material_ids,
-            np.clip(table.absorption + rng.normal(0.0, std, shape), 0.0, 1.0),
-            np.clip(table.scattering + rng.normal(0.0, std, shape), 0.0, 1.0),
-            table.transmission,
-            table.bands_hz,
-        )
+        noisy = (table.material_ids < SURFACE_ID_BASE)[:, None]  # the draws are made for every row
+        absorption = np.clip(table.absorption + rng.normal(0.0, std, shape), 0.0, 1.0)
+        scattering = np.clip(table.scattering + rng.normal(0.0, std, shape), 0.0, 1.0)
+        table = table.with_coefficients(absorption=np.where(noisy, absorption, table.absorption),
+                                        scattering=np.where(noisy, scattering, table.scattering))
     return out, table
 

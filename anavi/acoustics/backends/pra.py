@@ -124,7 +124,7 @@ def _planar(corners: np.ndarray) -> bool:
 
 
 def wall_polygons(mesh: SceneMesh) -> list[tuple[np.ndarray, int]]:
-    """Planar polygons of the mesh, each with one material id.
+    """Planar polygons of the mesh, each with one acoustic material id (``SceneMesh.acoustic_ids``).
 
     Returns
     -------
@@ -139,9 +139,10 @@ def wall_polygons(mesh: SceneMesh) -> list[tuple[np.ndarray, int]]:
     used = np.zeros(len(faces), bool)
     used[areas <= 1e-12] = True  # degenerate faces make no walls
     polys: list[tuple[np.ndarray, int]] = []
+    acoustic = mesh.acoustic_ids
     for facet in tm.facets:
-        for mid in np.unique(mesh.material_id[facet]):
-            group = facet[(mesh.material_id[facet] == mid) & ~used[facet]]
+        for mid in np.unique(acoustic[facet]):
+            group = facet[(acoustic[facet] == mid) & ~used[facet]]
             if len(group) < 2:
                 continue
             loop = _outline(faces[group])
@@ -150,7 +151,7 @@ def wall_polygons(mesh: SceneMesh) -> list[tuple[np.ndarray, int]]:
             polys.append((verts[loop], int(mid)))
             used[group] = True
     for i in np.flatnonzero(~used):
-        polys.append((mesh.vertices[mesh.faces[i]], int(mesh.material_id[i])))
+        polys.append((mesh.vertices[mesh.faces[i]], int(acoustic[i])))
     return polys
 
 
@@ -184,7 +185,7 @@ def _pra_patched():
 
 def _mesh_digest(mesh: SceneMesh) -> str:
     h = hashlib.sha256()
-    for arr in (mesh.vertices, mesh.faces, mesh.material_id):
+    for arr in (mesh.vertices, mesh.faces, mesh.acoustic_ids.astype(np.int16)):  # = material_id without surfaces
         h.update(np.ascontiguousarray(arr).tobytes())
     return h.hexdigest()[:16]
 

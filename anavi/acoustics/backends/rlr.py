@@ -5,7 +5,9 @@ the pyroomacoustics backend is the permissively licensed alternative.
 
 How a scene reaches the engine
 ------------------------------
-* One engine object holds the whole mesh.  Faces are passed in one group per material id, each
+* One engine object holds the whole mesh.  Faces are passed in one group per acoustic material id
+  (``SceneMesh.acoustic_ids``: the database id, or ``SURFACE_ID_BASE + k`` for the scene's surface
+  material ``k``), each
   group under a unique label ``anavi_mat_NNNN`` (fixed width, so no label is a substring of
   another: the engine matches a group's name to a material whose ``labels`` contain it,
   case-insensitively, and falls back to ``Default``).
@@ -54,7 +56,7 @@ from anavi.acoustics.backends.base import (
     check_ir,
     check_positions,
 )
-from anavi.acoustics.materials import DEFAULT_MATERIAL, MATERIAL_NAMES, material
+from anavi.acoustics.materials import DEFAULT_MATERIAL, material
 from anavi.config import RlrParams, block_dict
 from anavi.scenes.mesh import SceneMesh
 
@@ -140,9 +142,9 @@ def material_database(materials) -> dict:
     d = material(DEFAULT_MATERIAL)
     out = [entry("Default", "default", d.absorption, d.scattering, d.transmission, DEFAULT_MATERIAL)]
     for i, mid in enumerate(materials.material_ids):
-        name = MATERIAL_NAMES[int(mid)]
-        out.append(entry(f"{name} ({material_label(mid)})", material_label(mid), materials.absorption[i],
-                         materials.scattering[i], materials.transmission[i], name))
+        out.append(entry(f"{materials.name_of(int(mid))} ({material_label(mid)})", material_label(mid),
+                         materials.absorption[i], materials.scattering[i], materials.transmission[i],
+                         materials.base_of(int(mid))))
     return {"materials": out}
 
 
@@ -237,8 +239,9 @@ class RlrBackend(AcousticBackend):
         ctx.set_material_database_json(str(material_json))
         ctx.add_object()
         ctx.add_mesh_vertices(mesh.vertices.ravel().tolist())
-        for mid in np.unique(mesh.material_id):
-            faces = mesh.faces[mesh.material_id == mid]
+        acoustic = mesh.acoustic_ids
+        for mid in np.unique(acoustic):
+            faces = mesh.faces[acoustic == mid]
             ctx.add_mesh_indices(faces.ravel().tolist(), 3, material_label(int(mid)))
         ctx.finalize_object_mesh(0)
         ctx.add_source()
