@@ -1,16 +1,22 @@
 """Import a real mesh (OBJ, PLY, GLB/GLTF, STL) as an anavi scene.
 
 The file is read with trimesh as a scene; every geometry instance (an OBJ ``g``/``usemtl`` group, a
-glTF node, the single body of an STL/PLY) is a *group*.  A group's names (glTF node name, mesh name,
-OBJ group name, material name) are looked up, case-insensitively, in a category mapping (see
-:func:`load_mapping`); unmapped groups get the default category and are reported.  The default
-``auto`` classifies each face of an unmapped group by its normal and height (floor, ceiling or wall,
-see :func:`classify_auto`).
+glTF node, the single body of an STL/PLY) is a *group*; a semantic PLY (the mapping names a
+``face_property``) has one group per label value instead.  A group's names (glTF node name, mesh name,
+OBJ group name, material name; a label's names) are looked up, case-insensitively, in the mapping
+(:mod:`anavi.scenes.mapping`); a group whose name spells a category (``wall``, ``Floor.001``) gets it;
+the others get the default category and are reported.  The default ``auto`` classifies each face of
+an unmapped group by its normal and height (floor, ceiling or wall, see :func:`classify_auto`).
 
 The geometry is scaled to metres, rotated so that the file's up axis becomes +Z, re-oriented so that
 every face normal points into the air volume (anavi's convention, see :func:`orient_faces`) and
-translated so that the lowest floor lies at z = 0 and the xy bounding box starts at (0, 0).  Each
-face gets a material from :func:`anavi.acoustics.materials.candidates` of its category.
+translated so that the lowest floor lies at z = 0 and the xy bounding box starts at (0, 0).
+
+Each face's material, first rule that applies: the mapping entry of its group or label when it names
+a material or coefficients (a *surface material* of the scene, stored with its mesh); the mapping's
+``categories:`` entry of its category (likewise); a candidate of its category that the group's names
+ask for (``Floor_Carpet`` -> carpet, :func:`anavi.acoustics.materials.hinted_material`); the
+residential import default of its category (:func:`anavi.acoustics.materials.import_default`).
 
 Everything here is pure: file bytes are read with trimesh from the path given, nothing is written.
 """
@@ -18,7 +24,7 @@ Everything here is pure: file bytes are read with trimesh from the path given, n
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -27,9 +33,26 @@ import trimesh
 import yaml
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
-from anavi.acoustics.materials import MATERIAL_NAMES, MaterialError, candidates, material_id
+from anavi.acoustics.materials import (
+    SURFACE_ID_BASE,
+    MaterialError,
+    SurfaceMaterial,
+    candidates,
+    hinted_material,
+    import_default,
+    material_id,
+)
 from anavi.scenes.categories import MPCAT40, category_id
 from anavi.scenes.layout import FurnitureItem, SceneLayout
+from anavi.scenes.mapping import (
+    AUTO,
+    DEFAULT_KEY,
+    ImportMapping,
+    MappingEntry,
+    MeshImportError,
+    category_from_name,
+    load_mapping,
+)
 from anavi.scenes.mesh import MeshError, SceneMesh
 
 if TYPE_CHECKING:
@@ -41,7 +64,9 @@ __all__ = [
     "SUPPORTED_EXTENSIONS",
     "UNIT_SCALES",
     "GroupReport",
+    "ImportMapping",
     "ImportReport",
+    "MaterialRule",
     "MeshImportError",
     "classify_auto",
     "import_mesh",
@@ -54,10 +79,6 @@ __all__ = [
 SUPPORTED_EXTENSIONS: tuple[str, ...] = ("obj", "ply", "glb", "gltf", "stl")
 #: Metres per file unit.
 UNIT_SCALES: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
-#: The default category that classifies faces by geometry.
-AUTO = "auto"
-#: Key under which :func:`load_mapping` stores the mapping file's ``default`` category.
-DEFAULT_KEY = "*"
 
 # Geometry thresholds of the auto classification and the floor search (m, or |cos| for normals).
 _HORIZONTAL_NZ = 0.7  # |nz| above this: a horizontal face (within ~45 deg)
@@ -73,11 +94,7 @@ _STRUCTURAL = frozenset({"void", "unlabeled", "misc", "wall", "floor", "ceiling"
 
 
 #: Bump when the same file and options would give a different mesh.
-IMPORTER_VERSION = "1"
-
-
-class MeshImportError(ValueError):
-    """A mesh file, option or mapping that cannot be imported; the one-line message names the file."""
+IMPORTER_VERSION = "2"
 
 
 # ----------------------------------------------------------------------------------------- reports
@@ -91,8 +108,11 @@ class GroupReport:
     names : every name tried against the mapping, in order (node, mesh, OBJ group, material)
     n_faces : triangles in the group
     category : the mapped category, the default category, or ``"auto"``
-    matched_key : the mapping key that matched, ``None`` when the group fell back to the default
+    matched_key : the mapping key that matched (``ids.7`` for a label's ``ids`` entry), ``None`` otherwise
     face_categories : faces per final category (several only for ``auto``)
+    category_from : ``mapping`` (a names key), ``ids``, ``labels`` (a semantic PLY's label table),
+        ``name`` (the group's name spells a category) or ``default``
+    materials : ``{category: material}`` of its faces, e.g. ``{"wall": "plaster (default)"}``
     """
 
     name: str
@@ -101,6 +121,40 @@ class GroupReport:
     category: str
     matched_key: str | None
     face_categories: dict[str, int]
+    category_from: str = "default"
+    materials: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class MaterialRule:
+    """Where the material of some faces came from (one per distinct rule that applied).
+
+    Attributes
+    ----------
+    key : where it is (or would be) stated in a mapping file: ``names.<key>``, ``ids.<value>``,
+        ``categories.<category>``
+    category : the faces' category
+    material : the database material (for a surface material: its base)
+    how : ``mapping`` (the names/ids entry), ``categories`` (the categories entry), ``name hint``,
+        ``default`` (the import default), ``drawn`` (a seeded draw among the candidates)
+    surface : index into ``SceneMesh.surfaces`` for ``mapping``/``categories`` rules, else ``None``
+    acoustic_id : the faces' acoustic material id (``SceneMesh.acoustic_ids``)
+    n_faces : faces it covers
+    """
+
+    key: str
+    category: str
+    material: str
+    how: str
+    surface: int | None
+    acoustic_id: int
+    n_faces: int
+
+    def describe(self, surfaces: tuple[SurfaceMaterial, ...]) -> str:
+        """``plaster (default)`` or ``inline (absorption; base plaster) [names.Panel]``."""
+        if self.surface is not None:
+            return f"{surfaces[self.surface].describe()} [{self.key}]"
+        return f"{self.material} ({self.how})"
 
 
 @dataclass(frozen=True)
@@ -131,6 +185,9 @@ class ImportReport:
     bounds_m : (2, 3) min and max corner of the imported mesh, m
     category_faces : faces per category over the whole mesh
     n_degenerate_faces : zero-area faces (kept, classified as the group says)
+    materials : one :class:`MaterialRule` per rule that gave faces their material
+    surfaces : the scene's surface materials (as ``SceneMesh.surfaces``)
+    face_properties : a PLY's per-face properties (what a mapping's ``face_property`` can name)
     """
 
     source: str
@@ -154,74 +211,15 @@ class ImportReport:
     bounds_m: tuple[tuple[float, float, float], tuple[float, float, float]]
     category_faces: dict[str, int]
     n_degenerate_faces: int
+    materials: tuple[MaterialRule, ...] = ()
+    surfaces: tuple[SurfaceMaterial, ...] = ()
+    face_properties: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-serialisable dict of the report."""
-        return asdict(self)
-
-
-# ----------------------------------------------------------------------------------------- mapping
-def load_mapping(path: str | Path | None) -> dict[str, str]:
-    """Read a category mapping YAML.
-
-    The file holds ``names: {FileName: category, ...}`` and optionally ``default: category`` (an
-    MPCAT40 name or ``auto``).  ``FileName`` is a material, OBJ group or glTF node/mesh name; matching
-    is case-insensitive.
-
-    Parameters
-    ----------
-    path : the YAML file, or ``None`` for no mapping
-
-    Returns
-    -------
-    dict
-        ``{name: category}`` with the keys as written; the file's ``default`` (if any) is stored under
-        :data:`DEFAULT_KEY` (``"*"``).
-
-    Raises
-    ------
-    MeshImportError
-        Missing or malformed file, an unknown top-level key, a category outside MPCAT40 (the message
-        names the key), or two keys equal up to case with different categories.
-    """
-    if path is None:
-        return {}
-    path = Path(path)
-    if not path.is_file():
-        raise MeshImportError(f"{path}: mapping file not found")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except (yaml.YAMLError, UnicodeDecodeError) as err:
-        raise MeshImportError(f"{path}: malformed mapping YAML ({_one_line(err)})") from None
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise MeshImportError(f"{path}: mapping must be a YAML mapping with 'names' (and 'default'), "
-                              f"got {type(data).__name__}")
-    extra = sorted(set(map(str, data)) - {"names", "default"})
-    if extra:
-        raise MeshImportError(f"{path}: unknown key {extra[0]!r} in mapping (expected 'names', 'default')")
-    names = data.get("names") or {}
-    if not isinstance(names, dict):
-        raise MeshImportError(f"{path}: 'names' must map file names to categories, got {type(names).__name__}")
-    out: dict[str, str] = {}
-    folded: dict[str, tuple[str, str]] = {}
-    for key, cat in names.items():
-        key_s = str(key)
-        if not isinstance(cat, str) or cat not in MPCAT40:
-            raise MeshImportError(f"{path}: names.{key_s}: unknown category {cat!r} (expected an mpcat40 name)")
-        prev = folded.get(key_s.casefold())
-        if prev is not None and prev[1] != cat:
-            raise MeshImportError(f"{path}: names.{key_s}: clashes with {prev[0]!r} (keys are case-insensitive)")
-        folded[key_s.casefold()] = (key_s, cat)
-        out[key_s] = cat
-    if "default" in data and data["default"] is not None:
-        default = data["default"]
-        if not isinstance(default, str) or (default != AUTO and default not in MPCAT40):
-            raise MeshImportError(f"{path}: default: unknown category {default!r} (expected an mpcat40 name "
-                                  "or 'auto')")
-        out[DEFAULT_KEY] = default
-    return out
+        out = asdict(self)
+        out["surfaces"] = [s.to_dict() for s in self.surfaces]
+        return out
 
 
 # -------------------------------------------------------------------------------------- transforms
@@ -537,15 +535,33 @@ def _spec_options(path: Path, spec: Any) -> tuple[float, str, str | None, bool]:
     return scale, up_axis, default, given
 
 
-def _load_groups(path: Path) -> list[tuple[str, tuple[str, ...], np.ndarray, np.ndarray]]:
-    """[(display name, names, vertices (V,3), faces (F,3))] per geometry instance, in the file's frame."""
+@dataclass
+class _Group:
+    """One group of the source file, in the file's frame: vertices (V, 3), faces (F, 3)."""
+
+    display: str
+    names: tuple[str, ...]
+    vertices: np.ndarray
+    faces: np.ndarray
+    label_category: str | None = None  # a semantic label's category
+    label_entry: MappingEntry | None = None  # the mapping's ids entry of the label
+    label_key: str | None = None  # "ids.<value>"
+
+
+def _load_groups(path: Path, mapping: ImportMapping) -> tuple[list[_Group], tuple[str, ...]]:
+    """The groups of a file (per geometry instance, or per label of a semantic PLY) and a PLY's face
+    properties."""
     ext = path.suffix.lower().lstrip(".")
+    if mapping.semantic is not None and ext != "ply":
+        raise MeshImportError(f"{path}: the mapping names face_property {mapping.semantic.face_property!r}, "
+                              "which only a PLY file has")
     kwargs = {"split_groups": True} if ext == "obj" else {}
     try:
         scene = trimesh.load(str(path), force="scene", process=False, **kwargs)
     except Exception as err:  # noqa: BLE001 - trimesh raises many types on corrupt files
         raise MeshImportError(f"{path}: cannot read {ext.upper()} file ({_one_line(err)})") from None
-    out = []
+    out: list[_Group] = []
+    props: tuple[str, ...] = ()
     try:
         node_names = list(scene.graph.nodes_geometry)
     except Exception as err:  # noqa: BLE001 - same, for a broken scene graph
@@ -570,12 +586,63 @@ def _load_groups(path: Path) -> list[tuple[str, tuple[str, ...], np.ndarray, np.
             names.append(display)
         if material:
             names.append(str(material))
-        out.append((display, tuple(dict.fromkeys(names)), v, f))
-    return out
+        raw = (geom.metadata.get("_ply_raw") or {}).get("face", {}).get("data") if ext == "ply" else None
+        if raw is not None and getattr(raw, "dtype", None) is not None and raw.dtype.names:
+            props = tuple(n for n in raw.dtype.names if n not in ("vertex_indices", "vertex_index"))
+        if mapping.semantic is None:
+            out.append(_Group(display, tuple(dict.fromkeys(names)), v, f))
+            continue
+        out.extend(_label_groups(path, mapping, raw, props, v, f))
+    return out, props
 
 
-def import_mesh(path: str | Path, spec: ImportSpec, mapping: dict[str, str], scene_id: str,
-                rng_seed: int = 0) -> tuple[SceneMesh, SceneLayout, ImportReport]:
+def _label_groups(path: Path, mapping: ImportMapping, raw, props: tuple[str, ...], v: np.ndarray,
+                  f: np.ndarray) -> list[_Group]:
+    """One group per value of a semantic PLY's face property (vertices compacted per group)."""
+    sem = mapping.semantic
+    prop = sem.face_property
+    if prop not in props:
+        raise MeshImportError(f"{path}: no face property {prop!r} (the file's face properties: "
+                              f"{', '.join(props) or 'none'})")
+    values = np.asarray(raw[prop]).ravel()
+    if len(values) != len(f):
+        raise MeshImportError(f"{path}: {len(values)} faces in the file but {len(f)} triangles: "
+                              f"{prop!r} cannot be matched to faces (polygons with more than 3 corners?)")
+    if not np.issubdtype(values.dtype, np.integer):
+        if not np.all(np.isfinite(values)) or not np.all(values == np.round(values)):
+            raise MeshImportError(f"{path}: face property {prop!r} must hold integer labels")
+        values = values.astype(np.int64)
+    groups = []
+    for value in np.unique(values):
+        sel = f[values == value]
+        used, inv = np.unique(sel, return_inverse=True)
+        label_names, cat, entry = sem.resolve(int(value))
+        display = f"{prop}={int(value)}"
+        names = tuple(dict.fromkeys([display, *label_names]))
+        groups.append(_Group(display, names, v[used], inv.reshape(-1, 3).astype(np.int64), cat, entry,
+                             f"ids.{int(value)}" if entry is not None else None))
+    return groups
+
+
+def _group_category(g: _Group, mapping: ImportMapping, folded: dict[str, tuple[str, MappingEntry]],
+                    default: str) -> tuple[str, str | None, MappingEntry | None, str]:
+    """(category, matched key, the entry that matched, category_from) of one group."""
+    if g.label_entry is not None:
+        return g.label_entry.category, g.label_key, g.label_entry, "ids"
+    hit = next((folded[n.casefold()] for n in g.names if n.casefold() in folded), None)
+    if hit is not None:
+        return hit[1].category, hit[0], hit[1], "mapping"
+    if g.label_category is not None:
+        return g.label_category, None, None, "labels"
+    if mapping.category_names:
+        cat = next((c for c in map(category_from_name, g.names) if c is not None), None)
+        if cat is not None:
+            return cat, None, None, "name"
+    return default, None, None, "default"
+
+
+def import_mesh(path: str | Path, spec: ImportSpec, mapping: ImportMapping | dict[str, str] | None,
+                scene_id: str, rng_seed: int = 0) -> tuple[SceneMesh, SceneLayout, ImportReport]:
     """Import a mesh file as an anavi scene.
 
     Parameters
@@ -583,18 +650,18 @@ def import_mesh(path: str | Path, spec: ImportSpec, mapping: dict[str, str], sce
     path : the OBJ / PLY / GLB / GLTF / STL file
     spec : :class:`anavi.config.ImportSpec` (``units`` or ``unit_scale``, ``up_axis``,
         ``default_category``; its ``path`` and ``mapping`` are not read here)
-    mapping : ``{file name: mpcat40 category}`` as from :func:`load_mapping`; matched
-        case-insensitively against each group's node, mesh, OBJ group and material names.  A
-        ``"*"`` entry (the mapping file's ``default``) replaces ``spec.default_category`` unless the
-        spec sets ``default_category`` explicitly.
+    mapping : an :class:`ImportMapping` from :func:`load_mapping`, or a plain ``{file name: mpcat40
+        category}`` dict (``"*"``: the default); names match case-insensitively against each group's
+        node, mesh, OBJ group and material names (and a semantic label's names).  The mapping's
+        default replaces ``spec.default_category`` unless the spec sets ``default_category`` explicitly.
     scene_id : id of the scene
-    rng_seed : 0 gives every category its first candidate material; another seed draws one candidate
-        per category from ``numpy.random.default_rng(rng_seed)``
+    rng_seed : 0 gives faces that no mapping entry or name pins the import default of their category;
+        another seed draws one candidate per category from ``numpy.random.default_rng(rng_seed)``
 
     Returns
     -------
     mesh : :class:`SceneMesh`, m, Z up, lowest floor at z = 0, xy bounding box from (0, 0), normals
-        into the air
+        into the air; ``surfaces`` holds the mapping's named and inline materials
     layout : ``SceneLayout(scene_id, kind="imported", rooms=[])`` with one furniture item per group of
         a non-structural category (its bounding box; ``room_id`` -1)
     report : :class:`ImportReport`
@@ -604,7 +671,7 @@ def import_mesh(path: str | Path, spec: ImportSpec, mapping: dict[str, str], sce
     MeshImportError
         One line naming the file: missing, empty, unsupported or unreadable file, NaN/inf vertices, no
         or only degenerate triangles, a bad unit / up-axis / default option, a mapping naming an
-        unknown category, or no floor after mapping.
+        unknown category or material, a semantic face property the file lacks, or no floor after mapping.
     """
     path = Path(path)
     if not path.is_file():
@@ -616,30 +683,22 @@ def import_mesh(path: str | Path, spec: ImportSpec, mapping: dict[str, str], sce
     if path.stat().st_size == 0:
         raise MeshImportError(f"{path}: empty file")
     scale, up_axis, spec_default, default_given = _spec_options(path, spec)
-
-    folded: dict[str, tuple[str, str]] = {}
-    for key, cat in mapping.items():
-        if key == DEFAULT_KEY:
-            if cat != AUTO and cat not in MPCAT40:
-                raise MeshImportError(f"{path}: mapping default {cat!r} is neither 'auto' nor an mpcat40 name")
-            continue
-        if cat not in MPCAT40:
-            raise MeshImportError(f"{path}: mapping key {key!r}: unknown category {cat!r}")
-        folded[str(key).casefold()] = (str(key), cat)
-    default = spec_default if (default_given or DEFAULT_KEY not in mapping) else mapping[DEFAULT_KEY]
+    mapping = ImportMapping.coerce(mapping, str(path))
+    folded = {key.casefold(): (key, entry) for key, entry in mapping.names.items()}
+    default = spec_default if (default_given or mapping.default is None) else mapping.default
 
     # ---- load and concatenate
-    groups_raw = _load_groups(path)
+    groups_raw, face_props = _load_groups(path, mapping)
     if not groups_raw:
         raise MeshImportError(f"{path}: no triangles in file")
     verts, faces, gid, offset = [], [], [], 0
-    for i, (_, _, v, f) in enumerate(groups_raw):
-        if f.min() < 0 or f.max() >= len(v):
-            raise MeshImportError(f"{path}: group {groups_raw[i][0]!r}: face indices outside its vertices")
-        verts.append(v)
-        faces.append(f + offset)
-        gid.append(np.full(len(f), i))
-        offset += len(v)
+    for i, g in enumerate(groups_raw):
+        if g.faces.min() < 0 or g.faces.max() >= len(g.vertices):
+            raise MeshImportError(f"{path}: group {g.display!r}: face indices outside its vertices")
+        verts.append(g.vertices)
+        faces.append(g.faces + offset)
+        gid.append(np.full(len(g.faces), i))
+        offset += len(g.vertices)
     used, f = np.unique(np.concatenate(faces), return_inverse=True)  # drop unreferenced vertices
     v = np.concatenate(verts)[used]
     f = f.reshape(-1, 3)
@@ -654,12 +713,9 @@ def import_mesh(path: str | Path, spec: ImportSpec, mapping: dict[str, str], sce
         raise MeshImportError(f"{path}: degenerate mesh ({len(f)} faces, all of zero area)")
 
     # ---- categories of mapped groups
-    group_cat: list[str] = []
-    matched: list[str | None] = []
-    for display, names, _, _ in groups_raw:
-        hit = next((folded[n.casefold()] for n in names if n.casefold() in folded), None)
-        matched.append(hit[0] if hit else None)
-        group_cat.append(hit[1] if hit else default)
+    resolved = [_group_category(g, mapping, folded, default) for g in groups_raw]
+    group_cat = [r[0] for r in resolved]
+    matched = [r[1] for r in resolved]
     gcat = np.array(group_cat, dtype=object)[gid]
     auto = gcat == AUTO
 
@@ -680,7 +736,7 @@ def import_mesh(path: str | Path, spec: ImportSpec, mapping: dict[str, str], sce
 
     floor_up = (cats == "floor") & (normals[:, 2] > _HORIZONTAL_NZ) & (areas > 0)
     if not floor_up.any():
-        seen = [g[0] for g in groups_raw]
+        seen = [g.display for g in groups_raw]
         shown = ", ".join(seen[:20]) + (", ..." if len(seen) > 20 else "")
         raise MeshImportError(f"{path}: no upward-facing floor faces after mapping (groups seen: {shown}; "
                               f"default {default!r})")
@@ -692,37 +748,30 @@ def import_mesh(path: str | Path, spec: ImportSpec, mapping: dict[str, str], sce
     v = v + translation
 
     # ---- materials
-    rng = np.random.default_rng(rng_seed)
-    cat_names = sorted(set(cats.tolist()))
-    mat_of: dict[str, int] = {}
-    for c in cat_names:
-        try:
-            cands = candidates(c)
-            mat_of[c] = material_id(cands[0] if rng_seed == 0 else cands[int(rng.integers(len(cands)))])
-        except MaterialError as err:
-            raise MeshImportError(f"{path}: category {c!r}: {err}") from None
+    mat_ids, surface_ids, surfaces, rules, group_materials = _assign_import_materials(
+        path, groups_raw, resolved, gid, cats, mapping, rng_seed)
     cat_ids = np.array([category_id(c) for c in cats], dtype=np.int16)
-    mat_ids = np.array([mat_of[c] for c in cats], dtype=np.int16)
     try:
-        mesh = SceneMesh(v, f, cat_ids, mat_ids).validate(str(path))
+        mesh = SceneMesh(v, f, cat_ids, mat_ids, surface_ids, surfaces).validate(str(path))
     except MeshError as err:
         raise MeshImportError(str(err)) from None
 
     # ---- report and layout
     group_reports, furniture = [], []
-    for i, (display, names, _, _) in enumerate(groups_raw):
+    for i, g in enumerate(groups_raw):
         sel = gid == i
         vals, counts = np.unique(cats[sel].astype(str), return_counts=True)
-        group_reports.append(GroupReport(display, names, int(sel.sum()), group_cat[i], matched[i],
-                                         {str(a): int(b) for a, b in zip(vals, counts)}))
+        described = {c: rules[k].describe(surfaces) for c, k in group_materials[i].items()}
+        group_reports.append(GroupReport(g.display, g.names, int(sel.sum()), group_cat[i], matched[i],
+                                         {str(a): int(b) for a, b in zip(vals, counts)}, resolved[i][3], described))
         if group_cat[i] not in _STRUCTURAL and group_cat[i] != AUTO:
             pts = v[f[sel]].reshape(-1, 3)
             furniture.append(FurnitureItem(
-                category=group_cat[i], material=MATERIAL_NAMES[mat_of[group_cat[i]]],
+                category=group_cat[i], material=rules[group_materials[i][group_cat[i]]].material,
                 min_xyz=tuple(float(x) for x in pts.min(0)), max_xyz=tuple(float(x) for x in pts.max(0)),
                 room_id=-1))
     used_keys = {m for m in matched if m is not None}
-    unmapped = sorted({g.name for g in group_reports if g.matched_key is None})
+    unmapped = sorted({g.name for g in group_reports if g.category_from == "default"})
     unused = sorted(folded[k][0] for k in folded if folded[k][0] not in used_keys)
     vals, counts = np.unique(cats.astype(str), return_counts=True)
     flipped_area = float(areas[flip].sum())
@@ -739,6 +788,87 @@ def import_mesh(path: str | Path, spec: ImportSpec, mapping: dict[str, str], sce
         bounds_m=tuple(tuple(float(x) for x in row) for row in mesh.bounds),  # type: ignore[arg-type]
         category_faces={str(a): int(b) for a, b in zip(vals, counts)},
         n_degenerate_faces=int((areas <= 1e-12).sum()),
+        materials=tuple(rules), surfaces=surfaces, face_properties=face_props,
     )
     layout = SceneLayout(scene_id=scene_id, kind="imported", rooms=[], openings=[], furniture=furniture)
     return mesh, layout, report
+
+
+def _assign_import_materials(path: Path, groups: list[_Group], resolved: list, gid: np.ndarray,
+                             cats: np.ndarray, mapping: ImportMapping, rng_seed: int):
+    """Per-face materials of an import (see the module docstring for the rules, in order).
+
+    Returns
+    -------
+    material_id : (F,) int16 database id (a surface material's base)
+    surface_id : (F,) int16 index into ``surfaces``, -1 for none
+    surfaces : tuple of :class:`SurfaceMaterial`, in order of first use
+    rules : list of :class:`MaterialRule`
+    group_materials : per group ``{category: index into rules}``
+    """
+    drawn: dict[str, str] = {}
+    if rng_seed != 0:
+        rng = np.random.default_rng(rng_seed)
+        for c in sorted(set(cats.tolist())):
+            try:
+                cands = candidates(c)
+            except MaterialError as err:
+                raise MeshImportError(f"{path}: category {c!r}: {err}") from None
+            drawn[c] = cands[int(rng.integers(len(cands)))]
+    mat_ids = np.zeros(len(cats), dtype=np.int16)
+    surface_ids = np.full(len(cats), -1, dtype=np.int16)
+    surfaces: list[SurfaceMaterial] = []
+    surface_of: dict[str, int] = {}
+    rule_of: dict[tuple[str, str, str, int | None], int] = {}
+    rules: list[dict] = []
+    group_materials: list[dict[str, int]] = []
+
+    def surface_index(name: str, entry: MappingEntry, c: str) -> int:
+        if name not in surface_of:
+            try:
+                surfaces.append(entry.surface(name, c))
+            except MaterialError as err:
+                raise MeshImportError(f"{path}: {name}: {err}") from None
+            surface_of[name] = len(surfaces) - 1
+        return surface_of[name]
+
+    for i, g in enumerate(groups):
+        category, matched_key, entry, how_cat = resolved[i]
+        sel = gid == i
+        mine: dict[str, int] = {}
+        entry_key = None if matched_key is None else (matched_key if how_cat == "ids" else f"names.{matched_key}")
+        for c in sorted(set(cats[sel].tolist())):
+            if entry is not None and entry.pinned:
+                key, how = entry_key, "mapping"
+                k = surface_index(key, entry, c)
+                base = surfaces[k].base
+            elif c in mapping.categories:
+                key, how = f"categories.{c}", "categories"
+                k = surface_index(key, mapping.categories[c], c)
+                base = surfaces[k].base
+            else:
+                k = None
+                hint = hinted_material(c, g.names) if category != AUTO else None
+                if hint is not None:
+                    key, how, base = entry_key or f"names.{g.display}", "name hint", hint
+                elif rng_seed != 0:
+                    key, how, base = f"categories.{c}", "drawn", drawn[c]
+                else:
+                    try:
+                        key, how, base = f"categories.{c}", "default", import_default(c)
+                    except MaterialError as err:
+                        raise MeshImportError(f"{path}: category {c!r}: {err}") from None
+            faces = sel & (cats == c)
+            mat_ids[faces] = material_id(base)
+            if k is not None:
+                surface_ids[faces] = k
+            ident = (key, c, base, k)
+            if ident not in rule_of:
+                rule_of[ident] = len(rules)
+                rules.append({"key": key, "category": c, "material": base, "how": how, "surface": k,
+                              "acoustic_id": SURFACE_ID_BASE + k if k is not None else material_id(base),
+                              "n_faces": 0})
+            rules[rule_of[ident]]["n_faces"] += int(faces.sum())
+            mine[c] = rule_of[ident]
+        group_materials.append(mine)
+    return mat_ids, surface_ids, tuple(surfaces), [MaterialRule(**r) for r in rules], group_materials

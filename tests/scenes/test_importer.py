@@ -10,17 +10,19 @@ import pytest
 import trimesh
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
-from anavi.acoustics.materials import MATERIAL_NAMES, candidates
+from anavi.acoustics.materials import MATERIAL_NAMES, candidates, import_default
 from anavi.config import ImportSpec
 from anavi.scenes.categories import MPCAT40, category_id
 from anavi.scenes.importer import (
     DEFAULT_KEY,
+    ImportMapping,
     MeshImportError,
     classify_auto,
     import_mesh,
     load_mapping,
     up_axis_rotation,
 )
+from anavi.scenes.mapping import MappingEntry
 from anavi.scenes.mesh import SceneMesh
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -89,8 +91,8 @@ def test_living_room_categories_per_group(living):
     by_name = {g.name: g for g in report.groups}
     assert set(by_name) == set(LIVING_GROUPS)
     for name, group in by_name.items():
-        assert group.category == mapping[name]
-        assert group.face_categories == {mapping[name]: group.n_faces}, name
+        assert group.category == mapping.category_of(name) and group.category_from == "mapping"
+        assert group.face_categories == {mapping.category_of(name): group.n_faces}, name
     assert by_name["Couch"].face_categories == {"sofa": 1424}
     assert int((cats(mesh) == "sofa").sum()) == 1424
     expected = {}
@@ -128,10 +130,17 @@ def test_living_room_normals_face_the_air(living):
 
 
 def test_living_room_materials_and_furniture(living):
-    mesh, layout, _ = living
+    mesh, layout, report = living
     names = np.asarray(MATERIAL_NAMES)[mesh.material_id]
-    for cat in ("floor", "wall", "ceiling", "sofa", "window"):
-        assert set(names[cats(mesh) == cat]) == {candidates(cat)[0]}
+    # the residential import defaults, not the first candidates (acoustic tile, carpet)
+    expected = {"floor": "wood_floor", "wall": "plaster", "ceiling": "plaster", "sofa": "upholstery",
+                "window": "glass"}
+    for cat, mat in expected.items():
+        assert set(names[cats(mesh) == cat]) == {mat} and import_default(cat) == mat
+    assert mesh.surfaces == () and (mesh.surface_id == -1).all()  # the mapping names no material
+    by_name = {g.name: g for g in report.groups}
+    assert by_name["Walls"].materials == {"wall": "plaster (default)"}
+    assert {r.key for r in report.materials if r.how == "default"} >= {"categories.wall", "categories.floor"}
     sofas = [f for f in layout.furniture if f.category == "sofa"]
     assert len(sofas) == 1 and sofas[0].material == candidates("sofa")[0]
     np.testing.assert_allclose(sofas[0].min_xyz, [0.05, 3.43, 0.0], atol=1e-3)  # file bbox + (0.05, 0.05, 0)
@@ -143,14 +152,20 @@ def test_living_room_partial_mapping_reports_unmapped(tmp_path):
     path = tmp_path / "partial.yaml"
     path.write_text("names:\n  walls: wall\n  FLOOR: floor\n  Ceiling: ceiling\n  Sofa: sofa\ndefault: misc\n")
     _, _, report = import_mesh(LIVING, spec(), load_mapping(path), "lr")
-    assert report.unmapped_names == tuple(sorted(set(LIVING_GROUPS) - {"Walls", "Floor", "Ceiling"}))
+    by_name = {g.name: g for g in report.groups}
+    spelled = {"Window", "Door", "Table"}  # group names that spell a category get it
+    assert all(by_name[n].category_from == "name" and by_name[n].category == n.lower() for n in spelled)
+    assert report.unmapped_names == tuple(sorted(set(LIVING_GROUPS) - {"Walls", "Floor", "Ceiling"} - spelled))
     assert report.unused_mapping_keys == ("Sofa",)
     assert report.default_category == "misc"  # the mapping file's default
     couch = next(g for g in report.groups if g.name == "Couch")
     assert couch.matched_key is None and couch.face_categories == {"misc": 1424}
     # an explicit default_category on the spec wins over the mapping file's
     _, _, report2 = import_mesh(LIVING, spec(default_category="furniture"), load_mapping(path), "lr")
-    assert report2.default_category == "furniture" and report2.category_faces["furniture"] > 3000
+    assert report2.default_category == "furniture" and report2.category_faces["furniture"] > 2500
+    path.write_text("names:\n  walls: wall\n  FLOOR: floor\n  Ceiling: ceiling\ndefault: misc\ncategory_names: false\n")
+    _, _, report3 = import_mesh(LIVING, spec(), load_mapping(path), "lr")  # names as categories turned off
+    assert report3.unmapped_names == tuple(sorted(set(LIVING_GROUPS) - {"Walls", "Floor", "Ceiling"}))
 
 
 def test_pipeline_copy_is_the_test_copy():
@@ -340,7 +355,7 @@ def test_material_seed_picks_among_candidates():
             assert len(m) == 1 and m <= set(candidates(cat))
             picks |= {(cat, *m)}
     assert len(picks) > 3  # several candidates drawn
-    assert set(names[first.material_id[first.category_id == category_id("floor")]]) == {candidates("floor")[0]}
+    assert set(names[first.material_id[first.category_id == category_id("floor")]]) == {import_default("floor")}
 
 
 def test_saved_scene_round_trips(stl, tmp_path):
@@ -354,15 +369,18 @@ def test_saved_scene_round_trips(stl, tmp_path):
 # ----------------------------------------------------------------------------------- mapping files
 def test_load_mapping_files():
     mapping = load_mapping(LIVING_MAPPING)
-    assert set(mapping) == set(LIVING_GROUPS) and mapping["Couch"] == "sofa"
-    assert load_mapping(None) == {}
-    assert all(c in MPCAT40 for c in load_mapping(GLB_MAPPING).values())
+    assert set(mapping.names) == set(LIVING_GROUPS) and mapping.category_of("Couch") == "sofa"
+    assert not any(e.pinned for e in mapping.names.values()) and mapping.default is None
+    assert load_mapping(None) == ImportMapping()
+    assert all(e.category in MPCAT40 for e in load_mapping(GLB_MAPPING).names.values())
 
 
 def test_load_mapping_default(tmp_path):
     path = tmp_path / "m.yaml"
     path.write_text("names:\n  Couch: sofa\ndefault: auto\n")
-    assert load_mapping(path) == {"Couch": "sofa", DEFAULT_KEY: "auto"}
+    mapping = load_mapping(path)
+    assert mapping.names == {"Couch": MappingEntry("sofa")} and mapping.default == "auto"
+    assert ImportMapping.coerce({"Couch": "sofa", DEFAULT_KEY: "auto"}).names == mapping.names
 
 
 @pytest.mark.parametrize("text, needle", [
@@ -434,6 +452,8 @@ def test_mapping_with_unknown_category_names_the_key(tmp_path):
 
 def test_no_floor_names_the_groups(tmp_path):
     with pytest.raises(MeshImportError) as err:
-        import_mesh(LIVING, spec(default_category="wall"), {"Couch": "sofa"}, "lr")
+        # with category_names off, the group called "Floor" is no floor either
+        import_mesh(LIVING, spec(default_category="wall"),
+                    ImportMapping({"Couch": MappingEntry("sofa")}, category_names=False), "lr")
     msg = str(err.value)
     assert "pffdtd_living_room.obj" in msg and "Couch" in msg and "Walls" in msg and "Floor" in msg
