@@ -68,6 +68,32 @@ def cmd_scenes_import(args) -> None:
     import_meshes(specs, params_path=args.params, copy_to=args.copy_to, register=not args.dry_run)
 
 
+def cmd_materials_fit(args) -> None:
+    import math
+
+    from anavi.stages.materials import fit_scene_materials
+
+    params = _params(args)
+    r = fit_scene_materials(args.scene, args.source, args.receiver, args.measured, args.out, params.scenes.imports,
+                            params.rir, metric=args.metric, table_out=args.table, calls=args.calls, rays=args.rays,
+                            max_iter=args.max_iter, tolerance=args.tolerance, frame=args.frame, root=Path.cwd())
+
+    def fmt(v: float) -> str:
+        return f"{v:8.2f}" if math.isfinite(v) else "  > IR  "
+
+    print(f"anavi materials fit: {args.scene} ({r['volume_m3']:.1f} m3, {r['area_m2']:.1f} m2 seen from the "
+          f"source), {r['checks']} engine checks, {'converged' if r['converged'] else 'NOT converged'}")
+    print("  band_hz  measured_s  before_s  (err %)   after_s  (err %)  factor")
+    for row in r["rows"]:
+        print(f"  {row['band_hz']:7g}  {row['measured_s']:10.2f}  {fmt(row['before_s'])}  "
+              f"({row['before_error_pct']:+6.1f})  {row['after_s']:8.2f}  ({row['after_error_pct']:+6.1f})  "
+              f"{row['factor']:6.3f}")
+    if r["unreachable"]:
+        print(f"  bands {', '.join(f'{b:g}' for b in r['unreachable'])} Hz: the materials cannot absorb enough "
+              "(the factor hit its bound)")
+    print(f"  wrote {r['out']} (the mapping with fitted coefficients) and {r['table']}")
+
+
 def cmd_poses(args) -> None:
     from flows.poses import run_poses
 
@@ -331,13 +357,37 @@ def build_parser() -> argparse.ArgumentParser:
     imp.add_argument("--units", choices=["m", "cm", "mm", "in", "ft"], default=None)
     imp.add_argument("--unit-scale", type=float, default=None, help="factor to metres (instead of --units)")
     imp.add_argument("--up-axis", default="z", choices=["x", "y", "z", "-x", "-y", "-z"], help="the file's up axis")
-    imp.add_argument("--mapping", default=None, help="YAML mapping of the file's names to mpcat40 categories")
+    imp.add_argument("--mapping", default=None, help="YAML mapping of the file's names (or a semantic PLY's labels) "
+                     "to mpcat40 categories and materials (a database name or inline coefficients)")
     imp.add_argument("--default-category", default="auto",
                      help="category of unmapped names; 'auto' classifies floor/ceiling/wall by normals")
     imp.add_argument("--scene-id", default=None)
     imp.add_argument("--copy-to", default="data/imports", help="folder the meshes are copied into")
     imp.add_argument("--dry-run", action="store_true", help="check and report only; change nothing")
     imp.set_defaults(func=cmd_scenes_import)
+
+    p = sub.add_parser("materials", help="materials of imported scenes: `anavi materials fit` fits a room to a "
+                       "measurement")
+    msub = p.add_subparsers(dest="materials_command", required=True)
+    fit = msub.add_parser(
+        "fit", help="scale an imported scene's absorption per octave so that the simulated T30/T20 matches a "
+        "measurement; writes a mapping file with the fitted coefficients inline and a measured-vs-simulated table")
+    fit.add_argument("scene", metavar="SCENE_ID", help="a scene of params scenes.imports")
+    fit.add_argument("--source", required=True, metavar="X,Y,Z", help="the measurement's source position, m")
+    fit.add_argument("--receiver", required=True, metavar="X,Y,Z", help="the measurement's microphone position, m")
+    fit.add_argument("--measured", required=True, metavar="FILE",
+                     help="octave T30/T20 values (YAML `t30: {125: 1.9, ...}` or CSV band_hz,t30_s) or a measured "
+                     "RIR (WAV)")
+    fit.add_argument("--metric", default=None, choices=["t30", "t20"], help="of a WAV (default t30)")
+    fit.add_argument("--out", required=True, metavar="YAML", help="the mapping file to write")
+    fit.add_argument("--table", default=None, metavar="CSV", help="the table (default: OUT with .fit.csv)")
+    fit.add_argument("--frame", default="scene", choices=["scene", "file"],
+                     help="positions in the imported scene's frame (m, floor at z = 0) or the mesh file's")
+    fit.add_argument("--calls", type=int, default=4, help="engine calls per check (default 4)")
+    fit.add_argument("--rays", type=int, default=None, help="engine rays (default: params rir)")
+    fit.add_argument("--max-iter", type=int, default=4, help="engine checks after the Eyring start (default 4)")
+    fit.add_argument("--tolerance", type=float, default=0.03, help="relative T30 deviation to stop at (default 0.03)")
+    fit.set_defaults(func=cmd_materials_fit)
 
     p = sub.add_parser("poses", help="navigability grids and robot/listener samples into data/poses")
     p.add_argument("--scenes", default="data/scenes")

@@ -77,6 +77,7 @@ __all__ = [
     "acoustic_parameters",
     "audible_max_db",
     "band_energy_db",
+    "band_t20",
     "band_t30",
     "c50",
     "drr",
@@ -633,7 +634,8 @@ def _band_sos(fc: float, fs: float) -> np.ndarray | None:
     return signal.butter(_BAND_ORDER, [lo, hi], btype="bandpass", fs=fs, output="sos")
 
 
-def _band_t30(x: np.ndarray, fs: float, bands: Sequence[float], onset: int) -> np.ndarray:
+def _band_t30(x: np.ndarray, fs: float, bands: Sequence[float], onset: int,
+              hi_db: float = -5.0, lo_db: float = -35.0) -> np.ndarray:
     # Trailing exact zeros (a zero-padded IR) carry nothing but filter ringing: drop them and keep
     # 50 ms of zeros after the last non-zero sample for the ringing; 5 ms of zeros before sample 0
     # give the zero-phase filter a zero state at the start whatever x[0] is.
@@ -651,7 +653,7 @@ def _band_t30(x: np.ndarray, fs: float, bands: Sequence[float], onset: int) -> n
         if not e.any():
             continue
         edc, ok = _edc(e, fs)
-        out[i] = _decay_time(edc, ok, fs, -5.0, -35.0)
+        out[i] = _decay_time(edc, ok, fs, hi_db, lo_db)
     return out
 
 
@@ -675,6 +677,20 @@ def band_t30(ir: np.ndarray, sample_rate: float, params: LabelsParams | None = N
     fs = _check_rate(sample_rate, where)
     x = _unit_peak(x)
     return _band_t30(x, fs, p.octave_bands_hz, _onset(np.abs(x)))
+
+
+def band_t20(ir: np.ndarray, sample_rate: float, params: LabelsParams | None = None,
+             *, where: str = "ir") -> np.ndarray:
+    """T20 per octave band (the EDC's -5..-25 dB line, band-passed as :func:`band_t30`), s.
+
+    Returns
+    -------
+    (B,) float64, s; ``nan`` for a band above Nyquist or one that does not decay 25 dB.
+    """
+    p = _params(params)
+    x = _unit_peak(_as_ir(ir, where))
+    fs = _check_rate(sample_rate, where)
+    return _band_t30(x, fs, p.octave_bands_hz, _onset(np.abs(x)), -5.0, -25.0)
 
 
 def _ratio_db(num: float, den: float) -> float:

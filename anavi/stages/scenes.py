@@ -142,7 +142,8 @@ def build_scene(spec: SceneSpec, cfg: ScenesParams, out_dir: str | Path, root: s
         "ceiling_height_m": float(np.mean(ceilings)) if ceilings else None,
         "bbox_min_x": float(lo[0]), "bbox_min_y": float(lo[1]), "bbox_min_z": float(lo[2]),
         "bbox_max_x": float(hi[0]), "bbox_max_y": float(hi[1]), "bbox_max_z": float(hi[2]),
-        "materials": ",".join(MATERIAL_NAMES[i] for i in np.unique(mesh.material_id)),
+        "materials": ",".join([*(MATERIAL_NAMES[i] for i in np.unique(mesh.material_id[mesh.surface_id < 0])),
+                               *(f"{s.name}={s.describe()}" for s in mesh.surfaces)]),
     }
 
 
@@ -156,16 +157,37 @@ def finish_scenes(rows: list[dict], cfg: ScenesParams, out_dir: str | Path) -> P
     return path
 
 
+def _copy_mapping(mapping_path: Path, dest: Path) -> None:
+    """Copy a mapping file to ``dest/mapping.yaml`` (comments kept) with its label file beside it."""
+    import shutil
+
+    from ruamel.yaml import YAML
+
+    yaml = YAML()
+    data = yaml.load(mapping_path.read_text())
+    labels = data.get("labels") if isinstance(data, dict) else None
+    if isinstance(labels, str) and labels not in ("mpcat40", "raw"):
+        src = mapping_path.parent / labels
+        shutil.copy2(src, dest / src.name)
+        data["labels"] = src.name
+        buf = io.StringIO()
+        yaml.dump(data, buf)
+        (dest / "mapping.yaml").write_text(buf.getvalue())
+    else:
+        shutil.copy2(mapping_path, dest / "mapping.yaml")
+
+
 def import_meshes(specs: list[ImportSpec], params_path: str | Path = "params.yaml",
                   copy_to: str | Path = "data/imports", register: bool = True,
                   root: str | Path = ".") -> list[ImportSpec]:
     """Check real meshes, copy them under ``copy_to`` and list them in ``params.yaml``.
 
-    Every mesh is imported first (all-or-nothing: one bad file changes nothing).  Then each file,
-    its same-stem siblings (an OBJ's ``.mtl``, a stage config) and its mapping are copied to
-    ``copy_to/<scene_id>/`` and ``scenes.imports`` in ``params_path`` gets one entry per mesh
-    (replacing an entry of the same scene_id), keeping the file's comments, so that the next
-    ``dvc repro`` builds them.  Returns the registered specs (paths relative to ``root``).
+    Every mesh is imported first (all-or-nothing: one bad file changes nothing) and its groups are
+    printed with their category and material.  Then each file, its same-stem siblings (an OBJ's
+    ``.mtl``, a stage config), its mapping and the mapping's label file (``labels:``, rewritten to the
+    copy's name) are copied to ``copy_to/<scene_id>/`` and ``scenes.imports`` in ``params_path`` gets
+    one entry per mesh (replacing an entry of the same scene_id), keeping the file's comments, so that
+    the next ``dvc repro`` builds them.  Returns the registered specs (paths relative to ``root``).
     """
     import shutil
 
@@ -184,15 +206,20 @@ def import_meshes(specs: list[ImportSpec], params_path: str | Path = "params.yam
             f"{g.name} -> {g.category}" for g in report.groups))
         print(f"{spec.path}: faces per category: " + ", ".join(
             f"{c} {n}" for c, n in sorted(report.category_faces.items(), key=lambda kv: -kv[1])))
+        for g in report.groups:
+            print(f"{spec.path}: material of {g.name}: " + "; ".join(f"{c} {m}" for c, m in g.materials.items()))
         if report.unmapped_names:
-            print(f"{spec.path}: unmapped names (category {spec.default_category}): "
+            print(f"{spec.path}: unmapped names (category {report.default_category}): "
                   + ", ".join(report.unmapped_names))
-        checked.append((spec, sid))
+        if report.face_properties and mapping.semantic is None:
+            print(f"{spec.path}: per-face properties {', '.join(report.face_properties)} (a mapping's "
+                  "face_property can import one as categories)")
+        checked.append((spec, sid, mapping))
     if not register:
-        return [s for s, _ in checked]
+        return [s for s, _, _ in checked]
 
     registered = []
-    for spec, sid in checked:
+    for spec, sid, mapping in checked:
         dest = Path(copy_to) / sid
         dest.mkdir(parents=True, exist_ok=True)
         src = Path(spec.path)
@@ -203,7 +230,7 @@ def import_meshes(specs: list[ImportSpec], params_path: str | Path = "params.yam
         if spec.mapping:
             mp = Path(spec.mapping)
             if mp.resolve() != (dest / "mapping.yaml").resolve():
-                shutil.copy2(mp, dest / "mapping.yaml")
+                _copy_mapping(mp, dest)
             mapping_rel = str((dest / "mapping.yaml").relative_to(root) if dest.is_relative_to(root)
                               else dest / "mapping.yaml")
         registered.append(spec.model_copy(update={
