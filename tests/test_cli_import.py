@@ -70,3 +70,51 @@ def test_unknown_category_in_mapping(tmp_path, capsys):
     assert _run(tmp_path, "room.stl", "--units", "mm", "--mapping", "map.yaml") == 2
     err = capsys.readouterr().err
     assert "map.yaml" in err and "settee" in err
+
+
+def test_dry_run_prints_every_groups_material(tmp_path, capsys):
+    _project(tmp_path)
+    (tmp_path / "map.yaml").write_text("categories:\n  wall: concrete\n")  # the STL's one group is auto
+    assert _run(tmp_path, "room.stl", "--units", "mm", "--mapping", "map.yaml", "--dry-run") == 0
+    out = capsys.readouterr().out
+    assert ("room.stl: material of room.stl: ceiling plaster (default); floor wood_floor (default); "
+            "wall concrete [categories.wall]") in out
+    assert _run(tmp_path, "room.stl", "--units", "mm", "--dry-run") == 0  # no mapping: the import defaults
+    out = capsys.readouterr().out
+    assert ("room.stl: material of room.stl: ceiling plaster (default); floor wood_floor (default); "
+            "wall plaster (default)") in out
+
+
+def test_bad_material_in_mapping_registers_nothing(tmp_path, capsys):
+    _project(tmp_path)
+    before = (tmp_path / "params.yaml").read_text()
+    (tmp_path / "map.yaml").write_text("names:\n  room: {category: wall, absorption: [0.1, 0.2, 0.3, 0.4, 0.5]}\n")
+    assert _run(tmp_path, "room.stl", "--units", "mm", "--mapping", "map.yaml") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "map.yaml: names.room.absorption: needs 6 values" in err[0]
+    assert (tmp_path / "params.yaml").read_text() == before and not (tmp_path / "data").exists()
+
+
+def test_import_copies_the_label_file_of_a_semantic_mapping(tmp_path):
+    import numpy as np
+    import trimesh
+
+    _project(tmp_path)
+    box = trimesh.creation.box(extents=(4, 3, 2.5), transform=trimesh.transformations.translation_matrix((2, 1.5, 1.25)))
+    nz = np.round(box.face_normals[:, 2])
+    box.face_attributes["face_category"] = np.where(nz < 0, 2, np.where(nz > 0, 3, 1)).astype(np.int32)
+    (tmp_path / "scan.ply").write_bytes(box.export(file_type="ply", include_attributes=True))
+    (tmp_path / "labels").mkdir()
+    (tmp_path / "labels" / "cats.tsv").write_text("index\traw_category\tmpcat40\n1\twall\twall\n2\tfloor\tfloor\n"
+                                                  "3\tceiling\tceiling\n")
+    (tmp_path / "scan.yaml").write_text("# semantic scan\nface_property: face_category\nlabels: labels/cats.tsv\n")
+    assert _run(tmp_path, "scan.ply", "--mapping", "scan.yaml") == 0
+    copied = tmp_path / "data" / "imports" / "scan"
+    assert (copied / "cats.tsv").is_file()
+    text = (copied / "mapping.yaml").read_text()
+    assert "# semantic scan" in text and "labels: cats.tsv" in text
+    spec = load_params(tmp_path / "params.yaml").scenes.imports[0]
+    from anavi.scenes.importer import import_mesh, load_mapping
+
+    _, _, report = import_mesh(tmp_path / spec.path, spec, load_mapping(tmp_path / spec.mapping), "scan")
+    assert report.category_faces == {"wall": 8, "floor": 2, "ceiling": 2}
