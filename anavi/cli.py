@@ -78,16 +78,16 @@ def cmd_materials_fit(args) -> None:
                             params.rir, metric=args.metric, table_out=args.table, calls=args.calls, rays=args.rays,
                             max_iter=args.max_iter, tolerance=args.tolerance, frame=args.frame, root=Path.cwd())
 
-    def fmt(v: float) -> str:
-        return f"{v:8.2f}" if math.isfinite(v) else "  > IR  "
+    def fmt(v: float, err: float) -> str:
+        return f"{v:8.2f}  ({err:+6.1f})" if math.isfinite(v) else "    > IR  (   n/a)"
 
     print(f"anavi materials fit: {args.scene} ({r['volume_m3']:.1f} m3, {r['area_m2']:.1f} m2 seen from the "
           f"source), {r['checks']} engine checks, {'converged' if r['converged'] else 'NOT converged'}")
-    print("  band_hz  measured_s  before_s  (err %)   after_s  (err %)  factor")
+    print("  band_hz  measured_s  before_s  (err %)   after_s  (err %)  factor   (> IR: the decay outlasts the "
+          "simulated IR)")
     for row in r["rows"]:
-        print(f"  {row['band_hz']:7g}  {row['measured_s']:10.2f}  {fmt(row['before_s'])}  "
-              f"({row['before_error_pct']:+6.1f})  {row['after_s']:8.2f}  ({row['after_error_pct']:+6.1f})  "
-              f"{row['factor']:6.3f}")
+        print(f"  {row['band_hz']:7g}  {row['measured_s']:10.2f}  {fmt(row['before_s'], row['before_error_pct'])}  "
+              f"{fmt(row['after_s'], row['after_error_pct'])}  {row['factor']:6.3f}")
     if r["unreachable"]:
         print(f"  bands {', '.join(f'{b:g}' for b in r['unreachable'])} Hz: the materials cannot absorb enough "
               "(the factor hit its bound)")
@@ -373,7 +373,8 @@ def build_parser() -> argparse.ArgumentParser:
         "fit", help="scale an imported scene's absorption per octave so that the simulated T30/T20 matches a "
         "measurement; writes a mapping file with the fitted coefficients inline and a measured-vs-simulated table")
     fit.add_argument("scene", metavar="SCENE_ID", help="a scene of params scenes.imports")
-    fit.add_argument("--source", required=True, metavar="X,Y,Z", help="the measurement's source position, m")
+    fit.add_argument("--source", required=True, metavar="X,Y,Z",
+                     help="the measurement's source position, m (a negative first number: --source=-1,2,1)")
     fit.add_argument("--receiver", required=True, metavar="X,Y,Z", help="the measurement's microphone position, m")
     fit.add_argument("--measured", required=True, metavar="FILE",
                      help="octave T30/T20 values (YAML `t30: {125: 1.9, ...}` or CSV band_hz,t30_s) or a measured "
