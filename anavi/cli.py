@@ -88,6 +88,10 @@ def cmd_materials_fit(args) -> None:
     for row in r["rows"]:
         print(f"  {row['band_hz']:7g}  {row['measured_s']:10.2f}  {fmt(row['before_s'], row['before_error_pct'])}  "
               f"{fmt(row['after_s'], row['after_error_pct'])}  {row['factor']:6.3f}")
+    if not r["converged"]:
+        print(f"  not within --tolerance in every band; the best of the checks is written. The engine's "
+              f"rir.rlr.frequency_bands ({params.rir.rlr.frequency_bands}) mix neighbouring octaves (8 resolves "
+              "them better); more --calls or --rays lower the noise")
     if r["unreachable"]:
         print(f"  bands {', '.join(f'{b:g}' for b in r['unreachable'])} Hz: the materials cannot absorb enough "
               "(the factor hit its bound)")

@@ -16,8 +16,11 @@ weighted by the area of the faces seen from the source):
 2. **verify** with the engine: simulate ``calls`` IRs source -> receiver, take their band T30 (or T20)
    and, where it misses the measurement by more than ``tolerance``, replace Eyring's constant
    ``0.161 V / S`` by the engine's own (``T_sim * -ln(1 - mean alpha)``) and solve again;
-3. stop when every band is within ``tolerance`` or after ``max_iter`` engine checks; what is
-   returned is always a simulated (verified) state.
+3. then Broyden steps on ``log T(log k)`` (the engine mixes neighbouring octaves in its frequency
+   bands, so one octave's time also moves with its neighbours' factors), starting from Eyring's
+   slopes;
+4. stop when every band is within ``tolerance`` or after ``max_iter`` engine checks; what is
+   returned is the best check (smallest largest deviation): always a simulated, verified state.
 
 Bands the measurement does not give keep their coefficients (``k_b = 1``).  Scattering and
 transmission are not changed.  Pure apart from the engine calls: arrays and tables in, a
@@ -298,6 +301,13 @@ def _solve_factor(absorption_b: np.ndarray, w: np.ndarray, target_mean: float) -
     return math.exp(0.5 * (lo + hi)), True
 
 
+def _eyring_slope(absorption_b: np.ndarray, w: np.ndarray, k: float, h: float = 1e-3) -> float:
+    """d ln T / d ln k of Eyring's law at factor ``k`` (about -1 for small absorption)."""
+    def log_t(kk: float) -> float:
+        return -math.log(-math.log1p(-_mean_alpha(absorption_b, w, kk)))
+    return (log_t(k * math.exp(h)) - log_t(k * math.exp(-h))) / (2 * h)
+
+
 @dataclass
 class FitResult:
     """What :func:`fit_absorption` did.
@@ -417,37 +427,57 @@ def fit_absorption(mesh, table, backend, source, receiver, measurement: Measurem
     before, before_se = _simulate_times(backend, mesh, table, source, receiver, calls, measurement.metric, bands,
                                         allow_nan=True)
     say("before: " + ", ".join(f"{b:g} Hz {t:.2f} s" for b, t in zip(bands, before)))
-    factors = np.ones(len(BANDS_HZ))
     constant = np.full(len(bands), EYRING_CONSTANT * geo.volume_m3 / geo.area_m2)  # Eyring's 0.161 V / S
     unreachable: set[float] = set()
-    eyring_start = None
-    history = []
-    times, se = before, before_se
-    for it in range(max_iter + 1):
-        if it > 0:  # the engine's own constant from the last check
-            alpha_now = np.array([_mean_alpha(base_abs[rows, j], w, factors[j]) for j in cols])
-            constant = times * -np.log1p(-alpha_now)
-        new = factors.copy()
+    cols_a = [base_abs[rows, j] for j in cols]
+
+    def eyring_factors(const: np.ndarray, current: np.ndarray) -> np.ndarray:
+        out = current.copy()
         for i, (j, b) in enumerate(zip(cols, bands)):
-            if it > 0 and abs(times[i] / target[i] - 1.0) <= tolerance:
-                continue  # this band already matches
-            k, ok = _solve_factor(base_abs[rows, j], w, 1.0 - math.exp(-constant[i] / target[i]))
-            new[j] = k
+            k, ok = _solve_factor(cols_a[i], w, 1.0 - math.exp(-const[i] / target[i]))
+            out[j] = k
             if not ok:
                 unreachable.add(b)
-        if it == 0:
-            alpha0 = np.array([_mean_alpha(base_abs[rows, j], w, new[j]) for j in cols])
-            eyring_start = constant / -np.log1p(-alpha0)
-        elif np.array_equal(new, factors):
+        return out
+
+    def check(f: np.ndarray):
+        fitted = table.with_coefficients(absorption=scaled_absorption(base_abs, f))
+        t, t_se = _simulate_times(backend, mesh, fitted, source, receiver, calls, measurement.metric, bands)
+        history.append({"factors": [float(v) for v in f], "times_s": [float(v) for v in t]})
+        say(f"check {len(history)}: " + ", ".join(f"{b:g} Hz {v:.2f} s ({100 * (v / m - 1):+.1f} %)"
+                                                  for b, v, m in zip(bands, t, target)))
+        return t, t_se
+
+    history: list[dict] = []
+    factors = eyring_factors(constant, np.ones(len(BANDS_HZ)))  # 1. the Eyring start
+    alpha0 = np.array([_mean_alpha(a, w, factors[j]) for a, j in zip(cols_a, cols)])
+    eyring_start = constant / -np.log1p(-alpha0)
+    times, se = check(factors)
+    best = (factors, times, se)
+    jac = None
+    x, y = np.log(factors[cols]), np.log(times)
+    while len(history) < max_iter and np.any(np.abs(times / target - 1.0) > tolerance):
+        if jac is None:  # 2. the engine's own Eyring constant (a Newton step on Eyring's law, calibrated)
+            alpha_now = np.array([_mean_alpha(a, w, factors[j]) for a, j in zip(cols_a, cols)])
+            new = eyring_factors(times * -np.log1p(-alpha_now), factors)
+            jac = np.diag([_eyring_slope(a, w, factors[j]) for a, j in zip(cols_a, cols)])
+        else:  # 3. Broyden steps on log T(log k): neighbouring octaves share engine bands
+            dx = np.clip(np.linalg.solve(jac.T @ jac + 1e-3 * np.eye(len(bands)), jac.T @ (np.log(target) - y)),
+                         -1.0, 1.0)
+            new = factors.copy()
+            new[cols] = np.clip(np.exp(x + dx), 1e-6, _K_MAX)
+        if np.allclose(new, factors):
             break
         factors = new
-        fitted = table.with_coefficients(absorption=scaled_absorption(base_abs, factors))
-        times, se = _simulate_times(backend, mesh, fitted, source, receiver, calls, measurement.metric, bands)
-        history.append({"factors": [float(f) for f in factors], "times_s": [float(t) for t in times]})
-        say(f"check {len(history)}: " + ", ".join(f"{b:g} Hz {t:.2f} s ({100 * (t / m - 1):+.1f} %)"
-                                                  for b, t, m in zip(bands, times, target)))
-        if np.all(np.abs(times / target - 1.0) <= tolerance) or len(history) >= max_iter:
-            break
+        times, se = check(factors)
+        x_new, y_new = np.log(factors[cols]), np.log(times)
+        step = x_new - x
+        if step @ step > 0:
+            jac = jac + np.outer(y_new - y - jac @ step, step) / (step @ step)
+        x, y = x_new, y_new
+        if np.max(np.abs(times / target - 1.0)) < np.max(np.abs(best[1] / target - 1.0)):
+            best = (factors, times, se)
+    factors, times, se = best  # the best verified check
     fitted = table.with_coefficients(absorption=scaled_absorption(base_abs, factors))
     return FitResult(measurement, bands, factors, before, before_se, times, se, fitted, table, history,
                      bool(np.all(np.abs(times / target - 1.0) <= tolerance)), tuple(sorted(unreachable)), geo,

@@ -30,7 +30,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import trimesh
-import yaml
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from anavi.acoustics.materials import (

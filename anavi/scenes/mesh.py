@@ -28,7 +28,13 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from anavi.acoustics.materials import MATERIAL_NAMES, SURFACE_ID_BASE, MaterialError, SurfaceMaterial, appearance
+from anavi.acoustics.materials import (
+    MATERIAL_NAMES,
+    SURFACE_ID_BASE,
+    MaterialError,
+    SurfaceMaterial,
+    appearance,
+)
 from anavi.io import atomic_write_bytes
 from anavi.scenes.categories import MPCAT40
 

@@ -22,7 +22,7 @@ from anavi.config import ImportSpec, RirParams
 from anavi.io import atomic_write_bytes
 from anavi.stages.common import log
 
-__all__ = ["find_import", "fit_scene_materials", "fitted_mapping", "fit_table_csv", "to_scene_frame"]
+__all__ = ["find_import", "fit_scene_materials", "fit_table_csv", "fitted_mapping", "to_scene_frame"]
 
 
 def find_import(imports: list[ImportSpec], scene_id: str) -> ImportSpec:
@@ -107,11 +107,12 @@ def fitted_mapping(mapping_text: str | None, report, result, where: str) -> str:
     buf = io.StringIO()
     yaml.dump(data, buf)
     m = result.measurement
-    lines = [f"# fitted by `anavi materials fit` to {m.metric.upper()} of {m.source}: absorption x per-octave "
-             "factors (alpha' = 1 - (1 - alpha)^k)",
+    lines = [(f"# fitted by `anavi materials fit` to {m.metric.upper()} of {m.source}: absorption x per-octave "
+              "factors (alpha' = 1 - (1 - alpha)^k)"),
              "# band_hz  measured_s  before_s  after_s  factor"]
-    lines += [f"#  {r['band_hz']:6g}  {r['measured_s']:9.3f}  {r['before_s']:8.3f}  {r['after_s']:7.3f}  "
-              f"{r['factor']:.3f}" for r in result.rows()]
+    lines += [(f"#  {r['band_hz']:6g}  {r['measured_s']:9.3f}  "
+               + (f"{r['before_s']:8.3f}" if np.isfinite(r["before_s"]) else "    > IR")
+               + f"  {r['after_s']:7.3f}  {r['factor']:.3f}") for r in result.rows()]
     return "\n".join(lines) + "\n" + buf.getvalue()
 
 

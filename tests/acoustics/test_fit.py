@@ -146,8 +146,8 @@ def test_fit_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):
     good = ["--receiver", "4.3,3.1,1.6", "--measured", "m.yaml", "--out", "fitted.yaml"]
     cases = [
         (["--source", "1.5,2.0,9.0", *good], "--source: [1.5, 2.0, 9.0] lies outside the mesh bounds"),
-        (["--source", "1.5,2.0,1.2", "--receiver", "0.1,2.0,1.2", *good[2:]], "--receiver: [0.1, 2.0, 1.2] lies "
-         "inside a solid"),
+        (["--source", "1.5,2.0,1.2", "--receiver", "0.1,2.0,1.2", *good[2:]],
+         "--receiver: [0.1, 2.0, 1.2] lies inside a solid"),
         (["--source", "1.5,2", *good], "--source must be x,y,z"),
     ]
     for args, needle in cases:

@@ -32,16 +32,16 @@ def write_room_obj(path: Path, groups: dict[str, str]) -> Path:
     mesh = shoebox(6, 5, 3)
     cats = np.asarray(MPCAT40)[mesh.category_id]
     box = np.arange(len(mesh.faces)) // 12
-    lines = ["v %r %r %r" % tuple(map(float, v)) for v in mesh.vertices]
+    lines = [f"v {float(v[0])!r} {float(v[1])!r} {float(v[2])!r}" for v in mesh.vertices]
     for cat, name in groups.items():
         sel = cats == cat
         if cat == "wall":
             panel = sel & ((box == 2) | (box == 3))
             lines.append("g Panel")
-            lines += ["f %d %d %d" % tuple(f + 1) for f in mesh.faces[panel]]
+            lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in mesh.faces[panel]]
             sel = sel & ~panel
         lines.append(f"g {name}")
-        lines += ["f %d %d %d" % tuple(f + 1) for f in mesh.faces[sel]]
+        lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in mesh.faces[sel]]
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -242,7 +242,7 @@ def test_semantic_ply_raw_ids_with_a_category_table_and_ids(tmp_path):
     mp = tmp_path / "house.yaml"
     mp.write_text("face_property: face_category\nlabels: category_mapping.tsv\n"
                   "ids:\n  7: {category: wall, material: concrete}\n")
-    mesh, _, report = import_mesh(ply, ImportSpec(path=str(ply)), load_mapping(mp), "house")
+    _, _, report = import_mesh(ply, ImportSpec(path=str(ply)), load_mapping(mp), "house")
     # faces come grouped by label; the unknown label 99 (a wall triangle) is classified by its normal
     assert report.category_faces == {"wall": 8, "floor": 2, "ceiling": 2}
     assert report.unmapped_names == ("face_category=99",)
@@ -267,7 +267,7 @@ def test_semantic_ply_object_ids_with_a_house_file(tmp_path):
     (tmp_path / "x.house").write_text("\n".join(lines) + "\n")
     mp = tmp_path / "x.yaml"
     mp.write_text("face_property: object_id\nlabels: x.house\n")
-    mesh, _, report = import_mesh(ply, ImportSpec(path=str(ply)), load_mapping(mp), "x")
+    _, _, report = import_mesh(ply, ImportSpec(path=str(ply)), load_mapping(mp), "x")
     assert report.category_faces == {"wall": 8, "floor": 2, "ceiling": 2}
     floor = next(g for g in report.groups if g.category == "floor")
     assert floor.names[1] == "floor tiles" and floor.materials == {"floor": "ceramic_tile (name hint)"}
@@ -297,7 +297,7 @@ def test_gltf_node_names_are_categories(tmp_path):
         scene.add_geometry(part, node_name=name, geom_name=f"mesh_{name}")
     glb = tmp_path / "room.glb"
     glb.write_bytes(scene.export(file_type="glb"))
-    mesh, _, report = import_mesh(glb, ImportSpec(path=str(glb), up_axis="z"), None, "room")
+    _, _, report = import_mesh(glb, ImportSpec(path=str(glb), up_axis="z"), None, "room")
     assert {g.name: (g.category, g.category_from) for g in report.groups} == {
         "wall.001": ("wall", "name"), "Floor": ("floor", "name"), "ceiling_2": ("ceiling", "name")}
     assert report.category_faces == {"wall": 8, "floor": 2, "ceiling": 2} and report.unmapped_names == ()
