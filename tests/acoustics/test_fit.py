@@ -5,12 +5,12 @@ Measured (rlr-audio-propagation 0.0.1, 2-core Xeon, 1,000 rays, 1.5 s IRs, 4 cal
 synthetic 6 x 5 x 3 m room (every surface absorption 0.10-0.34 per octave, scattering 0.3) has T30
 1.05, 0.81, 0.55, 0.47, 0.36, 0.32 s (125-4000 Hz, standard errors 0.002-0.011 s over 6 calls);
 fitted from plaster (absorption 0.02-0.05: every band outlasts the 1.5 s IR) the fit converged in
-3 engine checks (Eyring's start was +4 to +22 % long, the first engine-calibrated step -3 to +3 %);
-re-imported with the fitted mapping the room's T30 was -3.2 to +2.3 % off the measurement, and the
-fitted absorption +1 to +3 % off the truth at 125, 500, 2000, 4000 Hz but -10 and -11 % at 250 and
-1000 Hz: the engine's 4 frequency bands (``rir.rlr.frequency_bands``) mix neighbouring octaves, so
-one octave's decay is not set by its own coefficient alone.  The absorption claim allows for that
-(15 %); the T30 claim is the issue's 10 %.
+3 engine checks (Eyring's start was +4 to +22 % long, the engine-calibrated step -3 to +3 %, the
+Broyden step -1.8 to +1.5 %); re-imported with the fitted mapping the room's T30 was -2.1 to +1.1 %
+off the measurement, and the fitted absorption 0 to +5 % off the truth at 125, 500, 2000, 4000 Hz
+but -13 and -9 % at 250 and 1000 Hz: the engine's 4 frequency bands (``rir.rlr.frequency_bands``) mix
+neighbouring octaves, so one octave's decay is not set by its own coefficient alone.  The absorption
+claim allows for that (15 %); the T30 claim is the issue's 10 %.
 """
 
 from __future__ import annotations

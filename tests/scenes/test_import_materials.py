@@ -301,3 +301,31 @@ def test_gltf_node_names_are_categories(tmp_path):
     assert {g.name: (g.category, g.category_from) for g in report.groups} == {
         "wall.001": ("wall", "name"), "Floor": ("floor", "name"), "ceiling_2": ("ceiling", "name")}
     assert report.category_faces == {"wall": 8, "floor": 2, "ceiling": 2} and report.unmapped_names == ()
+
+
+def test_the_documented_import_defaults_are_the_codes():
+    """docs/materials.md's table of import defaults lists every category with the material it gets."""
+    from anavi.acoustics.materials import import_default
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "materials.md").read_text()
+    documented = {}
+    for line in doc.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 5 and cells[1].startswith("`"):
+            for cat in cells[0].split(", "):
+                documented[cat] = (cells[1].strip("`"), cells[2])
+    with_candidates = [c for c in MPCAT40 if _has_candidates(c)]
+    assert set(documented) == set(with_candidates)
+    for cat, (mat, absorption) in documented.items():
+        assert import_default(cat) == mat, cat
+        assert absorption == ", ".join(f"{a:.2f}" for a in material(mat).absorption), cat
+    assert documented["wall"][0] == documented["ceiling"][0] == "plaster" and documented["floor"][0] == "wood_floor"
+
+
+def _has_candidates(cat) -> bool:
+    from anavi.acoustics.materials import MaterialError, candidates
+
+    try:
+        return bool(candidates(cat))
+    except MaterialError:  # a category without candidates
+        return False
