@@ -90,6 +90,8 @@ def fitted_mapping(mapping_text: str | None, report, result, where: str) -> str:
         if section not in data or data[section] is None:
             data[section] = CommentedMap()
         block = data[section]
+        if hasattr(block, "fa"):
+            block.fa.set_block_style()  # one entry per line
         if section == "ids":
             key = next((k for k in block if str(k) == key), int(key))
         old = block.get(key)
