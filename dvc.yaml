@@ -6,6 +6,7 @@ stages:
     deps:
       - anavi/scenes/procedural.py
       - anavi/scenes/importer.py
+      - anavi/scenes/mapping.py
       - anavi/scenes/mesh.py
       - anavi/scenes/layout.py
       - anavi/scenes/categories.py

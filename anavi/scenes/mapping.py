@@ -175,6 +175,12 @@ def _check_default(value: Any, where: str) -> str:
     return value
 
 
+def _check_keys(value: dict, allowed: tuple[str, ...], where: str, what: str = "") -> None:
+    extra = sorted(set(map(str, value)) - set(allowed))
+    if extra:
+        raise MeshImportError(f"{where}: unknown key {extra[0]!r}{what} (expected {', '.join(allowed)})")
+
+
 def _check_category(value: Any, where: str) -> str:
     if not isinstance(value, str) or value not in MPCAT40:
         raise MeshImportError(f"{where}: unknown category {value!r} (expected an mpcat40 name)")
@@ -194,9 +200,7 @@ def _parse_entry(value: Any, where: str, require_category: bool, category: str |
     if not isinstance(value, dict):
         raise MeshImportError(f"{where}: expected a category or a mapping with {', '.join(_ENTRY_KEYS)}, "
                               f"got {type(value).__name__}")
-    extra = sorted(set(map(str, value)) - set(_ENTRY_KEYS))
-    if extra:
-        raise MeshImportError(f"{where}: unknown key {extra[0]!r} (expected {', '.join(_ENTRY_KEYS)})")
+    _check_keys(value, _ENTRY_KEYS, where)
     if require_category:
         if "category" not in value:
             raise MeshImportError(f"{where}: needs a 'category'")
@@ -264,9 +268,7 @@ def load_mapping(path: str | Path | None) -> ImportMapping:
     if not isinstance(data, dict):
         raise MeshImportError(f"{path}: mapping must be a YAML mapping with 'names' (and 'default'), "
                               f"got {type(data).__name__}")
-    extra = sorted(set(map(str, data)) - set(_TOP_KEYS))
-    if extra:
-        raise MeshImportError(f"{path}: unknown key {extra[0]!r} in mapping (expected {', '.join(_TOP_KEYS)})")
+    _check_keys(data, _TOP_KEYS, f"{path}", " in mapping")
     names_raw = data.get("names") or {}
     if not isinstance(names_raw, dict):
         raise MeshImportError(f"{path}: 'names' must map file names to categories, got {type(names_raw).__name__}")

@@ -230,3 +230,17 @@ def test_room_geometry_and_scaling():
     out = scaled_absorption(a, np.array([2.0, 2.0, 2.0, 2.0]))
     np.testing.assert_allclose(out[0], [0.0, 0.19, 0.75, 0.99], atol=1e-9)
     assert (out < 1).all()
+
+
+def test_file_frame_positions_follow_the_import_transform():
+    """``--frame file``: a point in the mesh file's units and axes lands where the import put it."""
+    from anavi.stages.materials import to_scene_frame
+
+    stl = Path(__file__).resolve().parents[1] / "data" / "meshes" / "pra_INRIA_MUSIS.stl"
+    import trimesh
+
+    raw = trimesh.load(stl, process=False)
+    mesh, _, report = import_mesh(stl, ImportSpec(path=str(stl), units="mm"), None, "musis")
+    for v in np.asarray(raw.vertices)[:5]:
+        p = to_scene_frame(v, report)
+        assert np.min(np.linalg.norm(mesh.vertices - p, axis=1)) < 1e-6

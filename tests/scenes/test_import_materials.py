@@ -142,45 +142,6 @@ def test_the_scene_reaches_the_rir_stage_and_its_cache_key(room, tmp_path):
     assert keys["a"] != keys["b"]  # and so does the rir stage's cache key
 
 
-@pytest.mark.parametrize("entry, needle", [
-    ("Walls: {category: wall, material: concret}", "names.Walls.material: unknown material 'concret'"),
-    ("Walls: {category: wall, absorption: [0.1, 0.2, 0.3]}", "names.Walls.absorption: needs 6 values"),
-    ("Walls: {category: wall, absorption: [0.1, 0.2, 0.3, 0.4, 1.2, 0.1]}",
-     "names.Walls.absorption[4] (2000 Hz) = 1.2 outside [0, 1]"),
-    ("Walls: {category: wall, absorption: 0.3}", "names.Walls.absorption: needs 6 values"),
-    ("Walls: {category: wall, scattering: [0.1, 0.2]}", "names.Walls.scattering: needs 6 values"),
-    ("Walls: {category: wall, transmission: -0.1}", "names.Walls.transmission[0]"),
-    ("Walls: {category: wall, absorbtion: [0.1]}", "names.Walls: unknown key 'absorbtion'"),
-    ("Walls: {material: concrete}", "names.Walls: needs a 'category'"),
-    ("Walls: {category: wal}", "names.Walls.category: unknown category 'wal'"),
-])
-def test_bad_material_entries_name_the_entry(tmp_path, entry, needle):
-    path = tmp_path / "bad.yaml"
-    path.write_text(f"names:\n  {entry}\n")
-    with pytest.raises(MeshImportError) as err:
-        load_mapping(path)
-    msg = str(err.value)
-    assert msg.startswith(f"{path}: ") and needle in msg and "\n" not in msg
-
-
-@pytest.mark.parametrize("text, needle", [
-    ("categories:\n  floor: marble\n", "categories.floor: unknown material 'marble'"),
-    ("categories:\n  floor: {absorption: [0.1, 0.1, 0.1, 0.1, 0.1, 2]}\n", "categories.floor.absorption[5]"),
-    ("categories:\n  flor: carpet\n", "categories.flor: unknown category"),
-    ("categories:\n  floor: {scattering: 0.2, category: wall}\n", "differs from the key"),
-    ("categories:\n  floor: {}\n", "categories.floor: names no material"),
-    ("ids: {3: wall}\n", "'ids' needs 'face_property'"),
-    ("face_property: category_id\nlabels: nope.tsv\n", "labels: file"),
-    ("face_property: category_id\nids: {x: wall}\n", "ids.x: a label value must be an integer"),
-])
-def test_bad_mapping_sections(tmp_path, text, needle):
-    path = tmp_path / "bad.yaml"
-    path.write_text(text)
-    with pytest.raises(MeshImportError) as err:
-        load_mapping(path)
-    assert needle in str(err.value) and str(err.value).startswith(str(path))
-
-
 def test_categories_section_sets_every_open_face(room, tmp_path):
     obj, _ = room
     mp = tmp_path / "cats.yaml"

@@ -392,6 +392,25 @@ def test_load_mapping_default(tmp_path):
     ("nams: {}\n", "'nams'"),
     ("default: floorz\n", "default"),
     ("names:\n  couch: sofa\n  COUCH: bed\n", "COUCH"),
+    # materials (names entries, categories:) and semantic labels
+    ("names:\n  Walls: {category: wall, material: concret}\n", "names.Walls.material: unknown material 'concret'"),
+    ("names:\n  Walls: {category: wall, absorption: [0.1, 0.2, 0.3]}\n", "names.Walls.absorption: needs 6 values"),
+    ("names:\n  Walls: {category: wall, absorption: [0.1, 0.2, 0.3, 0.4, 1.2, 0.1]}\n",
+     "names.Walls.absorption[4] (2000 Hz) = 1.2 outside [0, 1]"),
+    ("names:\n  Walls: {category: wall, absorption: 0.3}\n", "names.Walls.absorption: needs 6 values"),
+    ("names:\n  Walls: {category: wall, scattering: [0.1, 0.2]}\n", "names.Walls.scattering: needs 6 values"),
+    ("names:\n  Walls: {category: wall, transmission: -0.1}\n", "names.Walls.transmission[0]"),
+    ("names:\n  Walls: {category: wall, absorbtion: [0.1]}\n", "names.Walls: unknown key 'absorbtion'"),
+    ("names:\n  Walls: {material: concrete}\n", "names.Walls: needs a 'category'"),
+    ("names:\n  Walls: {category: wal}\n", "names.Walls.category: unknown category 'wal'"),
+    ("categories:\n  floor: marble\n", "categories.floor: unknown material 'marble'"),
+    ("categories:\n  floor: {absorption: [0.1, 0.1, 0.1, 0.1, 0.1, 2]}\n", "categories.floor.absorption[5]"),
+    ("categories:\n  flor: carpet\n", "categories.flor: unknown category"),
+    ("categories:\n  floor: {scattering: 0.2, category: wall}\n", "differs from the key"),
+    ("categories:\n  floor: {}\n", "categories.floor: names no material"),
+    ("ids: {3: wall}\n", "'ids' needs 'face_property'"),
+    ("face_property: category_id\nlabels: nope.tsv\n", "labels: file"),
+    ("face_property: category_id\nids: {x: wall}\n", "ids.x: a label value must be an integer"),
 ])
 def test_bad_mapping_files(tmp_path, text, needle):
     path = tmp_path / "bad_mapping.yaml"
@@ -399,7 +418,7 @@ def test_bad_mapping_files(tmp_path, text, needle):
     with pytest.raises(MeshImportError) as err:
         load_mapping(path)
     msg = str(err.value)
-    assert "bad_mapping.yaml" in msg and needle in msg and "\n" not in msg
+    assert msg.startswith(f"{path}: ") and needle in msg and "\n" not in msg
 
 
 def test_missing_mapping_file(tmp_path):
