@@ -150,6 +150,9 @@ def test_fit_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):
          "--receiver: [0.1, 2.0, 1.2] lies inside a solid"),
         (["--source", "1.5,2", *good], "--source must be x,y,z"),
     ]
+    sf.write(tmp_path / "silent.wav", np.zeros(8000), 16000)
+    cases.append((["--source", "1.5,2.0,1.2", "--receiver", "4.3,3.1,1.6", "--measured", "silent.wav", "--out",
+                   "fitted.yaml"], "silent.wav: the recording is silent"))
     for args, needle in cases:
         assert _fit_cli(tmp_path, *args) == 2
         err = capsys.readouterr().err.strip().splitlines()
