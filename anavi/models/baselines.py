@@ -1,7 +1,10 @@
-"""The paper's non-visual baselines: Heuristic (free-field law), DisLinReg and DirDisMLP.
+"""The paper's non-visual baselines (Heuristic, DisLinReg, DirDisMLP) and a reference row, OracleGeometry.
 
 All take the normalised direction-distance input ``dirdis`` (N, 2) = [direction_deg / 360,
 distance_m / 10] and return the normalised label ``y_hat`` = max dB / 128, shape (N, 1).
+:class:`OracleGeometry` also takes the pair's map geometry ``geo`` (N, 3) = [line of sight (0/1),
+same room (0/1), log10 geodesic distance / m] (:data:`GEOMETRY_KEYS`): what a robot with a map of the
+building would know, the yardstick of how much of the geometry a visual model recovers.
 """
 
 from __future__ import annotations
@@ -12,7 +15,10 @@ from torch import nn
 
 from anavi.models.bins import DB_RANGE
 
-__all__ = ["MIN_DISTANCE_M", "DirDisMlp", "DisLinReg", "Heuristic", "heuristic_db"]
+__all__ = ["GEOMETRY_KEYS", "MIN_DISTANCE_M", "DirDisMlp", "DisLinReg", "Heuristic", "OracleGeometry", "heuristic_db"]
+
+#: columns of the geometry input ``geo`` (and of the auxiliary targets of the direction-aware models)
+GEOMETRY_KEYS = ("line_of_sight", "same_room", "log10_geodesic_m")
 
 MIN_DISTANCE_M = 0.1  # the heuristic clips r to >= 0.1 m (the law diverges at r = 0): at most 140 dB
 
@@ -77,3 +83,43 @@ class DirDisMlp(nn.Module):
 
     def forward(self, dirdis: torch.Tensor, image: torch.Tensor | None = None) -> torch.Tensor:
         return self.net(dirdis)
+
+
+class OracleGeometry(nn.Module):
+    """Least squares of ``y`` on distance and map geometry, fitted in closed form by :meth:`fit`.
+
+    Features: 1, log10 r, line of sight, same room without line of sight, log10(geodesic / r) (how much
+    longer the walk than the straight line) and log10 r times each of the two path flags (a different
+    fall-off with distance per path type); r = ``10 * dirdis[:, 1]`` m, clipped to >= 0.1 m.
+    ``forward(dirdis, geo)``: ``geo`` (N, 3) as :data:`GEOMETRY_KEYS`.
+    """
+
+    N_FEATURES = 7
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.register_buffer("coef", torch.zeros(self.N_FEATURES))
+
+    @staticmethod
+    def features(dirdis: torch.Tensor, geo: torch.Tensor) -> torch.Tensor:
+        """(N, 7) float64 design matrix of :class:`OracleGeometry`."""
+        lr = torch.log10(torch.clamp(dirdis[:, 1].double() * 10.0, min=MIN_DISTANCE_M))
+        los = geo[:, 0].double()
+        same = geo[:, 1].double() * (1.0 - los)
+        detour = geo[:, 2].double() - lr
+        return torch.stack([torch.ones_like(lr), lr, los, same, detour, los * lr, same * lr], dim=1)
+
+    def fit(self, dirdis: torch.Tensor, geo: torch.Tensor, y: torch.Tensor) -> OracleGeometry:
+        """Least squares (``torch.linalg.lstsq``, minimum norm) of ``y`` (N,) on :meth:`features`."""
+        if dirdis.shape[0] < 2:
+            raise ValueError("OracleGeometry.fit: needs at least 2 samples")
+        a = self.features(dirdis, geo)
+        sol = torch.linalg.lstsq(a, y.double().reshape(-1, 1), driver="gelsd").solution.reshape(-1)
+        self.coef.copy_(sol.to(self.coef.dtype))
+        return self
+
+    def forward(self, dirdis: torch.Tensor, geo: torch.Tensor | None = None) -> torch.Tensor:
+        if geo is None:
+            raise ValueError("oracle_geometry needs the pair's map geometry (line of sight, same room, geodesic "
+                             "distance): it is a reference row, not a model of what the robot sees")
+        return (self.features(dirdis, geo) @ self.coef.double()).to(dirdis.dtype).reshape(-1, 1)

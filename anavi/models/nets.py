@@ -14,7 +14,17 @@ ego             90-degree ego crop RGB, 3 channels                1
 pano_depth      panorama metric depth, 1 channel                  1
 pano_rgbd       panorama RGB + depth, 4 channels                  1
 pano_ceM        panorama RGB, 3 channels                          M logits
+look_rgb        panorama RGB, read along the bearing (LookNet)     1 (+3 aux)
+look_depth      panorama depth, read along the bearing             1 (+3 aux)
+look_rgbd       panorama RGB + depth, read along the bearing       1 (+3 aux)
+oracle_geometry none: distance + the map's geometry (a reference)  --
 ==============  ================================================  ========
+
+The paper's models (``pano*``, ``ego``) feed ``[direction / 360, distance / 10]`` to a Linear(2 -> 16),
+so their prediction jumps at 0/360 degrees; the direction-aware :class:`LookNet` encodes the bearing
+periodically (sin, cos) and by *where it looks*: the encoder's layer-3 feature map is read along the
+listener's bearing (:mod:`anavi.models.bearing`), next to the global feature, and the depth models also
+compare the distance with how far the depth panorama reaches in that direction.
 """
 
 from __future__ import annotations
@@ -28,13 +38,17 @@ from torch import nn
 from torchvision.models import resnet18
 
 __all__ = [
-    "FEATURE_DIM", "IMAGE_MODELS", "MODEL_NAMES", "AnpNet", "ImageEncoder", "WeightsError", "encode_images",
-    "image_channels", "load_imagenet_weights", "n_bins",
+    "DEPTH_MODELS", "FEATURE_DIM", "IMAGE_MODELS", "LOOK_MODELS", "MODEL_NAMES", "AnpNet", "ImageEncoder", "LookNet",
+    "WeightsError", "encode_images", "image_channels", "load_imagenet_weights", "n_bins",
 ]
 
-MODEL_NAMES = ("heuristic", "dislinreg", "dirdismlp", "pano", "ego", "pano_depth", "pano_rgbd",
-               "pano_ce16", "pano_ce64", "pano_ce128")
-IMAGE_MODELS = ("pano", "ego", "pano_depth", "pano_rgbd", "pano_ce16", "pano_ce64", "pano_ce128")
+MODEL_NAMES = ("heuristic", "dislinreg", "dirdismlp", "oracle_geometry", "pano", "ego", "pano_depth", "pano_rgbd",
+               "pano_ce16", "pano_ce64", "pano_ce128", "look_rgb", "look_depth", "look_rgbd")
+LOOK_MODELS = ("look_rgb", "look_depth", "look_rgbd")
+IMAGE_MODELS = ("pano", "ego", "pano_depth", "pano_rgbd", "pano_ce16", "pano_ce64", "pano_ce128", *LOOK_MODELS)
+#: models whose image input includes depth
+DEPTH_MODELS = ("pano_depth", "pano_rgbd", "look_depth", "look_rgbd")
+MAP_CHANNELS = 256  # ResNet-18 layer 3: the map LookNet reads (stride 16)
 FEATURE_DIM = 512
 DIRDIS_DIM = 16
 PREDICTOR_SIZES = (FEATURE_DIM + DIRDIS_DIM, 256, 64, 8)
@@ -48,7 +62,7 @@ def image_channels(name: str) -> int:
     """Channels of a model's image input: 3 (RGB), 1 (depth), 4 (RGB-D); 0 for non-visual models."""
     if name not in MODEL_NAMES:
         raise ValueError(f"unknown model name {name!r}; expected one of {', '.join(MODEL_NAMES)}")
-    return {"pano_depth": 1, "pano_rgbd": 4}.get(name, 3 if name in IMAGE_MODELS else 0)
+    return {"pano_depth": 1, "pano_rgbd": 4, "look_depth": 1, "look_rgbd": 4}.get(name, 3 if name in IMAGE_MODELS else 0)
 
 
 def n_bins(name: str) -> int:
@@ -80,6 +94,14 @@ class ImageEncoder(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return F.normalize(self.net(x), dim=1)
+
+    def maps(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(layer-3 map (N, 256, H/16, W/16), global feature (N, 512) as :meth:`forward`) in one pass."""
+        n = self.net
+        x = n.maxpool(n.relu(n.bn1(n.conv1(x))))
+        m3 = n.layer3(n.layer2(n.layer1(x)))
+        g = torch.flatten(n.avgpool(n.layer4(m3)), 1)
+        return m3, F.normalize(g, dim=1)
 
 
 def load_imagenet_weights(encoder: ImageEncoder, path: str | Path) -> ImageEncoder:
@@ -169,6 +191,85 @@ class AnpNet(nn.Module):
         if image is None:
             raise ValueError(f"AnpNet {self.name}: an image batch is required")
         return self.head(self.encoder(image), dirdis)
+
+
+class LookNet(nn.Module):
+    """Direction-aware ANP model: looks where the listener is.
+
+    Inputs: the panorama (RGB, depth or RGB-D, as :func:`image_channels`), the bearing and the distance
+    (``dirdis`` (N, 2) as every model, decoded to degrees and metres here).  Per sample it reads
+
+    * the encoder's layer-3 feature map along the bearing (:func:`~anavi.models.bearing.read_columns`:
+      3 columns of 22.5 degrees at 64 x 256 px, every row) -> Linear -> 256;
+    * the global (pooled layer-4) feature -> Linear -> 64;
+    * the bearing as sin and cos, ``r / 10`` and ``log r``;
+    * depth models: the depth panorama's nearest surface per row band along the bearing
+      (:func:`~anavi.models.bearing.profile_at`), as ``log(depth / r)`` (> 0: the view reaches past the
+      listener) and depth / 10 m;
+
+    then a 2-layer MLP (Linear -> BatchNorm -> GELU, 256 and 64) -> the label.  With ``aux`` three more
+    outputs predict the pair's line of sight and same room (logits) and log10 geodesic distance from the
+    same 64 features (training only; :data:`~anavi.models.baselines.GEOMETRY_KEYS`).
+
+    ``forward(dirdis, image)`` -> (N, 1 + 3 aux); ``encode(image)`` -> the per-panorama features
+    (``map``, ``global``, ``profile``) that ``head(features, dirdis)`` reads, so frozen encoders are
+    run once per panorama.
+    """
+
+    def __init__(self, name: str, image_height: int = 64, frozen: bool = True, aux: bool = True) -> None:
+        super().__init__()
+        if name not in LOOK_MODELS:
+            raise ValueError(f"LookNet: {name!r} is not a direction-aware model ({', '.join(LOOK_MODELS)})")
+        if image_height % 16 or image_height < 16:
+            raise ValueError(f"LookNet: image_height must be a multiple of 16, got {image_height}")
+        from anavi.models.bearing import PROFILE_BINS
+
+        self.name, self.n_bins, self.frozen, self.aux = name, 0, bool(frozen), bool(aux)
+        self.uses_depth = name in DEPTH_MODELS
+        self.encoder = ImageEncoder(image_channels(name))
+        rows = image_height // 16
+        self.local = nn.Sequential(nn.Linear(MAP_CHANNELS * rows * 3, 256), nn.GELU())
+        self.glob = nn.Sequential(nn.Linear(FEATURE_DIM, 64), nn.GELU())
+        extra = 4 + (2 * PROFILE_BINS if self.uses_depth else 0)
+        self.trunk = nn.Sequential(_block(256 + 64 + extra, 256), _block(256, 64))
+        self.out = nn.Linear(64, 1 + (3 if self.aux else 0))
+        if self.frozen:
+            self.encoder.requires_grad_(False)
+            self.encoder.eval()
+
+    def train(self, mode: bool = True) -> LookNet:
+        super().train(mode)
+        if self.frozen:
+            self.encoder.eval()
+        return self
+
+    def encode(self, image: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Per-panorama features of normalised images (N, C, H, W): ``map`` (N, 256, H/16, W/16),
+        ``global`` (N, 512) and, for depth models, ``profile`` (N, 8, W) (depth / 10 m, the last channel)."""
+        from anavi.models.bearing import depth_profile
+
+        m3, g = self.encoder.maps(image)
+        out = {"map": m3, "global": g}
+        if self.uses_depth:
+            out["profile"] = depth_profile(image[:, -1:])
+        return out
+
+    def head(self, features: dict[str, torch.Tensor], dirdis: torch.Tensor) -> torch.Tensor:
+        from anavi.models.bearing import bearing_sincos, log_ratio, profile_at, read_columns
+
+        deg = dirdis[:, 0] * 360.0
+        r = (dirdis[:, 1] * 10.0).clamp_min(0.05)
+        parts = [self.local(read_columns(features["map"].float(), deg)), self.glob(features["global"].float()),
+                 bearing_sincos(deg), (r / 10.0)[:, None], torch.log(r)[:, None]]
+        if self.uses_depth:
+            d = profile_at(features["profile"].float(), deg) * 10.0  # m
+            parts += [log_ratio(d, r), d / 10.0]
+        return self.out(self.trunk(torch.cat(parts, dim=1)))
+
+    def forward(self, dirdis: torch.Tensor, image: torch.Tensor | None = None) -> torch.Tensor:
+        if image is None:
+            raise ValueError(f"LookNet {self.name}: an image batch is required")
+        return self.head(self.encode(image), dirdis)
 
 
 def encode_images(model: AnpNet | ImageEncoder, images: torch.Tensor, batch_size: int = 64) -> torch.Tensor:
