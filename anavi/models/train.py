@@ -6,7 +6,9 @@
   StepLR stepped once per epoch, seeded, early stopping on the validation loss, best checkpoint
   ``best.pt`` and resumable ``last.pt``, per-epoch ``metrics.csv``.  Frozen-encoder models train the
   head on encoder features computed once per stored image.
-* :func:`load_checkpoint`, :func:`predict`, :func:`predict_one` -- inference in dB.
+* :func:`load_checkpoint`, :func:`predict`, :func:`predict_one`, :func:`predict_grid` -- inference in dB.
+  Checkpoints store the training samples' distance and direction range
+  (:class:`anavi.models.inputs.TrainRange`); a query outside it gets an ``OutOfRangeWarning``.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from anavi.config import ModelSpec
 from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic
 from anavi.models.bins import DB_RANGE, bin_centroid
 from anavi.models.data import AnpDataset, normalise_images, prepare_image
+from anavi.models.inputs import TrainRange, check_depth, check_panorama, warn_outside
 from anavi.models.nets import IMAGE_MODELS, AnpNet, encode_images, load_imagenet_weights, n_bins
 
 __all__ = [
@@ -181,7 +184,9 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
     Returns
     -------
     dict with ``best_epoch``, ``best_val_loss``, ``epochs_run`` (this call), ``last_epoch``,
-    ``best_val_mae_db``, ``train_samples_per_s``, ``checkpoint`` (path of best.pt), ``metrics`` (path).
+    ``best_val_mae_db``, ``train_samples_per_s``, ``checkpoint`` (path of best.pt), ``metrics`` (path),
+    ``train_range`` (:meth:`TrainRange.to_dict` of the training samples, also stored in the checkpoints;
+    None for the heuristic, which is not fitted).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -191,7 +196,9 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
     metrics = out / "metrics.csv"
     best_path, last_path = out / "best.pt", out / "last.pt"
     model = build_model(spec).to(dev)
-    base = {"spec": spec.model_dump()}
+    train_range = None if spec.name == "heuristic" else TrainRange.of(train_ds.direction_deg, train_ds.distance_m)
+    base = {"spec": spec.model_dump(), **({"train_range": train_range.to_dict()} if train_range else {})}
+    ranged = {"train_range": train_range.to_dict() if train_range else None}
 
     if spec.name in ("heuristic", "dislinreg"):  # closed form: no epochs
         t0 = time.perf_counter()
@@ -205,7 +212,7 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
         _append_metrics(metrics, {"epoch": 0, "train_loss": float("nan"), "val_loss": val_loss, "val_mae_db": mae,
                                   "lr": 0.0, "seconds": secs})
         return {"best_epoch": 0, "best_val_loss": val_loss, "best_val_mae_db": mae, "epochs_run": 0, "last_epoch": 0,
-                "train_samples_per_s": float("nan"), "checkpoint": str(best_path), "metrics": str(metrics)}
+                "train_samples_per_s": float("nan"), "checkpoint": str(best_path), "metrics": str(metrics), **ranged}
 
     if len(train_ds) < 2:
         raise ValueError(f"train_model {spec.name}: needs at least 2 training samples, got {len(train_ds)}")
@@ -282,7 +289,7 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
         best_mae = float(rows[-1]["val_mae_db"]) if rows else best_mae
     return {"best_epoch": best_epoch, "best_val_loss": best_loss, "best_val_mae_db": best_mae, "epochs_run": run,
             "last_epoch": start + run - 1, "train_samples_per_s": n_seen / t_train if t_train > 0 else float("nan"),
-            "checkpoint": str(best_path), "metrics": str(metrics)}
+            "checkpoint": str(best_path), "metrics": str(metrics), **ranged}
 
 
 def _read(path: Path) -> dict:
@@ -307,7 +314,8 @@ def load_checkpoint(path: str | Path, expect_name: str | None = None) -> tuple[n
 
     Returns
     -------
-    (model on CPU in eval mode, its ModelSpec)
+    (model on CPU in eval mode, its ModelSpec).  ``model.train_range`` is the checkpoint's
+    :class:`~anavi.models.inputs.TrainRange` (None for checkpoints written without one).
 
     Raises
     ------
@@ -328,6 +336,11 @@ def load_checkpoint(path: str | Path, expect_name: str | None = None) -> tuple[n
     except RuntimeError as err:
         raise CheckpointError(f"{path}: weights do not fit model {spec.name!r} ({str(err).splitlines()[0]})") from None
     model.eval()
+    try:
+        model.train_range = TrainRange.from_dict(ck.get("train_range"))
+    except (KeyError, TypeError, ValueError):
+        raise CheckpointError(f"{path}: invalid train_range (needs distance_m, direction_deg, direction_sectors, "
+                              "n_samples)") from None
     return model, spec
 
 
@@ -347,6 +360,18 @@ def predict(model: nn.Module, ds: AnpDataset, device: str | torch.device | None 
     return pred
 
 
+def _check_images(spec: ModelSpec, panorama_rgb: np.ndarray | None, depth_m: np.ndarray | None,
+                  caller: str) -> None:
+    """ValueError for a panorama or depth the model cannot read (shape, aspect, depth values)."""
+    if spec.name not in IMAGE_MODELS:
+        return
+    aspect = spec.image_width / spec.image_height
+    if spec.name != "pano_depth" and panorama_rgb is not None:
+        check_panorama(panorama_rgb, aspect, f"{caller}: panorama")
+    if spec.name in ("pano_depth", "pano_rgbd") and depth_m is not None:
+        check_depth(depth_m, aspect, f"{caller}: depth_m")
+
+
 def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_rgb: np.ndarray | None,
                 direction_deg: float, distance_m: float, depth_m: np.ndarray | None = None) -> float:
     """Predicted max dB at a listener for one robot panorama.
@@ -358,7 +383,7 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
         non-visual and depth-only models
     direction_deg : listener direction, degrees CCW from +x; taken modulo 360 (e.g. -90 -> 270)
     distance_m : horizontal robot -> listener distance, m (>= 0)
-    depth_m : (H, 4W) metric depth, m (inf: no hit), for ``pano_depth`` / ``pano_rgbd``
+    depth_m : (H, 4W) metric depth, m (> 0; inf: no hit), for ``pano_depth`` / ``pano_rgbd``
 
     Returns
     -------
@@ -367,7 +392,13 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
     Raises
     ------
     ValueError
-        NaN/infinite direction or distance, negative distance, or a missing/ill-shaped image.
+        NaN/infinite direction or distance, negative distance, a missing image, an image that is not a
+        panorama (width / height off the model's 4 by more than 5 %), or depth values that are not > 0 m.
+
+    Warns
+    -----
+    OutOfRangeWarning
+        When the distance or direction lies outside the checkpoint's training range.
     """
     model, spec = load_checkpoint(checkpoint) if isinstance(checkpoint, (str, Path)) else checkpoint
     try:
@@ -379,6 +410,8 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
     if not math.isfinite(r) or r < 0:
         raise ValueError(f"predict_one: distance_m must be finite and >= 0, got {distance_m!r}")
     d = d % 360.0
+    _check_images(spec, panorama_rgb, depth_m, "predict_one")
+    warn_outside(getattr(model, "train_range", None), [d], [r], spec.name)
     dirdis = torch.tensor([[d / 360.0, r / 10.0]], dtype=torch.float32)
     model.eval()
     dev = next((p.device for p in model.parameters()), torch.device("cpu"))
@@ -416,16 +449,26 @@ def predict_grid(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_
     Raises
     ------
     ValueError
-        Non-finite directions, negative or non-finite distances, or a missing/ill-shaped image.
+        No directions or distances, non-finite directions, negative or non-finite distances, a missing
+        image, or an image or depth that :func:`predict_one` refuses.
+
+    Warns
+    -----
+    OutOfRangeWarning
+        When some distances or directions lie outside the checkpoint's training range.
     """
     model, spec = load_checkpoint(checkpoint) if isinstance(checkpoint, (str, Path)) else checkpoint
     dirs = np.asarray(directions_deg, dtype=np.float64).ravel()
     dists = np.asarray(distances_m, dtype=np.float64).ravel()
+    if dirs.size == 0 or dists.size == 0:
+        raise ValueError(f"predict_grid: needs at least one direction and one distance, got {dirs.size} x {dists.size}")
     if not np.isfinite(dirs).all():
         raise ValueError("predict_grid: directions must be finite")
     if not np.isfinite(dists).all() or (dists < 0).any():
         raise ValueError("predict_grid: distances must be finite and >= 0 m")
     dirs = np.mod(dirs, 360.0)
+    _check_images(spec, panorama_rgb, depth_m, "predict_grid")
+    warn_outside(getattr(model, "train_range", None), dirs, dists, spec.name)
     dd, rr = np.meshgrid(dirs, dists, indexing="ij")  # (D, R)
     dirdis = torch.from_numpy(np.stack([dd.ravel() / 360.0, rr.ravel() / 10.0], 1).astype(np.float32))
     m = getattr(model, "n_bins", 0)

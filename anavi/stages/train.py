@@ -6,7 +6,8 @@ model with :func:`anavi.models.train.train_model` and writes, into ``data/train/
 * ``best.pt`` -- state dict + model spec of the epoch with the lowest validation loss
   (``torch.load(weights_only=True)``; :func:`anavi.models.train.load_checkpoint`);
 * ``metrics.csv`` -- one row per epoch (``dvc plots`` reads it);
-* ``summary.json`` -- spec, data fingerprint, best epoch, validation MAE, samples per second, seconds;
+* ``summary.json`` -- spec, data fingerprint, best epoch, validation MAE, samples per second, seconds, and
+  the training samples' distance and direction range (``train_range``, also in the checkpoint);
 * ``last.pt`` while training runs (resumable); it is removed once the run has finished.
 
 A run folder whose ``run.json`` names the same spec and the same training data resumes from its
@@ -121,7 +122,7 @@ def train_run(key: str, params: TrainParams, labels_dir: str | Path, views_dir: 
         "resumed": resumable, "best_epoch": result["best_epoch"], "best_val_loss": result["best_val_loss"],
         "best_val_mae_db": result["best_val_mae_db"], "epochs_run": result["epochs_run"],
         "last_epoch": result["last_epoch"], "train_samples_per_s": result["train_samples_per_s"],
-        "seconds_data": t_data, "seconds_train": seconds,
+        "seconds_data": t_data, "seconds_train": seconds, "train_range": result["train_range"],
     }
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=2, allow_nan=True).encode())
     log.info("train %s: best epoch %d, val MAE %.2f dB, %.1f s", key, result["best_epoch"],

@@ -52,9 +52,30 @@ def column_azimuth_deg(u: np.ndarray | int, width_px: int) -> np.ndarray:
     """
     _check_size(width_px)
     u = np.mod(np.asarray(u, dtype=np.int64), N_VIEWS * width_px)
-    k, x = np.divmod(u, width_px)
+    return position_azimuth_deg(u + 0.5, width_px)
+
+
+def position_azimuth_deg(x_px: np.ndarray | float, width_px: int) -> np.ndarray:
+    """Azimuth at a continuous horizontal position of the panorama (pixel-edge coordinates).
+
+    Parameters
+    ----------
+    x_px : float or array
+        Position from the panorama's left edge, px: 0 is the left edge, ``u + 0.5`` the centre of
+        column ``u``, ``4W`` the right edge (values outside [0, 4W] are taken modulo 4W).
+    width_px : int
+        Width ``W`` of one view, px.
+
+    Returns
+    -------
+    ndarray of float64, same shape as ``x_px``
+        Azimuth in degrees in [0, 360), counter-clockwise from +x (the left edge looks at 45).
+    """
+    _check_size(width_px)
+    p = np.mod(np.asarray(x_px, dtype=np.float64), N_VIEWS * width_px)
+    k = np.minimum(np.floor(p / width_px), N_VIEWS - 1)
     half = width_px / 2.0
-    az = -90.0 * k - np.degrees(np.arctan((x + 0.5 - half) / half))
+    az = -90.0 * k - np.degrees(np.arctan((p - k * width_px - half) / half))
     return np.mod(az, 360.0)
 
 

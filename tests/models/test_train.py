@@ -172,3 +172,59 @@ def test_train_and_predict_on_cuda(tmp_path, frozen):
     res = train_model(s, ds, ds, tmp_path, device="cuda", progress=False)
     model, _ = load_checkpoint(res["checkpoint"], expect_name="pano")
     np.testing.assert_allclose(predict(model, ds, device="cuda"), predict(model, ds, device="cpu"), atol=1e-2)
+
+
+def test_checkpoint_stores_the_training_range_and_predict_warns_outside_it(tmp_path):
+    import warnings
+
+    from anavi.models.inputs import OutOfRangeWarning, TrainRange
+    from anavi.models.train import predict_grid
+
+    s = spec("pano", frozen=True, epochs=1, batch_size=16)
+    labels, views = make_tables(n_poses=4, per_pose=4)
+    ds = AnpDataset(labels, views, s)
+    res = train_model(s, ds, ds, tmp_path, device="cpu", progress=False)
+    rng = TrainRange.of(ds.direction_deg, ds.distance_m)
+    assert res["train_range"] == rng.to_dict()
+    model, _ = load_checkpoint(res["checkpoint"])
+    assert model.train_range == rng
+    rgb = np.zeros((32, 128, 3), np.uint8)
+    inside = float(ds.direction_deg[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        predict_one(res["checkpoint"], rgb, inside, float(np.median(ds.distance_m)))
+    with pytest.warns(OutOfRangeWarning, match=r"pano: distance 100 m lies outside .* trained on distances "
+                                               rf"{rng.distance_m[0]:.2f}-{rng.distance_m[1]:.2f} m"):
+        predict_one(res["checkpoint"], rgb, inside, 100.0)
+    with pytest.warns(OutOfRangeWarning, match=r"of 3 distances \(0-1e\+06 m\) lie outside"):
+        predict_grid(res["checkpoint"], rgb, [inside], [0.0, 5.0, 1e6])
+    # a checkpoint written before ranges were stored: no warning
+    ck = torch.load(res["checkpoint"], weights_only=True)
+    del ck["train_range"]
+    torch.save(ck, tmp_path / "old.pt")
+    old, _ = load_checkpoint(tmp_path / "old.pt")
+    assert old.train_range is None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        predict_one(tmp_path / "old.pt", rgb, inside, 100.0)
+
+
+def test_predict_refuses_images_that_are_not_panoramas_and_bad_depth(tmp_path):
+    from anavi.models.train import predict_grid
+
+    s = spec("pano_rgbd", frozen=True, epochs=1, batch_size=16)
+    labels, views = make_tables(n_poses=4, per_pose=2)
+    ds = AnpDataset(labels, views, s)
+    ck = load_checkpoint(train_model(s, ds, ds, tmp_path, device="cpu", progress=False)["checkpoint"])
+    rgb, depth = np.zeros((32, 128, 3), np.uint8), np.full((32, 128), 2.0)
+    assert 0 <= predict_one(ck, rgb, 10.0, 2.0, depth_m=np.where(depth > 0, np.inf, 0.0)) <= 128  # inf: no hit
+    with pytest.raises(ValueError, match=r"predict_one: panorama: 128x128 px is not a panorama"):
+        predict_one(ck, np.zeros((128, 128, 3), np.uint8), 10.0, 2.0, depth_m=depth)
+    with pytest.raises(ValueError, match=r"predict_one: depth_m: 4096 of 4096 depth values are not > 0 m"):
+        predict_one(ck, rgb, 10.0, 2.0, depth_m=np.full((32, 128), -1.0))
+    with pytest.raises(ValueError, match=r"predict_grid: depth_m: 32 of 4096 .* \(e\.g\. nan at row 0, column 0\)"):
+        predict_grid(ck, rgb, [10.0], [2.0], depth_m=np.where(np.arange(128) == 0, np.nan, depth))
+    with pytest.raises(ValueError, match="at least one direction and one distance, got 0 x 1"):
+        predict_grid(ck, rgb, [], [2.0], depth_m=depth)
+    with pytest.raises(ValueError, match="got 1 x 0"):
+        predict_grid(ck, rgb, [10.0], np.zeros(0), depth_m=depth)
