@@ -1,6 +1,6 @@
-"""The ``anavi`` command: one subcommand per pipeline stage (argument parsing only).
+"""The ``anavi`` command: one subcommand per pipeline stage, plus predictions, plan queries and exports.
 
-Each stage subcommand reads ``params.yaml`` (``--params``), runs its Prefect flow and writes its
+Argument parsing and printing only: each subcommand calls a flow or a library function.  Each stage subcommand reads ``params.yaml`` (``--params``), runs its Prefect flow and writes its
 ``data/<stage>/`` folder.  Errors in the input are printed as one line naming the file, row or field,
 and the command exits with status 2 leaving no partial output.
 """
@@ -148,78 +148,173 @@ def _read_panorama(path: str):
 
 
 def _read_depth(path: str):
+    """Depth panorama in m: ``.npy`` (m, inf: no hit) or a 16-bit PNG (mm, 0: no hit)."""
     import numpy as np
     from PIL import Image, UnidentifiedImageError
 
     try:
         if path.endswith(".npy"):
-            d = np.load(path, allow_pickle=False).astype(np.float64)
-        else:
-            with Image.open(path) as im:
-                d = np.asarray(im, dtype=np.float64) / 1000.0  # 16-bit PNG in millimetres
+            d = np.load(path, allow_pickle=False)
+            if not np.issubdtype(d.dtype, np.number):
+                raise ValueError(f"{path}: depth must be numbers (m), got dtype {d.dtype}")
+            return d.astype(np.float64)
+        with Image.open(path) as im:
+            mm = np.asarray(im, dtype=np.float64)
+        return np.where(mm > 0, mm / 1000.0, np.inf) if mm.ndim == 2 else mm  # 0 mm: no hit
     except FileNotFoundError:
         raise FileNotFoundError(f"{path}: no such depth file") from None
     except (UnidentifiedImageError, OSError, ValueError) as err:
+        if str(err).startswith(path):
+            raise
         raise ValueError(f"{path}: cannot read the depth panorama ({type(err).__name__})") from None
-    if d.ndim != 2:
-        raise ValueError(f"{path}: depth must be one channel (H, W), got shape {d.shape}")
-    return d
 
 
-def cmd_predict(args) -> None:
+def _predict_args(args) -> None:
+    """One-line errors for arguments that are wrong whatever the model (checked before it loads)."""
+    import math
+
+    for name, v in (("--direction", args.direction), ("--distance", args.distance),
+                    ("--grid-min-distance", args.grid_min_distance), ("--grid-max-distance", args.grid_max_distance)):
+        if v is not None and not math.isfinite(v):
+            raise ValueError(f"{name} must be a finite number, got {v}")
+    for name, v in (("--distance", args.distance), ("--grid-min-distance", args.grid_min_distance),
+                    ("--grid-max-distance", args.grid_max_distance)):
+        if v is not None and v < 0:
+            raise ValueError(f"{name} must be >= 0 m, got {v:g}")
+    for name, v in (("--grid-directions", args.grid_directions), ("--grid-distances", args.grid_distances)):
+        if v < 1:
+            raise ValueError(f"{name} must be at least 1, got {v}")
+    if args.sample_id is not None:
+        given = [o for o, v in (("--panorama", args.panorama), ("--depth", args.depth),
+                                ("--direction", args.direction), ("--distance", args.distance)) if v is not None]
+        if given:
+            raise ValueError(f"--sample-id takes the panorama, direction and distance from the dataset: "
+                             f"drop {', '.join(given)}")
+    elif args.grid is None and (args.direction is None or args.distance is None):
+        raise ValueError("give --direction DEG and --distance M, --grid PNG, or --sample-id ID")
+    if args.model is None and args.checkpoint is None:
+        raise ValueError("give a MODEL key of params train.models or --checkpoint PATH")
+
+
+def _grid_distances(args, train_range):
+    """The grid's distances, m: ``--grid-distances`` evenly from the minimum to the maximum distance (one: the
+    minimum); the span defaults to the model's training distances (inwards to 0.1 m), else 0-10 m."""
     import math
 
     import numpy as np
 
-    from anavi.models.nets import IMAGE_MODELS
-    from anavi.models.train import load_checkpoint, predict_grid, predict_one
+    lo, hi = 0.0, 10.0
+    if train_range is not None:
+        a, b = train_range.distance_m
+        lo, hi = math.ceil(a * 10 - 1e-9) / 10, math.floor(b * 10 + 1e-9) / 10
+        lo, hi = (lo, hi) if hi > lo else (a, b)
+    lo = args.grid_min_distance if args.grid_min_distance is not None else lo
+    hi = args.grid_max_distance if args.grid_max_distance is not None else hi
+    if args.grid_distances > 1 and hi <= lo:
+        raise ValueError(f"--grid-max-distance ({hi:g} m) must exceed --grid-min-distance ({lo:g} m) "
+                         f"for {args.grid_distances} distances")
+    return np.linspace(lo, hi, args.grid_distances)
 
-    if args.checkpoint:
-        expect = _params(args).train.spec(args.model).name if args.model else None
-        path = args.checkpoint
-    elif args.model:
-        expect, path = _params(args).train.spec(args.model).name, f"data/train/{args.model}/best.pt"
-    else:
-        raise ValueError("give a MODEL key of params train.models or --checkpoint PATH")
+
+def cmd_predict(args) -> None:
+    import warnings
+
+    _predict_args(args)
+    from anavi.models.inputs import OutOfRangeWarning, check_depth, check_panorama
+    from anavi.models.nets import IMAGE_MODELS
+    from anavi.models.train import load_checkpoint, predict_one
+
+    expect = _params(args).train.spec(args.model).name if args.model else None
+    path = args.checkpoint or f"data/train/{args.model}/best.pt"
     model, spec = load_checkpoint(path, expect_name=expect)
-    for name, v in (("--direction", args.direction), ("--distance", args.distance)):
-        if v is not None and not math.isfinite(v):
-            raise ValueError(f"{name} must be a finite number, got {v}")
-    if args.distance is not None and args.distance < 0:
-        raise ValueError(f"--distance must be >= 0 m, got {args.distance}")
     visual = spec.name in IMAGE_MODELS
     needs_rgb = visual and spec.name != "pano_depth"
     needs_depth = spec.name in ("pano_depth", "pano_rgbd")
-    if needs_rgb and not args.panorama:
-        raise ValueError(f"model {spec.name} needs --panorama FILE")
-    if needs_depth and not args.depth:
-        raise ValueError(f"model {spec.name} needs --depth FILE (.npy metres or 16-bit PNG millimetres)")
-    rgb = _read_panorama(args.panorama) if args.panorama else None
-    depth = _read_depth(args.depth) if needs_depth else None
-    if args.direction is not None and args.distance is not None:
-        d = args.direction % 360.0
-        note = f" (direction {args.direction:g} taken as {d:g})" if d != args.direction else ""
-        db = predict_one((model, spec), rgb if needs_rgb else None, d, args.distance, depth_m=depth)
-        print(f"{db:.2f} dB  ({spec.name} at direction {d:g} deg, distance {args.distance:g} m){note}")
-    elif not args.grid:
-        raise ValueError("give --direction DEG and --distance M, or --grid PNG")
-    if args.grid:
-        from anavi.io import atomic_write_bytes
-        from anavi.models.pictures import grid_directions, prediction_grid_png
+    aspect = spec.image_width / spec.image_height
+    sample = None
+    if args.sample_id is not None:
+        from anavi.models.data import load_sample
 
-        width = rgb.shape[1] // 4 if rgb is not None else (depth.shape[1] // 4 if depth is not None else 256)
-        dirs = grid_directions(width, args.grid_directions)
-        dists = np.linspace(0.0, 10.0, args.grid_distances)
-        grid = predict_grid((model, spec), rgb if needs_rgb else None, dirs, dists, depth_m=depth)
-        title = f"{spec.name}: predicted max dB at a listener ({path})"
-        atomic_write_bytes(Path(args.grid), prediction_grid_png(rgb, dirs, dists, grid, title))
-        print(f"grid of {len(dirs)} directions x {len(dists)} distances (0-10 m): "
-              f"{grid.min():.1f}-{grid.max():.1f} dB; wrote {args.grid}")
-        step = max(1, len(dirs) // 8)
-        print("  dist(m) \\ dir(deg) " + " ".join(f"{d:6.0f}" for d in dirs[::step]))
-        for r in sorted({int(np.argmin(np.abs(dists - x))) for x in (1, 2, 4, 6, 8, 10)}):
-            row = grid[::step, r]
-            print(f"  {dists[r]:18.2f} " + " ".join(f"{v:6.1f}" for v in row))
+        sample, view = load_sample(args.labels, args.views if visual or args.grid else None, args.sample_id)
+        pano = None
+        if view is not None:
+            from anavi.vision import decode_panorama
+
+            pano = decode_panorama(view)
+        rgb, depth = (pano.rgb, pano.depth_m) if pano is not None else (None, None)
+        direction, distance = float(sample["direction_deg"]), float(sample["distance_m"])
+    else:
+        if needs_rgb and not args.panorama:
+            raise ValueError(f"model {spec.name} needs --panorama FILE")
+        if needs_depth and not args.depth:
+            raise ValueError(f"model {spec.name} needs --depth FILE (.npy metres or 16-bit PNG millimetres)")
+        rgb = _read_panorama(args.panorama) if args.panorama else None
+        if rgb is not None:
+            check_panorama(rgb, aspect, args.panorama)
+        depth = _read_depth(args.depth) if args.depth else None
+        if depth is not None:
+            check_depth(depth, aspect, args.depth)
+        direction, distance = args.direction, args.distance
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", OutOfRangeWarning)
+        if direction is not None and distance is not None:
+            d = direction % 360.0
+            db = predict_one((model, spec), rgb if needs_rgb else None, d, distance,
+                             depth_m=depth if needs_depth else None)
+            if sample is not None:
+                print(f"{db:.2f} dB predicted, label {sample['max_db']:.2f} dB (error {db - sample['max_db']:+.2f} dB): "
+                      f"{spec.name} on sample {args.sample_id} (split {sample['split']}, scene {sample['scene_id']}, "
+                      f"direction {d:.1f} deg, distance {distance:.2f} m)")
+            else:
+                note = f" (direction {direction:g} taken as {d:g})" if d != direction else ""
+                print(f"{db:.2f} dB  ({spec.name} at direction {d:g} deg, distance {distance:g} m){note}")
+        if args.grid:
+            image = rgb if rgb is not None else depth  # what the picture shows above the heatmap
+            _predict_grid_picture(args, (model, spec), path, image, rgb if needs_rgb else None,
+                                  depth if needs_depth else None)
+    said = set()
+    for w in caught:
+        if issubclass(w.category, OutOfRangeWarning):
+            if str(w.message) not in said:
+                print(f"anavi predict: warning: {w.message}", file=sys.stderr)
+            said.add(str(w.message))
+        else:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
+def _predict_grid_picture(args, checkpoint, path: str, image, rgb, depth) -> None:
+    """``--grid``: the heatmap over ``image`` (RGB or depth panorama, or None) from the model inputs rgb/depth."""
+    import numpy as np
+
+    from anavi.io import atomic_write_bytes
+    from anavi.models.pictures import grid_directions, prediction_grid_png
+    from anavi.models.train import predict_grid
+
+    model, spec = checkpoint
+    width = max(1, round(image.shape[1] / 4)) if image is not None else 256
+    dirs = grid_directions(width, args.grid_directions)
+    dists = _grid_distances(args, getattr(model, "train_range", None))
+    grid = predict_grid(checkpoint, rgb, dirs, dists, depth_m=depth)
+    span = f"{dists[0]:g} m" if len(dists) == 1 else f"{dists[0]:g}-{dists[-1]:g} m"
+    source = f"sample {args.sample_id}" if args.sample_id else (args.panorama or args.depth or "no image")
+    title = f"{spec.name}: predicted max dB at a listener {span} away ({source}; {path})"
+    atomic_write_bytes(Path(args.grid), prediction_grid_png(image, width, dists, grid, title))
+    print(f"grid of {len(dirs)} directions x {len(dists)} distances ({span}): "
+          f"{grid.min():.1f}-{grid.max():.1f} dB; wrote {args.grid}")
+    rows = sorted({int(np.argmin(np.abs(dists - x))) for x in (1, 2, 4, 6, 8, 10)})
+    bearings = np.arange(0.0, 360.0, 45.0)  # the table: round bearings, predicted exactly there
+    table = predict_grid(checkpoint, rgb, bearings, dists[rows], depth_m=depth)
+    print("  dist(m) \\ dir(deg) " + " ".join(f"{d:6.0f}" for d in bearings))
+    for k, r in enumerate(rows):
+        print(f"  {dists[r]:18.2f} " + " ".join(f"{v:6.1f}" for v in table[:, k]))
+
+
+def cmd_views_export(args) -> None:
+    from anavi.stages.views import export_view
+
+    written = export_view(args.views, args.scene_id, args.pose_id, args.out)
+    print(f"anavi views export: wrote {len(written)} files of {args.pose_id} to {args.out}: "
+          + ", ".join(p.name for p in written))
 
 
 def _xy_arg(text: str, name: str, extra: int = 0) -> list[float]:
@@ -310,91 +405,136 @@ def cmd_report(args) -> None:
 
 
 # ---------------------------------------------------------------------------------------------- main
+SCENES_HELP = "the scenes stage's folder (default: data/scenes)"
+POSES_HELP = "the poses stage's folder (default: data/poses)"
+LABELS_HELP = "the labels stage's folder (default: data/labels)"
+VIEWS_HELP = "the views stage's folder of panoramas (default: data/views)"
+MAPS_HELP = "the maps stage's folder (default: data/maps)"
+TRAIN_HELP = "folder of the trained models, one subfolder per key (default: data/train)"
+
+
+DESCRIPTION = """anavi: robot noise awareness from what the robot sees.
+
+One subcommand per pipeline stage (scenes, poses, rir, labels, views, recordings, maps, train,
+evaluate, plan, report), each writing its folder data/STAGE; dvc repro runs them in order.
+Also: predict (a trained model's max dB at a listener), plan --scene (one noise-aware path),
+scenes import (real meshes) and views export (one stored panorama as files).
+Errors in the input are one line naming the file, row or field (exit status 2)."""
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="anavi", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="anavi", description=DESCRIPTION,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--params", default="params.yaml", help="params file (default: params.yaml)")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     parser.add_argument("--traceback", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("scenes", help="build procedural scenes and imported meshes into data/scenes")
-    p.add_argument("--out", default="data/scenes")
+    p.add_argument("--out", default="data/scenes", help="output folder (default: data/scenes)")
     p.set_defaults(func=cmd_scenes)
     ssub = p.add_subparsers(dest="scenes_command")
     imp = ssub.add_parser(
         "import",
         help="check real meshes (OBJ/PLY/GLB/STL), copy them under data/imports and list them in "
-        "params.yaml scenes.imports so that `dvc repro` builds them",
+        "params.yaml scenes.imports so that dvc repro builds them",
     )
-    imp.add_argument("paths", nargs="+", metavar="PATH")
-    imp.add_argument("--split", default="test", choices=["train", "val", "test"])
-    imp.add_argument("--units", choices=["m", "cm", "mm", "in", "ft"], default=None)
+    imp.add_argument("paths", nargs="+", metavar="PATH", help="mesh files (OBJ, PLY, GLB/GLTF, STL)")
+    imp.add_argument("--split", default="test", choices=["train", "val", "test"],
+                     help="split the scenes join (default: test)")
+    imp.add_argument("--units", choices=["m", "cm", "mm", "in", "ft"], default=None,
+                     help="the file's length unit (default: metres, or --unit-scale)")
     imp.add_argument("--unit-scale", type=float, default=None, help="factor to metres (instead of --units)")
     imp.add_argument("--up-axis", default="z", choices=["x", "y", "z", "-x", "-y", "-z"], help="the file's up axis")
     imp.add_argument("--mapping", default=None, help="YAML mapping of the file's names to mpcat40 categories")
     imp.add_argument("--default-category", default="auto",
                      help="category of unmapped names; 'auto' classifies floor/ceiling/wall by normals")
-    imp.add_argument("--scene-id", default=None)
+    imp.add_argument("--scene-id", default=None, help="scene id of a single PATH (default: from the file name)")
     imp.add_argument("--copy-to", default="data/imports", help="folder the meshes are copied into")
     imp.add_argument("--dry-run", action="store_true", help="check and report only; change nothing")
     imp.set_defaults(func=cmd_scenes_import)
 
     p = sub.add_parser("poses", help="navigability grids and robot/listener samples into data/poses")
-    p.add_argument("--scenes", default="data/scenes")
-    p.add_argument("--out", default="data/poses")
+    p.add_argument("--scenes", default="data/scenes", help=SCENES_HELP)
+    p.add_argument("--out", default="data/poses", help="output folder (default: data/poses)")
     p.set_defaults(func=cmd_poses)
 
     p = sub.add_parser("rir", help="room impulse responses of every robot/listener pair into data/rir")
-    p.add_argument("--poses", default="data/poses")
-    p.add_argument("--scenes", default="data/scenes")
-    p.add_argument("--out", default="data/rir")
+    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
+    p.add_argument("--scenes", default="data/scenes", help=SCENES_HELP)
+    p.add_argument("--out", default="data/rir", help="output folder (default: data/rir)")
     p.set_defaults(func=cmd_rir)
 
     p = sub.add_parser("labels", help="max-dB labels and acoustic parameters of every IR into data/labels")
-    p.add_argument("--rir", default="data/rir")
-    p.add_argument("--out", default="data/labels")
+    p.add_argument("--rir", default="data/rir", help="the rir stage's folder of IRs (default: data/rir)")
+    p.add_argument("--out", default="data/labels", help="output folder (default: data/labels)")
     p.set_defaults(func=cmd_labels)
 
-    p = sub.add_parser("views", help="RGB/depth/id panoramas at every robot position into data/views")
-    p.add_argument("--scenes", default="data/scenes")
-    p.add_argument("--poses", default="data/poses")
-    p.add_argument("--out", default="data/views")
+    p = sub.add_parser("views", help="RGB/depth/id panoramas at every robot position into data/views "
+                       "(or views export: one of them as files)")
+    p.add_argument("--scenes", default="data/scenes", help=SCENES_HELP)
+    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
+    p.add_argument("--out", default="data/views", help="output folder (default: data/views)")
     p.set_defaults(func=cmd_views)
+    vsub = p.add_subparsers(dest="views_command")
+    exp = vsub.add_parser("export", help="write one stored panorama as files: RGB PNG, depth .npy (m, inf: no hit), "
+                          "material and category ids as .npy and colour PNG, legend.csv, view.json")
+    exp.add_argument("scene_id", metavar="SCENE_ID", help="scene of the robot position (e.g. home_0000)")
+    exp.add_argument("pose_id", metavar="POSE_ID", help="robot position, a pose_id of the views table "
+                     "(e.g. home_0000-p00000)")
+    exp.add_argument("--out", required=True, metavar="DIR", help="folder the files go into (other files there are kept)")
+    exp.add_argument("--views", default="data/views", help=VIEWS_HELP)
+    exp.set_defaults(func=cmd_views_export)
 
     p = sub.add_parser("recordings", help="trim, calibrate and level the real recordings of a manifest into "
                        "data/recordings (levels, action profiles, comparison with a model)")
     p.add_argument("--manifest", default=None, help="manifest CSV (default: params recordings.manifest)")
-    p.add_argument("--out", default="data/recordings")
+    p.add_argument("--out", default="data/recordings", help="output folder (default: data/recordings)")
     p.set_defaults(func=cmd_recordings)
 
     p = sub.add_parser("maps", help="acoustic maps of test scenes (simulator) with a panorama per cell into data/maps")
-    p.add_argument("--scenes", default="data/scenes")
-    p.add_argument("--poses", default="data/poses")
-    p.add_argument("--out", default="data/maps")
+    p.add_argument("--scenes", default="data/scenes", help=SCENES_HELP)
+    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
+    p.add_argument("--out", default="data/maps", help="output folder (default: data/maps)")
     p.set_defaults(func=cmd_maps)
 
     p = sub.add_parser("train", help="train one model of params train.models into data/train/MODEL")
     p.add_argument("model", metavar="MODEL", help="key in params.yaml train.models")
-    p.add_argument("--labels", default="data/labels")
-    p.add_argument("--views", default="data/views")
+    p.add_argument("--labels", default="data/labels", help=LABELS_HELP)
+    p.add_argument("--views", default="data/views", help=VIEWS_HELP)
     p.add_argument("--out", default=None, help="output folder (default: data/train/MODEL)")
     p.add_argument("--device", default=None, choices=["cpu", "cuda"], help="default: CUDA when available")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
 
-    p = sub.add_parser("predict", help="predicted max dB at a listener from a robot panorama (or a --grid heatmap)")
+    p = sub.add_parser("predict", help="predicted max dB at a listener from a robot panorama (or a --grid heatmap, "
+                       "or a --sample-id of the dataset next to its label)")
     p.add_argument("model", metavar="MODEL", nargs="?", default=None,
                    help="key in params train.models (checkpoint data/train/MODEL/best.pt)")
     p.add_argument("--checkpoint", default=None, help="checkpoint file (default: data/train/MODEL/best.pt)")
-    p.add_argument("--panorama", default=None, help="RGB panorama image (4 views side by side; any size)")
-    p.add_argument("--depth", default=None, help="depth panorama for depth models: .npy (m) or 16-bit PNG (mm)")
-    p.add_argument("--direction", type=float, default=None,
-                   help="listener direction, degrees CCW from +x (taken modulo 360: -90 is 270)")
-    p.add_argument("--distance", type=float, default=None, help="robot -> listener distance, m (>= 0)")
+    p.add_argument("--panorama", default=None, metavar="IMAGE",
+                   help="RGB panorama: four 90-degree views side by side, width 4 x height (any resolution)")
+    p.add_argument("--depth", default=None, metavar="FILE",
+                   help="depth panorama for depth models: .npy (m, inf: no hit) or 16-bit PNG (mm, 0: no hit)")
+    p.add_argument("--direction", type=float, default=None, metavar="DEG",
+                   help="listener direction, degrees counter-clockwise from the scene's +x axis "
+                   "(taken modulo 360: -90 is 270)")
+    p.add_argument("--distance", type=float, default=None, metavar="M",
+                   help="robot -> listener floor distance, m (>= 0)")
+    p.add_argument("--sample-id", default=None, metavar="ID",
+                   help="predict a sample of the dataset (its panorama, direction and distance) and print its label")
+    p.add_argument("--labels", default="data/labels", help=LABELS_HELP + "; read by --sample-id")
+    p.add_argument("--views", default="data/views", help=VIEWS_HELP + "; read by --sample-id")
     p.add_argument("--grid", default=None, metavar="PNG",
-                   help="save the prediction over all directions x 0-10 m as a heatmap picture")
-    p.add_argument("--grid-directions", type=int, default=128)
-    p.add_argument("--grid-distances", type=int, default=41)
+                   help="save the prediction over all directions x distances as a heatmap under the panorama")
+    p.add_argument("--grid-directions", type=int, default=128, metavar="N",
+                   help="heatmap columns, spread evenly over the panorama's width (default: 128)")
+    p.add_argument("--grid-distances", type=int, default=41, metavar="N",
+                   help="heatmap rows, evenly from the minimum to the maximum distance (default: 41)")
+    p.add_argument("--grid-min-distance", type=float, default=None, metavar="M",
+                   help="nearest distance of the heatmap, m (default: the model's training range, else 0)")
+    p.add_argument("--grid-max-distance", type=float, default=None, metavar="M",
+                   help="farthest distance of the heatmap, m (default: the model's training range, else 10)")
     p.set_defaults(func=cmd_predict)
 
     p = sub.add_parser("plan", help="noise-aware paths: the plan stage into data/plan, or one query with --scene")
@@ -409,29 +549,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cost", default="simulator", help="cost source: simulator (maps stage), anp (trained model) or distance")
     p.add_argument("--out", default=None,
                    help="query: the picture (default plan-SCENE.png); stage: the output folder (default data/plan)")
-    p.add_argument("--poses", default="data/poses")
-    p.add_argument("--maps", default="data/maps")
-    p.add_argument("--train", default="data/train")
-    p.add_argument("--recordings", default="data/recordings")
+    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
+    p.add_argument("--maps", default="data/maps", help=MAPS_HELP)
+    p.add_argument("--train", default="data/train", help=TRAIN_HELP)
+    p.add_argument("--recordings", default="data/recordings",
+                   help="the recordings stage's folder (action profiles; default: data/recordings)")
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("evaluate", help="metrics, tables, figures and acoustic maps of every trained model on the "
                        "held-out split into data/evaluate")
-    p.add_argument("--labels", default="data/labels")
-    p.add_argument("--views", default="data/views")
-    p.add_argument("--poses", default="data/poses")
-    p.add_argument("--train", default="data/train")
+    p.add_argument("--labels", default="data/labels", help=LABELS_HELP)
+    p.add_argument("--views", default="data/views", help=VIEWS_HELP)
+    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
+    p.add_argument("--train", default="data/train", help=TRAIN_HELP)
     p.add_argument("--maps", default="data/maps", help="simulator maps of the maps stage (skipped when absent)")
     p.add_argument("--scenes", default="data/scenes", help="scene meshes (walls of the map pictures)")
-    p.add_argument("--out", default="data/evaluate")
+    p.add_argument("--out", default="data/evaluate", help="output folder (default: data/evaluate)")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("report", help="data/report/report.md and a self-contained report.html from the outputs")
-    p.add_argument("--evaluate", default="data/evaluate")
-    p.add_argument("--train", default="data/train")
-    p.add_argument("--recordings", default="data/recordings")
-    p.add_argument("--plan", default="data/plan")
-    p.add_argument("--out", default="data/report")
+    p.add_argument("--evaluate", default="data/evaluate", help="the evaluate stage's folder (default: data/evaluate)")
+    p.add_argument("--train", default="data/train", help=TRAIN_HELP)
+    p.add_argument("--recordings", default="data/recordings",
+                   help="the recordings stage's folder (default: data/recordings)")
+    p.add_argument("--plan", default="data/plan", help="the plan stage's folder (default: data/plan)")
+    p.add_argument("--out", default="data/report", help="output folder (default: data/report)")
     p.set_defaults(func=cmd_report)
     return parser
 
@@ -452,7 +594,8 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError, KeyError) as err:
         if args.traceback:
             raise
-        msg = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        text = str(err.args[0]) if isinstance(err, KeyError) and err.args else str(err)  # KeyError quotes its str
+        msg = text.strip().splitlines()[0] if text.strip() else type(err).__name__
         print(f"anavi {args.command}: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as err:

@@ -71,7 +71,7 @@ def _bundled_packages(source_map: dict) -> set[str]:
 
 def _licence_text(pkg_dir: Path) -> str | None:
     for f in sorted(pkg_dir.iterdir()):
-        if re.match(r"(licen[cs]e|copying)", f.name, re.I) and f.is_file():
+        if re.match(r"(licen[cs]e|copying)", f.name, re.IGNORECASE) and f.is_file():
             return f.read_text(encoding="utf-8").strip()
     return None
 
@@ -120,11 +120,11 @@ def main() -> int:
     (OUT / "index.html").write_text(page, encoding="utf-8")
     (OUT / "vendor.json").write_text(json.dumps({"scripts": vendor, "bundled_packages": sorted(bundled)},
                                                 indent=2) + "\n")
-    parts = ["Third-party software inlined in index.html (the dvc plots template), by licence text.\n"
-             "Packages from the npm registry; vega's sub-packages that ship no licence file carry the vega "
-             f"monorepo's licence (as shipped in {MONOREPO_LICENCE_FROM}).  Versions are those npm resolves "
-             "for the pinned packages today; a bundle may contain an earlier release of a dependency under "
-             "the same licence.\n"]
+    parts = [("Third-party software inlined in index.html (the dvc plots template), by licence text.\n"
+              "Packages from the npm registry; vega's sub-packages that ship no licence file carry the vega "
+              f"monorepo's licence (as shipped in {MONOREPO_LICENCE_FROM}).  Versions are those npm resolves "
+              "for the pinned packages today; a bundle may contain an earlier release of a dependency under "
+              "the same licence.\n")]
     for text, names in groups.items():
         parts.append("=" * 78 + "\n" + "\n".join(names) + "\n" + "-" * 78 + "\n" + text + "\n")
     (OUT / "THIRD_PARTY_LICENSES.txt").write_text("\n".join(parts))

@@ -17,9 +17,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pyarrow as pa
-import pyarrow.compute as pc
-import pyarrow.dataset as pads
 import torch
 import torch.nn.functional as F
 from torch.utils.data import Dataset
@@ -28,10 +25,12 @@ from anavi import vision
 from anavi.models.bins import DB_RANGE, db_to_bin
 from anavi.models.nets import IMAGE_MODELS, image_channels, n_bins
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # pyarrow (1 s with its dataset module) is imported where tables are read: not by predict
+    import pyarrow as pa
+
     from anavi.models.train import ModelSpec
 
-__all__ = ["IMAGENET_MEAN", "IMAGENET_STD", "MAX_DEPTH_M", "AnpDataset", "DataError", "load_split",
+__all__ = ["IMAGENET_MEAN", "IMAGENET_STD", "MAX_DEPTH_M", "AnpDataset", "DataError", "load_sample", "load_split",
            "prepare_image"]
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
@@ -175,6 +174,8 @@ class AnpDataset(Dataset):
         if missing:
             raise DataError(f"views: no panorama for {len(missing)} pose_id(s) of the labels, e.g. {missing[0]!r}")
         unique = list(dict.fromkeys(poses))
+        import pyarrow as pa
+
         need = views.take(pa.array([view_row[p] for p in unique], type=pa.int64()))
         cols = [c for c in ("height_px", "width_px", "rgb_png", "depth_f16", "material_ids_i16",
                             "category_ids_i16", "camera_x", "camera_y", "camera_z", "pitch_deg")
@@ -261,6 +262,9 @@ def load_split(labels_dir: str | Path, views_dir: str | Path | None, split: str
         When the split has no labels or views lack a pose_id (``SchemaError`` of ``anavi.io``
         propagates for files of another schema version).
     """
+    import pyarrow.compute as pc
+    import pyarrow.dataset as pads
+
     from anavi.acoustics.labels import PARAMETER_KEYS
     from anavi.io import read_dataset, samples_dir
     from anavi.schemas import VIEWS, labels_schema
@@ -280,3 +284,42 @@ def load_split(labels_dir: str | Path, views_dir: str | Path | None, split: str
         raise DataError(f"{samples_dir(views_dir)}: no views for {len(missing)} pose_id(s) of split {split!r}, "
                         f"e.g. {missing[0]!r}")
     return labels, views
+
+
+def load_sample(labels_dir: str | Path, views_dir: str | Path | None, sample_id: str) -> tuple[dict, dict | None]:
+    """One sample of the ``labels`` stage output and the ``views`` row of its robot position.
+
+    Parameters
+    ----------
+    labels_dir, views_dir : the stage folders (``data/labels``, ``data/views``); ``views_dir`` None skips views
+    sample_id : the sample's id (``home_0003-p00012-l04``)
+
+    Returns
+    -------
+    (label row as a dict: distance_m, direction_deg, max_db, split, scene_id, pose_id, ...;
+    the views row of its pose_id (decode with :func:`anavi.vision.decode_panorama`), or None)
+
+    Raises
+    ------
+    DataError
+        When no sample has that id, or its robot position has no panorama.
+    """
+    import pyarrow.dataset as pads
+
+    from anavi.acoustics.labels import PARAMETER_KEYS
+    from anavi.io import read_dataset, samples_dir
+    from anavi.schemas import VIEWS, labels_schema
+
+    root = samples_dir(labels_dir)
+    labels = read_dataset(root, labels_schema(PARAMETER_KEYS), filter=pads.field("sample_id") == sample_id)
+    if labels.num_rows == 0:
+        raise DataError(f"{root}: no sample with sample_id {sample_id!r}")
+    row = labels.slice(0, 1).to_pylist()[0]
+    if views_dir is None:
+        return row, None
+    vroot = samples_dir(views_dir)
+    views = read_dataset(vroot, VIEWS, filter=pads.field("pose_id") == row["pose_id"],
+                         partition={"split": row["split"], "scene_id": row["scene_id"]})
+    if views.num_rows == 0:
+        raise DataError(f"{vroot}: no panorama for pose_id {row['pose_id']!r} of sample {sample_id!r}")
+    return row, views.slice(0, 1).to_pylist()[0]

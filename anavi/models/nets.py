@@ -25,7 +25,6 @@ from pathlib import Path
 import torch
 import torch.nn.functional as F
 from torch import nn
-from torchvision.models import resnet18
 
 __all__ = [
     "FEATURE_DIM", "IMAGE_MODELS", "MODEL_NAMES", "AnpNet", "ImageEncoder", "WeightsError", "encode_images",
@@ -71,6 +70,10 @@ class ImageEncoder(nn.Module):
         super().__init__()
         if in_channels not in (1, 3, 4):
             raise ValueError(f"ImageEncoder: in_channels must be 1, 3 or 4, got {in_channels}")
+        from torchvision.models import (
+            resnet18,  # torchvision takes seconds to import: only image models need it
+        )
+
         net = resnet18(weights=None)
         if in_channels != 3:
             net.conv1 = nn.Conv2d(in_channels, 64, kernel_size=7, stride=2, padding=3, bias=False)

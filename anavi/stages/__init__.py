@@ -66,6 +66,7 @@ from anavi.stages.scenes import (
 )
 from anavi.stages.views import (
     ViewsChunk,
+    export_view,
     finish_views,
     plan_views,
     render_chunk,
@@ -78,7 +79,7 @@ __all__ = [
     "SAMPLES", "RirChunk", "SceneSpec", "build_poses", "build_scene", "contact_sheet_png",
     "decode_ir", "encode_ir", "finish_labels", "finish_poses", "finish_rir", "finish_scenes", "finish_views",
     "import_meshes", "import_scene_id", "label_partition", "plan_labels", "plan_poses", "plan_rir",
-    "plan_scenes", "plan_views", "render_chunk", "ViewsChunk", "views_unit_key", "write_views_chunk", "png_bytes", "read_scenes", "rir_unit_key", "robot_positions",
+    "plan_scenes", "plan_views", "export_view", "render_chunk", "ViewsChunk", "views_unit_key", "write_views_chunk", "png_bytes", "read_scenes", "rir_unit_key", "robot_positions",
     "samples_dir", "simulate_chunk", "split_counts", "stable_seed", "write_rir_chunk",
     "PREDICTIONS", "finish_evaluate", "map_scene", "maps_metrics", "plan_evaluate", "plan_map_scenes",
     "predict_run", "read_samples",

@@ -142,3 +142,45 @@ def finish_views(summary: dict, cfg: ViewsParams, poses_dir: str | Path, out_dir
     if panos:
         atomic_write_bytes(out_dir / "contact_sheet.png", contact_sheet(panos, egos))
     return atomic_write_bytes(out_dir / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())
+
+
+def export_view(views_dir: str | Path, scene_id: str, pose_id: str, out_dir: str | Path) -> list[Path]:
+    """Write one stored panorama of ``data/views`` as ordinary files (``anavi views export``).
+
+    Parameters
+    ----------
+    views_dir : the ``views`` stage folder
+    scene_id, pose_id : the robot position (``home_0003``, ``home_0003-p00012``)
+    out_dir : folder the files go into (created; other files there are kept)
+
+    Returns
+    -------
+    The written paths (see :func:`anavi.vision.export.view_files`).  Every file's bytes are made before
+    the first is written, and each is written atomically, so bad input writes nothing.
+
+    Raises
+    ------
+    ValueError
+        When the scene has no panoramas or the pose is not one of them (names the known ones).
+    """
+    import pyarrow.dataset as pads
+
+    from anavi.io import read_dataset
+    from anavi.vision import decode_panorama
+    from anavi.vision.export import view_files
+
+    root = samples_dir(views_dir)
+    table = read_dataset(root, VIEWS, partition={"scene_id": scene_id})
+    if table.num_rows == 0:
+        raise ValueError(f"{root}: no panoramas of scene {scene_id!r}")
+    hit = table.filter(pads.field("pose_id") == pose_id)
+    if hit.num_rows == 0:
+        ids = sorted(table.column("pose_id").to_pylist())
+        raise ValueError(f"{root}: scene {scene_id!r} has no pose_id {pose_id!r} ({len(ids)} poses: {ids[0]} .. {ids[-1]})")
+    row = hit.slice(0, 1).to_pylist()[0]
+    meta = {"scene_id": scene_id, "split": row["split"], "camera_xyz_m": [row["camera_x"], row["camera_y"],
+                                                                        row["camera_z"]],
+            "pitch_deg": row["pitch_deg"]}
+    files = view_files(decode_panorama(row), pose_id, meta)
+    out = Path(out_dir)
+    return [atomic_write_bytes(out / name, payload) for name, payload in files.items()]

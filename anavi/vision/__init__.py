@@ -7,20 +7,30 @@
 * :mod:`anavi.vision.textures` -- procedural material textures at hit points.
 * :mod:`anavi.vision.ego` -- :func:`ego_crop`, the 90-degree window towards a direction.
 * :mod:`anavi.vision.contact_sheet` -- a PNG grid of panoramas and ego crops for previews.
+* :mod:`anavi.vision.export` -- one panorama as ordinary files (PNG, .npy, id legend) for `anavi views export`.
 """
 
 from anavi.vision.camera import azimuth_to_column, column_azimuth_deg, panorama_rays, view_rays
 from anavi.vision.contact_sheet import contact_sheet
 from anavi.vision.ego import ego_crop
-from anavi.vision.render import (
-    Panorama,
-    Renderer,
-    RenderError,
-    ceiling_lights,
-    decode_panorama,
-    encode_panorama,
-    lights_from_mesh,
-)
+
+# render.py pulls in trimesh, Embree and scipy (seconds): imported on first use, so that code that
+# only crops or decodes a panorama's geometry (anavi predict) does not pay for the renderer
+_RENDER = ("Panorama", "RenderError", "Renderer", "ceiling_lights", "decode_panorama", "encode_panorama",
+           "lights_from_mesh")
+
+
+def __getattr__(name: str):
+    if name in _RENDER:
+        from anavi.vision import render
+
+        return getattr(render, name)
+    raise AttributeError(f"module 'anavi.vision' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_RENDER])
+
 
 __all__ = [
     "Panorama", "RenderError", "Renderer", "azimuth_to_column", "ceiling_lights", "column_azimuth_deg",

@@ -26,14 +26,14 @@ def test_template_inlines_the_vendored_scripts_and_loads_nothing_remote():
     page = TEMPLATE.read_text(encoding="utf-8")
     assert "{plot_divs}" in page and "{scripts}" not in page  # no {scripts}: DVC's CDN tags are never injected
     assert not re.search(r"<script[^>]*\bsrc=", page)
-    blocks = re.findall(r"<script>\n(.*?)\n</script>", page, flags=re.S)
+    blocks = re.findall(r"<script>\n(.*?)\n</script>", page, flags=re.DOTALL)
     vendor = json.loads((HTML / "vendor.json").read_text())
     assert [v["package"] for v in vendor["scripts"]] == ["vega", "vega-lite", "vega-embed"]
     for block, v in zip(blocks, vendor["scripts"], strict=True):  # byte for byte the npm build files
         assert hashlib.sha256(block.encode()).hexdigest() == v["sha256"], v["package"]
     licences = (HTML / "THIRD_PARTY_LICENSES.txt").read_text()
     for name in vendor["bundled_packages"]:
-        assert re.search(rf"^{re.escape(name)} \S+ \(", licences, flags=re.M), f"no licence listed for {name}"
+        assert re.search(rf"^{re.escape(name)} \S+ \(", licences, flags=re.MULTILINE), f"no licence listed for {name}"
 
 
 def render(tmp_path) -> Path:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -27,6 +28,10 @@ TINY = {
     "rir": {"rlr": {"indirect_ray_count": 500, "max_ir_length_s": 1.0}, "chunk_poses": 2,
             "task_runner": {"kind": "dask", "workers": 2, "retries": 2, "retry_delay_s": 0.2}},
     "views": {"width_px": 64, "height_px": 64, "task_runner": {"kind": "threads", "workers": 2}},
+    "maps": {"n_scenes": 1, "max_cells_per_scene": 8, "listeners_per_scene": 1, "robots_per_scene": 1,
+             "indirect_ray_count": 200, "reciprocity_checks": 1, "task_runner": {"kind": "threads", "workers": 2}},
+    "evaluate": {"bootstrap": 50, "map_models": ["heuristic"]},
+    "plan": {"n_triples": 2, "example_pictures": 1, "lambda_grid": [0.1, 10.0]},
     "train": {"models": {
         "heuristic": {}, "dislinreg": {}, "dirdismlp": {"epochs": 5},
         **{m: {"frozen": True, "epochs": 3, "image_height": 32, "image_width": 128}
@@ -65,3 +70,20 @@ def trained(pipeline) -> Path:
     for key in TINY_MODELS:
         assert run_cli(pipeline, "train", key, "--no-progress") == 0, key
     return pipeline
+
+
+@pytest.fixture(scope="session")
+def e2e_project(request) -> Path:
+    """A project through every stage (scenes -> report) on the tiny params; the project folder.
+
+    ``ANAVI_E2E_PROJECT`` names an already built one instead (e.g. the output folder of a tiny-params
+    ``dvc repro`` smoke test), so that tests reading a whole run need not build their own.
+    """
+    given = os.environ.get("ANAVI_E2E_PROJECT")
+    if given:
+        return Path(given)
+    d = request.getfixturevalue("trained")
+    shutil.copytree(ROOT / "data" / "recordings_demo", d / "data" / "recordings_demo", dirs_exist_ok=True)
+    for stage in ("recordings", "maps", "evaluate", "plan", "report"):
+        assert run_cli(d, stage) == 0, stage
+    return d

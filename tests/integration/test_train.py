@@ -10,12 +10,15 @@ import pyarrow.parquet as pq
 import pytest
 from PIL import Image
 
+from anavi.acoustics.labels import PARAMETER_KEYS
 from anavi.config import load_params
 from anavi.io import read_dataset, samples_dir
 from anavi.models.train import load_checkpoint, predict_grid, predict_one
-from anavi.schemas import VIEWS
+from anavi.schemas import VIEWS, labels_schema
 from anavi.vision import decode_panorama
 from tests.integration.conftest import TINY_MODELS, run_cli
+
+LABELS = labels_schema(PARAMETER_KEYS)
 
 
 def test_every_model_trains_into_its_folder(trained):
@@ -109,7 +112,31 @@ def test_predict_bad_input(trained, tmp_path, capsys):
         (["predict", "pano", "--panorama", str(path), "--direction", "0", "--distance", "-1"],
          "--distance must be >= 0"),
         (["predict", "pano", "--direction", "0", "--distance", "1"], "needs --panorama"),
-        (["predict", "nosuchmodel", "--direction", "0", "--distance", "1"], "train.models has no model"),
+        (["predict", "nosuchmodel", "--direction", "0", "--distance", "1"],
+         "anavi predict: error: train.models has no model 'nosuchmodel' (known: heuristic,"),  # no stray quotes
+    ]
+    square = tmp_path / "square.png"
+    Image.new("RGB", (256, 256)).save(square)
+    minus = tmp_path / "minus.npy"
+    np.save(minus, np.full((64, 256), -1.0))
+    nan = tmp_path / "nan.npy"
+    np.save(nan, np.where(np.arange(256) == 5, np.nan, 2.0) * np.ones((64, 1)))
+    grid = ["--panorama", str(path), "--grid", str(tmp_path / "g.png")]
+    cases += [
+        (["predict", "pano", "--panorama", str(square), "--direction", "0", "--distance", "1"],
+         f"{square}: 256x256 px is not a panorama of four 90-degree views side by side, which is 4 x as wide"),
+        (["predict", "pano_depth", "--depth", str(minus), "--direction", "0", "--distance", "1"],
+         f"{minus}: 16384 of 16384 depth values are not > 0 m (e.g. -1 at row 0, column 0)"),
+        (["predict", "pano_depth", "--depth", str(nan), "--direction", "0", "--distance", "1"],
+         f"{nan}: 64 of 16384 depth values are not > 0 m (e.g. nan at row 0, column 5)"),
+        (["predict", "pano", *grid, "--grid-directions", "0"], "--grid-directions must be at least 1, got 0"),
+        (["predict", "pano", *grid, "--grid-directions", "-5"], "--grid-directions must be at least 1, got -5"),
+        (["predict", "pano", *grid, "--grid-distances", "0"], "--grid-distances must be at least 1, got 0"),
+        (["predict", "pano", *grid, "--grid-min-distance", "5", "--grid-max-distance", "2"],
+         "--grid-max-distance (2 m) must exceed --grid-min-distance (5 m) for 41 distances"),
+        (["predict", "pano", "--sample-id", "nosuch-p00000-l00"], "no sample with sample_id 'nosuch-p00000-l00'"),
+        (["predict", "pano", "--sample-id", "x", "--distance", "2"],
+         "--sample-id takes the panorama, direction and distance from the dataset: drop --distance"),
     ]
     for args, message in cases:
         capsys.readouterr()
@@ -117,6 +144,91 @@ def test_predict_bad_input(trained, tmp_path, capsys):
         err = capsys.readouterr().err.strip()
         assert err.startswith("anavi predict: error:") and message in err, (args, err)
         assert len(err.splitlines()) == 1
+    assert not (tmp_path / "g.png").exists()  # nothing written by a refused grid
+
+
+def test_predict_warns_outside_the_training_range(trained, tmp_path, capsys):
+    path, _, _ = _panorama_file(trained, tmp_path)
+    summary = json.loads((trained / "data" / "train" / "pano" / "summary.json").read_text())
+    lo, hi = summary["train_range"]["distance_m"]
+    for far in ("100", "1e6"):
+        capsys.readouterr()
+        assert run_cli(trained, "predict", "pano", "--panorama", str(path), "--direction", "45", "--distance", far) == 0
+        out, err = capsys.readouterr()
+        assert out.split()[1] == "dB"  # the prediction is printed ...
+        warning = next(line for line in err.splitlines() if line.startswith("anavi predict: warning:"))
+        assert f"distance {float(far):g} m lies outside the training range" in warning  # ... with the range named
+        assert f"trained on distances {lo:.2f}-{hi:.2f} m" in warning
+    capsys.readouterr()
+    inside = f"{(lo + hi) / 2:.3f}"
+    direction = summary["train_range"]["direction_deg"][0]
+    assert run_cli(trained, "predict", "pano", "--panorama", str(path), "--direction", f"{direction}",
+                   "--distance", inside) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
+def test_predict_grid_of_one_distance(trained, tmp_path, capsys, recwarn):
+    path, _, _ = _panorama_file(trained, tmp_path)
+    png = tmp_path / "one.png"
+    capsys.readouterr()
+    assert run_cli(trained, "predict", "dirdismlp", "--panorama", str(path), "--grid", str(png), "--grid-distances",
+                   "1", "--grid-min-distance", "3", "--grid-directions", "16") == 0
+    out = capsys.readouterr().out
+    assert "16 directions x 1 distances (3 m)" in out and png.is_file()
+    assert not [w for w in recwarn if "matplotlib" in str(w.filename)], [str(w.message) for w in recwarn]
+
+
+def test_predict_sample_id_prints_the_label(trained, capsys):
+    labels = read_dataset(samples_dir(trained / "data" / "labels"), LABELS)
+    row = labels.slice(3, 1).to_pylist()[0]
+    for key in ("pano", "dirdismlp", "pano_depth"):
+        capsys.readouterr()
+        assert run_cli(trained, "predict", key, "--sample-id", row["sample_id"]) == 0
+        out = capsys.readouterr().out
+        ck = load_checkpoint(trained / "data" / "train" / key / "best.pt")
+        views = read_dataset(samples_dir(trained / "data" / "views"), VIEWS)
+        view = next(v for v in views.to_pylist() if v["pose_id"] == row["pose_id"])
+        pano = decode_panorama(view)
+        want = predict_one(ck, pano.rgb if key == "pano" else None, row["direction_deg"], row["distance_m"],
+                           depth_m=pano.depth_m if key == "pano_depth" else None)
+        assert out.startswith(f"{want:.2f} dB predicted, label {row['max_db']:.2f} dB"), out
+        assert f"sample {row['sample_id']} (split {row['split']}, scene {row['scene_id']}" in out
+
+
+def test_views_export_writes_the_stored_panorama(trained, tmp_path, capsys):
+    views = read_dataset(samples_dir(trained / "data" / "views"), VIEWS)
+    row = views.slice(1, 1).to_pylist()[0]
+    pano = decode_panorama(row)
+    out = tmp_path / "export"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert run_cli(trained, "views", "export", row["scene_id"], row["pose_id"], "--out", str(out)) == 0
+    p = row["pose_id"]
+    assert (out / "keep.txt").read_text() == "mine"
+    np.testing.assert_array_equal(np.asarray(Image.open(out / f"{p}.rgb.png")), pano.rgb)
+    np.testing.assert_array_equal(np.load(out / f"{p}.depth.npy"), pano.depth_m)
+    np.testing.assert_array_equal(np.load(out / f"{p}.category_ids.npy"), pano.category_id)
+    np.testing.assert_array_equal(np.load(out / f"{p}.material_ids.npy"), pano.material_id)
+    legend = (out / f"{p}.legend.csv").read_text().splitlines()
+    assert legend[0] == "kind,id,name,r,g,b,pixels"
+    counts = {(r.split(",")[0], int(r.split(",")[1])): int(r.split(",")[-1]) for r in legend[1:]}
+    assert sum(v for (k, _), v in counts.items() if k == "category") == pano.category_id.size
+    ids = Image.open(out / f"{p}.category_ids.png")
+    assert ids.size == (pano.rgb.shape[1], pano.rgb.shape[0])
+    meta = json.loads((out / f"{p}.view.json").read_text())
+    assert meta["scene_id"] == row["scene_id"] and meta["camera_xyz_m"] == [row["camera_x"], row["camera_y"],
+                                                                            row["camera_z"]]
+    # the exported depth is what predict reads
+    capsys.readouterr()
+    assert run_cli(trained, "predict", "pano_depth", "--depth", str(out / f"{p}.depth.npy"), "--direction", "10",
+                   "--distance", "2") == 0
+    for args, message in [((row["scene_id"], "nope"), f"scene {row['scene_id']!r} has no pose_id 'nope'"),
+                          (("nosuchscene", p), "no panoramas of scene 'nosuchscene'")]:
+        capsys.readouterr()
+        assert run_cli(trained, "views", "export", *args, "--out", str(tmp_path / "bad")) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("anavi views: error:") and message in err and len(err.splitlines()) == 1
+        assert not (tmp_path / "bad").exists()
 
 
 def test_train_rejects_shards_of_another_schema_version(trained, tmp_path, capsys):

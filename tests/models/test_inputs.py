@@ -79,8 +79,8 @@ def test_outside_names_the_training_range():
     msg = r.outside([45.0], [100.0])
     assert len(msg) == 1 and "distance 100 m" in msg[0] and "0.50-10.00 m" in msg[0]
     msg = r.outside(np.zeros(3), [0.0, 5.0, 1e6])
-    assert msg == ["2 of 3 distances (0-1e+06 m) lie outside the training range: the model was trained on "
-                   "distances 0.50-10.00 m"]
+    assert msg == [("2 of 3 distances (0-1e+06 m) lie outside the training range: the model was trained on "
+                    "distances 0.50-10.00 m")]
 
 
 def test_outside_directions_by_empty_sector():
