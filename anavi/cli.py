@@ -284,9 +284,12 @@ def cmd_predict(args) -> None:
 
 def _predict_grid_picture(args, checkpoint, path: str, image, rgb, depth) -> None:
     """``--grid``: the heatmap over ``image`` (RGB or depth panorama, or None) from the model inputs rgb/depth."""
+    import warnings
+
     import numpy as np
 
     from anavi.io import atomic_write_bytes
+    from anavi.models.inputs import OutOfRangeWarning
     from anavi.models.pictures import grid_directions, prediction_grid_png
     from anavi.models.train import predict_grid
 
@@ -297,13 +300,15 @@ def _predict_grid_picture(args, checkpoint, path: str, image, rgb, depth) -> Non
     grid = predict_grid(checkpoint, rgb, dirs, dists, depth_m=depth)
     span = f"{dists[0]:g} m" if len(dists) == 1 else f"{dists[0]:g}-{dists[-1]:g} m"
     source = f"sample {args.sample_id}" if args.sample_id else (args.panorama or args.depth or "no image")
-    title = f"{spec.name}: predicted max dB at a listener {span} away ({source}; {path})"
+    title = f"{spec.name}: predicted max dB at a listener {span} away\n{source} ({path})"
     atomic_write_bytes(Path(args.grid), prediction_grid_png(image, width, dists, grid, title))
     print(f"grid of {len(dirs)} directions x {len(dists)} distances ({span}): "
           f"{grid.min():.1f}-{grid.max():.1f} dB; wrote {args.grid}")
     rows = sorted({int(np.argmin(np.abs(dists - x))) for x in (1, 2, 4, 6, 8, 10)})
     bearings = np.arange(0.0, 360.0, 45.0)  # the table: round bearings, predicted exactly there
-    table = predict_grid(checkpoint, rgb, bearings, dists[rows], depth_m=depth)
+    with warnings.catch_warnings():  # the grid above has warned about these distances and directions already
+        warnings.simplefilter("ignore", OutOfRangeWarning)
+        table = predict_grid(checkpoint, rgb, bearings, dists[rows], depth_m=depth)
     print("  dist(m) \\ dir(deg) " + " ".join(f"{d:6.0f}" for d in bearings))
     for k, r in enumerate(rows):
         print(f"  {dists[r]:18.2f} " + " ".join(f"{v:6.1f}" for v in table[:, k]))

@@ -146,10 +146,10 @@ class TrainRange:
         trained = f"the model was trained on distances {lo:.2f}-{hi:.2f} m"
         if far.any():
             if dist.size == 1:
-                out.append(f"distance {dist[0]:g} m lies outside the training range: {trained}; "
+                out.append(f"distance {dist[0]:.3g} m lies outside the training range: {trained}; "
                            "the prediction is an extrapolation")
             else:
-                out.append(f"{int(far.sum())} of {dist.size} distances ({dist[far].min():g}-{dist[far].max():g} m) "
+                out.append(f"{int(far.sum())} of {dist.size} distances ({dist[far].min():.3g}-{dist[far].max():.3g} m) "
                            f"lie outside the training range: {trained}")
         dirs = np.mod(np.asarray(direction_deg, dtype=np.float64).ravel(), 360.0)
         empty = self.empty_sectors(dirs)

@@ -53,12 +53,15 @@ def _bearing_ticks(width_px: int, scale: float) -> tuple[np.ndarray, list[str]]:
 
 
 def colour_limits(db: np.ndarray) -> tuple[float, float]:
-    """The colour scale of the heatmap: the data's range, whole dB outwards (at least 1 dB wide)."""
+    """The colour scale of the heatmap: the data's range rounded outwards (to whole dB when it spans 5 dB
+    or more, else to 0.1 dB), at least 0.5 dB wide."""
     lo, hi = float(np.nanmin(db)), float(np.nanmax(db))
-    lo, hi = np.floor(lo), np.ceil(hi)
-    if hi - lo < 1.0:
-        lo, hi = lo - 0.5, hi + 0.5
-    return lo, hi
+    step = 1.0 if hi - lo >= 5.0 else 0.1
+    lo, hi = np.floor(lo / step + 1e-9) * step, np.ceil(hi / step - 1e-9) * step
+    if hi - lo < 0.5:
+        mid = (lo + hi) / 2.0
+        lo, hi = mid - 0.25, mid + 0.25
+    return round(lo, 6), round(hi, 6)
 
 
 @serialised

@@ -67,7 +67,8 @@ def test_colour_scale_fitted_to_the_data():
     fig, db = figure(None, lo=63.2, hi=93.7)
     mesh = fig.axes[0].collections[0]
     assert mesh.get_clim() == (63.0, 94.0) == colour_limits(db)
-    assert colour_limits(np.full((3, 3), 80.0)) == (79.5, 80.5)
+    assert colour_limits(np.full((3, 3), 80.0)) == (79.75, 80.25)
+    assert colour_limits(np.array([87.73, 88.38])) == (87.7, 88.4)  # a narrow range keeps its contrast
     plt.close(fig)
 
 
