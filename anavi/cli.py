@@ -227,6 +227,7 @@ def cmd_predict(args) -> None:
     expect = _params(args).train.spec(args.model).name if args.model else None
     path = args.checkpoint or f"data/train/{args.model}/best.pt"
     model, spec = load_checkpoint(path, expect_name=expect)
+    dists = _grid_distances(args, model.train_range) if args.grid else None  # checked before anything is printed
     visual = spec.name in IMAGE_MODELS
     needs_rgb = visual and spec.name != "pano_depth"
     needs_depth = spec.name in ("pano_depth", "pano_rgbd")
@@ -270,7 +271,7 @@ def cmd_predict(args) -> None:
                 print(f"{db:.2f} dB  ({spec.name} at direction {d:g} deg, distance {distance:g} m){note}")
         if args.grid:
             image = rgb if rgb is not None else depth  # what the picture shows above the heatmap
-            _predict_grid_picture(args, (model, spec), path, image, rgb if needs_rgb else None,
+            _predict_grid_picture(args, (model, spec), path, image, dists, rgb if needs_rgb else None,
                                   depth if needs_depth else None)
     said = set()
     for w in caught:
@@ -282,8 +283,9 @@ def cmd_predict(args) -> None:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
 
 
-def _predict_grid_picture(args, checkpoint, path: str, image, rgb, depth) -> None:
-    """``--grid``: the heatmap over ``image`` (RGB or depth panorama, or None) from the model inputs rgb/depth."""
+def _predict_grid_picture(args, checkpoint, path: str, image, dists, rgb, depth) -> None:
+    """``--grid``: the heatmap over ``image`` (RGB or depth panorama, or None) at distances ``dists`` (m) from the
+    model inputs ``rgb`` / ``depth``, and a table at round bearings."""
     import warnings
 
     import numpy as np
@@ -293,10 +295,9 @@ def _predict_grid_picture(args, checkpoint, path: str, image, rgb, depth) -> Non
     from anavi.models.pictures import grid_directions, prediction_grid_png
     from anavi.models.train import predict_grid
 
-    model, spec = checkpoint
+    spec = checkpoint[1]
     width = max(1, round(image.shape[1] / 4)) if image is not None else 256
     dirs = grid_directions(width, args.grid_directions)
-    dists = _grid_distances(args, getattr(model, "train_range", None))
     grid = predict_grid(checkpoint, rgb, dirs, dists, depth_m=depth)
     span = f"{dists[0]:g} m" if len(dists) == 1 else f"{dists[0]:g}-{dists[-1]:g} m"
     source = f"sample {args.sample_id}" if args.sample_id else (args.panorama or args.depth or "no image")

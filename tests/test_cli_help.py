@@ -45,3 +45,32 @@ def test_top_level_help_names_the_extra_commands(capsys):
     out = capsys.readouterr().out
     for word in ("predict", "views export", "scenes import", "plan --scene", "exit status 2"):
         assert word in out, word
+
+
+def test_depth_files_png_millimetres_zero_is_no_hit(tmp_path):
+    import numpy as np
+    from PIL import Image
+
+    from anavi.cli import _read_depth
+
+    mm = np.full((16, 64), 2500, np.uint16)
+    mm[0, :4] = 0
+    Image.fromarray(mm).save(tmp_path / "d.png")
+    d = _read_depth(str(tmp_path / "d.png"))
+    assert d[1, 1] == 2.5 and np.isinf(d[0, :4]).all()
+    np.save(tmp_path / "s.npy", np.array([["a"]]))
+    with pytest.raises(ValueError, match=r"s\.npy: depth must be numbers"):
+        _read_depth(str(tmp_path / "s.npy"))
+    with pytest.raises(FileNotFoundError, match="no such depth file"):
+        _read_depth(str(tmp_path / "absent.npy"))
+
+
+def test_predict_arguments_fail_before_a_model_loads(tmp_path, capsys):
+    cases = [(["--grid", "g.png", "--grid-directions", "0"], "--grid-directions must be at least 1, got 0"),
+             (["--direction", "1", "--distance", "-2"], "--distance must be >= 0 m, got -2"),
+             (["--direction", "nan", "--distance", "2"], "--direction must be a finite number, got nan"),
+             (["--direction", "1"], "give --direction DEG and --distance M, --grid PNG, or --sample-id ID")]
+    for extra, message in cases:  # no params file, no checkpoint: the arguments alone are refused
+        capsys.readouterr()
+        assert main(["--params", str(tmp_path / "none.yaml"), "predict", "pano", *extra]) == 2
+        assert capsys.readouterr().err.strip() == f"anavi predict: error: {message}"
