@@ -36,7 +36,7 @@ def maps_task(scene_id: str, cfg: EvaluateParams, checkpoints: dict, maps_dir: s
 
 def run_evaluate(cfg: EvaluateParams, train: TrainParams | None, labels_dir: str | Path, views_dir: str | Path,
                  poses_dir: str | Path, train_dir: str | Path, maps_dir: str | Path | None,
-                 out_dir: str | Path, scenes_dir: str | Path | None = None, label_calls: int | None = None) -> dict:
+                 out_dir: str | Path, scenes_dir: str | Path | None = None) -> dict:
     """Evaluate every trained model of ``train_dir`` on ``cfg.split`` into ``out_dir``; returns the metrics.
 
     ``maps_dir`` is the ``maps`` stage folder (simulator acoustic maps), or None to skip the maps;
@@ -65,7 +65,7 @@ def run_evaluate(cfg: EvaluateParams, train: TrainParams | None, labels_dir: str
                                          poses_dir=str(poses_dir), scenes_dir=scenes_dir, out_dir=str(tmp))
                 maps = stages.maps_metrics(cfg, [r for scene_rows in rows for r in scene_rows])
             t2 = time.perf_counter()
-            metrics = stages.finish_evaluate(cfg, results, labels_dir, poses_dir, tmp, label_calls, maps)
+            metrics = stages.finish_evaluate(cfg, results, labels_dir, poses_dir, tmp, maps)
         log.info("evaluate: predictions %.1f s, maps %.1f s (%d scenes), metrics/tables/figures %.1f s",
                  t1 - t0, t2 - t1, len(scenes), time.perf_counter() - t2)
         return metrics

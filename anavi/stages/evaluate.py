@@ -228,7 +228,7 @@ def measured_label_noise(labels_dir: str | Path, split: str) -> dict | None:
 
 
 def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | Path, poses_dir: str | Path,
-                    out_dir: str | Path, label_calls: int | None = None, maps: dict | None = None) -> dict:
+                    out_dir: str | Path, maps: dict | None = None) -> dict:
     """Metrics, tables, figures and predictions of the finished units into ``out_dir``.
 
     Parameters
@@ -237,7 +237,6 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     results : :func:`predict_run` results, in plan order
     labels_dir, poses_dir : the ``labels`` and ``poses`` stage folders
     out_dir : the (staging) output folder
-    label_calls : simulator calls averaged per label (default: the labels' ``n_calls``)
     maps : :func:`maps_metrics` of the acoustic maps (their pictures already in ``out_dir/maps``), or None
 
     Returns
@@ -249,7 +248,7 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
 
     out = Path(out_dir)
     t0 = time.perf_counter()
-    samples, _, calls = read_samples(labels_dir, poses_dir, cfg.split)
+    samples, _, _ = read_samples(labels_dir, poses_dir, cfg.split)
     preds = {r["model"]: _align(samples, r) for r in results}
     networks = {r["model"]: r["network"] for r in results}
     metrics = M.evaluate_models(samples, preds, networks, cfg.eps_grid, cfg.distance_bins_m, cfg.baselines,
