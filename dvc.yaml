@@ -145,6 +145,20 @@ stages:
       - poses.camera_height_m
     outs:
       - data/maps
+  pretrain:
+    # the image encoder trained on the train split's renders (depth and category per pixel): weights: sim
+    cmd: anavi pretrain --no-progress
+    deps:
+      - data/views
+      - anavi/models/pretrain.py
+      - anavi/models/nets.py
+      - anavi/models/data.py
+      - anavi/stages/pretrain.py
+      - flows/pretrain.py
+    params:
+      - pretrain
+    outs:
+      - data/pretrain
   train:
     # one stage per model of params.yaml train.models (train@pano, train@dirdismlp, ...): each depends
     # only on its own entry, so changing one model's settings retrains that model alone
@@ -154,6 +168,10 @@ stages:
       deps:
         - data/labels
         - data/views
+        - data/pretrain
+        - anavi/models/features.py
+        - anavi/models/bearing.py
+        - anavi/models/pretrain.py
         - anavi/models/nets.py
         - anavi/models/baselines.py
         - anavi/models/bins.py

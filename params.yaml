@@ -176,24 +176,48 @@ maps:
   chunk_cells: 20              # panoramas per render task
   task_runner: {kind: dask, workers: 2, retries: 2, retry_delay_s: 1.0}
 
+pretrain:
+  # The image encoder trained on the train split's renders to predict per-pixel depth and category (free
+  # targets of the renderer), RGB-D with modality dropout so one checkpoint serves RGB, depth and RGB-D models
+  # (anavi/models/pretrain.py).  Models with `weights: sim` start from it (no ImageNet file is needed).
+  image_height: 64             # the models' input size
+  image_width: 256
+  epochs: 2
+  batch_size: 32
+  lr: 0.002
+  weight_decay: 1.0e-4
+  max_panoramas: 1000          # of the train split, evenly spaced by pose id (the make repro budget)
+  val_panoramas: 48
+  modality_dropout: {rgbd: 0.2, rgb: 0.5, depth: 0.3}
+  category_weight: 0.5
+  seed: 0
+  threads: 2
+
 train:
   # One entry per trained model (a DVC `train` stage each: data/train/<key>/).  Keys name the run; `name`
   # (the network) defaults to the key.  Unset fields take the paper's settings (anavi/config.py ModelSpec):
   # Huber delta 0.1, AdamW lr 0.01 (weight decay 0.01), x0.95 every 10 epochs, batch 64, seed 42.
-  # Embedded default: ResNet-18 encoders frozen at their seeded random initialisation (no ImageNet file
-  # on this machine, and a CPU budget of minutes); features are computed once per panorama.
+  # Learned models train with 3 seeds (n_seeds); the one with the lowest validation loss is the model.
+  # Image encoders: `weights: sim` (pretrained on our renders by the pretrain stage), frozen, features
+  # computed once per panorama and shared by every model on the same encoder (anavi/models/features.py).
   # Paper scale: params-paper.yaml (weights: imagenet, frozen: false, 256 x 1024 panoramas).
   models:
     heuristic: {}              # 120 - 20 log10(r); no training
     dislinreg: {}              # least squares on distance
-    dirdismlp: {epochs: 100, patience: 20}
-    pano: {frozen: true, epochs: 60, patience: 15}
-    ego: {frozen: true, epochs: 60, patience: 15}
-    pano_depth: {frozen: true, epochs: 60, patience: 15}
-    pano_rgbd: {frozen: true, epochs: 60, patience: 15}
-    pano_ce16: {frozen: true, epochs: 60, patience: 15}
-    pano_ce64: {frozen: true, epochs: 60, patience: 15}
-    pano_ce128: {frozen: true, epochs: 60, patience: 15}
+    oracle_geometry: {}        # reference row: least squares on distance + line of sight, same room, geodesic
+    dirdismlp: {epochs: 100, patience: 20, n_seeds: 3}
+    pano: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
+    ego: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
+    pano_depth: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
+    pano_rgbd: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
+    pano_ce16: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
+    pano_ce64: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
+    pano_ce128: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
+    # direction-aware models: read the panorama along the listener's bearing (anavi/models/nets.py LookNet)
+    look_rgb: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3, batch_size: 128, lr: 0.003, aux_weight: 0.3}
+    look_depth: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3, batch_size: 128, lr: 0.003, aux_weight: 0.3}
+    look_rgbd: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3, batch_size: 128, lr: 0.003, aux_weight: 0.3}
+    look_rgbd_noaux: {name: look_rgbd, weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3, batch_size: 128, lr: 0.003}
 
 evaluate:
   split: test                  # held-out scenes

@@ -153,6 +153,16 @@ def cmd_maps(args) -> None:
           f"({summary['n_units_cached']} of {summary['n_units']} units from cache)")
 
 
+def cmd_pretrain(args) -> None:
+    from flows.pretrain import run_pretrain
+
+    s = run_pretrain(_params(args).pretrain, args.views, args.out, progress=not args.no_progress)
+    m = s["metrics"]
+    print(f"anavi pretrain: {s['n_train_panoramas']} panoramas; validation from RGB alone: depth MAE "
+          f"{m['val_depth_mae_m']:.2f} m (trivial {m['val_depth_mae_m_trivial']:.2f} m), category accuracy "
+          f"{m['val_category_acc']:.3f} (trivial {m['val_category_acc_trivial']:.3f}); wrote {args.out}/encoder.pt")
+
+
 def cmd_train(args) -> None:
     from flows.train import run_train
 
@@ -562,6 +572,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--poses", default="data/poses", help=POSES_HELP)
     p.add_argument("--out", default="data/maps", help="output folder (default: data/maps)")
     p.set_defaults(func=cmd_maps)
+
+    p = sub.add_parser("pretrain", help="pretrain the image encoder on the train split's renders (per-pixel depth "
+                       "and category) into data/pretrain, for models with weights: sim")
+    p.add_argument("--views", default="data/views", help=VIEWS_HELP)
+    p.add_argument("--out", default="data/pretrain", help="output folder (default: data/pretrain)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_pretrain)
 
     p = sub.add_parser("train", help="train one model of params train.models into data/train/MODEL")
     p.add_argument("model", metavar="MODEL", help="key in params.yaml train.models")

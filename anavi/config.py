@@ -349,8 +349,8 @@ class ViewsParams(_Block):
     task_runner: TaskRunnerParams = TaskRunnerParams(kind="dask")
 
 
-ModelName = Literal["heuristic", "dislinreg", "dirdismlp", "pano", "ego", "pano_depth", "pano_rgbd",
-                    "pano_ce16", "pano_ce64", "pano_ce128"]
+ModelName = Literal["heuristic", "dislinreg", "dirdismlp", "oracle_geometry", "pano", "ego", "pano_depth", "pano_rgbd",
+                    "pano_ce16", "pano_ce64", "pano_ce128", "look_rgb", "look_depth", "look_rgbd"]
 
 
 class ModelSpec(_Block):
@@ -358,11 +358,20 @@ class ModelSpec(_Block):
 
     ``image_height`` x ``image_width`` is the panorama size the images are resized to, px (the ego view
     is ``image_height`` x ``image_width // 4``).  ``weights: imagenet`` loads torchvision's ResNet-18 file
-    from ``weights_path`` (default: the torch hub cache) and never downloads.
+    from ``weights_path`` (default: the torch hub cache) and never downloads; ``weights: sim`` loads the
+    encoder the ``pretrain`` stage trained on our own renders (``weights_path``, default
+    ``data/pretrain/encoder.pt``); ``none`` is a seeded random initialisation.
+
+    ``seed`` and ``n_seeds``: the model is trained ``n_seeds`` times with seeds ``seed``, ``seed + 1``, ...;
+    the run with the lowest validation loss is the model (``best.pt``), the others give the spread.
+    ``aux_weight`` > 0 (direction-aware ``look_*`` models): line of sight, same room and log geodesic
+    distance of the pair are extra training targets with that loss weight (inputs at test time stay
+    panorama + bearing + distance).  ``train_fraction`` < 1 trains on that share of the train scenes
+    (the data-size ablation; scenes chosen by ``seed``).
     """
 
     name: ModelName
-    weights: Literal["imagenet", "none"] = "none"
+    weights: Literal["imagenet", "none", "sim"] = "none"
     weights_path: str | None = None
     frozen: bool = False
     image_height: PositiveInt = 64
@@ -376,6 +385,60 @@ class ModelSpec(_Block):
     lr_gamma: float = Field(0.95, gt=0, le=1)
     patience: PositiveInt = 10  # epochs without validation improvement before stopping
     seed: int = 42
+    n_seeds: PositiveInt = 1
+    aux_weight: NonNegFloat = 0.0
+    train_fraction: float = Field(1.0, gt=0, le=1)
+
+    @model_validator(mode="after")
+    def _aux_models(self) -> ModelSpec:
+        if self.aux_weight > 0 and not self.name.startswith("look_"):
+            raise ValueError(f"aux_weight: auxiliary geometry targets need a direction-aware look_* model, "
+                             f"not {self.name!r}")
+        if self.name.startswith("look_") and self.image_height % 16:
+            raise ValueError(f"image_height: look_* models read a stride-16 feature map, {self.image_height} is "
+                             "not a multiple of 16")
+        return self
+
+    @property
+    def seeds(self) -> list[int]:
+        """The training seeds: ``seed``, ``seed + 1``, ... (``n_seeds`` of them)."""
+        return [self.seed + k for k in range(self.n_seeds)]
+
+    def for_seed(self, seed: int) -> ModelSpec:
+        """The spec of one training run (``n_seeds`` 1), as its checkpoint records it."""
+        return self.model_copy(update={"seed": int(seed), "n_seeds": 1})
+
+
+class PretrainParams(_Block):
+    """The ``pretrain`` block: the image encoder trained on the train split's renders to predict per-pixel
+    depth and category (anavi/models/pretrain.py), for models with ``weights: sim``.
+
+    ``max_panoramas`` of the train split are used (evenly spaced by pose id), at ``image_height`` x
+    ``image_width`` px (the models' input size); each shown as RGB only, depth only or RGB-D with
+    ``modality_dropout`` probabilities.  ``threads``: torch CPU threads (fixed, for reproducible sums).
+    """
+
+    image_height: PositiveInt = 64
+    image_width: PositiveInt = 256
+    epochs: PositiveInt = 3
+    batch_size: PositiveInt = 32
+    lr: PositiveFloat = 0.002
+    weight_decay: NonNegFloat = 1e-4
+    max_panoramas: PositiveInt = 1200
+    val_panoramas: PositiveInt = 64
+    modality_dropout: dict[Literal["rgbd", "rgb", "depth"], NonNegFloat] = {"rgbd": 0.2, "rgb": 0.5, "depth": 0.3}
+    category_weight: NonNegFloat = 0.5
+    seed: NonNegInt = 0
+    threads: PositiveInt = 2
+
+    @model_validator(mode="after")
+    def _sizes(self) -> PretrainParams:
+        if self.image_height % 32 or self.image_width % 32:
+            raise ValueError(f"image_height and image_width must be multiples of 32 (the encoder's stride), got "
+                             f"{self.image_height} x {self.image_width}")
+        if set(self.modality_dropout) != {"rgbd", "rgb", "depth"} or sum(self.modality_dropout.values()) <= 0:
+            raise ValueError("modality_dropout needs rgbd, rgb and depth probabilities with a positive sum")
+        return self
 
 
 class TrainParams(_Block):
@@ -653,6 +716,7 @@ class Params(_Block):
     labels: LabelsParams = LabelsParams()
     views: ViewsParams = ViewsParams()
     maps: MapsParams = MapsParams()
+    pretrain: PretrainParams = PretrainParams()
     train: TrainParams = TrainParams()
     recordings: RecordingsParams = RecordingsParams()
     evaluate: EvaluateParams = EvaluateParams()

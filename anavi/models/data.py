@@ -23,7 +23,7 @@ from torch.utils.data import Dataset
 
 from anavi import vision
 from anavi.models.bins import DB_RANGE, db_to_bin
-from anavi.models.nets import IMAGE_MODELS, image_channels, n_bins
+from anavi.models.nets import DEPTH_MODELS, IMAGE_MODELS, image_channels, n_bins
 
 if TYPE_CHECKING:  # pyarrow (1 s with its dataset module) is imported where tables are read: not by predict
     import pyarrow as pa
@@ -72,8 +72,8 @@ def prepare_image(name: str, size: tuple[int, int], rgb: np.ndarray | None = Non
     -------
     (rgb (3, h, w) uint8 or None, depth (1, h, w) float16 in [0, 1] or None)
     """
-    want_rgb = name in IMAGE_MODELS and name != "pano_depth"
-    want_depth = name in ("pano_depth", "pano_rgbd")
+    want_rgb = name in IMAGE_MODELS and image_channels(name) != 1
+    want_depth = name in DEPTH_MODELS
     h, w = int(size[0]), int(size[1])
     rgb_t = depth_t = None
     if want_rgb:
@@ -112,6 +112,22 @@ def normalise_images(rgb: torch.Tensor | None, depth: torch.Tensor | None) -> to
     if depth is not None:
         parts.append(depth.float())
     return torch.cat(parts, dim=1)
+
+
+def _geometry(labels: pa.Table, sample_ids: list[str]) -> torch.Tensor:
+    """(N, 3) float32 [line of sight, same room, log10 geodesic / m] of the labels rows (the oracle's input and
+    the direction-aware models' auxiliary targets); NaN columns when the table lacks them."""
+    names = labels.column_names
+    n = labels.num_rows
+    if not {"line_of_sight", "same_room", "geodesic_m"} <= set(names):
+        return torch.full((n, 3), float("nan"))
+    los = labels.column("line_of_sight").to_numpy(zero_copy_only=False).astype(np.float32)
+    same = labels.column("same_room").to_numpy(zero_copy_only=False).astype(np.float32)
+    geo = labels.column("geodesic_m").to_numpy(zero_copy_only=False).astype(np.float64)
+    if not np.isfinite(geo).all():
+        bad = int(np.argmax(~np.isfinite(geo)))
+        raise DataError(f"labels: sample {sample_ids[bad]!r} has non-finite geodesic_m")
+    return torch.from_numpy(np.stack([los, same, np.log10(np.maximum(geo, 0.1)).astype(np.float32)], 1))
 
 
 class AnpDataset(Dataset):
@@ -156,23 +172,82 @@ class AnpDataset(Dataset):
         self.y = torch.from_numpy(np.clip(db / DB_RANGE, 0.0, 1.0).astype(np.float32))
         m = n_bins(self.name)
         self.bins = torch.from_numpy(db_to_bin(db, m) if m else np.zeros(len(db), dtype=np.int64))
-        self.rgb: torch.Tensor | None = None
-        self.depth: torch.Tensor | None = None
+        self.geo = _geometry(labels, self.sample_ids)
+        self._rgb: torch.Tensor | None = None
+        self._depth: torch.Tensor | None = None
+        self._digest = None
+        self._views = None
         self.image_index = torch.zeros(len(db), dtype=torch.int64)
         self.n_images = 0
         self.n_decoded = 0
+        self.image_keys: list[str] = []  # what each stored image is (pose_id, or pose_id@direction for ego)
+        self._pending: tuple[pa.Table, pa.Table] | None = None
         if self.name in IMAGE_MODELS:
-            self._load_images(labels, views)
+            self._index_images(labels, views)
 
-    def _load_images(self, labels: pa.Table, views: pa.Table | None) -> None:
+    def _index_images(self, labels: pa.Table, views: pa.Table | None) -> None:
+        """Which image each sample uses; the panoramas are decoded on first use (:meth:`images`), so that a
+        frozen encoder's cached features need no decoding at all."""
         if views is None:
             raise DataError(f"model {self.name}: a views table is required")
+        poses = labels.column("pose_id").to_pylist()
+        have = set(views.column("pose_id").to_pylist())
+        missing = sorted({p for p in poses if p not in have})
+        if missing:
+            raise DataError(f"views: no panorama for {len(missing)} pose_id(s) of the labels, e.g. {missing[0]!r}")
+        if self.name == "ego":
+            self.image_keys = [f"{p}@{d:.6f}" for p, d in zip(poses, self.direction_deg)]
+            by_pose: dict[str, list[int]] = {}
+            for i, p in enumerate(poses):
+                by_pose.setdefault(p, []).append(i)
+            order = np.zeros(len(poses), dtype=np.int64)
+            k = 0
+            for p in dict.fromkeys(poses):
+                for i in by_pose[p]:
+                    order[i] = k
+                    k += 1
+            self.image_index = torch.from_numpy(order)
+            self.image_keys = [self.image_keys[i] for i in np.argsort(order, kind="stable")]
+        else:
+            unique = list(dict.fromkeys(poses))
+            per_pose = {p: i for i, p in enumerate(unique)}
+            self.image_keys = unique
+            self.image_index = torch.tensor([per_pose[p] for p in poses], dtype=torch.int64)
+        self.n_images = len(self.image_keys)
+        self._pending = (labels, views)
+        self._digest: str | None = None
+        self._views = views
+
+    def content_digest(self) -> str:
+        """SHA-256 (hex) of what the stored images are made of: the image keys (pose ids; with the
+        direction for ``ego``) and the panoramas' stored bytes (PNG and depth) -- the features cache key."""
+        if self._digest is None:
+            import hashlib
+
+            import pyarrow as pa
+
+            h = hashlib.sha256("\x1f".join(self.image_keys).encode())
+            if self._views is not None:
+                rows = {p: i for i, p in enumerate(self._views.column("pose_id").to_pylist())}
+                unique = list(dict.fromkeys(k.split("@", 1)[0] for k in self.image_keys))
+                need = self._views.take(pa.array([rows[p] for p in unique], type=pa.int64()))
+                for col in ("rgb_png", "depth_f16"):
+                    for v in need.column(col).to_pylist():
+                        h.update(hashlib.sha256(v).digest())
+            self._digest = h.hexdigest()
+        return self._digest
+
+    def ensure_images(self) -> None:
+        """Decode and resize the panoramas now (once)."""
+        if self._pending is not None:
+            labels, views = self._pending
+            self._pending = None
+            self._load_images(labels, views)
+
+    def _load_images(self, labels: pa.Table, views: pa.Table) -> None:
         view_pose = views.column("pose_id").to_pylist()
         view_row = {p: i for i, p in enumerate(view_pose)}
         poses = labels.column("pose_id").to_pylist()
-        missing = sorted({p for p in poses if p not in view_row})
-        if missing:
-            raise DataError(f"views: no panorama for {len(missing)} pose_id(s) of the labels, e.g. {missing[0]!r}")
         unique = list(dict.fromkeys(poses))
         import pyarrow as pa
 
@@ -205,9 +280,9 @@ class AnpDataset(Dataset):
                 depths.append(d)
             self.image_index = torch.tensor([per_pose[p] for p in poses], dtype=torch.int64)
         if rgbs and rgbs[0] is not None:
-            self.rgb = torch.stack(rgbs)
+            self._rgb = torch.stack(rgbs)
         if depths and depths[0] is not None:
-            self.depth = torch.stack(depths)
+            self._depth = torch.stack(depths)
         self.n_images = len(rgbs)
 
     def _decode(self, pose_id: str, row: dict):
@@ -219,21 +294,33 @@ class AnpDataset(Dataset):
         return pano
 
     @property
+    def rgb(self) -> torch.Tensor | None:
+        """(n_images, 3, h, w) uint8 stored RGB images (decoded on first use), or None."""
+        self.ensure_images()
+        return self._rgb
+
+    @property
+    def depth(self) -> torch.Tensor | None:
+        """(n_images, 1, h, w) float16 stored depth in [0, 1] (m / 10; decoded on first use), or None."""
+        self.ensure_images()
+        return self._depth
+
+    @property
     def channels(self) -> int:
         return image_channels(self.name)
 
     def images(self, index: torch.Tensor | np.ndarray | list[int]) -> torch.Tensor:
         """Normalised model input of stored images ``index`` (rows of the image store): (n, C, h, w) float32."""
         idx = torch.as_tensor(index, dtype=torch.int64)
-        return normalise_images(None if self.rgb is None else self.rgb[idx],
-                                None if self.depth is None else self.depth[idx])
+        rgb, depth = self.rgb, self.depth
+        return normalise_images(None if rgb is None else rgb[idx], None if depth is None else depth[idx])
 
     def __len__(self) -> int:
         return len(self.sample_ids)
 
     def __getitems__(self, indices: list[int]) -> dict[str, torch.Tensor]:
         idx = torch.as_tensor(indices, dtype=torch.int64)
-        out = {"dirdis": self.dirdis[idx], "y": self.y[idx], "bin": self.bins[idx]}
+        out = {"dirdis": self.dirdis[idx], "y": self.y[idx], "bin": self.bins[idx], "geo": self.geo[idx]}
         if self.n_images:
             out["image"] = self.images(self.image_index[idx])
         return out

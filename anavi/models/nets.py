@@ -203,7 +203,7 @@ class LookNet(nn.Module):
     (``dirdis`` (N, 2) as every model, decoded to degrees and metres here).  Per sample it reads
 
     * the encoder's layer-3 feature map along the bearing (:func:`~anavi.models.bearing.read_columns`:
-      3 columns of 22.5 degrees at 64 x 256 px, every row) -> Linear -> 256;
+      3 columns of 22.5 degrees at 64 x 256 px, every row) -> LayerNorm -> Linear -> 256;
     * the global (pooled layer-4) feature -> Linear -> 64;
     * the bearing as sin and cos, ``r / 10`` and ``log r``;
     * depth models: the depth panorama's nearest surface per row band along the bearing
@@ -231,7 +231,8 @@ class LookNet(nn.Module):
         self.uses_depth = name in DEPTH_MODELS
         self.encoder = ImageEncoder(image_channels(name))
         rows = image_height // 16
-        self.local = nn.Sequential(nn.Linear(MAP_CHANNELS * rows * 3, 256), nn.GELU())
+        self.local = nn.Sequential(nn.LayerNorm(MAP_CHANNELS * rows * 3), nn.Linear(MAP_CHANNELS * rows * 3, 256),
+                                   nn.GELU())
         self.glob = nn.Sequential(nn.Linear(FEATURE_DIM, 64), nn.GELU())
         extra = 4 + (2 * PROFILE_BINS if self.uses_depth else 0)
         self.trunk = nn.Sequential(_block(256 + 64 + extra, 256), _block(256, 64))

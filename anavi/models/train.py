@@ -26,11 +26,21 @@ from torch import nn
 from torch.utils.data import DataLoader
 
 from anavi.config import ModelSpec
-from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic
+from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic, OracleGeometry
 from anavi.models.bins import DB_RANGE, bin_centroid
 from anavi.models.data import AnpDataset, normalise_images, prepare_image
 from anavi.models.inputs import TrainRange, check_depth, check_panorama, warn_outside
-from anavi.models.nets import IMAGE_MODELS, AnpNet, encode_images, load_imagenet_weights, n_bins
+from anavi.models.nets import (
+    DEPTH_MODELS,
+    IMAGE_MODELS,
+    LOOK_MODELS,
+    AnpNet,
+    LookNet,
+    encode_images,
+    image_channels,
+    load_imagenet_weights,
+    n_bins,
+)
 
 __all__ = [
     "IMAGENET_FILE", "CheckpointError", "ModelSpec", "build_model", "default_imagenet_path", "load_checkpoint",
@@ -49,14 +59,25 @@ def default_imagenet_path() -> Path:
     return Path(torch.hub.get_dir()) / "checkpoints" / IMAGENET_FILE
 
 
+#: where ``weights: sim`` looks for the pretrain stage's encoder when ``weights_path`` is not set
+DEFAULT_SIM_WEIGHTS = "data/pretrain/encoder.pt"
+
+
+def _input_kind(name: str) -> str:
+    return {1: "depth", 3: "rgb", 4: "rgbd"}[image_channels(name)]
+
+
 def build_model(spec: ModelSpec, load_weights: bool = True) -> nn.Module:
-    """The module of a spec; with ``weights="imagenet"`` (and ``load_weights``) the encoder is loaded from
-    ``spec.weights_path`` or :func:`default_imagenet_path` -- never downloaded.
+    """The module of a spec.  With ``load_weights``, ``weights: imagenet`` loads the encoder from
+    ``spec.weights_path`` or :func:`default_imagenet_path` (never downloaded) and ``weights: sim`` from the
+    ``pretrain`` stage's checkpoint (``spec.weights_path`` or :data:`DEFAULT_SIM_WEIGHTS`).
 
     Raises
     ------
     FileNotFoundError
         When ImageNet weights are requested and the expected local file does not exist.
+    anavi.models.nets.WeightsError
+        ``weights: sim`` without a pretrain output, or a pretrain checkpoint of another encoder or input.
     """
     if spec.name == "heuristic":
         return Heuristic()
@@ -64,7 +85,17 @@ def build_model(spec: ModelSpec, load_weights: bool = True) -> nn.Module:
         return DisLinReg()
     if spec.name == "dirdismlp":
         return DirDisMlp()
-    model = AnpNet(spec.name, frozen=spec.frozen)
+    if spec.name == "oracle_geometry":
+        return OracleGeometry()
+    if spec.name in LOOK_MODELS:
+        model = LookNet(spec.name, image_height=spec.image_height, frozen=spec.frozen, aux=spec.aux_weight > 0)
+    else:
+        model = AnpNet(spec.name, frozen=spec.frozen)
+    if spec.weights == "sim" and load_weights:
+        from anavi.models.pretrain import load_sim_weights
+
+        size = (spec.image_height, spec.image_width) if spec.name != "ego" else None
+        load_sim_weights(model.encoder, spec.weights_path or DEFAULT_SIM_WEIGHTS, _input_kind(spec.name), size)
     if spec.weights == "imagenet" and load_weights:
         path = Path(spec.weights_path) if spec.weights_path else default_imagenet_path()
         if not path.is_file():
@@ -81,18 +112,21 @@ def _device(device: str | torch.device | None) -> torch.device:
 
 
 class _Features:
-    """Batches of cached encoder features for head-only training of frozen-encoder models."""
+    """Batches of cached encoder features for head-only training of frozen-encoder models (a tensor per
+    stored image, or LookNet's dict of them)."""
 
-    def __init__(self, ds: AnpDataset, feats: torch.Tensor) -> None:
+    def __init__(self, ds: AnpDataset, feats: torch.Tensor | dict[str, torch.Tensor]) -> None:
         self.ds, self.feats = ds, feats
 
     def __len__(self) -> int:
         return len(self.ds)
 
-    def __getitems__(self, indices: list[int]) -> dict[str, torch.Tensor]:
+    def __getitems__(self, indices: list[int]) -> dict[str, Any]:
         idx = torch.as_tensor(indices, dtype=torch.int64)
+        rows = self.ds.image_index[idx]
+        feats = ({k: v[rows] for k, v in self.feats.items()} if isinstance(self.feats, dict) else self.feats[rows])
         return {"dirdis": self.ds.dirdis[idx], "y": self.ds.y[idx], "bin": self.ds.bins[idx],
-                "features": self.feats[self.ds.image_index[idx]]}
+                "geo": self.ds.geo[idx], "features": feats}
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         return {k: v[0] for k, v in self.__getitems__([int(i)]).items()}
@@ -102,25 +136,43 @@ def _collate(batch: Any) -> Any:
     return batch
 
 
-def _cache_features(model: AnpNet, ds: AnpDataset, device: torch.device, chunk: int = 64) -> torch.Tensor:
-    out = [encode_images(model, ds.images(torch.arange(i, min(i + chunk, ds.n_images))).to(device))
-           for i in range(0, ds.n_images, chunk)]
-    return torch.cat(out).cpu() if out else torch.zeros((0, 512))
+def _cache_features(model: nn.Module, ds: AnpDataset, device: torch.device) -> Any:
+    """A frozen encoder's features of every stored image (shared across models: anavi.models.features)."""
+    from anavi.models.features import dataset_features
+
+    return dataset_features(model, ds, device)
 
 
-def _outputs(model: nn.Module, batch: dict[str, torch.Tensor], device: torch.device) -> torch.Tensor:
+def _to(x: Any, device: torch.device) -> Any:
+    return {k: v.to(device) for k, v in x.items()} if isinstance(x, dict) else x.to(device)
+
+
+def _outputs(model: nn.Module, batch: dict[str, Any], device: torch.device) -> torch.Tensor:
     dirdis = batch["dirdis"].to(device)
+    if isinstance(model, OracleGeometry):
+        return model(dirdis, batch["geo"].to(device))
     if "features" in batch:
-        return model.head(batch["features"].to(device), dirdis)
+        return model.head(_to(batch["features"], device), dirdis)
     if "image" in batch:
         return model(dirdis, batch["image"].to(device))
     return model(dirdis)
 
 
-def _loss(out: torch.Tensor, batch: dict[str, torch.Tensor], m: int, delta: float, device) -> torch.Tensor:
+def _loss(out: torch.Tensor, batch: dict[str, torch.Tensor], m: int, delta: float, device,
+          aux_weight: float = 0.0) -> torch.Tensor:
+    """Huber on y (regression, output column 0) or cross-entropy on the bin (``pano_ceM``); plus, with
+    ``aux_weight`` and auxiliary outputs (columns 1-3), BCE on line of sight and same room and Huber on
+    log10 geodesic distance, each weighted by ``aux_weight``."""
     if m:
         return F.cross_entropy(out, batch["bin"].to(device))
-    return F.huber_loss(out[:, 0], batch["y"].to(device), delta=delta)
+    loss = F.huber_loss(out[:, 0], batch["y"].to(device), delta=delta)
+    if aux_weight > 0 and out.shape[1] == 4:
+        geo = batch["geo"].to(device)
+        aux = (F.binary_cross_entropy_with_logits(out[:, 1], geo[:, 0])
+               + F.binary_cross_entropy_with_logits(out[:, 2], geo[:, 1])
+               + F.huber_loss(out[:, 3], geo[:, 2], delta=0.5))
+        loss = loss + aux_weight * aux
+    return loss
 
 
 def outputs_to_db(out: torch.Tensor, m: int) -> np.ndarray:
@@ -200,10 +252,14 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
     base = {"spec": spec.model_dump(), **({"train_range": train_range.to_dict()} if train_range else {})}
     ranged = {"train_range": train_range.to_dict() if train_range else None}
 
-    if spec.name in ("heuristic", "dislinreg"):  # closed form: no epochs
+    if spec.name in ("heuristic", "dislinreg", "oracle_geometry"):  # closed form: no epochs
         t0 = time.perf_counter()
         if spec.name == "dislinreg":
             model.fit(train_ds.dirdis.to(dev), train_ds.y.to(dev))
+        if spec.name == "oracle_geometry":
+            if not torch.isfinite(train_ds.geo).all():
+                raise ValueError("oracle_geometry: the labels have no line_of_sight/same_room/geodesic_m columns")
+            model.fit(train_ds.dirdis.to(dev), train_ds.geo.to(dev), train_ds.y.to(dev))
         val_loss, pred = _evaluate(model, val_ds, m, spec.huber_delta, dev)
         mae = float(np.mean(np.abs(pred - val_ds.max_db))) if len(pred) else float("nan")
         secs = time.perf_counter() - t0
@@ -219,24 +275,33 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
     params = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.AdamW(params, lr=spec.lr, weight_decay=spec.weight_decay)
     sched = torch.optim.lr_scheduler.StepLR(opt, step_size=spec.lr_step_epochs, gamma=spec.lr_gamma)
-    start, best_loss, best_epoch, bad = 0, math.inf, -1, 0
+    frozen = isinstance(model, (AnpNet, LookNet)) and model.frozen
+
+    def trainable_state() -> dict:
+        """The state that training changes (a frozen encoder is rebuilt from the spec: its weights file or
+        its seeded initialisation), copied."""
+        return {k: v.detach().clone() for k, v in model.state_dict().items()
+                if not (frozen and k.startswith("encoder."))}
+
+    start, best_loss, best_epoch, bad, best_state = 0, math.inf, -1, 0, None
     if last_path.exists():
         ck = _read(last_path)
         if ck.get("spec") != spec.model_dump():
             raise CheckpointError(f"{last_path}: written for another spec; remove it or use another out_dir")
-        model.load_state_dict(ck["state_dict"])
+        model.load_state_dict(ck["state_dict"], strict=not frozen)
         opt.load_state_dict(ck["optimizer"])
         sched.load_state_dict(ck["scheduler"])
         start, best_loss, best_epoch, bad = ck["epoch"] + 1, ck["best_val_loss"], ck["best_epoch"], ck["bad_epochs"]
+        best_state = ck.get("best_state")
     else:
         metrics.unlink(missing_ok=True)
         if not m:  # start regression outputs at the training mean of y (else Huber's linear region crawls)
-            final = model.out if isinstance(model, AnpNet) else model.net[-1]
+            final = model.out if isinstance(model, (AnpNet, LookNet)) else model.net[-1]
             with torch.no_grad():
-                final.bias.fill_(float(train_ds.y.mean()))
+                final.bias[0].fill_(float(train_ds.y.mean()))
 
     train_data, val_data = train_ds, val_ds
-    if isinstance(model, AnpNet) and model.frozen:  # features once per stored image
+    if frozen:  # features once per stored image
         train_data = _Features(train_ds, _cache_features(model, train_ds, dev))
         val_data = _Features(val_ds, _cache_features(model, val_ds, dev))
     drop_last = len(train_ds) % spec.batch_size == 1  # BatchNorm cannot train on a batch of one
@@ -257,7 +322,7 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
         tot, n = 0.0, 0
         for batch in loader:
             opt.zero_grad(set_to_none=True)
-            loss = _loss(_outputs(model, batch, dev), batch, m, spec.huber_delta, dev)
+            loss = _loss(_outputs(model, batch, dev), batch, m, spec.huber_delta, dev, spec.aux_weight)
             loss.backward()
             opt.step()
             k = len(batch["y"])
@@ -270,18 +335,20 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
         val_loss, pred = _evaluate(model, val_data, m, spec.huber_delta, dev)
         mae = float(np.mean(np.abs(pred - val_ds.max_db))) if len(pred) else float("nan")
         if val_loss < best_loss:
-            best_loss, best_epoch, bad = val_loss, epoch, 0
-            _save({**base, "state_dict": model.state_dict(), "epoch": epoch, "val_loss": val_loss}, best_path)
+            best_loss, best_epoch, bad, best_state = val_loss, epoch, 0, trainable_state()
         else:
             bad += 1
         _append_metrics(metrics, {"epoch": epoch, "train_loss": tot / max(n, 1), "val_loss": val_loss,
                                   "val_mae_db": mae, "lr": lr, "seconds": time.perf_counter() - t0})
-        _save({**base, "state_dict": model.state_dict(), "optimizer": opt.state_dict(),
+        _save({**base, "state_dict": trainable_state(), "optimizer": opt.state_dict(),
                "scheduler": sched.state_dict(), "epoch": epoch, "val_loss": val_loss, "best_val_loss": best_loss,
-               "best_epoch": best_epoch, "bad_epochs": bad}, last_path)
+               "best_epoch": best_epoch, "bad_epochs": bad, "best_state": best_state}, last_path)
         bar.set_postfix(train=f"{tot / max(n, 1):.4f}", val=f"{val_loss:.4f}", mae_db=f"{mae:.2f}")
         run += 1
     bar.close()
+    if best_state is not None:  # the best epoch's model, whole (a frozen encoder included): best.pt
+        model.load_state_dict(best_state, strict=not frozen)
+        _save({**base, "state_dict": model.state_dict(), "epoch": best_epoch, "val_loss": best_loss}, best_path)
     best_mae = float("nan")
     if best_path.exists():
         with metrics.open() as fh:
@@ -355,7 +422,7 @@ def predict(model: nn.Module, ds: AnpDataset, device: str | torch.device | None 
     dev = _device(device)
     model = model.to(dev).eval()
     m = getattr(model, "n_bins", 0)
-    data = _Features(ds, _cache_features(model, ds, dev)) if isinstance(model, AnpNet) else ds
+    data = _Features(ds, _cache_features(model, ds, dev)) if isinstance(model, (AnpNet, LookNet)) else ds
     _, pred = _evaluate(model, data, m, 0.1, dev, batch_size)
     return pred
 
@@ -366,10 +433,16 @@ def _check_images(spec: ModelSpec, panorama_rgb: np.ndarray | None, depth_m: np.
     if spec.name not in IMAGE_MODELS:
         return
     aspect = spec.image_width / spec.image_height
-    if spec.name != "pano_depth" and panorama_rgb is not None:
+    if image_channels(spec.name) != 1 and panorama_rgb is not None:
         check_panorama(panorama_rgb, aspect, f"{caller}: panorama")
-    if spec.name in ("pano_depth", "pano_rgbd") and depth_m is not None:
+    if spec.name in DEPTH_MODELS and depth_m is not None:
         check_depth(depth_m, aspect, f"{caller}: depth_m")
+
+
+def _no_oracle(spec: ModelSpec, caller: str) -> None:
+    if spec.name == "oracle_geometry":
+        raise ValueError(f"{caller}: oracle_geometry needs the pair's map geometry (line of sight, same room, "
+                         "geodesic distance), not a panorama: it is evaluated on the dataset only")
 
 
 def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_rgb: np.ndarray | None,
@@ -410,6 +483,7 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
     if not math.isfinite(r) or r < 0:
         raise ValueError(f"predict_one: distance_m must be finite and >= 0, got {distance_m!r}")
     d = d % 360.0
+    _no_oracle(spec, "predict_one")
     _check_images(spec, panorama_rgb, depth_m, "predict_one")
     warn_outside(getattr(model, "train_range", None), [d], [r], spec.name)
     dirdis = torch.tensor([[d / 360.0, r / 10.0]], dtype=torch.float32)
@@ -420,10 +494,19 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
             rgb, dep = prepare_image(spec.name, (spec.image_height, spec.image_width), rgb=panorama_rgb,
                                      depth_m=depth_m, direction_deg=d)
             img = normalise_images(None if rgb is None else rgb[None], None if dep is None else dep[None])
-            out = model(dirdis.to(dev), img.to(dev))
+            if isinstance(model, LookNet):
+                from anavi.models.features import encode_batches
+
+                out = model.head(_to(encode_batches(model, lambda idx: img, 1, dev), dev), dirdis.to(dev))
+            else:
+                out = model(dirdis.to(dev), img.to(dev))
         else:
             out = model(dirdis.to(dev))
     return float(outputs_to_db(out, getattr(model, "n_bins", 0))[0])
+
+
+def _slice(x: Any, i: int, j: int) -> Any:
+    return {k: v[i:j] for k, v in x.items()} if isinstance(x, dict) else x[i:j]
 
 
 def predict_grid(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_rgb: np.ndarray | None,
@@ -467,6 +550,7 @@ def predict_grid(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_
     if not np.isfinite(dists).all() or (dists < 0).any():
         raise ValueError("predict_grid: distances must be finite and >= 0 m")
     dirs = np.mod(dirs, 360.0)
+    _no_oracle(spec, "predict_grid")
     _check_images(spec, panorama_rgb, depth_m, "predict_grid")
     warn_outside(getattr(model, "train_range", None), dirs, dists, spec.name)
     dd, rr = np.meshgrid(dirs, dists, indexing="ij")  # (D, R)
@@ -484,8 +568,14 @@ def predict_grid(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_
             else:
                 rgb, dep = prepare_image(spec.name, size, rgb=panorama_rgb, depth_m=depth_m)
                 img = normalise_images(None if rgb is None else rgb[None], None if dep is None else dep[None])
-                feats = encode_images(model, img.to(dev)).expand(len(dirdis), -1)
-            outs = [model.head(feats[i:i + batch_size], dirdis[i:i + batch_size].to(dev))
+                if isinstance(model, LookNet):
+                    from anavi.models.features import encode_batches
+
+                    one = encode_batches(model, lambda idx: img, 1, dev)  # the stored precision, as in training
+                    feats = {k: v.to(dev).expand(len(dirdis), *v.shape[1:]) for k, v in one.items()}
+                else:
+                    feats = encode_images(model, img.to(dev)).expand(len(dirdis), -1)
+            outs = [model.head(_slice(feats, i, i + batch_size), dirdis[i:i + batch_size].to(dev))
                     for i in range(0, len(dirdis), batch_size)]
         else:
             outs = [model(dirdis[i:i + batch_size].to(dev)) for i in range(0, len(dirdis), batch_size)]

@@ -56,18 +56,38 @@ def _prepare_run_dir(out: Path, run: dict) -> bool:
         except ValueError:
             same = False
     if not same:
-        stale = [p for p in out.iterdir() if p.name in RUN_FILES or p.name.startswith(".")]
+        stale = [p for p in out.iterdir() if p.name in RUN_FILES or p.name.startswith((".", "seed-"))]
         if stale:
             log.info("train: %s holds another run (other spec or data): starting afresh", out)
         for p in stale:
             shutil.rmtree(p) if p.is_dir() else p.unlink()
         atomic_write_bytes(marker, json.dumps(run, indent=2, sort_keys=True).encode())
-    return same and (out / "last.pt").is_file()
+    return same and any(out.glob("seed-*/last.pt"))
+
+
+def train_scenes(labels_tr, spec: ModelSpec):
+    """The training rows of ``spec``: all of them, or ``train_fraction`` of the train scenes (at least one),
+    chosen with ``spec.seed`` (the data-size ablation)."""
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    if spec.train_fraction >= 1.0:
+        return labels_tr
+    scenes = sorted(set(labels_tr.column("scene_id").to_pylist()))
+    k = max(1, round(spec.train_fraction * len(scenes)))
+    rng = np.random.default_rng([spec.seed, 0x5CE7E5])
+    keep = sorted(scenes[i] for i in rng.choice(len(scenes), k, replace=False))
+    return labels_tr.filter(pc.is_in(labels_tr.column("scene_id"), value_set=pa.array(keep)))
 
 
 def train_run(key: str, params: TrainParams, labels_dir: str | Path, views_dir: str | Path,
               out_dir: str | Path, device: str | None = None, progress: bool = True) -> dict:
     """Train model ``key`` of ``params.models`` on the train split, validating on the val split.
+
+    Every seed of the spec (``seed``, ``seed + 1``, ... ``n_seeds``) trains into ``seed-<s>/`` (``best.pt``,
+    ``metrics.csv``); the one with the lowest validation loss is the model: its checkpoint and metrics are
+    copied to ``best.pt`` and ``metrics.csv`` of ``out_dir``.
 
     Parameters
     ----------
@@ -80,7 +100,8 @@ def train_run(key: str, params: TrainParams, labels_dir: str | Path, views_dir: 
 
     Returns
     -------
-    The summary written to ``summary.json``.
+    The summary written to ``summary.json`` (``seeds``: each seed's best epoch and validation loss/MAE;
+    ``chosen_seed``).
 
     Raises
     ------
@@ -88,43 +109,73 @@ def train_run(key: str, params: TrainParams, labels_dir: str | Path, views_dir: 
         ``key`` is not in ``params.models``.
     anavi.models.data.DataError, anavi.io.SchemaError
         Missing splits, missing views, bad labels, or shards of another schema version (names the file).
+    anavi.models.nets.WeightsError
+        ``weights: sim`` without the pretrain stage's encoder, or one of another encoder or input.
     """
     import torch
 
     from anavi.models.data import AnpDataset, load_split
     from anavi.models.nets import IMAGE_MODELS
-    from anavi.models.train import train_model
+    from anavi.models.train import build_model, train_model
 
     spec: ModelSpec = params.spec(key)
     out = Path(out_dir)
     visual = spec.name in IMAGE_MODELS
+    build_model(spec.for_seed(spec.seed))  # fail fast (missing pretrain output, wrong weights) before any work
     t0 = time.perf_counter()
     labels_tr, views_tr = load_split(labels_dir, views_dir if visual else None, "train")
+    labels_tr = train_scenes(labels_tr, spec)
     labels_va, views_va = load_split(labels_dir, views_dir if visual else None, "val")
     train_ds = AnpDataset(labels_tr, views_tr, spec)
     val_ds = AnpDataset(labels_va, views_va, spec)
     t_data = time.perf_counter() - t0
-    fingerprint = data_fingerprint(labels_dir, *([views_dir] if visual else []))
+    weights = [spec.weights_path or "data/pretrain/encoder.pt"] if spec.weights == "sim" else []
+    fingerprint = data_fingerprint(labels_dir, *([views_dir] if visual else [])) + (
+        "-" + _file_digest(weights[0]) if weights else "")
     run = {"key": key, "spec": spec.model_dump(), "data": fingerprint}
     resumable = _prepare_run_dir(out, run)
-    log.info("train %s (%s): %d train / %d val samples, %d / %d images, data %s%s", key, spec.name,
-             len(train_ds), len(val_ds), train_ds.n_images, val_ds.n_images, fingerprint,
-             ", resuming from last.pt" if resumable else "")
+    log.info("train %s (%s): %d train / %d val samples, %d / %d images, %d seed(s), data %s%s", key, spec.name,
+             len(train_ds), len(val_ds), train_ds.n_images, val_ds.n_images, spec.n_seeds, fingerprint,
+             ", resuming" if resumable else "")
     t1 = time.perf_counter()
-    result = train_model(spec, train_ds, val_ds, out, device=device, progress=progress)
+    seeds = {}
+    for s in spec.seeds:
+        result = train_model(spec.for_seed(s), train_ds, val_ds, out / f"seed-{s}", device=device, progress=progress)
+        (out / f"seed-{s}" / "last.pt").unlink(missing_ok=True)  # finished: only best.pt is kept
+        seeds[s] = result
     seconds = time.perf_counter() - t1
-    (out / "last.pt").unlink(missing_ok=True)  # finished: only best.pt is kept
+    chosen = min(seeds, key=lambda s: (seeds[s]["best_val_loss"], s))
+    result = seeds[chosen]
+    for name in ("best.pt", "metrics.csv"):
+        shutil.copyfile(out / f"seed-{chosen}" / name, out / name)
     dev = device or ("cuda" if torch.cuda.is_available() else "cpu")
     summary = {
         "key": key, "model": spec.name, "spec": spec.model_dump(), "data_fingerprint": fingerprint,
         "n_train": len(train_ds), "n_val": len(val_ds), "n_train_images": train_ds.n_images,
-        "n_val_images": val_ds.n_images, "device": str(dev), "torch": torch.__version__,
-        "resumed": resumable, "best_epoch": result["best_epoch"], "best_val_loss": result["best_val_loss"],
-        "best_val_mae_db": result["best_val_mae_db"], "epochs_run": result["epochs_run"],
-        "last_epoch": result["last_epoch"], "train_samples_per_s": result["train_samples_per_s"],
+        "n_val_images": val_ds.n_images, "n_train_scenes": len(set(labels_tr.column("scene_id").to_pylist())),
+        "device": str(dev), "torch": torch.__version__,
+        "resumed": resumable, "chosen_seed": chosen, "best_epoch": result["best_epoch"],
+        "best_val_loss": result["best_val_loss"], "best_val_mae_db": result["best_val_mae_db"],
+        "epochs_run": result["epochs_run"], "last_epoch": result["last_epoch"],
+        "train_samples_per_s": result["train_samples_per_s"],
+        "seeds": {str(s): {k: r[k] for k in ("best_epoch", "best_val_loss", "best_val_mae_db", "epochs_run")}
+                  for s, r in seeds.items()},
         "seconds_data": t_data, "seconds_train": seconds, "train_range": result["train_range"],
     }
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=2, allow_nan=True).encode())
-    log.info("train %s: best epoch %d, val MAE %.2f dB, %.1f s", key, result["best_epoch"],
-             result["best_val_mae_db"], seconds)
+    log.info("train %s: seed %d chosen of %s, best epoch %d, val MAE %.2f dB, %.1f s", key, chosen,
+             list(seeds), result["best_epoch"], result["best_val_mae_db"], seconds)
     return summary
+
+
+def _file_digest(path: str | Path) -> str:
+    p = Path(path)
+    return hashlib.sha256(p.read_bytes()).hexdigest()[:16] if p.is_file() else "missing"
+
+
+def seed_checkpoints(run_dir: str | Path) -> list[Path]:
+    """Every seed's ``best.pt`` of a train run folder, in seed order (the run's own ``best.pt`` when the
+    folder has no ``seed-*`` runs, as written before seeds existed)."""
+    run_dir = Path(run_dir)
+    seeds = sorted((p for p in run_dir.glob("seed-*/best.pt")), key=lambda p: int(p.parent.name.split("-", 1)[1]))
+    return seeds or ([run_dir / "best.pt"] if (run_dir / "best.pt").is_file() else [])
