@@ -26,11 +26,42 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "BASELINE_COLUMNS", "BREAKDOWNS", "BREAKDOWN_COLUMNS", "DB_NORM", "DEFAULT_EPS_GRID", "EPS_DB_KEYS", "EPS_EXTRA",
-    "EPS_GRID_PAPER", "LABEL_KEYS", "MODEL_COLUMNS", "MODEL_KEYS", "PAPER_MODES_DB", "SUMMARY_KEYS", "TOL_DB", "EvalSamples", "baseline_comparison",
-    "baseline_rows", "breakdown", "breakdown_rows", "distance_bin_keys", "distance_bins", "eps_key", "eps_rows",
-    "epsilon_accuracy", "evaluate_models", "fmt", "jsonable", "label_distribution", "label_distribution_summary", "label_modes",
-    "label_noise_ceiling", "model_rows", "summary", "to_csv",
+    "BASELINE_COLUMNS",
+    "BREAKDOWNS",
+    "BREAKDOWN_COLUMNS",
+    "DB_NORM",
+    "DEFAULT_EPS_GRID",
+    "EPS_DB_KEYS",
+    "EPS_EXTRA",
+    "EPS_GRID_PAPER",
+    "LABEL_KEYS",
+    "MIN_BOOTSTRAP_SCENES",
+    "MODEL_COLUMNS",
+    "MODEL_KEYS",
+    "PAPER_MODES_DB",
+    "SUMMARY_KEYS",
+    "TOL_DB",
+    "EvalSamples",
+    "baseline_comparison",
+    "baseline_rows",
+    "breakdown",
+    "breakdown_rows",
+    "distance_bin_keys",
+    "distance_bins",
+    "eps_key",
+    "eps_rows",
+    "epsilon_accuracy",
+    "evaluate_models",
+    "fmt",
+    "jsonable",
+    "label_distribution",
+    "label_distribution_summary",
+    "label_modes",
+    "label_noise_ceiling",
+    "model_rows",
+    "seed_spread",
+    "summary",
+    "to_csv",
     "to_markdown",
 ]
 
@@ -196,11 +227,14 @@ def baseline_comparison(true_db: Any, pred_db: Any, base_db: Any, scene_ids: Seq
                         n_boot: int, rng: np.random.Generator, db_norm: float = DB_NORM) -> dict[str, Any]:
     """How much a model beats (or trails) a baseline on the same samples.
 
-    ``mae_gain_db`` = MAE(baseline) - MAE(model) (positive: the model is better), with a 95 % paired
-    bootstrap interval over samples (``n_boot`` resamples; samples of one scene are not independent,
-    so the interval is optimistic when there are few scenes); ``acc_*_gain`` = accuracy(model) -
+    ``mae_gain_db`` = MAE(baseline) - MAE(model) (positive: the model is better), with a 95 % interval
+    from a bootstrap over **scenes** (``n_boot`` resamples of the test scenes with replacement, all samples
+    of a drawn scene together: samples within a scene are correlated, so resampling samples would give a
+    too narrow interval); ``scene_gains_db``: the gain per scene; ``acc_*_gain`` = accuracy(model) -
     accuracy(baseline) within 1/3/5 dB; ``scenes_better`` = scenes where the model's MAE is lower.
-    ``verdict``: ``better`` when the whole interval is above 0, ``worse`` when below, else ``no_clear_difference``.
+    ``verdict``: ``better`` when the whole interval is above 0, ``worse`` when below, else
+    ``no_clear_difference``; with fewer than :data:`MIN_BOOTSTRAP_SCENES` scenes the interval is still
+    given but ``too_few_scenes`` is set.
     """
     t, p = _clean(true_db, pred_db, db_norm)
     _, b = _clean(true_db, base_db, db_norm)
@@ -209,21 +243,39 @@ def baseline_comparison(true_db: Any, pred_db: Any, base_db: Any, scene_ids: Seq
         raise ValueError("baseline_comparison: no samples")
     d = np.abs(b - t) - np.abs(p - t)  # per-sample gain, dB
     gain = float(d.mean())
+    sc = np.asarray(scene_ids, dtype=object)
+    scenes = sorted(set(sc.tolist()))
+    idx = [np.flatnonzero(sc == s) for s in scenes]
+    sums = np.array([d[i].sum() for i in idx])
+    counts = np.array([len(i) for i in idx], dtype=np.float64)
     lo = hi = math.nan
-    if n_boot > 0 and n > 1:
-        means = np.empty(n_boot)
-        for i in range(0, n_boot, 256):  # bounded memory at any N
-            k = min(256, n_boot - i)
-            means[i:i + k] = d[rng.integers(0, n, (k, n))].mean(axis=1)
+    if n_boot > 0 and len(scenes) > 1:
+        draw = rng.integers(0, len(scenes), (n_boot, len(scenes)))
+        means = sums[draw].sum(axis=1) / counts[draw].sum(axis=1)  # the mean gain of the resampled samples
         lo, hi = (float(x) for x in np.percentile(means, [2.5, 97.5]))
     verdict = "better" if lo > 0 else "worse" if hi < 0 else "no_clear_difference"
     sm, sb = summary(t, p, db_norm), summary(t, b, db_norm)
-    sc = np.asarray(scene_ids, dtype=object)
-    scenes = sorted(set(sc.tolist()))
-    better = sum(1 for s in scenes if np.abs(p - t)[sc == s].mean() < np.abs(b - t)[sc == s].mean())
+    per_scene = {s: float(sums[k] / counts[k]) for k, s in enumerate(scenes)}
+    better = sum(1 for s in scenes if per_scene[s] > 0)
     return {"mae_gain_db": gain, "mae_gain_ci95_db": [lo, hi], "rmse_gain_db": sb["rmse_db"] - sm["rmse_db"],
             **{f"{k}_gain": sm[k] - sb[k] for k in EPS_DB_KEYS}, "scenes_better": better, "n_scenes": len(scenes),
-            "verdict": verdict}
+            "scene_gains_db": per_scene, "too_few_scenes": len(scenes) < MIN_BOOTSTRAP_SCENES, "verdict": verdict}
+
+
+def seed_spread(true_db: Any, seed_preds: Mapping[str, Any], db_norm: float = DB_NORM) -> dict[str, Any]:
+    """MAE and accuracy within 1/3/5 dB of each seed's predictions, with their mean and sd over seeds."""
+    rows = {seed: summary(true_db, pred, db_norm) for seed, pred in seed_preds.items()}
+    out: dict[str, Any] = {"n_seeds": len(rows), "seeds": sorted(rows, key=lambda k: int(k) if k.isdigit() else k)}
+    for key in ("mae_db", "rmse_db", *EPS_DB_KEYS):
+        vals = np.array([rows[s][key] for s in out["seeds"]], dtype=np.float64)
+        out[key] = vals.tolist()
+        out[f"{key}_mean"] = float(vals.mean()) if len(vals) else math.nan
+        out[f"{key}_sd"] = float(vals.std(ddof=1)) if len(vals) > 1 else math.nan
+    return out
+
+
+#: a scene bootstrap with fewer test scenes than this is flagged (its interval is too coarse to trust)
+MIN_BOOTSTRAP_SCENES = 8
 
 
 @dataclass(frozen=True)

@@ -117,14 +117,26 @@ def _device(name: str) -> str:
     return name
 
 
+#: bearings either side of the 0/360-degree seam, degrees (the seam test)
+SEAM_DEG = (359.9, 0.1)
+
+
 def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_dir: str | Path, split: str,
                 device: str = "cpu", batch_size: int = 256) -> dict[str, Any]:
-    """One unit: the predictions of run ``run`` on every sample of ``split``.
+    """One unit: the predictions of run ``run`` on every sample of ``split``, of its chosen checkpoint
+    (``best.pt``) and of every seed's (the spread), and the seam test.
+
+    The seam test predicts every sample again with its bearing at 359.9 and at 0.1 degrees (same
+    panorama, same distance): a model that treats the bearing as an angle gives nearly the same level,
+    the paper's ``direction / 360`` input jumps.  (``ego`` crops by the direction, so its seam test
+    recrops: its image features are those of the original direction, the two crops being 0.2 degrees
+    apart.)
 
     Returns
     -------
     dict with ``model`` (run name), ``network``, ``spec`` (JSON), ``sample_ids`` (N,), ``pred_db`` (N,) list
-    of float dB, ``n_images``, ``seconds``.
+    of float dB, ``seed_pred_db`` (seed -> (N,) list), ``seam_jump_db`` (mean |pred(359.9) - pred(0.1)|, dB,
+    None for models without a bearing input), ``n_images``, ``seconds``.
 
     Raises
     ------
@@ -134,18 +146,58 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
     from anavi.models.data import AnpDataset, load_split
     from anavi.models.nets import IMAGE_MODELS
     from anavi.models.train import load_checkpoint, predict
+    from anavi.stages.train import seed_checkpoints
 
     t0 = time.perf_counter()
     model, spec = load_checkpoint(checkpoint)
     visual = spec.name in IMAGE_MODELS
     labels, views = load_split(labels_dir, views_dir if visual else None, split)
     ds = AnpDataset(labels, views, spec)
-    pred = predict(model, ds, device=_device(device), batch_size=batch_size)
+    dev = _device(device)
+    pred = predict(model, ds, device=dev, batch_size=batch_size)
+    seeds = {}
+    for ck in seed_checkpoints(Path(checkpoint).parent):
+        seed_model, seed_spec = load_checkpoint(ck)
+        seeds[str(seed_spec.seed)] = [float(x) for x in predict(seed_model, ds, device=dev, batch_size=batch_size)]
+    seam = None
+    if spec.name not in ("heuristic", "dislinreg", "oracle_geometry"):
+        sides = []
+        for deg in SEAM_DEG:
+            ds.dirdis[:, 0] = deg / 360.0
+            sides.append(predict(model, ds, device=dev, batch_size=batch_size))
+        ds.dirdis[:, 0] = torch_from(ds.direction_deg / 360.0)
+        seam = float(np.mean(np.abs(sides[0] - sides[1])))
     secs = time.perf_counter() - t0
-    log.info("evaluate %s (%s): %d samples, %d images, %.1f s", run, spec.name, len(ds), ds.n_images, secs)
+    log.info("evaluate %s (%s): %d samples, %d images, %d seed(s), %.1f s", run, spec.name, len(ds), ds.n_images,
+             len(seeds), secs)
     return {"model": run, "network": spec.name, "spec": json.loads(spec.model_dump_json()),
-            "sample_ids": list(ds.sample_ids), "pred_db": [float(x) for x in pred], "n_images": ds.n_images,
-            "seconds": secs}
+            "sample_ids": list(ds.sample_ids), "pred_db": [float(x) for x in pred], "seed_pred_db": seeds,
+            "seam_jump_db": seam, "n_images": ds.n_images, "seconds": secs}
+
+
+def torch_from(x: np.ndarray):
+    import torch
+
+    return torch.from_numpy(np.asarray(x, dtype=np.float32))
+
+
+def geometry_recovered(metrics: dict) -> dict[str, float | None]:
+    """Per model, the share of the geometry's information it recovers: (MAE(DisLinReg) - MAE(model)) /
+    (MAE(DisLinReg) - MAE(oracle_geometry)) -- 0 at the distance fit, 1 at the map's knowledge; None when
+    either reference is not evaluated (or the oracle is no better than the distance fit)."""
+    models = metrics["models"]
+    ref = next((r for r, m in models.items() if m["network"] == "dislinreg"), None)
+    oracle = next((r for r, m in models.items() if m["network"] == "oracle_geometry"), None)
+    if ref is None or oracle is None:
+        return {r: None for r in models}
+    span = models[ref]["mae_db"] - models[oracle]["mae_db"]
+    if not span or span <= 0:
+        return {r: None for r in models}
+    return {r: (models[ref]["mae_db"] - m["mae_db"]) / span for r, m in models.items()}
+
+
+def _align_values(samples, result: dict, values: list[float]) -> np.ndarray:
+    return _align(samples, {**result, "pred_db": values})
 
 
 def _align(samples, result: dict) -> np.ndarray:
@@ -253,6 +305,11 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     networks = {r["model"]: r["network"] for r in results}
     metrics = M.evaluate_models(samples, preds, networks, cfg.eps_grid, cfg.distance_bins_m, cfg.baselines,
                                 measured_label_noise(labels_dir, cfg.split), cfg.bootstrap, cfg.seed)
+    metrics["seeds"] = M.jsonable({r["model"]: M.seed_spread(samples.true_db, {s: _align_values(samples, r, v)
+                                                                               for s, v in r["seed_pred_db"].items()})
+                                   for r in results if len(r.get("seed_pred_db") or {}) > 1})
+    metrics["seam_jump_db"] = M.jsonable({r["model"]: r.get("seam_jump_db") for r in results})
+    metrics["geometry_recovered"] = M.jsonable(geometry_recovered(metrics))
     dists = label_distributions(labels_dir)
     metrics["labels"] = M.label_distribution_summary(dists)
     metrics["split"] = cfg.split
