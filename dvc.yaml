@@ -92,7 +92,7 @@ stages:
     cmd: anavi recordings
     deps:
       - data/recordings_demo
-      - data/train/pano
+      - data/train/look_rgb
       - anavi/recordings
       - anavi/acoustics/labels.py
       - anavi/plotting.py

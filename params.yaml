@@ -154,7 +154,7 @@ recordings:
     energy_merge_gap_s: 0.3
   compare:                     # measured vs predicted listener level (recordings with a panorama)
     model: checkpoint          # none | heuristic | checkpoint (then checkpoint: data/train/<model>/best.pt)
-    checkpoint: data/train/pano/best.pt
+    checkpoint: data/train/look_rgb/best.pt
     level: lafmax_db           # lafmax_db | lzfmax_db | laeq_db | lzeq_db
   task_runner: {kind: threads, workers: 2, retries: 1, retry_delay_s: 1.0}
 
@@ -230,7 +230,7 @@ evaluate:
   seed: 0
   device: cpu                  # cpu | cuda | auto
   batch_size: 256
-  map_models: [pano, heuristic]   # runs whose acoustic maps are drawn beside the simulator's
+  map_models: [look_rgbd, heuristic]   # runs whose acoustic maps are drawn beside the simulator's
   mark_db: 96.0                # cells at or above this level are marked on the maps (the paper's mark)
   task_runner: {kind: threads, workers: 2, retries: 1, retry_delay_s: 1.0}
 
@@ -253,7 +253,7 @@ plan:
   preset: null                 # video_call | sleeping | headphones | empty_home: lambda + hard limit instead
   lambda_grid: [0.0001, 0.0003, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0]   # the Pareto curve
   cost_sources: [simulator, anp, distance]   # simulator: ground truth (and the judge); anp: `model`
-  model: pano                  # data/train/<model>/best.pt
+  model: look_rgbd             # data/train/<model>/best.pt
   n_triples: 60                # random start/goal/listener triples over the test scenes of data/maps
   min_start_goal_m: 3.0
   example_pictures: 3

@@ -88,6 +88,12 @@ def _images(cells, indices, spec, directions) -> torch.Tensor:
                             None if deps[0] is None else torch.stack(deps))
 
 
+def _take(feats, rows: torch.Tensor, dev):
+    if isinstance(feats, dict):
+        return {k: v[rows].to(dev) for k, v in feats.items()}
+    return feats[rows].to(dev)
+
+
 def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, batch_size: int = 32,
               name: str | None = None) -> LevelMap:
     """A model's map on the cells and anchor of ``level_map`` (usually the simulator's).
@@ -129,7 +135,6 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
     with torch.no_grad():
         if spec.name in IMAGE_MODELS:
             from anavi.maps.cells import load_cells
-            from anavi.models.nets import encode_images
 
             if maps_dir is None:
                 raise MapError(f"model_map: model {spec.name} needs the panoramas of a maps folder (maps_dir)")
@@ -146,20 +151,23 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
                     img = _images(cells, idx[i:i + bs], spec, direction[i:i + bs]).to(dev)
                     outs.append(model(dirdis[i:i + bs].to(dev), img))
             else:
+                from anavi.models.features import encode_batches
+                from anavi.models.nets import image_channels
+
                 size = (int(spec.image_height), int(spec.image_width))
-                group = {"pano_depth": "pano_depth", "pano_rgbd": "pano_rgbd"}.get(spec.name, "pano")
+                group = {1: "pano_depth", 4: "pano_rgbd"}.get(image_channels(spec.name), "pano")
                 rgb, dep = _prepared(_cells_key(maps_dir, level_map.scene_id), str(maps_dir), level_map.scene_id,
                                      group, size)
+                uniq, inverse = np.unique(idx, return_inverse=True)  # each panorama encoded once
 
-                def images(sel: np.ndarray) -> torch.Tensor:
-                    t = torch.from_numpy(sel)
-                    return normalise_images(None if rgb is None else rgb[t], None if dep is None else dep[t]).to(dev)
+                def images(sel: torch.Tensor) -> torch.Tensor:
+                    t = torch.from_numpy(uniq[sel.numpy()])
+                    return normalise_images(None if rgb is None else rgb[t], None if dep is None else dep[t])
 
-                if level_map.kind == "fixed_robot":  # one panorama for every cell: encoded once
-                    feats = encode_images(model, images(idx[:1])).expand(len(level_map), -1)
-                    outs = [model.head(feats[i:i + bs], dirdis[i:i + bs].to(dev)) for i in range(0, len(idx), bs)]
-                else:
-                    outs = [model(dirdis[i:i + bs].to(dev), images(idx[i:i + bs])) for i in range(0, len(idx), bs)]
+                feats = encode_batches(model, images, len(uniq), dev, batch=bs)  # the stored precision
+                rows = torch.from_numpy(inverse.astype(np.int64))
+                outs = [model.head(_take(feats, rows[i:i + bs], dev), dirdis[i:i + bs].to(dev))
+                        for i in range(0, len(idx), bs)]
         else:
             outs = [model(dirdis[i:i + bs].to(dev)) for i in range(0, len(dirdis), bs)]
     db = outputs_to_db(torch.cat(outs), m) if outs else np.zeros(0)

@@ -99,8 +99,9 @@ def depth_profile(depth: torch.Tensor, bins: int = PROFILE_BINS) -> torch.Tensor
 
 
 def profile_at(profile: torch.Tensor, direction_deg: torch.Tensor, half_window: int = 1) -> torch.Tensor:
-    """A :func:`depth_profile` at each sample's bearing: the minimum over the ``2 half_window + 1`` panorama
-    columns nearest it.
+    """A :func:`depth_profile` along each sample's bearing: the minimum over ``2 half_window + 1`` columns
+    around the bearing's column, linearly interpolated between the two nearest column positions (so
+    that the reading moves continuously with the bearing, the seam included).
 
     Parameters
     ----------
@@ -112,10 +113,16 @@ def profile_at(profile: torch.Tensor, direction_deg: torch.Tensor, half_window: 
     (N, B) nearest depth per row band along the bearing (the profile's unit).
     """
     n, b, w = profile.shape
-    centre = torch.floor(bearing_fraction(direction_deg) * w).long()
-    cols = torch.stack([torch.remainder(centre + d, w) for d in range(-half_window, half_window + 1)], dim=1)
-    vals = profile.gather(2, cols.view(n, 1, -1).expand(n, b, cols.shape[1]))
-    return vals.min(dim=2).values
+    x = bearing_fraction(direction_deg).to(profile.dtype) * w - 0.5  # continuous column index
+    i0 = torch.floor(x)
+    t = (x - i0).view(n, 1)
+    i0 = i0.long()
+
+    def window_min(centre: torch.Tensor) -> torch.Tensor:
+        cols = torch.stack([torch.remainder(centre + d, w) for d in range(-half_window, half_window + 1)], dim=1)
+        return profile.gather(2, cols.view(n, 1, -1).expand(n, b, cols.shape[1])).min(dim=2).values
+
+    return (1 - t) * window_min(i0) + t * window_min(i0 + 1)
 
 
 def log_ratio(depth_m: torch.Tensor, distance_m: torch.Tensor, limit: float = 3.0) -> torch.Tensor:

@@ -161,8 +161,8 @@ def pretrain(train: tuple[torch.Tensor, torch.Tensor, torch.Tensor], val: tuple[
             loss.backward()
             opt.step()
             sched.step()
-            tot_d += float(ld) * len(idx)
-            tot_c += float(lc) * len(idx)
+            tot_d += float(ld.detach()) * len(idx)
+            tot_c += float(lc.detach()) * len(idx)
             bar.update(1)
         row = {"epoch": epoch, "train_depth_l1": tot_d / len(x), "train_category_ce": tot_c / len(x),
                **_epoch_metrics(net, val[0], vd_t, vc_t, mean_depth, top), "seconds": time.perf_counter() - t0}

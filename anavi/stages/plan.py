@@ -148,8 +148,8 @@ def _memo_encoder(model) -> None:
     from torch import nn
 
     enc = getattr(model, "encoder", None)
-    if not isinstance(enc, nn.Module) or getattr(enc, "memoised", False):
-        return
+    if not isinstance(enc, nn.Module) or getattr(enc, "memoised", False) or hasattr(model, "encode"):
+        return  # LookNet reads the encoder's maps, not its forward: model_map encodes each panorama once
 
     class MemoEncoder(nn.Module):
         memoised = True

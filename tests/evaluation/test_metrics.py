@@ -100,6 +100,34 @@ def test_baseline_comparison_verdicts():
     assert same["verdict"] == "no_clear_difference"
 
 
+def test_scene_bootstrap_on_hand_made_scenes():
+    """Ten scenes: the model is 2 dB better in nine and 6 dB worse in one.  Samples within a scene are
+    alike, so the interval must come from resampling scenes: wide enough to hold the scene-level
+    spread (a per-sample bootstrap of 1,000 samples would be ~0.1 dB wide)."""
+    scenes = np.repeat([f"s{k}" for k in range(10)], 100)
+    true = np.full(1000, 70.0)
+    base = true + 4.0
+    gain = np.where(scenes == "s9", -6.0, 2.0)
+    model = true + 4.0 - gain
+    c = M.baseline_comparison(true, model, base, scenes, 2000, np.random.default_rng(0))
+    assert c["mae_gain_db"] == pytest.approx(1.2)
+    assert c["scene_gains_db"] == {**{f"s{k}": pytest.approx(2.0) for k in range(9)}, "s9": pytest.approx(-6.0)}
+    lo, hi = c["mae_gain_ci95_db"]
+    assert -0.7 < lo < 0.5 and hi == pytest.approx(2.0)  # at best every drawn scene is a good one
+    assert c["verdict"] == "no_clear_difference" and c["scenes_better"] == 9 and not c["too_few_scenes"]
+    few = M.baseline_comparison(true[:300], model[:300], base[:300], scenes[:300], 200, np.random.default_rng(0))
+    assert few["too_few_scenes"] and few["verdict"] == "better"
+    one = M.baseline_comparison(true[:100], model[:100], base[:100], scenes[:100], 200, np.random.default_rng(0))
+    assert np.isnan(one["mae_gain_ci95_db"][0]) and one["verdict"] == "no_clear_difference"
+
+
+def test_seed_spread():
+    true = np.array([70.0, 80.0, 90.0])
+    s = M.seed_spread(true, {"42": true + 1, "43": true + 2, "44": true + 3})
+    assert s["n_seeds"] == 3 and s["seeds"] == ["42", "43", "44"] and s["mae_db"] == [1.0, 2.0, 3.0]
+    assert s["mae_db_mean"] == pytest.approx(2.0) and s["mae_db_sd"] == pytest.approx(1.0)
+
+
 def _samples(n=40, seed=0):
     rng = np.random.default_rng(seed)
     r = rng.uniform(0.5, 12, n)
@@ -138,7 +166,7 @@ def test_metrics_json_keys_are_stable():
     assert list(m["models"]["heuristic"]["vs_baselines"]) == ["dislinreg"]  # never against itself
     assert list(m["models"]["pano"]["vs_baselines"]["dislinreg"]) == [
         "mae_gain_db", "mae_gain_ci95_db", "rmse_gain_db", "acc_1db_gain", "acc_3db_gain", "acc_5db_gain",
-        "scenes_better", "n_scenes", "verdict"]
+        "scenes_better", "n_scenes", "scene_gains_db", "too_few_scenes", "verdict"]
     # the numbers are the summary of the same arrays
     assert m["models"]["pano"]["mae_db"] == pytest.approx(1.0) and m["models"]["pano"]["acc_1db"] == 1.0
     assert m["models"]["pano"]["vs_baselines"]["dislinreg"]["verdict"] == "better"

@@ -84,12 +84,12 @@ def test_model_map_of_the_heuristic_equals_heuristic_db(maps_dir):
         np.testing.assert_array_equal(out.cells_ij, lm.cells_ij)
 
 
-@pytest.mark.parametrize("name", ["pano", "ego", "pano_rgbd"])
+@pytest.mark.parametrize("name", ["pano", "ego", "pano_rgbd", "look_rgbd", "look_rgb"])
 def test_model_map_equals_predict_one_cell_by_cell(maps_dir, name):
     import torch
 
     torch.manual_seed(0)
-    spec = ModelSpec(name=name, image_height=16, image_width=64)
+    spec = ModelSpec(name=name, image_height=16, image_width=64, frozen=name.startswith("look"))
     model = build_model(spec).eval()
     cells = load_cells(maps_dir, "rooms_test")
     for lm in load_maps(maps_dir):
