@@ -239,6 +239,8 @@ stages:
     cmd: anavi report
     deps:
       - data/evaluate
+      - data/labels
+      - data/pretrain
       - data/train
       - data/recordings
       - data/plan
@@ -257,6 +259,7 @@ stages:
       - recordings
       - train
       - maps
+      - pretrain
       - evaluate
       - plan
       - report

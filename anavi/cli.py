@@ -263,7 +263,7 @@ def cmd_predict(args) -> None:
 
     _predict_args(args)
     from anavi.models.inputs import OutOfRangeWarning, check_depth, check_panorama
-    from anavi.models.nets import IMAGE_MODELS
+    from anavi.models.nets import DEPTH_MODELS, IMAGE_MODELS, image_channels
     from anavi.models.train import load_checkpoint, predict_one
 
     expect = _params(args).train.spec(args.model).name if args.model else None
@@ -271,8 +271,8 @@ def cmd_predict(args) -> None:
     model, spec = load_checkpoint(path, expect_name=expect)
     dists = _grid_distances(args, model.train_range) if args.grid else None  # checked before anything is printed
     visual = spec.name in IMAGE_MODELS
-    needs_rgb = visual and spec.name != "pano_depth"
-    needs_depth = spec.name in ("pano_depth", "pano_rgbd")
+    needs_rgb = visual and image_channels(spec.name) != 1
+    needs_depth = spec.name in DEPTH_MODELS
     aspect = spec.image_width / spec.image_height
     sample = None
     if args.sample_id is not None:
@@ -447,7 +447,8 @@ def cmd_evaluate(args) -> None:
 def cmd_report(args) -> None:
     from flows.report import run_report
 
-    w = run_report(_params(args), args.evaluate, args.train, args.recordings, args.plan, args.out, root=Path.cwd())
+    w = run_report(_params(args), args.evaluate, args.train, args.recordings, args.plan, args.out, root=Path.cwd(),
+                   labels_dir=args.labels, pretrain_dir=args.pretrain)
     print(f"anavi report: {len(w['sections'])} sections, {len(w['figures'])} figures; "
           f"open {Path(args.out) / w['report_html']} (markdown: {Path(args.out) / w['report_md']})")
 
@@ -655,6 +656,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--recordings", default="data/recordings",
                    help="the recordings stage's folder (default: data/recordings)")
     p.add_argument("--plan", default="data/plan", help="the plan stage's folder (default: data/plan)")
+    p.add_argument("--labels", default="data/labels", help="the labels stage's folder: label fidelity, calibration "
+                   "and measured noise (default: data/labels)")
+    p.add_argument("--pretrain", default="data/pretrain", help="the pretrain stage's folder (default: data/pretrain)")
     p.add_argument("--out", default="data/report", help="output folder (default: data/report)")
     p.set_defaults(func=cmd_report)
     return parser

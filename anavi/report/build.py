@@ -20,71 +20,12 @@ from typing import Any
 import yaml
 
 from anavi.evaluation.metrics import EPS_DB_KEYS, PAPER_MODES_DB, eps_key, fmt, label_noise_ceiling
+from anavi.report.blocks import Block, Bullets, Code, Figure, Heading, Para, Table, table
 
 __all__ = ["Bullets", "Code", "Figure", "Heading", "Para", "ReportInputs", "Table", "build_report",
            "render_html", "render_markdown"]
 
 NOT_RUN = "not run"
-
-
-# ------------------------------------------------------------------------------------------- blocks
-@dataclass(frozen=True)
-class Heading:
-    level: int
-    text: str
-
-
-@dataclass(frozen=True)
-class Para:
-    """A paragraph; ``**bold**`` and ```code``` are the only inline markup."""
-
-    text: str
-
-
-@dataclass(frozen=True)
-class Bullets:
-    items: tuple[str, ...]
-
-
-@dataclass(frozen=True)
-class Table:
-    """A table of formatted cells; ``numeric`` columns are right-aligned."""
-
-    headers: tuple[str, ...]
-    rows: tuple[tuple[str, ...], ...]
-    numeric: tuple[bool, ...]
-    caption: str = ""
-
-
-@dataclass(frozen=True)
-class Figure:
-    """A PNG figure written as ``figures/<name>`` beside ``report.md`` and embedded in ``report.html``."""
-
-    name: str
-    caption: str
-    png: bytes = field(repr=False)
-
-
-@dataclass(frozen=True)
-class Code:
-    text: str
-    lang: str = ""
-
-
-Block = Heading | Para | Bullets | Table | Figure | Code
-
-
-def table(rows: Sequence[Mapping[str, Any]], columns: Sequence[str], headers: Sequence[str] | None = None,
-          caption: str = "") -> Table:
-    """A :class:`Table` of ``rows`` (cells by :func:`fmt` keyed on the column name)."""
-    heads = tuple(headers) if headers is not None else tuple(columns)
-    cells = tuple(tuple(fmt(r.get(c), c) for c in columns) for r in rows)
-    numeric = tuple(bool(rows) and all(_numeric(r.get(c)) for r in rows) for c in columns)
-    return Table(heads, cells, numeric, caption)
-
-
-def _numeric(v: Any) -> bool:
-    return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
 
 
 # ------------------------------------------------------------------------------------------- inputs
@@ -107,6 +48,8 @@ class ReportInputs:
     reference_table : rows of the paper's apartment table recomputed (None: unavailable)
     plan : ``data/plan/summary.json`` (None: not run)
     plan_figures : file name -> PNG bytes of ``data/plan/*.png``
+    labels : ``data/labels/summary.json`` (fidelity per split, calibration, measured noise; None: absent)
+    pretrain : ``data/pretrain/summary.json`` (None: absent); pretrain_picture: its ``predictions.png``
     params : block name -> the block as plain data (what produced the outputs)
     code : ``{"describe", "commit", "dirty", "anavi"}``
     """
@@ -123,6 +66,9 @@ class ReportInputs:
     reference_table: list[dict[str, Any]] | None = None
     plan: dict[str, Any] | None = None
     plan_figures: dict[str, bytes] = field(default_factory=dict)
+    labels: dict[str, Any] | None = None
+    pretrain: dict[str, Any] | None = None
+    pretrain_picture: bytes | None = None
     params: dict[str, Any] = field(default_factory=dict)
     code: dict[str, Any] = field(default_factory=dict)
 
@@ -215,8 +161,8 @@ def _summary_section(inp: ReportInputs) -> list[Block]:
 def _noise_sentence(m: Mapping[str, Any]) -> tuple[str, dict[str, float]]:
     noise = m["label_noise"]
     if not noise.get("measured"):
-        return ("**Label noise.** Not measured in this run (`rir.checks.noise_pairs` is 0): no ceiling is "
-                "shown.", {k: float("nan") for k in EPS_DB_KEYS})
+        text = "**Label noise.** Not measured in this run (`rir.checks.noise_pairs` is 0): no ceiling is shown."
+        return text, {k: float("nan") for k in EPS_DB_KEYS}
     sd = noise["sd_db"]
     lo, hi = noise["label_sd_ci_db"]
     acc = {}
@@ -552,12 +498,17 @@ def _provenance_section(inp: ReportInputs) -> list[Block]:
 
 
 def build_report(inp: ReportInputs, title: str) -> list[Block]:
-    """The report's blocks, in order: summary, models, baselines, breakdowns, ablations, labels, maps,
-    recordings, planning, training, provenance."""
+    """The report's blocks, in order: summary, vision against distance, models, baselines, breakdowns,
+    ablations, label fidelity and noise, label distribution, the pretrained encoder, maps, recordings,
+    planning, training, provenance."""
+    from anavi.report import science
+
     blocks: list[Block] = [Heading(1, title)]
-    for section in (_summary_section, _models_section, _baselines_section, _breakdown_section, _ablations_section,
-                    _labels_section, _maps_section, _recordings_section, _plan_section, _training_section,
-                    _provenance_section):
+    for section in (_summary_section, lambda i: science.vision_section(i.metrics, i.train), _models_section,
+                    _baselines_section, _breakdown_section, _ablations_section,
+                    lambda i: science.labels_section(i.labels, i.params.get("rir")), _labels_section,
+                    lambda i: science.pretrain_section(i.pretrain, i.pretrain_picture), _maps_section,
+                    _recordings_section, _plan_section, _training_section, _provenance_section):
         blocks += section(inp)
     return blocks
 

@@ -103,7 +103,8 @@ def _training_curves(train_dir: Path, runs: list[str]) -> bytes | None:
 
 def read_report_inputs(params: Params, evaluate_dir: str | Path, train_dir: str | Path | None = None,
                        recordings_dir: str | Path | None = None, plan_dir: str | Path | None = None,
-                       root: str | Path = "."):
+                       root: str | Path = ".", labels_dir: str | Path | None = None,
+                       pretrain_dir: str | Path | None = None):
     """Everything the report shows, read from the stage folders.
 
     Raises
@@ -137,6 +138,12 @@ def read_report_inputs(params: Params, evaluate_dir: str | Path, train_dir: str 
             inp.recordings_comparison = rec.get("recordings_comparison")
             inp.action_profiles = rec.get("action_profiles")
             inp.reference_table = _reference_table()
+    if labels_dir is not None and (Path(labels_dir) / "summary.json").is_file():
+        inp.labels = _json(Path(labels_dir) / "summary.json")
+    if pretrain_dir is not None and (Path(pretrain_dir) / "summary.json").is_file():
+        inp.pretrain = _json(Path(pretrain_dir) / "summary.json")
+        pic = Path(pretrain_dir) / "predictions.png"
+        inp.pretrain_picture = pic.read_bytes() if pic.is_file() else None
     if plan_dir is not None and (Path(plan_dir) / "summary.json").is_file():
         inp.plan = _json(Path(plan_dir) / "summary.json")
         pd_ = Path(plan_dir)

@@ -34,10 +34,15 @@ TINY = {
              "indirect_ray_count": 200, "reciprocity_checks": 1, "task_runner": {"kind": "threads", "workers": 2}},
     "evaluate": {"bootstrap": 50, "map_models": ["heuristic"]},
     "plan": {"n_triples": 2, "example_pictures": 1, "lambda_grid": [0.1, 10.0]},
+    "pretrain": {"image_height": 32, "image_width": 128, "epochs": 1, "batch_size": 8, "max_panoramas": 16,
+                 "val_panoramas": 4},
     "train": {"models": {
-        "heuristic": {}, "dislinreg": {}, "dirdismlp": {"epochs": 5},
+        "heuristic": {}, "dislinreg": {}, "oracle_geometry": {}, "dirdismlp": {"epochs": 5, "n_seeds": 2},
         **{m: {"frozen": True, "epochs": 3, "image_height": 32, "image_width": 128}
-           for m in ("pano", "ego", "pano_depth", "pano_rgbd", "pano_ce16", "pano_ce64", "pano_ce128")},
+           for m in ("ego", "pano_depth", "pano_rgbd", "pano_ce16", "pano_ce64", "pano_ce128")},
+        "pano": {"frozen": True, "epochs": 3, "image_height": 32, "image_width": 128, "weights": "sim"},
+        **{m: {"frozen": True, "epochs": 3, "image_height": 32, "image_width": 128, "weights": "sim", "n_seeds": 2,
+               "aux_weight": 0.3, "batch_size": 32} for m in ("look_rgb", "look_depth", "look_rgbd")},
     }},
 }
 TINY_MODELS = tuple(TINY["train"]["models"])
@@ -68,7 +73,9 @@ def pipeline(workdir, prefect_server) -> Path:
 
 @pytest.fixture(scope="session")
 def trained(pipeline) -> Path:
-    """Every model of the tiny params trained by ``anavi train KEY`` into data/train/KEY; the project folder."""
+    """The encoder pretrained (``anavi pretrain``) and every model of the tiny params trained by ``anavi train
+    KEY`` into data/train/KEY; the project folder."""
+    assert run_cli(pipeline, "pretrain", "--no-progress") == 0
     for key in TINY_MODELS:
         assert run_cli(pipeline, "train", key, "--no-progress") == 0, key
     return pipeline

@@ -29,8 +29,13 @@ def test_every_model_trains_into_its_folder(trained):
         summary = json.loads((out / "summary.json").read_text())
         assert summary["model"] == key and summary["n_train"] > 0 and summary["n_val"] > 0
         assert np.isfinite(summary["best_val_mae_db"])
-        model, spec = load_checkpoint(out / "best.pt", expect_name=key)
-        assert spec == load_params(trained / "params.yaml").train.spec(key)
+        _, spec = load_checkpoint(out / "best.pt", expect_name=key)
+        want = load_params(trained / "params.yaml").train.spec(key)
+        assert spec == want.for_seed(summary["chosen_seed"]) and sorted(summary["seeds"]) == [str(s) for s in want.seeds]
+        if want.n_seeds > 1:
+            assert {f"seed-{s}" for s in want.seeds} <= {p.name for p in out.iterdir()}
+            best = min(summary["seeds"].items(), key=lambda kv: kv[1]["best_val_loss"])
+            assert int(best[0]) == summary["chosen_seed"]
     epochs = (trained / "data" / "train" / "pano" / "metrics.csv").read_text().splitlines()
     assert epochs[0].startswith("epoch,train_loss,val_loss") and len(epochs) == 1 + 3
 
@@ -68,32 +73,71 @@ def test_predict_prints_the_checkpoint_prediction(trained, tmp_path, capsys):
     assert "taken as 10" in out
 
 
-@pytest.mark.parametrize("key", ["ego", "pano_depth", "dirdismlp"])
+@pytest.mark.parametrize("key", ["ego", "pano_depth", "dirdismlp", "look_rgbd"])
 def test_predict_grid_picture_and_table(trained, tmp_path, capsys, key):
     path, depth, _ = _panorama_file(trained, tmp_path)
     png = tmp_path / f"{key}.png"
     args = ["predict", key, "--grid", str(png), "--grid-directions", "16", "--grid-distances", "11"]
-    args += ["--panorama", str(path)] if key == "ego" else []
-    args += ["--depth", str(depth)] if key == "pano_depth" else []
+    args += ["--panorama", str(path)] if key in ("ego", "look_rgbd") else []
+    args += ["--depth", str(depth)] if key in ("pano_depth", "look_rgbd") else []
     assert run_cli(trained, *args) == 0
     assert Image.open(png).size[0] > 300
     out = capsys.readouterr().out
     assert "16 directions x 11 distances" in out
     ck = load_checkpoint(trained / "data" / "train" / key / "best.pt")
-    grid = predict_grid(ck, None if key != "ego" else np.asarray(Image.open(path).convert("RGB")),
+    grid = predict_grid(ck, None if key not in ("ego", "look_rgbd") else np.asarray(Image.open(path).convert("RGB")),
                         [0.0, 90.0], [1.0, 2.0],
-                        depth_m=np.load(depth) if key == "pano_depth" else None)
+                        depth_m=np.load(depth) if key in ("pano_depth", "look_rgbd") else None)
     assert grid.shape == (2, 2) and np.all((grid >= 0) & (grid <= 128))
 
 
 def test_predict_grid_matches_predict_one(trained, tmp_path):
-    _, _, rgb = _panorama_file(trained, tmp_path)
-    for key in ("pano", "ego", "pano_ce16"):
+    _, depth_file, rgb = _panorama_file(trained, tmp_path)
+    depth = np.load(depth_file)
+    depth = np.asarray(Image.fromarray(depth.astype(np.float32)).resize(rgb.shape[1::-1]))  # as the panorama
+    for key in ("pano", "ego", "pano_ce16", "look_rgb", "look_rgbd"):
         ck = load_checkpoint(trained / "data" / "train" / key / "best.pt")
-        grid = predict_grid(ck, rgb, [10.0, 200.0], [0.5, 4.0])
+        dep = depth if key == "look_rgbd" else None
+        grid = predict_grid(ck, rgb, [10.0, 200.0, 359.95, 0.05], [0.5, 4.0], depth_m=dep)
         for i, d in enumerate((10.0, 200.0)):
             for j, r in enumerate((0.5, 4.0)):
-                assert grid[i, j] == pytest.approx(predict_one(ck, rgb, d, r), abs=1e-3), (key, d, r)
+                assert grid[i, j] == pytest.approx(predict_one(ck, rgb, d, r, depth_m=dep), abs=1e-3), (key, d, r)
+        if key.startswith("look"):  # the bearing is an angle: no jump across 0/360 degrees
+            assert np.abs(grid[2] - grid[3]).max() < 0.05, key
+
+
+def test_weights_sim_needs_a_fitting_pretrain_output(trained, tmp_path, capsys):
+    import yaml
+
+    params = yaml.safe_load((trained / "params.yaml").read_text())
+    params["train"]["models"]["look_rgb"]["weights_path"] = str(tmp_path / "nowhere" / "encoder.pt")
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
+    (tmp_path / "data").symlink_to(trained / "data")
+    capsys.readouterr()
+    assert run_cli(tmp_path, "train", "look_rgb", "--out", str(tmp_path / "out"), "--no-progress") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nowhere/encoder.pt: no pretrained encoder" in err[0]
+    assert not (tmp_path / "out").exists()
+    import torch
+
+    ck = torch.load(trained / "data" / "pretrain" / "encoder.pt", weights_only=True)
+    ck["inputs"] = ["rgb"]
+    torch.save(ck, tmp_path / "rgb_only.pt")
+    params["train"]["models"]["look_rgb"]["name"] = "look_depth"
+    params["train"]["models"]["look_rgb"]["weights_path"] = str(tmp_path / "rgb_only.pt")
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
+    assert run_cli(tmp_path, "train", "look_rgb", "--out", str(tmp_path / "out"), "--no-progress") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "pretrained for inputs ['rgb'], not 'depth'" in err[0]
+
+
+def test_predict_refuses_a_nan_bearing(trained, tmp_path, capsys):
+    path, _, _ = _panorama_file(trained, tmp_path)
+    capsys.readouterr()
+    assert run_cli(trained, "predict", "look_rgb", "--panorama", str(path), "--direction", "nan",
+                   "--distance", "2") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "direction" in err[0] and "finite" in err[0]
 
 
 def test_predict_bad_input(trained, tmp_path, capsys):

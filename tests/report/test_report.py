@@ -65,7 +65,7 @@ def test_model_numbers_equal_metrics_json(project, report):
     out, _ = report
     metrics = json.loads((project["evaluate"] / "metrics.json").read_text())
     md = (out / "report.md").read_text()
-    models = next(t for t in md_tables(md) if t and "MAE (dB)" in t[0] and t[0]["model"] in metrics["models"])
+    models = next(t for t in md_tables(md) if t and "RMSE (dB)" in t[0] and t[0]["model"] in metrics["models"])
     assert [r["model"] for r in models] == list(metrics["models"])
     keys = {"MAE (dB)": "mae_db", "RMSE (dB)": "rmse_db", "bias (dB)": "bias_db", "R²": "r2", "acc ≤1 dB": "acc_1db",
             "acc ≤3 dB": "acc_3db", "acc ≤5 dB": "acc_5db", "N": "n"}
@@ -87,6 +87,28 @@ def test_model_numbers_equal_metrics_json(project, report):
     noise = metrics["label_noise"]
     assert f"sd {fmt(noise['sd_db'], 'sd_db')} dB" in md
     assert f"**{fmt(noise['perfect']['eps_0_0078125'])} within 1 dB**" in md
+
+
+def test_vision_table_equals_the_metrics_and_states_the_targets(project, report):
+    out, _ = report
+    metrics = json.loads((project["evaluate"] / "metrics.json").read_text())
+    md = (out / "report.md").read_text()
+    vision = next(t for t in md_tables(md) if t and "gain vs DisLinReg (dB)" in t[0])
+    assert [r["model"] for r in vision] == list(metrics["models"])
+    for row in vision:
+        m = metrics["models"][row["model"]]
+        assert row["MAE (dB)"] == fmt(m["mae_db"], "mae_db")
+        if row["model"] != "dislinreg":
+            c = m["vs_baselines"]["dislinreg"]
+            assert row["gain vs DisLinReg (dB)"] == fmt(c["mae_gain_db"], "_db")
+            assert row["95 % low"] == fmt(c["mae_gain_ci95_db"][0], "_db")
+            want = {"better": "better", "worse": "worse", "no_clear_difference": "not significant"}[c["verdict"]]
+            assert row["verdict"] == want
+        if row["model"] in metrics.get("seeds", {}):
+            s = metrics["seeds"][row["model"]]
+            assert row["MAE over seeds (dB)"] == f"{fmt(s['mae_db_mean'], '_db')} ± {fmt(s['mae_db_sd'], '_db')}"
+    assert "bootstrap over the" in md and "test **scenes**" in md
+    assert re.search(r"\*\*(met|missed)\*\*", md)
 
 
 def test_every_figure_named_exists_and_html_is_self_contained(report):

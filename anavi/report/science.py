@@ -1,0 +1,202 @@
+"""The report's sections on what the data and the models are worth: the labels' fidelity, bias and
+noise; the pretrained encoder; vision against distance (scene bootstrap, seeds, the map's geometry,
+the 0/360-degree seam) with the issue's targets stated as met or missed in words.
+
+Pure functions of the pipeline's outputs (``labels/summary.json``, ``pretrain/summary.json``, the
+evaluate stage's metrics and the train runs' summaries) -> report blocks.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from anavi.evaluation.metrics import fmt
+from anavi.report.blocks import Block, Figure, Heading, Para, table
+
+__all__ = ["TARGETS", "encoder_sentence", "labels_section", "pretrain_section", "vision_section"]
+
+#: what "vision beats distance" must show (MAE as a fraction of DisLinReg's, on the held-out scenes)
+TARGETS = {"rgb_mae": 0.9, "depth_mae": 0.8, "depth_nlos_mae": 0.75}
+
+_TYPES = {"line_of_sight": "line of sight", "same_room": "same room, no line of sight", "other_room": "other room"}
+
+
+def _f(x: Any, key: str = "_db") -> str:
+    return fmt(x, key)
+
+
+# ------------------------------------------------------------------------------------------- labels
+def labels_section(labels: Mapping[str, Any] | None, rir: Mapping[str, Any] | None) -> list[Block]:
+    """Label fidelity per split, the calibration of the cheap labels and the measured noise."""
+    out: list[Block] = [Heading(2, "Labels: fidelity, bias and noise")]
+    if not labels:
+        return [*out, Para("not run")]
+    fids = (rir or {}).get("fidelities", {})
+    rows = []
+    for split, s in sorted((labels.get("splits") or {}).items(), key=lambda kv: ("train", "val", "test").index(kv[0])):
+        f = fids.get(s["fidelity"], {})
+        rows.append({"split": split, "fidelity": s["fidelity"], "rays": f.get("rays"),
+                     "ray_depth": f.get("ray_depth") or (rir or {}).get("rlr", {}).get("indirect_ray_depth"),
+                     "calls": f.get("calls"), "n": s["n_samples"], "mean_db": s.get("max_db_mean")})
+    out.append(table(rows, ("split", "fidelity", "rays", "ray_depth", "calls", "n", "mean_db"),
+                     ("split", "fidelity", "rays", "ray depth", "calls per label", "samples", "mean label (dB)"),
+                     caption="label_fidelity"))
+    recip = ("every simulated pair also gives its swapped sample (robot and listener exchanged: the same IR "
+             "by acoustic reciprocity, the panorama rendered at the listener's place); "
+             if labels.get("reciprocity") else "")
+    out.append(Para(f"{labels.get('n_pairs', '?')} simulated pairs give {labels.get('n_samples', '?')} labelled "
+                    f"samples: {recip}the training labels are made cheaply and the test labels at the reference "
+                    "setting, which the models are judged against. The two checks below were simulated in this "
+                    "run, beside the labels."))
+    cal = labels.get("calibration")
+    if cal:
+        brow = [{"path": _TYPES.get(t, t), "n": b["n_pairs"], "bias_db": b["mean_db"], "se_db": b["se_db"],
+                 "fit_db": cal["fit_db"].get(t)} for t, b in cal["bias_db"].items() if t != "all"]
+        out.append(table(brow, ("path", "n", "bias_db", "se_db", "fit_db"),
+                         ("path type", "pairs", "reference - cheap (dB)", "± se (dB)", "correction fitted on half A (dB)"),
+                         caption="calibration"))
+        verdict = ("applied to the cheap labels" if cal["applied"] else "not applied")
+        out.append(Para(f"**Calibration.** {cal['n_pairs']} train pairs were simulated at both fidelities "
+                        f"(`{cal['cheap']}` and `{cal['reference']}`). The per-path-type correction, fitted on "
+                        f"{cal['n_fit']} pairs, is {verdict}: it {cal['reason']} on the other {cal['n_holdout']} "
+                        f"(mean |reference - cheap| {_f(cal['mae_raw_db'])} dB without it, "
+                        f"{_f(cal['mae_corrected_db'])} dB with it)."))
+    else:
+        out.append(Para("**Calibration.** Not measured (no calibration pairs): the cheap labels are used as simulated."))
+    noise = labels.get("noise") or {}
+    if noise:
+        nrows = []
+        for fid, n in noise.items():
+            lo, hi = n.get("label_sd_ci_db") or (None, None)
+            nrows.append({"fidelity": fid, "calls": n["calls"], "n_pairs": n["n_pairs"], "dof": n["dof"],
+                          "call_sd_db": n["call_sd_db"], "label_sd_db": n["label_sd_db"], "lo_db": lo, "hi_db": hi})
+        out.append(table(nrows, ("fidelity", "calls", "n_pairs", "dof", "call_sd_db", "label_sd_db", "lo_db", "hi_db"),
+                         ("fidelity", "calls per label", "pairs", "dof", "one call: sd (dB)", "label: sd (dB)",
+                          "95 % low (dB)", "95 % high (dB)"), caption="label_noise_measured"))
+        test_fid = (labels.get("splits") or {}).get("test", {}).get("fidelity")
+        t = noise.get(test_fid)
+        if t:
+            out.append(Para(f"**Measured noise.** Each noise pair got more engine calls on its context (distinct draws "
+                            f"of the random rays); their pooled spread is the noise. The test labels (`{test_fid}`, "
+                            f"mean of {t['calls']} calls) carry a random error of sd {_f(t['label_sd_db'])} dB (95 % "
+                            f"interval {_f((t.get('label_sd_ci_db') or [None])[0])}-"
+                            f"{_f((t.get('label_sd_ci_db') or [None, None])[1])} dB): no model can be scored more "
+                            "precisely than that (the label-noise ceiling of the models section)."))
+    return out
+
+
+# ------------------------------------------------------------------------------------------ pretrain
+def pretrain_section(pretrain: Mapping[str, Any] | None, picture: bytes | None) -> list[Block]:
+    """What the encoder learned from the renders (RGB-only validation) against trivial predictors."""
+    out: list[Block] = [Heading(2, "The pretrained encoder")]
+    if not pretrain:
+        return [*out, Para("not run (no model uses `weights: sim`)")]
+    m = pretrain.get("metrics") or {}
+    h, w = pretrain.get("image_size", ["?", "?"])
+    out.append(Para(
+        f"No ImageNet file is needed: the `pretrain` stage trained the models' ResNet-18 on "
+        f"{pretrain.get('n_train_panoramas')} train panoramas ({h} x {w} px) to predict every pixel's depth and "
+        f"category from RGB, depth or RGB-D (one checkpoint serves all three inputs). On "
+        f"{pretrain.get('n_val_panoramas')} validation panoramas, from **RGB alone** it predicts depth with a mean "
+        f"error of {_f(m.get('val_depth_mae_m'), 'x')} m (the training mean depth: {_f(m.get('val_depth_mae_m_trivial'), 'x')} m) "
+        f"and the category of {_f(m.get('val_category_acc'), 'x')} of the pixels (the most frequent category: "
+        f"{_f(m.get('val_category_acc_trivial'), 'x')}). Models with `weights: sim` start from it."))
+    if picture:
+        out.append(Figure("pretrain_predictions.png", "Validation panoramas: RGB input, true and predicted depth "
+                          "(0-10 m), true and predicted category, predicted from RGB alone.", picture))
+    return out
+
+
+# ------------------------------------------------------------------------------------------- vision
+def encoder_sentence(spec: Mapping[str, Any] | None) -> str:
+    """How a model's image encoder was set up, in words."""
+    if not spec:
+        return "n/a"
+    name = spec.get("name", "")
+    if not (name.startswith(("pano", "look")) or name == "ego"):
+        return "no image"
+    weights = {"sim": "pretrained on our renders", "imagenet": "ImageNet weights",
+               "none": "random initialisation"}.get(spec.get("weights", "none"), spec.get("weights"))
+    mode = "frozen" if spec.get("frozen") else "trained end to end"
+    return f"{weights}, {mode}"
+
+
+def _nlos_mae(model: Mapping[str, Any]) -> float | None:
+    b = (model.get("by_line_of_sight") or {}).get("no_line_of_sight") or {}
+    return b.get("mae_db")
+
+
+def _best(rows: list[dict], kinds: tuple[str, ...]) -> dict | None:
+    cand = [r for r in rows if r["network"] in kinds and r["mae_db"] is not None]
+    return min(cand, key=lambda r: r["mae_db"]) if cand else None
+
+
+def vision_section(metrics: Mapping[str, Any], train: Mapping[str, Mapping[str, Any]]) -> list[Block]:
+    """Every model against DisLinReg and the map's geometry, the targets met or missed, in words."""
+    models = metrics["models"]
+    out: list[Block] = [Heading(2, "Vision against distance")]
+    ref = next((r for r, m in models.items() if m["network"] == "dislinreg"), None)
+    if ref is None:
+        return [*out, Para("DisLinReg was not evaluated: no comparison.")]
+    ref_m = models[ref]
+    seeds = metrics.get("seeds") or {}
+    seam = metrics.get("seam_jump_db") or {}
+    geo = metrics.get("geometry_recovered") or {}
+    rows = []
+    for run, m in models.items():
+        c = (m.get("vs_baselines") or {}).get(ref) or {}
+        lo, hi = c.get("mae_gain_ci95_db") or (None, None)
+        s = seeds.get(run) or {}
+        verdict = {"better": "better", "worse": "worse", "no_clear_difference": "not significant"}.get(
+            c.get("verdict"), "")
+        rows.append({"model": run, "network": m["network"], "encoder": encoder_sentence((train.get(run) or {}).get("spec")),
+                     "mae_db": m["mae_db"], "seeds_db": (f"{fmt(s.get('mae_db_mean'), '_db')} ± {fmt(s.get('mae_db_sd'), '_db')}"
+                                                         if s else "1 seed"),
+                     "x_ref": m["mae_db"] / ref_m["mae_db"] if ref_m["mae_db"] else None,
+                     "nlos_db": _nlos_mae(m), "gain_db": c.get("mae_gain_db"), "lo_db": lo, "hi_db": hi,
+                     "verdict": verdict if run != ref else "(the reference)", "geo": geo.get(run), "seam_db": seam.get(run),
+                     "acc_3db": m.get("acc_3db")})
+    out.append(table(rows, ("model", "encoder", "mae_db", "seeds_db", "x_ref", "nlos_db", "gain_db", "lo_db", "hi_db",
+                            "verdict", "geo", "acc_3db", "seam_db"),
+                     ("model", "image encoder", "MAE (dB)", "MAE over seeds (dB)", "x DisLinReg",
+                      "MAE, no line of sight (dB)", "gain vs DisLinReg (dB)", "95 % low", "95 % high", "verdict",
+                      "share of the geometry recovered", "acc ≤3 dB", "seam jump (dB)"), caption="vision"))
+    n_scenes = metrics.get("n_scenes")
+    out.append(Para(
+        f"MAE of the model chosen by validation loss among its seeds; the spread is mean ± sd of the seeds' test MAE. "
+        f"The gain's 95 % interval comes from a bootstrap over the {n_scenes} test **scenes** (samples within a scene "
+        "are correlated); \"not significant\" when it holds 0. The share of the geometry recovered is (MAE of "
+        "DisLinReg - MAE of the model) / (MAE of DisLinReg - MAE of `oracle_geometry`): 0 is the distance fit, 1 "
+        "what a robot with a map of the building (line of sight, same room, geodesic distance) would know. The seam "
+        "jump is the mean |prediction at 359.9° - at 0.1°| over the test samples: the paper's `direction / 360` input "
+        "jumps there, the direction-aware models read the bearing as an angle."))
+    out += _targets(rows, ref_m, models, ref)
+    return out
+
+
+def _targets(rows: list[dict], ref_m: Mapping[str, Any], models: Mapping[str, Any], ref: str) -> list[Block]:
+    rgb = _best(rows, ("pano", "ego", "look_rgb", "pano_ce16", "pano_ce64", "pano_ce128"))
+    depth = _best(rows, ("pano_depth", "pano_rgbd", "look_depth", "look_rgbd"))
+    best = _best([r for r in rows if r["network"] not in ("oracle_geometry", "heuristic", "dislinreg", "dirdismlp")],
+                 tuple(r["network"] for r in rows))
+    ref_nlos = _nlos_mae(ref_m)
+    lines = []
+    if rgb:
+        ok = rgb["x_ref"] is not None and rgb["x_ref"] <= TARGETS["rgb_mae"] and (rgb["lo_db"] or -math.inf) > 0
+        lines.append(f"Best RGB-only model `{rgb['model']}`: MAE {fmt(rgb['mae_db'], '_db')} dB = {fmt(rgb['x_ref'])} x "
+                     f"DisLinReg's (target ≤ {TARGETS['rgb_mae']}), gain interval [{fmt(rgb['lo_db'], '_db')}, "
+                     f"{fmt(rgb['hi_db'], '_db')}] dB (target: above 0): **{'met' if ok else 'missed'}**.")
+    if depth:
+        nl = depth["nlos_db"] / ref_nlos if depth["nlos_db"] is not None and ref_nlos else None
+        ok = (depth["x_ref"] is not None and depth["x_ref"] <= TARGETS["depth_mae"] and nl is not None
+              and nl <= TARGETS["depth_nlos_mae"])
+        lines.append(f"Best depth or RGB-D model `{depth['model']}`: MAE {fmt(depth['x_ref'])} x DisLinReg's (target ≤ "
+                     f"{TARGETS['depth_mae']}), on pairs without line of sight {fmt(nl)} x (target ≤ "
+                     f"{TARGETS['depth_nlos_mae']}): **{'met' if ok else 'missed'}**.")
+    if best:
+        ok = (best["acc_3db"] or 0) > (ref_m.get("acc_3db") or 0)
+        lines.append(f"Accuracy within 3 dB of the best model `{best['model']}`: {fmt(best['acc_3db'])} against "
+                     f"DisLinReg's {fmt(ref_m.get('acc_3db'))}: **{'met' if ok else 'missed'}**.")
+    return [Heading(3, "The targets"), Para(" ".join(lines))] if lines else []
