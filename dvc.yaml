@@ -1,20 +1,38 @@
 # One stage per pipeline step; each runs one `anavi <stage>` command, lists the params block it
 # reads, the code it depends on and the folder it writes (data/<stage>).
+#
+# Code deps are every module of anavi/ and flows/ the stage's command runs (its flow, the stage glue, the
+# library and the package __init__ files on the way; a folder where it uses most of a package).
+# tests/test_dvc_deps.py derives that set from the imports (tests/code_deps.py) and fails when a stage
+# here misses one, so a new import is a new dep.  Outputs are byte-identical for the same code, params and
+# inputs, so a dep listed too broadly costs one quick rerun with the same hash, never a stale stage.
+# The report names a digest of all of anavi/ and flows/, so it depends on both folders.
 stages:
   scenes:
     cmd: anavi scenes
     deps:
-      - anavi/scenes/procedural.py
-      - anavi/scenes/importer.py
-      - anavi/scenes/mesh.py
-      - anavi/scenes/layout.py
-      - anavi/scenes/categories.py
-      - anavi/scenes/plan_preview.py
-      - anavi/acoustics/materials
+      - data/imports
+      - anavi/__init__.py
+      - anavi/config.py
+      - anavi/schemas.py
+      - anavi/io
+      - anavi/plotting.py
+      - anavi/stages/__init__.py
       - anavi/stages/common.py
+      - flows/__init__.py
+      - flows/runner.py
+      - anavi/scenes/__init__.py
+      - anavi/scenes/categories.py
+      - anavi/scenes/geometry.py
+      - anavi/scenes/importer.py
+      - anavi/scenes/layout.py
+      - anavi/scenes/mesh.py
+      - anavi/scenes/plan_preview.py
+      - anavi/scenes/procedural.py
+      - anavi/acoustics/__init__.py
+      - anavi/acoustics/materials
       - anavi/stages/scenes.py
       - flows/scenes.py
-      - data/imports
     params:
       - scenes
     outs:
@@ -23,12 +41,24 @@ stages:
     cmd: anavi poses
     deps:
       - data/scenes
-      - anavi/scenes/navigability.py
-      - anavi/scenes/sampling.py
-      - anavi/scenes/pose_preview.py
-      - anavi/scenes/mesh.py
-      - anavi/scenes/layout.py
+      - anavi/__init__.py
+      - anavi/config.py
+      - anavi/schemas.py
+      - anavi/io
+      - anavi/plotting.py
+      - anavi/stages/__init__.py
       - anavi/stages/common.py
+      - flows/__init__.py
+      - flows/runner.py
+      - anavi/scenes/__init__.py
+      - anavi/scenes/categories.py
+      - anavi/scenes/layout.py
+      - anavi/scenes/mesh.py
+      - anavi/scenes/navigability.py
+      - anavi/scenes/pose_preview.py
+      - anavi/scenes/sampling.py
+      - anavi/acoustics/__init__.py
+      - anavi/acoustics/materials
       - anavi/stages/poses.py
       - flows/poses.py
     params:
@@ -40,13 +70,24 @@ stages:
     deps:
       - data/poses
       - data/scenes
+      - anavi/__init__.py
+      - anavi/config.py
+      - anavi/schemas.py
+      - anavi/io
+      - anavi/plotting.py
+      - anavi/stages/__init__.py
+      - anavi/stages/common.py
+      - flows/__init__.py
+      - flows/runner.py
+      - anavi/scenes/__init__.py
+      - anavi/scenes/categories.py
+      - anavi/scenes/mesh.py
+      - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
       - anavi/acoustics/material_assignment.py
       - anavi/acoustics/materials
-      - anavi/scenes/mesh.py
-      - anavi/stages/common.py
-      - anavi/stages/rir.py
       - anavi/acoustics/storage.py
+      - anavi/stages/rir.py
       - flows/rir.py
     params:
       - rir
@@ -56,10 +97,23 @@ stages:
     cmd: anavi labels
     deps:
       - data/rir
-      - anavi/acoustics/labels.py
+      - anavi/__init__.py
+      - anavi/config.py
+      - anavi/schemas.py
+      - anavi/io
+      - anavi/plotting.py
+      - anavi/stages/__init__.py
       - anavi/stages/common.py
-      - anavi/stages/labels.py
+      - flows/__init__.py
+      - flows/runner.py
+      - anavi/scenes/__init__.py
+      - anavi/scenes/categories.py
+      - anavi/scenes/mesh.py
+      - anavi/acoustics/__init__.py
+      - anavi/acoustics/labels.py
+      - anavi/acoustics/materials
       - anavi/acoustics/storage.py
+      - anavi/stages/labels.py
       - flows/labels.py
     params:
       - labels
@@ -70,9 +124,22 @@ stages:
     deps:
       - data/poses
       - data/scenes
-      - anavi/vision
-      - anavi/scenes/mesh.py
+      - anavi/__init__.py
+      - anavi/config.py
+      - anavi/schemas.py
+      - anavi/io
+      - anavi/plotting.py
+      - anavi/stages/__init__.py
       - anavi/stages/common.py
+      - flows/__init__.py
+      - flows/runner.py
+      - anavi/scenes/__init__.py
+      - anavi/scenes/categories.py
+      - anavi/scenes/layout.py
+      - anavi/scenes/mesh.py
+      - anavi/acoustics/__init__.py
+      - anavi/acoustics/materials
+      - anavi/vision
       - anavi/stages/views.py
       - flows/views.py
     params:
@@ -89,10 +156,25 @@ stages:
     deps:
       - data/recordings_demo
       - data/train/pano
-      - anavi/recordings
-      - anavi/acoustics/labels.py
+      - anavi/__init__.py
+      - anavi/config.py
+      - anavi/schemas.py
+      - anavi/io
       - anavi/plotting.py
+      - anavi/stages/__init__.py
       - anavi/stages/common.py
+      - flows/__init__.py
+      - flows/runner.py
+      - anavi/recordings
+      - anavi/models
+      - anavi/vision
+      - anavi/scenes/__init__.py
+      - anavi/scenes/categories.py
+      - anavi/scenes/layout.py
+      - anavi/scenes/mesh.py
+      - anavi/acoustics/__init__.py
+      - anavi/acoustics/labels.py
+      - anavi/acoustics/materials
       - anavi/stages/recordings.py
       - flows/recordings.py
     params:
@@ -106,19 +188,33 @@ stages:
     deps:
       - data/scenes
       - data/poses
+      - anavi/__init__.py
+      - anavi/config.py
+      - anavi/schemas.py
+      - anavi/io
+      - anavi/plotting.py
+      - anavi/stages/__init__.py
+      - anavi/stages/common.py
+      - flows/__init__.py
+      - flows/runner.py
       - anavi/maps
-      - anavi/acoustics/backends
-      - anavi/acoustics/material_assignment.py
-      - anavi/acoustics/materials
-      - anavi/acoustics/labels.py
-      - anavi/acoustics/storage.py
+      - anavi/models
       - anavi/vision
+      - anavi/scenes/__init__.py
+      - anavi/scenes/categories.py
+      - anavi/scenes/layout.py
       - anavi/scenes/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
-      - anavi/stages/common.py
-      - anavi/stages/rir.py
+      - anavi/scenes/sampling.py
+      - anavi/acoustics/__init__.py
+      - anavi/acoustics/backends
+      - anavi/acoustics/labels.py
+      - anavi/acoustics/material_assignment.py
+      - anavi/acoustics/materials
+      - anavi/acoustics/storage.py
       - anavi/stages/maps.py
+      - anavi/stages/rir.py
       - flows/maps.py
     params:
       - maps
@@ -150,13 +246,22 @@ stages:
       deps:
         - data/labels
         - data/views
-        - anavi/models/nets.py
-        - anavi/models/baselines.py
-        - anavi/models/bins.py
-        - anavi/models/data.py
-        - anavi/models/train.py
-        - anavi/vision/ego.py
+        - anavi/__init__.py
+        - anavi/config.py
+        - anavi/schemas.py
+        - anavi/io
+        - anavi/models
+        - anavi/vision
+        - anavi/scenes/__init__.py
+        - anavi/scenes/categories.py
+        - anavi/scenes/layout.py
+        - anavi/scenes/mesh.py
+        - anavi/acoustics/__init__.py
+        - anavi/acoustics/labels.py
+        - anavi/acoustics/materials
+        - anavi/stages/__init__.py
         - anavi/stages/train.py
+        - flows/__init__.py
         - flows/train.py
       params:
         - train.models.${key}
@@ -170,15 +275,31 @@ stages:
       - data/maps
       - data/train/${plan.model}
       - data/recordings
-      - anavi/planning
-      - anavi/maps/levelmap.py
-      - anavi/maps/model.py
-      - anavi/maps/cells.py
-      - anavi/models/train.py
-      - anavi/models/data.py
-      - anavi/models/nets.py
-      - anavi/models/baselines.py
+      - anavi/__init__.py
+      - anavi/config.py
+      - anavi/schemas.py
+      - anavi/io
+      - anavi/plotting.py
+      - anavi/stages/__init__.py
       - anavi/stages/common.py
+      - flows/__init__.py
+      - flows/runner.py
+      - anavi/planning
+      - anavi/maps
+      - anavi/models
+      - anavi/vision
+      - anavi/scenes/__init__.py
+      - anavi/scenes/categories.py
+      - anavi/scenes/layout.py
+      - anavi/scenes/mesh.py
+      - anavi/scenes/navigability.py
+      - anavi/scenes/pose_preview.py
+      - anavi/scenes/sampling.py
+      - anavi/acoustics/__init__.py
+      - anavi/acoustics/backends
+      - anavi/acoustics/labels.py
+      - anavi/acoustics/materials
+      - anavi/acoustics/storage.py
       - anavi/stages/plan.py
       - flows/plan.py
     params:
@@ -188,7 +309,9 @@ stages:
       - data/plan
 
   evaluate:
-    # every trained model on the held-out test scenes: metrics.json (dvc metrics), tables, figures,
+    # every trained model on the held-out test scenes: the compact metrics.json (dvc metrics; in git, as
+    # DVC's example project keeps its metrics, so `dvc metrics diff` and `dvc exp show` have a baseline on a
+    # fresh clone), evaluation.json (every metric and breakdown: what the report reads), tables, figures,
     # dvc-plots CSVs, predictions.parquet and the acoustic maps of params evaluate.map_models
     cmd: anavi evaluate
     deps:
@@ -198,19 +321,45 @@ stages:
       - data/train
       - data/maps
       - data/scenes
+      - anavi/__init__.py
+      - anavi/config.py
+      - anavi/schemas.py
+      - anavi/io
+      - anavi/plotting.py
+      - anavi/stages/__init__.py
+      - anavi/stages/common.py
+      - flows/__init__.py
+      - flows/runner.py
       - anavi/evaluation
       - anavi/maps
-      - anavi/models/data.py
-      - anavi/models/nets.py
-      - anavi/models/baselines.py
-      - anavi/models/bins.py
-      - anavi/models/train.py
+      - anavi/models
+      - anavi/vision
+      - anavi/scenes/__init__.py
+      - anavi/scenes/categories.py
+      - anavi/scenes/layout.py
+      - anavi/scenes/mesh.py
+      - anavi/scenes/navigability.py
+      - anavi/scenes/pose_preview.py
+      - anavi/scenes/sampling.py
+      - anavi/acoustics/__init__.py
+      - anavi/acoustics/backends
+      - anavi/acoustics/labels.py
+      - anavi/acoustics/materials
+      - anavi/acoustics/storage.py
       - anavi/stages/evaluate.py
       - flows/evaluate.py
     params:
       - evaluate
     outs:
-      - data/evaluate
+      - data/evaluate/evaluation.json
+      - data/evaluate/summary.json
+      - data/evaluate/predictions.parquet
+      - data/evaluate/tables
+      - data/evaluate/plots
+      - data/evaluate/maps
+    metrics:
+      - data/evaluate/metrics.json:
+          cache: false
   report:
     # data/report/report.md + self-contained report.html, from the pipeline's outputs only; it prints
     # the params blocks below, so a change in any of them rewrites the report
@@ -220,12 +369,8 @@ stages:
       - data/train
       - data/recordings
       - data/plan
-      - anavi/report
-      - anavi/evaluation
-      - anavi/recordings/reference.py
-      - anavi/recordings/reference
-      - anavi/stages/report.py
-      - flows/report.py
+      - anavi
+      - flows
     params:
       - scenes
       - poses
@@ -240,10 +385,6 @@ stages:
       - report
     outs:
       - data/report
-
-# `dvc metrics show` / `dvc metrics diff`: every model's metrics on the held-out test scenes
-metrics:
-  - data/evaluate/metrics.json
 
 # `dvc plots show`: validation loss per epoch of every trained model (list a new model here too)
 plots:

@@ -1,8 +1,10 @@
 """The ``anavi`` command: one subcommand per pipeline stage (argument parsing only).
 
 Each stage subcommand reads ``params.yaml`` (``--params``), runs its Prefect flow and writes its
-``data/<stage>/`` folder.  Errors in the input are printed as one line naming the file, row or field,
-and the command exits with status 2 leaving no partial output.
+``data/<stage>/`` folder, and the run record ``data/<stage>.run.json`` beside it (timings, host, cache hits:
+what the folder must not hold, so that its bytes depend on the code, params and inputs alone).  Errors in
+the input are printed as one line naming the file, row or field, and the command exits with status 2
+leaving no partial output.
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ def _environment() -> None:
     # Prefect's own logs (task tracebacks) stay quiet: anavi prints one line per error itself.
     os.environ.setdefault("PREFECT_LOGGING_LEVEL", "CRITICAL")
     os.environ.setdefault("PREFECT_LOGGING_TO_API_ENABLED", "false")
+    # the temporary Prefect server of a stage takes over 20 s (Prefect's default limit) to start on 2 busy cores
+    os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "180")
     os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "warning")
 
 
@@ -45,12 +49,19 @@ def _params(args):
     return load_params(args.params)
 
 
+def _facts(summary: dict, *keys: str) -> dict:
+    """The facts of a stage run (timings, cache hits) in ``summary`` that go to its run record."""
+    return {k: summary[k] for k in keys if k in summary}
+
+
 # ------------------------------------------------------------------------------------------ commands
-def cmd_scenes(args) -> None:
+# A stage command returns (its output folder, the facts of this run): main writes the run record.
+def cmd_scenes(args) -> tuple[str, dict]:
     from flows.scenes import run_scenes
 
     run_scenes(_params(args).scenes, args.out, root=Path.cwd())
     print(f"anavi scenes: wrote {args.out}/scenes.parquet")
+    return args.out, {}
 
 
 def cmd_scenes_import(args) -> None:
@@ -68,40 +79,44 @@ def cmd_scenes_import(args) -> None:
     import_meshes(specs, params_path=args.params, copy_to=args.copy_to, register=not args.dry_run)
 
 
-def cmd_poses(args) -> None:
+def cmd_poses(args) -> tuple[str, dict]:
     from flows.poses import run_poses
 
     run_poses(_params(args).poses, args.scenes, args.out)
     print(f"anavi poses: wrote {args.out}")
+    return args.out, {}
 
 
-def cmd_rir(args) -> None:
+def cmd_rir(args) -> tuple[str, dict]:
     from flows.rir import run_rir
 
     summary = run_rir(_params(args).rir, args.poses, args.scenes, args.out)
     print(f"anavi rir: wrote {summary['n_rows']} IRs of {summary['n_samples']} samples to {args.out} "
           f"({summary['n_chunks_computed']} chunks computed, {summary['n_chunks_cached']} from cache)")
+    return args.out, _facts(summary, "n_chunks_cached", "n_chunks_computed", "seconds")
 
 
-def cmd_labels(args) -> None:
+def cmd_labels(args) -> tuple[str, dict]:
     from flows.labels import run_labels
 
     summaries = run_labels(_params(args).labels, args.rir, args.out)
     n = sum(s["n_samples"] for s in summaries)
     bad = sum(len(s["rejected"]) for s in summaries)
     print(f"anavi labels: wrote {n} labelled samples to {args.out}" + (f" ({bad} IRs rejected)" if bad else ""))
+    return args.out, {}
 
 
-def cmd_views(args) -> None:
+def cmd_views(args) -> tuple[str, dict]:
     from flows.views import run_views
 
     params = _params(args)
     summary = run_views(params.views, params.poses, params.rir.reciprocity, args.scenes, args.poses, args.out)
     print(f"anavi views: wrote {summary['n_views']} panoramas to {args.out} "
           f"({summary['n_chunks_computed']} chunks rendered, {summary['n_chunks_cached']} from cache)")
+    return args.out, _facts(summary, "n_chunks_cached", "n_chunks_computed", "seconds")
 
 
-def cmd_recordings(args) -> None:
+def cmd_recordings(args) -> tuple[str, dict]:
     from flows.recordings import run_recordings
 
     cfg = _params(args).recordings
@@ -110,18 +125,20 @@ def cmd_recordings(args) -> None:
     print(f"anavi recordings: wrote {summary['n_ok']} of {summary['n_rows']} recordings to {args.out} "
           f"({summary['n_errors']} errors, {len(summary['flagged'])} flagged, "
           f"{summary['n_action_profiles']} action profiles{extra}; see {args.out}/summary.json)")
+    return args.out, _facts(summary, "seconds")
 
 
-def cmd_maps(args) -> None:
+def cmd_maps(args) -> tuple[str, dict]:
     from flows.maps import run_maps
 
     summary = run_maps(_params(args), args.scenes, args.poses, args.out)
     print(f"anavi maps: wrote {summary['n_maps']} maps of {summary['n_scenes']} test scenes "
           f"({summary['n_cells']} cells with panoramas) to {args.out} in {summary['seconds']:.0f} s "
           f"({summary['n_units_cached']} of {summary['n_units']} units from cache)")
+    return args.out, _facts(summary, "n_units_cached", "n_units_computed", "timings", "plan_s", "seconds")
 
 
-def cmd_train(args) -> None:
+def cmd_train(args) -> tuple[str, dict]:
     from flows.train import run_train
 
     out = args.out or f"data/train/{args.model}"
@@ -129,6 +146,8 @@ def cmd_train(args) -> None:
                   progress=not args.no_progress)
     print(f"anavi train: {args.model} ({s['model']}) best epoch {s['best_epoch']}, val MAE "
           f"{s['best_val_mae_db']:.2f} dB on {s['n_val']} samples; wrote {out}/best.pt")
+    return out, _facts(s, "resumed", "epochs_run", "train_samples_per_s", "seconds_data", "seconds_train",
+                       "epoch_seconds")
 
 
 def _read_panorama(path: str):
@@ -235,7 +254,7 @@ def _xy_arg(text: str, name: str, extra: int = 0) -> list[float]:
     return vals
 
 
-def cmd_plan(args) -> None:
+def cmd_plan(args) -> tuple[str, dict] | None:
     params = _params(args)
     if args.scene is None:
         if any(v for v in (args.start, args.goal, args.listener)):
@@ -248,7 +267,7 @@ def cmd_plan(args) -> None:
                  for k, v in s["sources"].items()]
         print(f"anavi plan: {s['n_triples']} triples judged by the simulator at lambda {s['noise_lambda']:g}: "
               + "; ".join(parts) + f"; wrote {out}")
-        return
+        return out, _facts(s, "seconds", "timings")
     from anavi.planning import Listener
     from anavi.stages.plan import plan_query
 
@@ -287,7 +306,7 @@ def cmd_plan(args) -> None:
     print(f"  wrote {picture}")
 
 
-def cmd_evaluate(args) -> None:
+def cmd_evaluate(args) -> tuple[str, dict]:
     from flows.evaluate import run_evaluate
 
     params = _params(args)
@@ -299,14 +318,16 @@ def cmd_evaluate(args) -> None:
     print(f"anavi evaluate: {len(m['models'])} models on {m['n_samples']} {params.evaluate.split} samples "
           f"({m['n_scenes']} scenes); lowest MAE {best} {m['models'][best]['mae_db']:.2f} dB; "
           f"wrote {args.out}/metrics.json")
+    return args.out, m.get("run", {})
 
 
-def cmd_report(args) -> None:
+def cmd_report(args) -> tuple[str, dict]:
     from flows.report import run_report
 
-    w = run_report(_params(args), args.evaluate, args.train, args.recordings, args.plan, args.out, root=Path.cwd())
+    w = run_report(_params(args), args.evaluate, args.train, args.recordings, args.plan, args.out)
     print(f"anavi report: {len(w['sections'])} sections, {len(w['figures'])} figures; "
           f"open {Path(args.out) / w['report_html']} (markdown: {Path(args.out) / w['report_md']})")
+    return args.out, _facts(w, "seconds")
 
 
 # ---------------------------------------------------------------------------------------------- main
@@ -443,9 +464,17 @@ def main(argv: list[str] | None = None) -> int:
     if args.verbose:
         os.environ["PREFECT_LOGGING_LEVEL"] = "INFO"
     _logging(args.verbose)
-    t0 = time.perf_counter()
+    t0, started = time.perf_counter(), time.time()
     try:
-        args.func(args)
+        done = args.func(args)
+        if isinstance(done, tuple):  # a stage: its run record beside its output folder
+            from anavi.io.runs import write_run_record
+
+            stage = " ".join(str(v) for v in (args.command, getattr(args, "model", None)) if v)
+            try:
+                write_run_record(done[0], stage, done[1], started)
+            except OSError as err:  # the stage's output is complete: a missing record is not a failure
+                logging.getLogger("anavi").warning("anavi %s: no run record: %s", args.command, err)
     except KeyboardInterrupt:
         print(f"anavi {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -455,6 +484,13 @@ def main(argv: list[str] | None = None) -> int:
         msg = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         print(f"anavi {args.command}: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OSError as err:  # the file system refused a write (disk full, read-only): name the file, no traceback
+        if args.traceback:
+            raise
+        msg = (f"{err.filename}: {err.strerror}" if err.filename and err.strerror
+               else str(err).removeprefix(f"[Errno {err.errno}] ").strip().splitlines()[0])
+        print(f"anavi {args.command}: error: {msg}", file=sys.stderr)
+        return 1
     except Exception as err:
         if args.traceback:
             raise

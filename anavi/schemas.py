@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import pyarrow as pa
 
-SCHEMA_VERSION = "1"
+SCHEMA_VERSION = "2"
 
 SCENES = pa.schema(
     [
@@ -193,7 +193,8 @@ VIEWS = pa.schema(
 # direction is degrees (CCW from east, i.e. +x = east, +y = north) or a compass phrase such as
 # ``1m-south-1m-east``, ``0.5m S`` or ``origin``; calibration is ``tone`` (calibration_file recorded at
 # calibration_level_db dB SPL, nominal calibration_hz), ``offset`` (dB SPL = dBFS + calibration_offset_db)
-# or ``none`` (uncalibrated: levels in dBFS, flagged).
+# or ``none`` (uncalibrated: levels in dBFS, flagged).  synthetic (yes/no, default no) marks recordings that
+# were made up rather than measured (the demo session): the report says so wherever it shows them.
 MANIFEST_REQUIRED_COLUMNS: tuple[str, ...] = (
     "file", "session", "role", "robot", "action", "speed", "distance_m", "direction", "line_of_sight",
     "outside_room", "device", "calibration",
@@ -230,6 +231,7 @@ RECORDINGS_MANIFEST = pa.schema(
         pa.field("panorama", pa.string(), nullable=True),  # RGB panorama at the robot (anavi convention)
         pa.field("panorama_rotation_deg", pa.float64(), nullable=True),  # panorama frame CCW from the compass frame
         pa.field("notes", pa.string(), nullable=True),
+        pa.field("synthetic", pa.bool_(), nullable=False),  # made up, not measured (e.g. the demo session)
     ],
     metadata={"anavi.table": "recordings_manifest"},
 )

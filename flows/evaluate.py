@@ -68,6 +68,9 @@ def run_evaluate(cfg: EvaluateParams, train: TrainParams | None, labels_dir: str
             metrics = stages.finish_evaluate(cfg, results, labels_dir, poses_dir, tmp, label_calls, maps)
         log.info("evaluate: predictions %.1f s, maps %.1f s (%d scenes), metrics/tables/figures %.1f s",
                  t1 - t0, t2 - t1, len(scenes), time.perf_counter() - t2)
+        # timings are facts of this run (not written into out_dir): returned for the run record
+        metrics["run"] = {"predict_seconds": {r["model"]: round(r["seconds"], 3) for r in results},
+                          "maps_seconds": round(t2 - t1, 2), "finish_seconds": round(time.perf_counter() - t2, 2)}
         return metrics
 
     return evaluate_flow()

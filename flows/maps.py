@@ -31,7 +31,8 @@ def maps_unit_task(unit: stages.MapsUnit, settings: stages.MapsSettings) -> dict
 
 
 def run_maps(params: Params, scenes_dir: str | Path, poses_dir: str | Path, out_dir: str | Path) -> dict:
-    """Acoustic maps of the chosen test scenes into ``out_dir``; returns the summary it writes."""
+    """Acoustic maps of the chosen test scenes into ``out_dir``; returns the summary it writes (plus the
+    timings and cache hits of this run, which are not written)."""
     # absolute paths: a task may run in another process or on another machine
     scenes_dir, poses_dir, out_dir = Path(scenes_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
     settings = stages.MapsSettings.from_params(params)

@@ -39,9 +39,10 @@ def run_plan(cfg: PlanParams, max_step_m: float, poses_dir: str | Path, maps_dir
                 poses_dir=str(poses_dir), maps_dir=str(maps_dir), train_dir=str(train_dir), actions=actions,
                 out_dir=str(tmp),
             )
-            summary = plan_stage.finish_plan(results, cfg, actions, origin, tmp, seconds=time.perf_counter() - t0)
+            summary = plan_stage.finish_plan(results, cfg, actions, origin, tmp)
+        seconds = round(time.perf_counter() - t0, 2)  # timings are facts of this run: returned, not written
         log.info("plan: %d triples over %d scenes judged by the simulator, wrote %s in %.1f s",
-                 summary["n_triples"], len(units), out_dir, time.perf_counter() - t0)
-        return summary
+                 summary["n_triples"], len(units), out_dir, seconds)
+        return {**summary, "seconds": seconds, "timings": [r["timing"] for r in results]}
 
     return plan_flow()

@@ -45,10 +45,10 @@ def run_recordings(cfg: RecordingsParams, manifest: str | Path, out_dir: str | P
         with staged_dir(out_dir) as tmp:
             rows = map_with_progress(retrying(recording_task, cfg.task_runner), items, "recordings", "recording",
                                      key=lambda it: it[0].recording_id, cfg=cfg, root=plan.root, out_dir=str(tmp))
-            summary = stages.finish_recordings(plan, rows, cfg, tmp, predictor,
-                                               seconds=time.perf_counter() - t0)
+            summary = stages.finish_recordings(plan, rows, cfg, tmp, predictor)
+        seconds = round(time.perf_counter() - t0, 2)  # a fact of this run: returned, not written into out_dir
         log.info("recordings: read %s (%d rows), wrote %s: %d ok, %d errors in %.1f s", manifest, summary["n_rows"],
-                 out_dir, summary["n_ok"], summary["n_errors"], time.perf_counter() - t0)
-        return summary
+                 out_dir, summary["n_ok"], summary["n_errors"], seconds)
+        return {**summary, "seconds": seconds}
 
     return recordings_flow()

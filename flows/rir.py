@@ -74,13 +74,16 @@ def run_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path, out_d
                 "rir", "sample", size=lambda c: c.n_samples, cfg=cfg,
             )
             summary = {
-                **counts, "n_samples": sum(c.n_samples for c in chunks),
-                "backend": cfg.backend, "calls_per_sample": cfg.calls_per_sample,
-                "reciprocity": cfg.reciprocity, "seconds": round(time.perf_counter() - t0, 2),
+                "n_chunks": counts["n_chunks"], "n_rows": counts["n_rows"],
+                "n_samples": sum(c.n_samples for c in chunks),
+                "backend": cfg.backend, "calls_per_sample": cfg.calls_per_sample, "reciprocity": cfg.reciprocity,
             }
             stages.finish_rir(summary, tmp)
+        # cache hits and timings are facts of this run, not of the data: returned, not written into out_dir
+        run = {"n_chunks_cached": counts["n_chunks_cached"], "n_chunks_computed": counts["n_chunks_computed"],
+               "seconds": round(time.perf_counter() - t0, 2)}
         log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s", len(chunks),
-                 summary["n_chunks_cached"], summary["n_chunks_computed"], summary["n_rows"], summary["seconds"])
-        return summary
+                 run["n_chunks_cached"], run["n_chunks_computed"], summary["n_rows"], run["seconds"])
+        return {**summary, **run}
 
     return rir_flow()

@@ -50,11 +50,14 @@ def run_views(cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool, scene
                 write,
                 "views", "panorama", size=lambda c: len(c.cameras), cfg=cfg,
             )
-            summary = {**counts, "n_views": counts["n_rows"], "scenes": sorted({c.scene_id for c in chunks}),
-                       "seconds": round(time.perf_counter() - t0, 2)}
+            summary = {"n_chunks": counts["n_chunks"], "n_rows": counts["n_rows"], "n_views": counts["n_rows"],
+                       "scenes": sorted({c.scene_id for c in chunks})}
             stages.finish_views(summary, cfg, poses_dir, tmp)
+        # cache hits and timings are facts of this run, not of the data: returned, not written into out_dir
+        run = {"n_chunks_cached": counts["n_chunks_cached"], "n_chunks_computed": counts["n_chunks_computed"],
+               "seconds": round(time.perf_counter() - t0, 2)}
         log.info("views: %d panoramas in %d chunks (%d cached) in %.1f s", summary["n_views"], len(chunks),
-                 summary["n_chunks_cached"], summary["seconds"])
-        return summary
+                 run["n_chunks_cached"], run["seconds"])
+        return {**summary, **run}
 
     return views_flow()

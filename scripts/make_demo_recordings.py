@@ -268,7 +268,7 @@ def main(argv: list[str] | None = None) -> int:
         (out / f"{rid}.wav").write_bytes(wav_bytes(x))
         row = {**base, **device, "recording_id": rid, "file": f"{rid}.wav", "role": role, "robot": robot,
                "action": action, "speed": speed, "take": str(take), "velocity_m_s": f"{vel:g}", "distance_m": dist,
-               "direction": direction, "line_of_sight": los, "outside_room": outside,
+               "direction": direction, "line_of_sight": los, "outside_room": outside, "synthetic": "yes",
                "notes": f"synthetic: dry robot sound {start:.3f}-{start + dur:.3f} s"
                         + ("" if markers else ", no spoken markers")}
         if explicit_trim:
@@ -298,7 +298,7 @@ def main(argv: list[str] | None = None) -> int:
     cols = ["recording_id", "file", "session", "role", "robot", "action", "speed", "take", "velocity_m_s",
             "distance_m", "direction", "line_of_sight", "outside_room", "device", "calibration", "calibration_file",
             "calibration_level_db", "calibration_hz", "calibration_offset_db", "trim_start_s", "trim_end_s",
-            "panorama", "notes"]
+            "panorama", "synthetic", "notes"]
     buf = io.StringIO()
     buf.write("# Synthetic demo session of the recordings stage, written by scripts/make_demo_recordings.py "
               f"(seed {args.seed}); see that script.\n")

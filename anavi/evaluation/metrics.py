@@ -26,11 +26,12 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "BASELINE_COLUMNS", "BREAKDOWNS", "BREAKDOWN_COLUMNS", "DB_NORM", "DEFAULT_EPS_GRID", "EPS_DB_KEYS", "EPS_EXTRA",
-    "EPS_GRID_PAPER", "LABEL_KEYS", "MODEL_COLUMNS", "MODEL_KEYS", "PAPER_MODES_DB", "SUMMARY_KEYS", "TOL_DB", "EvalSamples", "baseline_comparison",
-    "baseline_rows", "breakdown", "breakdown_rows", "distance_bin_keys", "distance_bins", "eps_key", "eps_rows",
-    "epsilon_accuracy", "evaluate_models", "fmt", "jsonable", "label_distribution", "label_distribution_summary", "label_modes",
-    "label_noise_ceiling", "model_rows", "summary", "to_csv",
+    "BASELINE_COLUMNS", "BREAKDOWNS", "BREAKDOWN_COLUMNS", "COMPACT_KEYS", "DB_NORM", "DEFAULT_EPS_GRID", "EPS_DB_KEYS",
+    "EPS_EXTRA", "EPS_GRID_PAPER", "EVALUATION_FILE", "LABEL_KEYS", "METRICS_FILE", "MODEL_COLUMNS", "MODEL_KEYS",
+    "PAPER_MODES_DB", "SUMMARY_KEYS", "TOL_DB", "EvalSamples", "baseline_comparison",
+    "baseline_rows", "breakdown", "breakdown_rows", "compact_metrics", "distance_bin_keys", "distance_bins", "eps_key",
+    "eps_rows", "epsilon_accuracy", "evaluate_models", "fmt", "jsonable", "label_distribution",
+    "label_distribution_summary", "label_modes", "label_noise_ceiling", "model_rows", "summary", "to_csv",
     "to_markdown",
 ]
 
@@ -278,7 +279,7 @@ def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Ma
                     eps_grid: Sequence[float] = DEFAULT_EPS_GRID, distance_edges_m: Sequence[float] = (0, 2, 4, 6, 8, 10),
                     baselines: Sequence[str] = ("heuristic", "dislinreg"), label_noise_sd_db: float = 0.81,
                     label_calls: int = 1, n_boot: int = 1000, seed: int = 0, db_norm: float = DB_NORM) -> dict[str, Any]:
-    """Every metric of every model, as JSON-able data (the content of ``metrics.json``).
+    """Every metric of every model, as JSON-able data (the content of ``evaluation.json``).
 
     Parameters
     ----------
@@ -342,6 +343,38 @@ def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Ma
     })
 
 
+# ------------------------------------------------------------------------------------- compact metrics
+#: Files of the ``evaluate`` stage: the compact metrics ``dvc metrics`` shows (committed to git) and the
+#: full evaluation (:func:`evaluate_models` plus labels and maps) that the report reads.
+METRICS_FILE, EVALUATION_FILE = "metrics.json", "evaluation.json"
+#: Per model in the compact ``metrics.json`` (``dvc metrics``), besides ``gain_vs_best_baseline_db``.
+COMPACT_KEYS: tuple[str, ...] = ("mae_db", "rmse_db", "acc_1db", "acc_3db", "acc_5db")
+
+
+def compact_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    """The few numbers per model that ``dvc metrics show`` / ``diff`` print, from an :func:`evaluate_models` result.
+
+    Returns
+    -------
+    ``{"n_samples", "models": {run: {COMPACT_KEYS..., "gain_vs_best_baseline_db"}}, "noise_ceiling":
+    {"acc_1db", "acc_3db", "acc_5db"}}``: ``gain_vs_best_baseline_db`` = MAE(best baseline) - MAE(model), dB
+    (positive: the model beats every baseline; the best baseline is the baseline run of lowest MAE, its own
+    gain 0; None without a baseline); the noise ceiling is the accuracy a predictor of the expected level
+    reaches against the noisy labels (:func:`label_noise_ceiling`, ``perfect``).  Everything else (curves,
+    breakdowns, bootstrap intervals) stays in the full result.
+    """
+    models = metrics["models"]
+    maes = {b: models[b]["mae_db"] for b in metrics.get("baselines", []) if models[b]["mae_db"] is not None}
+    best = min(maes.values()) if maes else None
+    out = {}
+    for run, m in models.items():
+        gain = best - m["mae_db"] if best is not None and m["mae_db"] is not None else None
+        out[run] = {**{k: m[k] for k in COMPACT_KEYS}, "gain_vs_best_baseline_db": gain}
+    ceiling = label_noise_ceiling(list(EPS_DB_KEYS.values()), metrics["label_noise"]["sd_db"])["perfect"]
+    return jsonable({"n_samples": metrics["n_samples"], "models": out,
+                     "noise_ceiling": dict(zip(EPS_DB_KEYS, ceiling.tolist()))})
+
+
 # ------------------------------------------------------------------------------------------------ tables
 MODEL_COLUMNS: tuple[str, ...] = ("model", "network", *SUMMARY_KEYS)
 BREAKDOWN_COLUMNS: tuple[str, ...] = ("model", "breakdown", "group", *SUMMARY_KEYS)
@@ -392,7 +425,8 @@ def fmt(value: Any, key: str = "") -> str:
     other numbers (accuracies, R^2) to 3,
     integers as they are, None / NaN as ``n/a``.
 
-    The report and the tables use this one formatter, so their numbers equal ``metrics.json`` rounded.
+    The report and the tables use this one formatter, so their numbers equal ``evaluation.json`` (and the
+    compact ``metrics.json``) rounded.
     """
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "n/a"

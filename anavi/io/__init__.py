@@ -3,6 +3,7 @@
 from anavi.io.parquet import (
     SAMPLES,
     SchemaError,
+    WriteError,
     atomic_write_bytes,
     conform,
     partition_path,
@@ -12,6 +13,7 @@ from anavi.io.parquet import (
     samples_dir,
     staged_dir,
     write_dataset,
+    write_error,
     write_partition,
     write_table,
 )
@@ -19,6 +21,7 @@ from anavi.io.parquet import (
 __all__ = [
     "SAMPLES",
     "SchemaError",
+    "WriteError",
     "atomic_write_bytes",
     "conform",
     "partition_path",
@@ -28,6 +31,7 @@ __all__ = [
     "samples_dir",
     "staged_dir",
     "write_dataset",
+    "write_error",
     "write_partition",
     "write_table",
 ]

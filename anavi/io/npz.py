@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 
 
-def read_npz(path: str | Path, keys: Sequence[str], what: str, error: type[Exception] = ValueError
-             ) -> dict[str, np.ndarray]:
-    """The arrays ``keys`` of an ``.npz`` file (no pickles).
+def read_npz(path: str | Path, keys: Sequence[str], what: str, error: type[Exception] = ValueError,
+             optional: Sequence[str] = ()) -> dict[str, np.ndarray]:
+    """The arrays ``keys`` (and those of ``optional`` that are present) of an ``.npz`` file (no pickles).
 
     Parameters
     ----------
@@ -18,6 +18,7 @@ def read_npz(path: str | Path, keys: Sequence[str], what: str, error: type[Excep
     keys : arrays that must be present
     what : what the file holds, for messages (e.g. ``"navigability grid"``)
     error : exception class raised (its message names the file)
+    optional : arrays read when present
 
     Raises
     ------
@@ -32,7 +33,7 @@ def read_npz(path: str | Path, keys: Sequence[str], what: str, error: type[Excep
             missing = [k for k in keys if k not in z.files]
             if missing:
                 raise error(f"{path}: not a {what} (no {missing[0]!r} array)")
-            return {k: z[k] for k in keys}
+            return {k: z[k] for k in (*keys, *(o for o in optional if o in z.files))}
     except error:
         raise
     except Exception as err:  # noqa: BLE001 (zipfile, ValueError, OSError on corrupt files)

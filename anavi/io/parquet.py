@@ -48,6 +48,19 @@ class SchemaError(ValueError):
     """A table that does not match its schema; the message names the file and the column."""
 
 
+class WriteError(OSError):
+    """A file or folder that could not be written (disk full, read-only file system, no permission); the
+    message names it: ``<path>: cannot write (<reason>)``."""
+
+
+def write_error(path: str | Path, err: OSError) -> WriteError:
+    """:class:`WriteError` for ``path`` from the ``OSError`` a write raised (an existing one is kept)."""
+    if isinstance(err, WriteError):
+        return err
+    reason = err.strerror or str(err).removeprefix(f"[Errno {err.errno}] ")
+    return WriteError(err.errno, f"{path}: cannot write ({reason})")
+
+
 def _to_table(data: pa.Table | Any) -> pa.Table:
     if isinstance(data, pa.Table):
         return data
@@ -98,11 +111,13 @@ def _metadata(schema: pa.Schema, params: Any) -> dict[bytes, bytes]:
 
 
 def _atomic_write(table: pa.Table, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:8]}.tmp"
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         pq.write_table(table, tmp, compression="zstd")
         os.replace(tmp, path)
+    except OSError as err:  # disk full, read-only: name the file (pyarrow's message does not)
+        raise write_error(path, err) from None
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -271,32 +286,57 @@ def staged_dir(final: str | Path) -> Iterator[Path]:
     Yields the temporary folder; if the body raises, it is removed and ``final`` is left as it was,
     so a failed stage never leaves partial output behind.  Staging folders left by a killed run of
     the same stage are removed first (one writer per stage folder).
+
+    Raises
+    ------
+    WriteError
+        When the staging folder cannot be made or written (read-only file system, disk full), naming
+        ``final`` (a file of the staging folder is named by its place in ``final``).
     """
     final = Path(final)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    for stale in final.parent.glob(f".{final.name}.*.tmp"):  # left by a killed run of this stage
-        shutil.rmtree(stale, ignore_errors=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
+    try:
+        final.parent.mkdir(parents=True, exist_ok=True)
+        for stale in final.parent.glob(f".{final.name}.*.tmp"):  # left by a killed run of this stage
+            shutil.rmtree(stale, ignore_errors=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
+    except OSError as err:
+        raise write_error(final, err) from None
     try:
         yield tmp
-    except BaseException:
+    except BaseException as err:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(err, OSError) and str(tmp) in str(err):
+            raise WriteError(err.errno, str(err).replace(str(tmp), str(final))) from None
         raise
     old = final.parent / f".{final.name}.{uuid.uuid4().hex[:8]}.old"
-    if final.exists():
-        os.replace(final, old)
-    os.replace(tmp, final)
+    try:
+        if final.exists():
+            os.replace(final, old)
+        os.replace(tmp, final)
+    except OSError as err:
+        if not final.exists() and old.exists():  # put the last output back
+            os.replace(old, final)
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise write_error(final, err) from None
     shutil.rmtree(old, ignore_errors=True)
 
 
 def atomic_write_bytes(path: str | Path, payload: bytes) -> Path:
-    """Write bytes to ``path`` through a temporary file and ``os.replace``."""
+    """Write bytes to ``path`` through a temporary file and ``os.replace``.
+
+    Raises
+    ------
+    WriteError
+        When the file cannot be written (disk full, read-only file system), naming ``path``.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:8]}.tmp"
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         tmp.write_bytes(payload)
         os.replace(tmp, path)
+    except OSError as err:
+        raise write_error(path, err) from None
     finally:
         if tmp.exists():
             tmp.unlink()
@@ -306,6 +346,7 @@ def atomic_write_bytes(path: str | Path, payload: bytes) -> Path:
 __all__: Sequence[str] = (
     "SAMPLES",
     "SchemaError",
+    "WriteError",
     "atomic_write_bytes",
     "conform",
     "partition_path",
@@ -316,5 +357,6 @@ __all__: Sequence[str] = (
     "staged_dir",
     "write_dataset",
     "write_partition",
+    "write_error",
     "write_table",
 )

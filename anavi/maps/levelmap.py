@@ -113,7 +113,9 @@ class LevelMap:
     split : the scene's split (maps are made on test scenes)
     map_id : ``{scene_id}-{kind}-{k}`` for maps of the ``maps`` stage (``""`` otherwise)
     anchor_ij : (row, col) of the anchor's cell, or None
-    meta : JSON-able details (engine settings, timings, the model's spec, ...)
+    meta : JSON-able details (engine settings, the model's spec, ...)
+    judge_db : (K,) float64 dB or None: an independent realisation of the simulator's values (other engine
+        calls on the same context), which judges plans made on ``max_db`` out of sample (:meth:`judge_map`)
     """
 
     scene_id: str
@@ -127,6 +129,7 @@ class LevelMap:
     map_id: str = ""
     anchor_ij: tuple[int, int] | None = None
     meta: dict[str, Any] = field(default_factory=dict)
+    judge_db: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         where = f"LevelMap {self.map_id or self.scene_id}"
@@ -149,6 +152,11 @@ class LevelMap:
         object.__setattr__(self, "cells_ij", ij.astype(np.int64))
         object.__setattr__(self, "cells_xyz", xyz)
         object.__setattr__(self, "max_db", db)
+        if self.judge_db is not None:
+            judge = np.asarray(self.judge_db, dtype=np.float64)
+            if judge.shape != (k,):
+                raise MapError(f"{where}: judge_db must have shape ({k},), got {judge.shape}")
+            object.__setattr__(self, "judge_db", judge)
         if self.anchor_ij is not None:
             object.__setattr__(self, "anchor_ij", (int(self.anchor_ij[0]), int(self.anchor_ij[1])))
 
@@ -179,7 +187,19 @@ class LevelMap:
         """The same cells and anchor with other values (e.g. a model's predictions), dB; ``meta`` is
         replaced by ``meta`` plus ``cells_of`` (the source of this map)."""
         return replace(self, max_db=np.asarray(max_db, dtype=np.float64), source=str(source),
-                       meta={**meta, "cells_of": self.source})
+                       meta={**meta, "cells_of": self.source}, judge_db=None)
+
+    def judge_map(self) -> LevelMap:
+        """The independent realisation (``judge_db``) as a map of its own, ``source="simulator"``.
+
+        Raises
+        ------
+        MapError
+            When the map has no independent realisation (a map of another kind or source).
+        """
+        if self.judge_db is None:
+            raise MapError(f"LevelMap {self.map_id or self.scene_id}: no independent realisation (judge_db)")
+        return replace(self, max_db=self.judge_db, judge_db=None, meta={**self.meta, "realisation": "judge"})
 
     def value_at(self, row: int, col: int) -> float:
         """The value at sampled cell (row, col).
@@ -224,6 +244,8 @@ class LevelMap:
         arrays = {"anchor_xyz": self.anchor_xyz, "cells_ij": self.cells_ij.astype(np.int32),
                   "cells_xyz": self.cells_xyz, "max_db": self.max_db,
                   "meta_json": np.array(json.dumps(meta, sort_keys=True, default=_json_default))}
+        if self.judge_db is not None:
+            arrays["judge_db"] = self.judge_db
         if grid is not None:
             arrays["raster"] = self.raster(grid)
         buf = io.BytesIO()
@@ -245,12 +267,13 @@ class LevelMap:
         """
         from anavi.io.npz import read_npz
 
-        d = read_npz(path, _NPZ_KEYS, "map file", MapError)
+        d = read_npz(path, _NPZ_KEYS, "map file", MapError, optional=("judge_db",))
         meta = json.loads(str(d["meta_json"]))
         return cls(scene_id=meta["scene_id"], kind=meta["kind"], anchor_xyz=d["anchor_xyz"],
                    cells_ij=d["cells_ij"].astype(np.int64), cells_xyz=d["cells_xyz"], max_db=d["max_db"],
                    source=meta["source"], split=meta.get("split", "test"), map_id=meta.get("map_id", ""),
-                   anchor_ij=tuple(meta["anchor_ij"]) if meta.get("anchor_ij") else None, meta=meta.get("meta", {}))
+                   anchor_ij=tuple(meta["anchor_ij"]) if meta.get("anchor_ij") else None, meta=meta.get("meta", {}),
+                   judge_db=d.get("judge_db"))
 
     @staticmethod
     def load_raster(path: str | Path) -> np.ndarray:

@@ -21,8 +21,6 @@ engine calls in dB, as the labels stage averages calls.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from anavi.acoustics.labels import IRError, max_db
@@ -66,7 +64,7 @@ def _labels(irs: list[list[np.ndarray]], labels, trim_floor_db, where) -> np.nda
 def simulate_map(backend, mesh, materials, scene_id: str, kind: str, anchor_xyz: np.ndarray,
                  cells_ij: np.ndarray, cells_xyz: np.ndarray, *, labels: LabelsParams | None = None,
                  trim_floor_db: float = -90.0, calls: int = 1, split: str = "test", map_id: str = "",
-                 anchor_ij: tuple[int, int] | None = None) -> LevelMap:
+                 anchor_ij: tuple[int, int] | None = None, judge_calls: int = 0) -> LevelMap:
     """The simulator's map of one anchor: one engine context, the anchor as source, every cell a receiver.
 
     Parameters
@@ -84,11 +82,14 @@ def simulate_map(backend, mesh, materials, scene_id: str, kind: str, anchor_xyz:
     trim_floor_db : ``rir.trim_floor_db``, dB re the IR's peak
     calls : engine calls averaged per cell (label noise ~ 1/sqrt(calls))
     split, map_id, anchor_ij : recorded in the map
+    judge_calls : further engine calls on the same context, averaged into ``judge_db``: an independent
+        realisation of the map (successive calls draw other rays) that judges plans made on ``max_db``
 
     Returns
     -------
-    LevelMap with ``source="simulator"``; ``max_db`` (K,) dB (NaN for a silent IR); ``meta`` holds the
-    engine, its settings hash, ``calls``, ``n_receivers`` and ``seconds``.
+    LevelMap with ``source="simulator"``; ``max_db`` (K,) dB (NaN for a silent IR), the mean of the first
+    ``calls`` calls; ``judge_db`` the mean of the next ``judge_calls`` (None when 0); ``meta`` holds the
+    engine, its settings hash, ``calls``, ``judge_calls``, ``n_receivers`` and ``n_silent``.
 
     Raises
     ------
@@ -102,14 +103,15 @@ def simulate_map(backend, mesh, materials, scene_id: str, kind: str, anchor_xyz:
     cells_xyz = np.asarray(cells_xyz, dtype=np.float64).reshape(-1, 3)
     if len(cells_xyz) == 0:
         raise MapError(f"simulate_map {scene_id}: no cells")
-    t0 = time.perf_counter()
-    irs = backend.simulate(mesh, materials, np.asarray(anchor_xyz, dtype=np.float64), cells_xyz, calls=calls)
-    db = _labels(irs, labels, trim_floor_db, f"{scene_id} {map_id or kind}")
+    irs = backend.simulate(mesh, materials, np.asarray(anchor_xyz, dtype=np.float64), cells_xyz,
+                           calls=calls + judge_calls)
+    where = f"{scene_id} {map_id or kind}"
+    db = _labels(irs[:calls], labels, trim_floor_db, where)
+    judge = _labels(irs[calls:], labels, trim_floor_db, f"{where} (judge)") if judge_calls else None
     meta = {"engine": backend.name, "engine_settings_hash": backend.settings_hash(), "calls": int(calls),
-            "n_receivers": len(cells_xyz), "seconds": round(time.perf_counter() - t0, 3),
-            "n_silent": int(np.isnan(db).sum())}
+            "judge_calls": int(judge_calls), "n_receivers": len(cells_xyz), "n_silent": int(np.isnan(db).sum())}
     return LevelMap(scene_id, kind, anchor_xyz, np.asarray(cells_ij, dtype=np.int64).reshape(-1, 2), cells_xyz, db,
-                    "simulator", split, map_id, anchor_ij, meta)
+                    "simulator", split, map_id, anchor_ij, meta, judge)
 
 
 def simulate_pairs(backend, mesh, materials, robots_xyz: np.ndarray, listeners_xyz: np.ndarray, *,

@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 import time
 from pathlib import Path
@@ -30,12 +31,31 @@ from anavi.models.data import AnpDataset, normalise_images, prepare_image
 from anavi.models.nets import IMAGE_MODELS, AnpNet, encode_images, load_imagenet_weights, n_bins
 
 __all__ = [
-    "IMAGENET_FILE", "CheckpointError", "ModelSpec", "build_model", "default_imagenet_path", "load_checkpoint",
+    "IMAGENET_FILE", "TORCH_THREADS", "CheckpointError", "ModelSpec", "build_model", "default_imagenet_path",
+    "deterministic_torch", "load_checkpoint",
     "predict", "predict_grid", "predict_one", "train_model",
 ]
 
 IMAGENET_FILE = "resnet18-f37072fd.pth"
-METRICS_FIELDS = ("epoch", "train_loss", "val_loss", "val_mae_db", "lr", "seconds")
+#: Columns of ``metrics.csv``: what the data and the spec determine (epoch timings go to the run record).
+METRICS_FIELDS = ("epoch", "train_loss", "val_loss", "val_mae_db", "lr")
+#: Intra-op threads of torch on the CPU in the stages.  How a float reduction is split over threads changes its
+#: last bits, so the count is fixed here instead of following the machine's cores or ``OMP_NUM_THREADS`` (which
+#: Dask sets to 1 in its workers): the same data and spec give the same checkpoint bytes.
+TORCH_THREADS = 2
+
+
+def deterministic_torch(threads: int = TORCH_THREADS) -> None:
+    """Make torch reproducible run to run: :data:`TORCH_THREADS` CPU threads, deterministic algorithms.
+
+    On CUDA the deterministic algorithms need cuBLAS's fixed workspace (``CUBLAS_WORKSPACE_CONFIG``, set here
+    unless given); operations without a deterministic CUDA kernel warn instead of failing.
+    """
+    import os
+
+    os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+    torch.set_num_threads(threads)
+    torch.use_deterministic_algorithms(True, warn_only=torch.cuda.is_available())
 
 class CheckpointError(ValueError):
     """A checkpoint that cannot be loaded: corrupt, or of another model."""
@@ -147,18 +167,26 @@ def _evaluate(model: nn.Module, data, m: int, delta: float, device, batch_size: 
 
 
 def _save(obj: dict, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(obj, tmp)
-    tmp.replace(path)
+    """``torch.save`` into memory, then an atomic write (a full disk is a ``WriteError`` naming ``path``)."""
+    from anavi.io import atomic_write_bytes
+
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def _append_metrics(path: Path, row: dict) -> None:
+    from anavi.io import write_error
+
     new = not path.exists()
-    with path.open("a", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=METRICS_FIELDS)
-        if new:
-            w.writeheader()
-        w.writerow({k: row[k] for k in METRICS_FIELDS})
+    try:
+        with path.open("a", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=METRICS_FIELDS)
+            if new:
+                w.writeheader()
+            w.writerow({k: row[k] for k in METRICS_FIELDS})
+    except OSError as err:
+        raise write_error(path, err) from None
 
 
 def _seed(seed: int) -> None:
@@ -181,7 +209,8 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
     Returns
     -------
     dict with ``best_epoch``, ``best_val_loss``, ``epochs_run`` (this call), ``last_epoch``,
-    ``best_val_mae_db``, ``train_samples_per_s``, ``checkpoint`` (path of best.pt), ``metrics`` (path).
+    ``best_val_mae_db``, ``train_samples_per_s``, ``epoch_seconds`` (this call's epochs, s), ``checkpoint``
+    (path of best.pt), ``metrics`` (path).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -203,9 +232,10 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
         _save({**base, "state_dict": model.state_dict(), "epoch": 0, "val_loss": val_loss}, best_path)
         metrics.unlink(missing_ok=True)
         _append_metrics(metrics, {"epoch": 0, "train_loss": float("nan"), "val_loss": val_loss, "val_mae_db": mae,
-                                  "lr": 0.0, "seconds": secs})
+                                  "lr": 0.0})
         return {"best_epoch": 0, "best_val_loss": val_loss, "best_val_mae_db": mae, "epochs_run": 0, "last_epoch": 0,
-                "train_samples_per_s": float("nan"), "checkpoint": str(best_path), "metrics": str(metrics)}
+                "train_samples_per_s": float("nan"), "epoch_seconds": [round(secs, 3)],
+                "checkpoint": str(best_path), "metrics": str(metrics)}
 
     if len(train_ds) < 2:
         raise ValueError(f"train_model {spec.name}: needs at least 2 training samples, got {len(train_ds)}")
@@ -238,7 +268,7 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
 
     epochs = range(start, spec.epochs)
     bar = tqdm(epochs, desc=f"train {spec.name}", disable=not progress, leave=False)
-    n_seen, t_train, run = 0, 0.0, 0
+    n_seen, t_train, run, epoch_s = 0, 0.0, 0, []
     for epoch in bar:
         if bad >= spec.patience:
             break
@@ -268,7 +298,8 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
         else:
             bad += 1
         _append_metrics(metrics, {"epoch": epoch, "train_loss": tot / max(n, 1), "val_loss": val_loss,
-                                  "val_mae_db": mae, "lr": lr, "seconds": time.perf_counter() - t0})
+                                  "val_mae_db": mae, "lr": lr})
+        epoch_s.append(round(time.perf_counter() - t0, 3))
         _save({**base, "state_dict": model.state_dict(), "optimizer": opt.state_dict(),
                "scheduler": sched.state_dict(), "epoch": epoch, "val_loss": val_loss, "best_val_loss": best_loss,
                "best_epoch": best_epoch, "bad_epochs": bad}, last_path)
@@ -282,7 +313,7 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
         best_mae = float(rows[-1]["val_mae_db"]) if rows else best_mae
     return {"best_epoch": best_epoch, "best_val_loss": best_loss, "best_val_mae_db": best_mae, "epochs_run": run,
             "last_epoch": start + run - 1, "train_samples_per_s": n_seen / t_train if t_train > 0 else float("nan"),
-            "checkpoint": str(best_path), "metrics": str(metrics)}
+            "epoch_seconds": epoch_s, "checkpoint": str(best_path), "metrics": str(metrics)}
 
 
 def _read(path: Path) -> dict:

@@ -2,9 +2,12 @@
 
 For each triple the *shortest* path (lambda = 0: fastest, top speed, no limits: what a noise-unaware
 robot drives) and, for each cost source (``simulator``, a model, ``distance``) and each lambda, the
-*quiet* path planned with that source's noise field are judged by the simulator's field: their
-sound exposure level and peak level at the listener, their travel time.  The differences to the
-shortest path (``d_exposure_db``, ``d_peak_db``, ``time_overhead_pct``) are averaged per source and
+*quiet* path planned with that source's noise field are judged by the simulator: their sound exposure
+level and peak level at the listener, their travel time.  The judge is an independent realisation of
+the simulator's map (other engine calls, ``LevelMap.judge_db``), so the ``simulator`` source is not
+judged on the very draw of random rays it planned on; each row also carries the exposure judged on the
+planning realisation (``insample_*``), whose difference is the in-sample optimism.  The differences to
+the shortest path (``d_exposure_db``, ``d_peak_db``, ``time_overhead_pct``) are averaged per source and
 lambda (the Pareto curve) and, at the stage's lambda, reported in the summary.
 
 Pure functions: graphs, noise fields and a ``numpy.random.Generator`` in, rows (dicts) out.
@@ -29,8 +32,9 @@ RESULT_COLUMNS = (
     "triple", "scene_id", "listener", "listener_x", "listener_y", "start_x", "start_y", "goal_x", "goal_y",
     "source", "noise_lambda", "main", "limit_db", "feasible", "time_s", "length_m", "exposure_db", "leq_db",
     "peak_db", "predicted_exposure_db", "predicted_peak_db", "shortest_time_s", "shortest_exposure_db",
-    "shortest_peak_db", "time_overhead_pct", "d_exposure_db", "d_peak_db", "path_changed", "plan_ms",
-)
+    "shortest_peak_db", "time_overhead_pct", "d_exposure_db", "d_peak_db", "path_changed", "insample_exposure_db",
+    "insample_d_exposure_db",
+)  # rows also hold ``plan_ms`` (search time): a fact of the run, not written with the results
 
 
 #: A quiet path counts as changed (not just another shortest path) when it takes this much longer ...
@@ -124,7 +128,8 @@ def _xy(graph: PlanGraph, node: int) -> tuple[float, float]:
 def evaluate_triple(triple: Triple, graph: PlanGraph, fields: Mapping[str, NoiseField], judge_source: str,
                     actions: Sequence[Action], lambdas: Sequence[float], main_lambda: float,
                     limit_db: float | None = None, ref_db: float = EXPOSURE_REF_DB,
-                    cache: CostCache | None = None) -> tuple[list[dict], dict[str, PlannedPath]]:
+                    cache: CostCache | None = None, judge: NoiseField | None = None
+                    ) -> tuple[list[dict], dict[str, PlannedPath]]:
     """Plan and judge one triple with every source and lambda.
 
     Parameters
@@ -132,13 +137,16 @@ def evaluate_triple(triple: Triple, graph: PlanGraph, fields: Mapping[str, Noise
     triple : the query
     graph : the scene's planning graph
     fields : source name -> noise field of the triple's listener (weight 1)
-    judge_source : the key of ``fields`` that judges every path (``simulator``)
+    judge_source : the key of ``fields`` holding the simulator's planning realisation (``simulator``): it
+        judges every path in sample (``insample_*`` columns)
     actions : the robot's actions
     lambdas : the Pareto grid (planned without limits)
     main_lambda : the stage's lambda (planned with ``limit_db``)
     limit_db : hard limit at the listener for the main lambda's paths (None: none)
     ref_db : exposure reference level, dB
     cache : edge costs shared between the triples of a scene
+    judge : the independent realisation of the simulator's field that judges every path (default:
+        ``fields[judge_source]``, i.e. in sample)
 
     Returns
     -------
@@ -146,7 +154,8 @@ def evaluate_triple(triple: Triple, graph: PlanGraph, fields: Mapping[str, Noise
     source plus ``shortest`` (for pictures).
     """
     cache = cache or CostCache(graph, actions, ref_db)
-    judge_field = fields[judge_source]
+    insample = fields[judge_source]
+    judge_field = insample if judge is None else judge
     li = judge_field.listeners[0]
     start, goal = _xy(graph, triple.start), _xy(graph, triple.goal)
     base = {"triple": triple.triple, "scene_id": triple.scene_id, "listener": triple.listener,
@@ -167,37 +176,42 @@ def evaluate_triple(triple: Triple, graph: PlanGraph, fields: Mapping[str, Noise
     assert shortest is not None  # no limits: endpoints are connected by construction
     sj = shortest.judge(judge_field)
     ref = {"shortest_time_s": shortest.time_s, "shortest_exposure_db": float(sj.exposure_db[0]),
-           "shortest_peak_db": float(sj.peak_db[0])}
-    rows = [_row(base, "shortest", 0.0, False, None, shortest, judge_field, judge_field, ref, shortest, ms)]
+           "shortest_peak_db": float(sj.peak_db[0]),
+           "_insample_shortest_exposure_db": float(shortest.judge(insample).exposure_db[0])}
+    judges = (judge_field, insample)
+    rows = [_row(base, "shortest", 0.0, False, None, shortest, judge_field, judges, ref, shortest, ms)]
     paths: dict[str, PlannedPath] = {"shortest": shortest}
     grid = sorted({float(v) for v in lambdas})
     for source in fields:
         for lam in grid:
             p, ms = run(source, lam, None)
-            rows.append(_row(base, source, lam, False, None, p, fields[source], judge_field, ref, shortest, ms))
+            rows.append(_row(base, source, lam, False, None, p, fields[source], judges, ref, shortest, ms))
         p, ms = run(source, main_lambda, limit_db)
-        rows.append(_row(base, source, main_lambda, True, limit_db, p, fields[source], judge_field, ref, shortest,
-                         ms))
+        rows.append(_row(base, source, main_lambda, True, limit_db, p, fields[source], judges, ref, shortest, ms))
         if p is not None:
             paths[source] = p
     return rows, paths
 
 
 def _row(base: dict, source: str, lam: float, main: bool, limit: float | None, path: PlannedPath | None,
-         own: NoiseField, judge_field: NoiseField, ref: dict, shortest: PlannedPath, ms: float) -> dict:
+         own: NoiseField, judges: tuple[NoiseField, NoiseField], ref: dict, shortest: PlannedPath,
+         ms: float) -> dict:
+    judge_field, insample = judges
     row = {**base, "source": source, "noise_lambda": float(lam), "main": bool(main),
-           "limit_db": float("nan") if limit is None else float(limit), "feasible": path is not None, **ref,
-           "plan_ms": round(ms, 3)}
+           "limit_db": float("nan") if limit is None else float(limit), "feasible": path is not None,
+           **{k: v for k, v in ref.items() if not k.startswith("_")}, "plan_ms": round(ms, 3)}
     nan = float("nan")
     if path is None:
         row.update({k: nan for k in ("time_s", "length_m", "exposure_db", "leq_db", "peak_db",
                                      "predicted_exposure_db", "predicted_peak_db", "time_overhead_pct",
-                                     "d_exposure_db", "d_peak_db")})
+                                     "d_exposure_db", "d_peak_db", "insample_exposure_db", "insample_d_exposure_db")})
         row["path_changed"] = False
         row.update({f"share_{a.name}": nan for a in shortest.actions})
         return row
     j, own_j = path.judge(judge_field), path.judge(own)
+    inj = float(path.judge(insample).exposure_db[0])
     row.update({
+        "insample_exposure_db": inj, "insample_d_exposure_db": inj - ref["_insample_shortest_exposure_db"],
         "time_s": path.time_s, "length_m": path.length_m, "exposure_db": float(j.exposure_db[0]),
         "leq_db": float(j.leq_db[0]), "peak_db": float(j.peak_db[0]),
         "predicted_exposure_db": float(own_j.exposure_db[0]), "predicted_peak_db": float(own_j.peak_db[0]),
@@ -266,7 +280,9 @@ def summarise(rows: Sequence[Mapping]) -> dict:
     -------
     dict with ``n_triples``, ``shortest`` (mean time, exposure and peak), ``sources`` (per source:
     ``n_feasible``, mean and sd of ``d_exposure_db``, ``d_peak_db``, ``time_overhead_pct``, mean exposure,
-    peak and time, the fraction of changed paths, the model error of the predicted exposure) and
+    peak and time, the fraction of changed paths, the model error of the predicted exposure, the exposure
+    change judged in sample ``insample_d_exposure_db_mean`` and its gap to the judged one,
+    ``insample_gap_db_mean`` = in sample - judged, dB: negative where the planning realisation flatters) and
     ``comparisons`` (``<a>_vs_<b>``: mean per-triple difference of judged exposure and time overhead,
     fraction of triples where ``a`` is quieter, on triples where both are feasible) and
     ``at_time_budget`` (:func:`at_budget` of the Pareto points).
@@ -282,10 +298,12 @@ def summarise(rows: Sequence[Mapping]) -> dict:
         sel = [r for r in main if r["source"] == src]
         ok = [r for r in sel if r["feasible"]]
         err = [{"e": r["predicted_exposure_db"] - r["exposure_db"]} for r in ok]
+        gap = [{"g": r["insample_d_exposure_db"] - r["d_exposure_db"]} for r in ok]
         out["sources"][src] = {
             "n": len(sel), "n_feasible": len(ok),
             **{f"{k}_mean": _mean(ok, k) for k in ("d_exposure_db", "d_peak_db", "time_overhead_pct",
-                                                   "exposure_db", "peak_db", "time_s")},
+                                                   "exposure_db", "peak_db", "time_s", "insample_d_exposure_db")},
+            "insample_gap_db_mean": _mean(gap, "g"),
             **{f"{k}_sd": _sd(ok, k) for k in ("d_exposure_db", "d_peak_db", "time_overhead_pct")},
             "path_changed_fraction": _mean([{"v": float(r["path_changed"])} for r in ok], "v"),
             "predicted_minus_judged_exposure_db_mean": _mean(err, "e"),

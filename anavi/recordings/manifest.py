@@ -97,6 +97,7 @@ class ManifestRow:
     panorama: str | None = None
     panorama_rotation_deg: float | None = None
     notes: str | None = None
+    synthetic: bool = False
     error: str | None = None
 
     @property
@@ -264,6 +265,7 @@ def _parse_row(raw: dict[str, str], line: int, root: Path) -> ManifestRow:
     rid = raw.get("recording_id", "").strip() or (Path(file).stem if file else f"line{line}")
     # the raw text stays on the row even when a later check fails, so that error rows still say what they were
     row = ManifestRow(line=line, recording_id=rid, file=file,
+                      synthetic=raw.get("synthetic", "").strip().lower() in _TRUE,
                       **{k: raw.get(k, "").strip() for k in ("session", "role", "robot", "action", "speed", "direction",
                                                              "device", "calibration")})
     where = row.where
@@ -282,7 +284,7 @@ def _parse_row(raw: dict[str, str], line: int, root: Path) -> ManifestRow:
             "velocity_m_s": _float(raw, "velocity_m_s", where, minimum=0.0),
             "line_of_sight": _bool(raw, "line_of_sight", where), "outside_room": _bool(raw, "outside_room", where),
             "trim_start_s": _float(raw, "trim_start_s", where), "trim_end_s": _float(raw, "trim_end_s", where),
-            "notes": _text(raw, "notes", where) or None,
+            "notes": _text(raw, "notes", where) or None, "synthetic": bool(_bool(raw, "synthetic", where)),
         }
         take = raw.get("take", "").strip()
         if take:

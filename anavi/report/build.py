@@ -4,7 +4,9 @@ rendered as markdown (``report.md``, figures as files beside it) and as one self
 
 :func:`build_report` is pure: a :class:`ReportInputs` (what the stages wrote, already read) in, a list of
 blocks out.  Every number comes from ``inputs`` and is formatted by :func:`anavi.evaluation.metrics.fmt`,
-so the report's numbers equal ``metrics.json`` rounded.  A section whose stage has not run says "not run".
+so the report's numbers equal ``evaluation.json`` (and the compact ``metrics.json``) rounded.  A section whose
+stage has not run says "not run".  Nothing in it depends on when or where it was made (no dates, timings or
+hosts), so the same outputs give the same bytes.
 """
 
 from __future__ import annotations
@@ -94,12 +96,12 @@ class ReportInputs:
 
     Attributes
     ----------
-    metrics : ``data/evaluate/metrics.json``
+    metrics : ``data/evaluate/evaluation.json`` (every metric; ``metrics.json`` is its compact part)
     figures : evaluate figures, name (``eps_accuracy``, ``distance_vs_db``, ``ablations``,
         ``label_histogram``, ...) -> PNG bytes
     train : run name -> ``data/train/<run>/summary.json``
     training_curves : PNG of the validation curves (or None)
-    maps : the ``maps`` entry of ``metrics.json`` (or None: not run)
+    maps : the ``maps`` entry of ``evaluation.json`` (or None: not run)
     map_figures : file name -> PNG bytes of ``data/evaluate/maps/*.png``
     recordings : rows of ``data/recordings/recordings.parquet`` (None: not run)
     recordings_comparison : rows of the measured-vs-predicted table (None: absent)
@@ -108,7 +110,7 @@ class ReportInputs:
     plan : ``data/plan/summary.json`` (None: not run)
     plan_figures : file name -> PNG bytes of ``data/plan/*.png``
     params : block name -> the block as plain data (what produced the outputs)
-    code : ``{"describe", "commit", "dirty", "anavi"}``
+    code : ``{"anavi", "source_sha256"}``: the version and a digest of the package's source files
     """
 
     metrics: dict[str, Any]
@@ -385,31 +387,51 @@ def _records_table(rows: Sequence[Mapping[str, Any]], prefer: Sequence[str], cap
     return table(rows, cols, caption=caption)
 
 
+def recordings_kind(rows: Sequence[Mapping[str, Any]] | None) -> str:
+    """``real``, ``synthetic`` or ``mixed``: what the manifest's rows are (its ``synthetic`` column)."""
+    flags = {bool(r.get("synthetic")) for r in rows or ()}
+    return "mixed" if len(flags) > 1 else "synthetic" if flags == {True} else "real"
+
+
+#: Section title per :func:`recordings_kind`.
+RECORDINGS_TITLES = {"real": "Real recordings", "synthetic": "Synthetic recordings (not measurements)",
+                     "mixed": "Recordings: real and synthetic"}
+
+
 def _recordings_section(inp: ReportInputs) -> list[Block]:
-    out: list[Block] = [Heading(2, "Real recordings")]
     if inp.recordings is None:
-        return out + [Para(f"Real recordings (`recordings` stage): {NOT_RUN}.")]
+        return [Heading(2, "Recordings"), Para(f"Recordings (`recordings` stage): {NOT_RUN}.")]
+    kind = recordings_kind(inp.recordings)
+    out: list[Block] = [Heading(2, RECORDINGS_TITLES[kind])]
     ok = [r for r in inp.recordings if r.get("status") == "ok"]
     bad = [r for r in inp.recordings if r.get("status") != "ok"]
-    out.append(Para(f"{len(inp.recordings)} recordings in the manifest: {len(ok)} processed, {len(bad)} with errors."))
+    n_syn = sum(bool(r.get("synthetic")) for r in inp.recordings)
+    out.append(Para(f"{len(inp.recordings)} recordings in the manifest: {len(ok)} processed, {len(bad)} with errors."
+                    + (f" **{n_syn} of them are synthetic** (the manifest's `synthetic` column: made up, e.g. the "
+                       "demo session of `scripts/make_demo_recordings.py`, not measured): their levels, action "
+                       "profiles and comparisons exercise the stage and say nothing about a real robot."
+                       if n_syn else "")))
+    tag = {"real": "", "synthetic": " (synthetic)", "mixed": " (real and synthetic)"}[kind]
     if ok:
-        out.append(_records_table(ok, ("recording_id", "session", "role", "robot", "action", "speed", "distance_m",
-                                       "direction", "line_of_sight", "outside_room", "level_unit", "laeq_db",
-                                       "lafmax_db", "lzfmax_db", "flags"), "recordings"))
+        cols = ("recording_id", *(("synthetic",) if kind != "real" else ()), "session", "role", "robot", "action",
+                "speed", "distance_m", "direction", "line_of_sight", "outside_room", "level_unit", "laeq_db",
+                "lafmax_db", "lzfmax_db", "flags")
+        out.append(_records_table(ok, cols, f"recordings{tag}"))
     if bad:
         out.append(Bullets(tuple(f"`{r.get('recording_id')}`: {r.get('error')}" for r in bad)))
     if inp.action_profiles:
-        out += [Heading(3, "Source level per robot action"),
+        out += [Heading(3, f"Source level per robot action{tag}"),
                 _records_table(inp.action_profiles, ("robot", "action", "speed", "velocity_m_s", "level_unit", "n",
-                                                     "laeq_db", "lafmax_db", "lzfmax_db"), "action_profiles")]
+                                                     "laeq_db", "lafmax_db", "lzfmax_db"), f"action_profiles{tag}")]
     if inp.recordings_comparison:
-        out += [Heading(3, "Measured vs predicted at the listener"),
+        out += [Heading(3, f"{'Recorded' if kind != 'real' else 'Measured'} vs predicted at the listener{tag}"),
                 Para("Predicted level by the paper's linear approximation (normalised prediction × source level) and "
                      "by the physical one (source level + predicted max dB − 120 dB); errors are measured − predicted."),
                 _records_table(inp.recordings_comparison,
                                ("recording_id", "robot", "direction", "distance_m", "model", "level", "measured_db",
                                 "source_db", "predicted_max_db", "predicted_normalised", "paper_linear_db",
-                                "error_linear_db", "physical_db", "error_physical_db", "error"), "recordings_comparison")]
+                                "error_linear_db", "physical_db", "error_physical_db", "error"),
+                               f"recordings_comparison{tag}")]
     if inp.reference_table:
         out += [Heading(3, "The paper's real-world table, recomputed"),
                 Para("The paper's apartment table (predicted dB = printed normalised value × the origin's real dB) "
@@ -476,17 +498,34 @@ def _plan_verdict(plan: Mapping[str, Any]) -> list[Block]:
     return out
 
 
+def _plan_gap(plan: Mapping[str, Any]) -> list[Block]:
+    """The in-sample vs out-of-sample exposure change of the ``simulator`` cost (when judged independently)."""
+    sim = (plan.get("sources") or {}).get("simulator") or {}
+    if not plan.get("judge_independent") or sim.get("insample_d_exposure_db_mean") is None:
+        return []
+    return [Para(f"In sample vs out of sample: paths planned on the simulator's maps change the exposure by "
+                 f"{fmt(sim['insample_d_exposure_db_mean'], '_db')} dB judged on those very maps, and by "
+                 f"{fmt(sim.get('d_exposure_db_mean'), '_db')} dB judged on the independent realisation (in sample "
+                 f"minus out of sample: {fmt(sim.get('insample_gap_db_mean'), '_db')} dB; negative where a plan looks "
+                 "quieter on the draw of rays it was planned on than it is).")]
+
+
 def _plan_section(inp: ReportInputs) -> list[Block]:
     out: list[Block] = [Heading(2, "Noise-aware planning")]
     if inp.plan is None:
         return out + [Para(f"Planning (`plan` stage): {NOT_RUN}.")]
     plan = {k: v for k, v in inp.plan.items() if k not in PLAN_SKIP}
     if "n_triples" in plan and "sources" in plan:
+        judge = ("the simulator on an independent realisation of its maps (other engine calls than the maps the "
+                 "`simulator` cost plans on), so no cost source is judged on the draw it planned on"
+                 if plan.get("judge_independent") else
+                 "the simulator's maps themselves, in sample (the maps have no independent realisation)")
         out.append(Para(f"{plan['n_triples']} random (start, goal, listener) queries on the test scenes; every "
-                        f"path planned with each cost source is judged by the `{plan.get('judge', 'simulator')}` "
-                        f"maps. d_exposure / d_peak: change of the listener's sound exposure / peak level against "
-                        "the shortest path (negative: quieter), dB; time overhead against the shortest path, %."))
+                        f"path planned with each cost source is judged by {judge}. d_exposure / d_peak: change of "
+                        "the listener's sound exposure / peak level against the shortest path (negative: quieter), "
+                        "dB; time overhead against the shortest path, %."))
         out += _plan_verdict(plan)
+        out += _plan_gap(plan)
     scalars = [(k, v) for k, v in _flatten({k: v for k, v in plan.items() if not _is_table(v)})
                if not isinstance(v, (list, tuple))]
     if scalars:
@@ -519,13 +558,12 @@ def _training_section(inp: ReportInputs) -> list[Block]:
         spec = s.get("spec", {})
         rows.append({"model": run, "network": s.get("model", spec.get("name")), "weights": spec.get("weights"),
                      "frozen": str(spec.get("frozen")), "image": f"{spec.get('image_height')}x{spec.get('image_width')}",
-                     "n_train": s.get("n_train"), "epochs_run": s.get("epochs_run"), "best_epoch": s.get("best_epoch"),
-                     "best_val_mae_db": s.get("best_val_mae_db"), "seconds": s.get("seconds_train"),
-                     "device": s.get("device")})
-    out.append(table(rows, ("model", "network", "weights", "frozen", "image", "n_train", "epochs_run", "best_epoch",
-                            "best_val_mae_db", "seconds", "device"),
-                     ("model", "network", "weights", "frozen", "image (px)", "N train", "epochs", "best epoch",
-                      "val MAE (dB)", "train time (s)", "device"), caption="train"))
+                     "n_train": s.get("n_train"), "last_epoch": s.get("last_epoch"), "best_epoch": s.get("best_epoch"),
+                     "best_val_mae_db": s.get("best_val_mae_db"), "device": s.get("device")})
+    out.append(table(rows, ("model", "network", "weights", "frozen", "image", "n_train", "last_epoch", "best_epoch",
+                            "best_val_mae_db", "device"),
+                     ("model", "network", "weights", "frozen", "image (px)", "N train", "last epoch", "best epoch",
+                      "val MAE (dB)", "device"), caption="train"))
     if inp.training_curves is not None:
         out.append(Figure("training_curves.png", "Validation MAE per epoch (from data/train/*/metrics.csv).",
                           inp.training_curves))
@@ -535,10 +573,11 @@ def _training_section(inp: ReportInputs) -> list[Block]:
 def _provenance_section(inp: ReportInputs) -> list[Block]:
     c = inp.code
     out: list[Block] = [Heading(2, "Provenance")]
-    out.append(Para(f"Code: anavi {c.get('anavi', 'unknown')}, `git describe`: `{c.get('describe', 'unknown')}`, "
-                    f"commit `{c.get('commit', 'unknown')}`" + (" (with uncommitted changes)" if c.get("dirty") else "")
-                    + ". Generated by `anavi report` from the outputs of the pipeline's stages only (data/evaluate, "
-                    "data/train, data/labels, data/recordings, data/plan)."))
+    out.append(Para(f"Code: anavi {c.get('anavi', 'unknown')}, source files `{c.get('source_sha256', 'unknown')}` "
+                    "(SHA-256 of the package's files; `dvc.lock` names the code of every stage). Generated by "
+                    "`anavi report` from the outputs of the pipeline's stages only (data/evaluate, data/train, "
+                    "data/labels, data/recordings, data/plan); the time and host of each stage's run are in its "
+                    "run record (`data/<stage>.run.json`), not here."))
     if inp.params:
         out.append(Para("The params that produced them (`params.yaml`, validated):"))
         out.append(Code(yaml.safe_dump(inp.params, sort_keys=False, default_flow_style=None, width=100), "yaml"))

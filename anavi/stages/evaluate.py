@@ -6,15 +6,18 @@
 * :func:`map_scene` -- one unit: the acoustic maps of ``evaluate.map_models`` on one scene's simulator
   maps (``data/maps``), their error maps and pictures, :func:`maps_metrics` of all of them;
 * :func:`finish_evaluate` -- metrics (:func:`anavi.evaluation.metrics.evaluate_models`) into
-  ``metrics.json``, tables (``tables/*.md``, ``tables/*.csv``), figures and their ``dvc plots`` CSVs
-  (``plots/``), every prediction (``predictions.parquet``) and ``summary.json`` (timings, inputs).
+  ``evaluation.json`` (everything: curves, breakdowns, bootstrap comparisons, label noise, maps) and
+  the compact ``metrics.json`` that ``dvc metrics`` shows (per model MAE, RMSE, accuracy within 1/3/5 dB,
+  gain vs the best baseline; the noise ceiling: :func:`anavi.evaluation.metrics.compact_metrics`), tables
+  (``tables/*.md``, ``tables/*.csv``), figures and their ``dvc plots`` CSVs (``plots/``), every prediction
+  (``predictions.parquet``) and ``summary.json`` (inputs, files).
 
-Outputs (``data/evaluate/``): ``metrics.json``; ``tables/{models,eps_accuracy,vs_baselines,by_distance,
+Outputs (``data/evaluate/``): ``metrics.json``, ``evaluation.json``; ``tables/{models,eps_accuracy,vs_baselines,by_distance,
 by_line_of_sight,by_same_room,by_scene,labels}.{md,csv}`` and ``tables/ablations.md``;
 ``plots/{distance_vs_db,eps_accuracy,ablations,label_histogram}.png`` with
 ``plots/{distance_vs_db,eps_accuracy,label_histogram}.csv``; ``predictions.parquet``; ``summary.json``;
 with the ``maps`` stage's output: ``maps/<map_id>.png`` (simulator, ``evaluate.map_models`` and their error
-maps, cells >= ``evaluate.mark_db`` outlined), ``tables/maps.{md,csv}`` and a ``maps`` entry in ``metrics.json``.
+maps, cells >= ``evaluate.mark_db`` outlined), ``tables/maps.{md,csv}`` and a ``maps`` entry in ``evaluation.json``.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import pyarrow as pa
 import pyarrow.dataset as pads
 
 from anavi.config import EvaluateParams, TrainParams, block_dict
+from anavi.evaluation.metrics import EVALUATION_FILE, METRICS_FILE
 from anavi.io import atomic_write_bytes, read_dataset, samples_dir, write_table
 from anavi.schemas import PREDICTIONS
 
@@ -230,7 +234,7 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
 
     Returns
     -------
-    The metrics (the content of ``metrics.json``).
+    The full metrics (the content of ``evaluation.json``).
     """
     from anavi.evaluation import metrics as M
     from anavi.evaluation import plots as P
@@ -247,13 +251,15 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     metrics["split"] = cfg.split
     if maps is not None:
         metrics["maps"] = maps
-    atomic_write_bytes(out / "metrics.json", json.dumps(metrics, indent=1, allow_nan=False).encode())
-    files = ["metrics.json", *write_tables(metrics, metrics["labels"], out)]
+    atomic_write_bytes(out / EVALUATION_FILE, json.dumps(metrics, indent=1, allow_nan=False).encode())
+    atomic_write_bytes(out / METRICS_FILE, json.dumps(M.compact_metrics(metrics), indent=1, allow_nan=False).encode())
+    files = [METRICS_FILE, EVALUATION_FILE, *write_tables(metrics, metrics["labels"], out)]
     if maps is not None:
         files += _write_table(out, "maps", maps["maps"], MAP_COLUMNS)
         files += sorted(f"maps/{p.name}" for p in (out / "maps").glob("*.png"))
 
     (out / "plots").mkdir(parents=True, exist_ok=True)
+    (out / "maps").mkdir(parents=True, exist_ok=True)  # a DVC output of its own: present (maybe empty) every run
     titles = {r: f"{r} (MAE {M.fmt(m['mae_db'], 'mae_db')} dB)" for r, m in metrics["models"].items()}
     figs = {
         "distance_vs_db": P.distance_vs_db_png(samples.distance_m, samples.true_db, preds, titles),
@@ -296,9 +302,7 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     files.append("predictions.parquet")
     secs = time.perf_counter() - t0
     summary = {"split": cfg.split, "n_samples": n, "models": list(preds), "networks": networks,
-               "specs": {r["model"]: r["spec"] for r in results},
-               "predict_seconds": {r["model"]: round(r["seconds"], 3) for r in results},
-               "finish_seconds": round(secs, 3), "files": files}
+               "specs": {r["model"]: r["spec"] for r in results}, "files": files}
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=1).encode())
     best = min(preds, key=lambda r: metrics["models"][r]["mae_db"] or math.inf) if preds else None
     log.info("evaluate: %d models on %d %s samples; best MAE %s (%s dB); wrote %d files in %.1f s", len(preds), n,

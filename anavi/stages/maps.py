@@ -5,7 +5,9 @@ whose source, listener or camera point lies inside a solid dropped) and the anch
 farthest-point with a per-scene seed, or given in ``maps.anchors``).  Units (:func:`maps_units`):
 
 * ``simulate``: one map = one engine context (the anchor is the source, every cell a receiver, by
-  reciprocity; :func:`anavi.maps.simulate_map`);
+  reciprocity; :func:`anavi.maps.simulate_map`); a fixed-listener map is simulated with ``2 x maps.calls``
+  calls: the first ``maps.calls`` give the map, the others an independent realisation (``judge_db``) on
+  which the ``plan`` stage judges the paths it planned on the map;
 * ``render``: the panoramas of ``maps.chunk_cells`` cells (:class:`anavi.vision.Renderer` with the
   ``views`` settings, camera ``poses.camera_height_m`` above the floor);
 * ``check``: ``maps.reciprocity_checks`` cells of the scene's first fixed-listener map simulated in
@@ -125,7 +127,8 @@ class MapsUnit:
 
     @property
     def cost_s(self) -> float:
-        return _COST_S[self.task] * self.size
+        judged = self.task == "simulate" and self.scene.anchors[self.index][0] == "fixed_listener"
+        return _COST_S[self.task] * self.size * (2 if judged else 1)  # a fixed-listener map has its judge too
 
 
 def _select_scenes(cfg: MapsParams, scenes: list[dict]) -> list[dict]:
@@ -284,10 +287,12 @@ def run_maps_unit(unit: MapsUnit, settings: MapsSettings) -> dict:
         mesh, materials = _acoustics(sc, settings.rir)
         kind, anchor, cells_xyz = anchor_geometry(sc, unit.index, settings.poses, grid)
         cell = sc.anchors[unit.index][1]
+        # a fixed-listener map (what the planner plans on) also gets an independent realisation, its judge
+        judge_calls = settings.maps.calls if kind == "fixed_listener" else 0
         lm = simulate_map(make_backend(settings.rir), mesh, materials, sc.scene_id, kind, anchor, sc.cells, cells_xyz,
                           labels=settings.labels, trim_floor_db=settings.rir.trim_floor_db,
                           calls=settings.maps.calls, split=sc.split, map_id=sc.map_ids()[unit.index],
-                          anchor_ij=sc.cells_ij[cell])
+                          anchor_ij=sc.cells_ij[cell], judge_calls=judge_calls)
         return {"task": "simulate", "map": lm, "seconds": time.perf_counter() - t0}
     if unit.task == "check":
         from anavi.acoustics.backends import make_backend
@@ -355,7 +360,9 @@ def _picture(sc: MapsScene, maps: list, mark_db: float) -> bytes:
 
 def finish_maps(scenes: list[MapsScene], results: dict[str, dict], settings: MapsSettings, out_dir: str | Path,
                 counts: dict[str, Any], plan_s: float, t0: float) -> dict:
-    """Write the maps, ``maps.json``, the pictures and ``summary.json``; returns the summary.
+    """Write the maps, ``maps.json``, the pictures and ``summary.json``; returns the summary plus the facts of
+    this run that are not written (``counts`` other than ``n_units``, per-scene ``timings``, ``plan_s``,
+    ``seconds``).
 
     ``results`` maps :attr:`MapsUnit.name` to what :func:`write_maps_unit` returned; ``t0`` is the
     stage's start (``time.perf_counter``).
@@ -366,6 +373,7 @@ def finish_maps(scenes: list[MapsScene], results: dict[str, dict], settings: Map
     mark = settings.maps.mark_db
     index: dict[str, Any] = {"mark_db": mark, "maps": [], "scenes": []}
     per_scene: dict[str, dict] = {}
+    timings: dict[str, dict] = {}
     checks = []
     pictures = []
     for sc in scenes:
@@ -380,8 +388,7 @@ def finish_maps(scenes: list[MapsScene], results: dict[str, dict], settings: Map
                 "source": lm.source, "anchor_xyz": lm.anchor_xyz.tolist(), "anchor_ij": list(lm.anchor_ij),
                 "anchor_room_id": int(grid.room_id[lm.anchor_ij]), "n_cells": len(lm), "file": rel,
                 "max_db_min": float(v.min()) if len(v) else None, "max_db_mean": float(v.mean()) if len(v) else None,
-                "max_db_max": float(v.max()) if len(v) else None, "n_at_or_above_mark": int((v >= mark).sum()),
-                "seconds": lm.meta.get("seconds")})
+                "max_db_max": float(v.max()) if len(v) else None, "n_at_or_above_mark": int((v >= mark).sum())})
         if sc.checks:
             chk = results[f"{sc.scene_id}/check-0"]
             lm = next(m for m in maps if m.map_id == chk["map_id"])
@@ -403,26 +410,28 @@ def finish_maps(scenes: list[MapsScene], results: dict[str, dict], settings: Map
             "maps": [m.map_id for m in maps]})
         per_scene[sc.scene_id] = {"n_cells": len(sc.cells_ij), "n_dropped_inside_solid": sc.n_dropped,
                                   "spacing_m": sc.spacing_m, "n_maps": len(maps),
-                                  "n_receivers": len(maps) * len(sc.cells_ij),
-                                  **{f"{t}_s": round(v, 2) for t, v in secs.items()},
-                                  "compute_s": round(sum(secs.values()), 2)}
+                                  "n_receivers": len(maps) * len(sc.cells_ij)}
+        timings[sc.scene_id] = {**{f"{t}_s": round(v, 2) for t, v in secs.items()},
+                                "compute_s": round(sum(secs.values()), 2)}
     if pictures:
         atomic_write_bytes(out_dir / "maps.png", stack_pngs(pictures))
     atomic_write_bytes(out_dir / INDEX_FILE, json.dumps(index, indent=1, sort_keys=True).encode())
     diffs = np.array([c["diff_db"] for c in checks]) if checks else np.zeros(0)
     fin = diffs[np.isfinite(diffs)]
     summary = {
-        **counts, "n_scenes": len(scenes), "n_maps": len(index["maps"]),
+        **{k: v for k, v in counts.items() if k in ("n_units",)}, "n_scenes": len(scenes), "n_maps": len(index["maps"]),
         "n_cells": sum(len(s.cells_ij) for s in scenes), "scenes": per_scene,
         "engine": settings.rir.backend, "indirect_ray_count": settings.rir.rlr.indirect_ray_count,
         "calls": settings.maps.calls,
         "reciprocity": {"n_pairs": len(checks), "mean_abs_diff_db": float(np.abs(fin).mean()) if len(fin) else None,
                         "max_abs_diff_db": float(np.abs(fin).max()) if len(fin) else None,
                         "mean_diff_db": float(fin.mean()) if len(fin) else None, "pairs": checks},
-        "plan_s": round(plan_s, 2), "seconds": round(time.perf_counter() - t0, 2),
     }
     atomic_write_bytes(out_dir / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())
-    return summary
+    # cache hits and timings are facts of this run, not of the maps: returned for the run record only
+    run = {**{k: v for k, v in counts.items() if k != "n_units"}, "timings": timings, "plan_s": round(plan_s, 2),
+           "seconds": round(time.perf_counter() - t0, 2)}
+    return {**summary, **run}
 
 
 def simulate_level_map(params: Params, scenes_dir: str | Path, poses_dir: str | Path, scene_id: str, kind: str,

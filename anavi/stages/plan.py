@@ -5,7 +5,9 @@
 * :func:`plan_scene` -- one unit: the scene's planning graph, a noise field per listener and cost source
   (``simulator``: the map itself; ``anp``: the trained model's prediction on the same cells,
   ``anavi.maps.model_map``; ``distance``: ``120 - 20 log10 r``), random triples, every path judged by
-  the simulator (:func:`anavi.planning.evaluate.evaluate_triple`); example pictures;
+  the simulator's independent realisation of the map (``LevelMap.judge_db``: other engine calls than the
+  map the ``simulator`` source plans on; :func:`anavi.planning.evaluate.evaluate_triple`) and, in sample,
+  by the map itself; example pictures;
 * :func:`finish_plan` -- ``results.csv`` (one row per triple, source and lambda), ``pareto.csv`` and
   ``pareto.png`` (mean time overhead vs exposure change over ``plan.lambda_grid``), ``summary.json``
   (the averages the report shows, the actions and where their levels came from, the presets);
@@ -212,39 +214,57 @@ def plan_scene(unit: dict, cfg: PlanParams, max_step_m: float, poses_dir: str | 
     maps = listener_maps(maps_dir, sid)
     model = load_model(cfg, train_dir) if "anp" in cfg.cost_sources else None
     fields = scene_fields(cfg, graph, grid, maps, maps_dir, model)
+    judges = judge_fields(graph, grid, maps, fields)
     t_fields = time.perf_counter() - t0
     rng = np.random.default_rng(stable_seed(cfg.seed, "plan", sid))
-    triples = sample_triples(sid, graph, [list(f.values()) for f in fields], unit["n_triples"], rng,
+    triples = sample_triples(sid, graph, [[*f.values(), j] for f, j in zip(fields, judges)], unit["n_triples"], rng,
                              cfg.min_start_goal_m, first_id=unit["first_triple"])
     lam, limit = _preset(cfg)
     cache = CostCache(graph, actions, cfg.exposure_ref_db)
     rows, pictures = [], []
     for k, tr in enumerate(triples):
         r, paths = evaluate_triple(tr, graph, fields[tr.listener], "simulator", actions, cfg.lambda_grid, lam,
-                                   limit, cfg.exposure_ref_db, cache)
+                                   limit, cfg.exposure_ref_db, cache, judge=judges[tr.listener])
         for row in r:
             row["listener"] = maps[tr.listener].map_id
         rows += r
         if k < unit["n_pictures"]:
             rel = f"examples/{sid}-t{tr.triple:03d}.png"
-            atomic_write_bytes(Path(out_dir) / rel, _example_png(graph, grid, maps[tr.listener], fields[tr.listener],
+            atomic_write_bytes(Path(out_dir) / rel, _example_png(graph, grid, maps[tr.listener], judges[tr.listener],
                                                                  paths, actions, lam, limit, tr))
             pictures.append(rel)
     secs = time.perf_counter() - t0
     log.info("plan: %s: %d triples x %d sources, %d nodes, %.1f s (noise fields %.1f s)", sid, len(triples),
              len(cfg.cost_sources), graph.n_nodes, secs, t_fields)
+    independent = all(m.judge_db is not None for m in maps)
     return {"rows": rows, "pictures": pictures,
             "scene": {"scene_id": sid, "split": unit["split"], "n_triples": len(triples), "n_listeners": len(maps),
-                      "n_nodes": graph.n_nodes, "n_edges": graph.n_edges, "seconds": round(secs, 2),
-                      "fields_seconds": round(t_fields, 2)}}
+                      "n_nodes": graph.n_nodes, "n_edges": graph.n_edges,
+                      "judge": "independent" if independent else "in-sample"},
+            "timing": {"scene_id": sid, "seconds": round(secs, 2), "fields_seconds": round(t_fields, 2),
+                       "plan_ms_total": round(sum(r["plan_ms"] for r in rows), 1)}}
 
 
-def _example_png(graph, grid, level_map, fields: dict, paths: dict, actions, lam: float, limit, triple) -> bytes:
+def judge_fields(graph, grid, maps: list, fields: list[dict]) -> list:
+    """Per fixed-listener map: the simulator field of its independent realisation (``LevelMap.judge_db``), the
+    planning map's own field where the map has none (a map of another maps stage: judged in sample)."""
+    from anavi.planning.cost import field_from_rasters
+
+    out = []
+    for m, f in zip(maps, fields):
+        if m.judge_db is None:
+            log.warning("plan: map %s has no independent realisation: its paths are judged in sample", m.map_id)
+            out.append(f["simulator"])
+        else:
+            out.append(field_from_rasters(graph, f["simulator"].listeners, [m.judge_map().raster(grid)], "simulator"))
+    return out
+
+
+def _example_png(graph, grid, level_map, judge, paths: dict, actions, lam: float, limit, triple) -> bytes:
     from anavi.planning.picture import plan_png
 
     fast = max(actions, key=lambda a: a.speed_m_s)
     raster = fast.source_db + level_map.raster(grid) - 120.0
-    judge = fields["simulator"]
     labels = {}
     for name, p in paths.items():
         j = p.judge(judge)
@@ -272,8 +292,12 @@ def _clean(o: Any) -> Any:
 
 
 def finish_plan(results: list[dict], cfg: PlanParams, actions: tuple, origin: dict[str, str],
-                out_dir: str | Path, seconds: float | None = None) -> dict:
-    """Write ``results.csv``, ``pareto.csv``, ``pareto.png`` and ``summary.json``; return the summary."""
+                out_dir: str | Path) -> dict:
+    """Write ``results.csv``, ``pareto.csv``, ``pareto.png`` and ``summary.json``; return the summary.
+
+    The judge is the simulator's independent realisation of the maps (``judge``: ``independent``), or the
+    planning maps themselves when some map has none (``in-sample``).
+    """
     import pandas as pd
 
     from anavi.planning.evaluate import RESULT_COLUMNS, pareto_points, summarise
@@ -291,8 +315,10 @@ def finish_plan(results: list[dict], cfg: PlanParams, actions: tuple, origin: di
     atomic_write_bytes(out_dir / "pareto.png", pareto_png(
         points, main_lambda=lam, title=f"Travel time vs listener exposure over lambda ({len(set(df['triple']))} "
         "triples, judged by the simulator)"))
+    independent = all(r["scene"]["judge"] == "independent" for r in results)
     summary = {
-        "judge": "simulator",
+        "judge": "simulator, independent realisation" if independent else "simulator, in sample",
+        "judge_independent": independent,
         "noise_lambda": lam, "preset": cfg.preset, "limit_db": limit, "lambda_grid": sorted(set(cfg.lambda_grid)),
         "exposure_ref_db": cfg.exposure_ref_db, "lattice_m": cfg.lattice_m, "model": cfg.model,
         "cost_sources": list(cfg.cost_sources),
@@ -304,7 +330,6 @@ def finish_plan(results: list[dict], cfg: PlanParams, actions: tuple, origin: di
         "pictures": [p for r in results for p in r["pictures"]],
         "presets": {p.name: {"noise_lambda": p.noise_lambda, "limit_db": p.limit_db, "description": p.description}
                     for p in PRESETS.values()},
-        "seconds": None if seconds is None else round(seconds, 2),
         "params": block_dict(cfg),
     }
     atomic_write_bytes(out_dir / "summary.json", json.dumps(_clean(summary), indent=1).encode())

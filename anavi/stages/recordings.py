@@ -253,8 +253,7 @@ def _records(df: pd.DataFrame, schema: pa.Schema) -> pa.Table:
 
 
 def finish_recordings(plan: RecordingsPlan, rows: list[dict[str, Any]], cfg: RecordingsParams,
-                      out_dir: str | Path, predictor: tuple[Callable, str] | None = None,
-                      seconds: float | None = None) -> dict[str, Any]:
+                      out_dir: str | Path, predictor: tuple[Callable, str] | None = None) -> dict[str, Any]:
     """Write the stage's tables and ``summary.json``; returns the summary.
 
     Parameters
@@ -264,7 +263,6 @@ def finish_recordings(plan: RecordingsPlan, rows: list[dict[str, Any]], cfg: Rec
     cfg : the ``recordings`` block
     out_dir : the stage's (staging) folder
     predictor : ``(predictor, model name)`` from :func:`make_predictor`, or None (no comparison)
-    seconds : time the units took, s (for the summary)
     """
     from anavi.recordings.compare import compare
     from anavi.recordings.profiles import action_profiles
@@ -280,7 +278,7 @@ def finish_recordings(plan: RecordingsPlan, rows: list[dict[str, Any]], cfg: Rec
     write_table(prof_t, out_dir / "action_profiles.parquet", ACTION_PROFILES, params=params)
     atomic_write_bytes(out_dir / "action_profiles.csv", profiles.to_csv(index=False).encode())
     summary: dict[str, Any] = {
-        "manifest": plan.manifest, "n_rows": len(rows),
+        "manifest": _shown_path(plan.manifest), "n_rows": len(rows),
         "n_ok": int(sum(r["status"] == "ok" for r in rows)),
         "n_errors": int(sum(r["status"] == "error" for r in rows)),
         "errors": [{"line": r["line"], "recording_id": r["recording_id"], "file": r["file"], "error": r["error"]}
@@ -306,12 +304,19 @@ def finish_recordings(plan: RecordingsPlan, rows: list[dict[str, Any]], cfg: Rec
         }
     atomic_write_bytes(out_dir / "paper_apartment_table.csv", reproduce_apartment_table().to_csv(index=False).encode())
     atomic_write_bytes(out_dir / "paper_house_table.csv", reproduce_house_table().to_csv(index=False).encode())
-    if seconds is not None:
-        summary["seconds"] = round(seconds, 2)
     for e in summary["errors"]:
         log.warning("recordings: %s", e["error"])
     atomic_write_bytes(out_dir / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())
     return summary
+
+
+def _shown_path(path: str | Path) -> str:
+    """``path`` relative to the working directory when inside it (the same in every clone), else as it is."""
+    p = Path(path)
+    try:
+        return str(p.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(p)
 
 
 def calibration_for(row: ManifestRow, cfg: RecordingsParams, cals: dict[tuple, dict]) -> dict | None:

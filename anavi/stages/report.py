@@ -11,7 +11,6 @@ import csv
 import json
 import logging
 import math
-import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -25,20 +24,31 @@ EVALUATE_FIGURES = ("eps_accuracy", "distance_vs_db", "ablations", "label_histog
 PLAN_EXAMPLES = 4  # example path pictures of data/plan shown in the report
 
 
-def code_version(root: str | Path = ".") -> dict[str, Any]:
-    """``{"describe", "commit", "dirty", "anavi"}`` of the git checkout at ``root`` ("unknown" outside git)."""
+#: The source files whose digest names the code in the report (the package's own files, no caches).
+SOURCE_SUFFIXES = (".py", ".json", ".yaml", ".csv")
 
-    def git(*args: str) -> str | None:
-        try:
-            res = subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, timeout=10, check=False)
-        except (OSError, subprocess.TimeoutExpired):
-            return None
-        return res.stdout.strip() if res.returncode == 0 else None
 
-    commit = git("rev-parse", "HEAD")
-    status = git("status", "--porcelain", "--untracked-files=no")
-    return {"describe": git("describe", "--always", "--dirty", "--tags") or "unknown", "commit": commit or "unknown",
-            "dirty": bool(status), "anavi": __version__}
+def source_digest(packages: tuple[str, ...] = ("anavi", "flows")) -> str:
+    """SHA-256 (16 hex chars) of the source files of ``packages`` (paths relative to each package and contents).
+
+    A function of the code alone: the same in every clone and at every commit with the same code, unlike a
+    git commit id, which changes with each commit of ``dvc.lock`` itself.
+    """
+    import hashlib
+    import importlib
+
+    h = hashlib.sha256()
+    for name in packages:
+        root = Path(importlib.import_module(name).__file__).parent
+        for f in sorted(p for p in root.rglob("*") if p.suffix in SOURCE_SUFFIXES and "__pycache__" not in p.parts):
+            h.update(f"{name}/{f.relative_to(root).as_posix()}\0".encode())
+            h.update(hashlib.sha256(f.read_bytes()).digest())
+    return h.hexdigest()[:16]
+
+
+def code_version() -> dict[str, Any]:
+    """``{"anavi", "source_sha256"}``: the package version and :func:`source_digest`."""
+    return {"anavi": __version__, "source_sha256": source_digest()}
 
 
 def _json(path: Path) -> Any:
@@ -102,19 +112,19 @@ def _training_curves(train_dir: Path, runs: list[str]) -> bytes | None:
 
 
 def read_report_inputs(params: Params, evaluate_dir: str | Path, train_dir: str | Path | None = None,
-                       recordings_dir: str | Path | None = None, plan_dir: str | Path | None = None,
-                       root: str | Path = "."):
+                       recordings_dir: str | Path | None = None, plan_dir: str | Path | None = None):
     """Everything the report shows, read from the stage folders.
 
     Raises
     ------
     FileNotFoundError
-        ``evaluate_dir/metrics.json`` is missing (run the evaluate stage).
+        ``evaluate_dir/evaluation.json`` is missing (run the evaluate stage).
     """
+    from anavi.evaluation.metrics import EVALUATION_FILE
     from anavi.report.build import ReportInputs
 
     ev = Path(evaluate_dir)
-    metrics_path = ev / "metrics.json"
+    metrics_path = ev / EVALUATION_FILE
     if not metrics_path.is_file():
         raise FileNotFoundError(f"{metrics_path}: no metrics (run the evaluate stage)")
     metrics = _json(metrics_path)
@@ -122,7 +132,7 @@ def read_report_inputs(params: Params, evaluate_dir: str | Path, train_dir: str 
                if (ev / "plots" / f"{n}.png").is_file()}
     inp = ReportInputs(metrics=metrics, figures=figures, maps=metrics.get("maps"),
                        params={name: block_dict(getattr(params, name)) for name in type(params).model_fields},
-                       code=code_version(root))
+                       code=code_version())
     if inp.maps:
         inp.map_figures = {p.name: p.read_bytes() for p in sorted((ev / "maps").glob("*.png"))}
     if train_dir is not None:

@@ -6,7 +6,8 @@ model with :func:`anavi.models.train.train_model` and writes, into ``data/train/
 * ``best.pt`` -- state dict + model spec of the epoch with the lowest validation loss
   (``torch.load(weights_only=True)``; :func:`anavi.models.train.load_checkpoint`);
 * ``metrics.csv`` -- one row per epoch (``dvc plots`` reads it);
-* ``summary.json`` -- spec, data fingerprint, best epoch, validation MAE, samples per second, seconds;
+* ``summary.json`` -- spec, data fingerprint, best epoch, validation MAE (what the data and the spec
+  determine: timings, throughput and whether the run resumed go to the run record ``data/train/<key>.run.json``);
 * ``last.pt`` while training runs (resumable); it is removed once the run has finished.
 
 A run folder whose ``run.json`` names the same spec and the same training data resumes from its
@@ -79,7 +80,8 @@ def train_run(key: str, params: TrainParams, labels_dir: str | Path, views_dir: 
 
     Returns
     -------
-    The summary written to ``summary.json``.
+    The summary written to ``summary.json`` plus the facts of this run that are not written (``resumed``,
+    ``train_samples_per_s``, ``seconds_data``, ``seconds_train``, ``epoch_seconds``).
 
     Raises
     ------
@@ -92,8 +94,9 @@ def train_run(key: str, params: TrainParams, labels_dir: str | Path, views_dir: 
 
     from anavi.models.data import AnpDataset, load_split
     from anavi.models.nets import IMAGE_MODELS
-    from anavi.models.train import train_model
+    from anavi.models.train import deterministic_torch, train_model
 
+    deterministic_torch()  # fixed CPU threads, deterministic kernels: the same data give the same checkpoint
     spec: ModelSpec = params.spec(key)
     out = Path(out_dir)
     visual = spec.name in IMAGE_MODELS
@@ -118,12 +121,13 @@ def train_run(key: str, params: TrainParams, labels_dir: str | Path, views_dir: 
         "key": key, "model": spec.name, "spec": spec.model_dump(), "data_fingerprint": fingerprint,
         "n_train": len(train_ds), "n_val": len(val_ds), "n_train_images": train_ds.n_images,
         "n_val_images": val_ds.n_images, "device": str(dev), "torch": torch.__version__,
-        "resumed": resumable, "best_epoch": result["best_epoch"], "best_val_loss": result["best_val_loss"],
-        "best_val_mae_db": result["best_val_mae_db"], "epochs_run": result["epochs_run"],
-        "last_epoch": result["last_epoch"], "train_samples_per_s": result["train_samples_per_s"],
-        "seconds_data": t_data, "seconds_train": seconds,
+        "best_epoch": result["best_epoch"], "best_val_loss": result["best_val_loss"],
+        "best_val_mae_db": result["best_val_mae_db"], "last_epoch": result["last_epoch"],
     }
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=2, allow_nan=True).encode())
     log.info("train %s: best epoch %d, val MAE %.2f dB, %.1f s", key, result["best_epoch"],
              result["best_val_mae_db"], seconds)
-    return summary
+    run_facts = {"resumed": resumable, "epochs_run": result["epochs_run"],
+                 "train_samples_per_s": result["train_samples_per_s"], "seconds_data": round(t_data, 3),
+                 "seconds_train": round(seconds, 3), "epoch_seconds": result["epoch_seconds"]}
+    return {**summary, **run_facts}

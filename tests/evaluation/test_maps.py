@@ -1,5 +1,5 @@
 """The evaluate stage's acoustic-maps part on a tiny maps folder: model maps of the chosen runs beside the
-simulator's, error numbers, pictures, and the ``maps`` entry of metrics.json."""
+simulator's, error numbers, pictures, and the ``maps`` entry of evaluation.json."""
 
 import json
 
@@ -53,7 +53,7 @@ def test_map_scene_rows_pictures_and_metrics(project, tmp_path):
 
     results = [stages.predict_run(r, ck, project["labels"], project["views"], "test") for r, ck in units]
     metrics = stages.finish_evaluate(cfg, results, project["labels"], project["poses"], tmp_path, maps=m)
-    on_disk = json.loads((tmp_path / "metrics.json").read_text())
+    on_disk = json.loads((tmp_path / "evaluation.json").read_text())
     assert on_disk["maps"] == m == metrics["maps"]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert "tables/maps.md" in summary["files"] and f"maps/{sims[0].map_id}.png" in summary["files"]

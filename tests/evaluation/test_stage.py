@@ -55,15 +55,16 @@ def test_outputs_exist_and_agree(evaluated):
     summary = json.loads((out / "summary.json").read_text())
     for f in summary["files"]:
         assert (out / f).is_file(), f
-    for name in ("metrics.json", "predictions.parquet", "tables/models.md", "tables/models.csv",
+    for name in ("metrics.json", "evaluation.json", "predictions.parquet", "tables/models.md", "tables/models.csv",
                  "tables/vs_baselines.md", "tables/by_distance.csv", "tables/by_scene.md", "tables/ablations.md",
                  "plots/distance_vs_db.png", "plots/eps_accuracy.png", "plots/ablations.png",
                  "plots/label_histogram.png", "plots/eps_accuracy.csv", "plots/distance_vs_db.csv",
                  "plots/label_histogram.csv"):
         assert name in summary["files"], name
-    on_disk = json.loads((out / "metrics.json").read_text())
+    on_disk = json.loads((out / "evaluation.json").read_text())
     assert on_disk == metrics and list(on_disk["models"]) == sorted(RUNS)
-    # metrics.json recomputed from predictions.parquet
+    assert json.loads((out / "metrics.json").read_text()) == M.compact_metrics(metrics)
+    # evaluation.json recomputed from predictions.parquet
     pred = read_table(out / "predictions.parquet", stages.PREDICTIONS).to_pandas()
     assert len(pred) == len(RUNS) * 48
     for run, g in pred.groupby("model"):

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import shutil
+import subprocess
+import time
 from pathlib import Path
 
 import pytest
 import yaml
 
 from tests.conftest import run_cli
+from tests.integration.project import clone_repo, make_repo, tiny_params, tool_env
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -65,3 +68,36 @@ def trained(pipeline) -> Path:
     for key in TINY_MODELS:
         assert run_cli(pipeline, "train", key, "--no-progress") == 0, key
     return pipeline
+
+
+#: Wall-clock limit of the two side-by-side runs, s (they take 2-4 minutes on 2 quiet cores).
+REPRO_TIMEOUT_S = 1200
+
+
+@pytest.fixture(scope="session")
+def smoke(tmp_path_factory, prefect_server) -> dict:
+    """``dvc repro`` in two copies of the repository on the tiny params; their folders and the wall time."""
+    from prefect.settings import PREFECT_API_URL
+
+    root = tmp_path_factory.mktemp("smoke")
+    a = make_repo(root / "a", tiny_params())
+    b = clone_repo(a, root / "b")
+    t0 = time.perf_counter()
+    procs = {}
+    for repo in (a, b):
+        log = (root / f"repro-{repo.name}.log").open("w")  # beside the copy: nothing untracked inside it
+        procs[repo] = (subprocess.Popen(["dvc", "repro"], cwd=repo, env=tool_env(repo, PREFECT_API_URL.value()),
+                                        stdout=log, stderr=subprocess.STDOUT), log)
+    for repo, (proc, log) in procs.items():
+        try:
+            proc.wait(timeout=max(1.0, REPRO_TIMEOUT_S - (time.perf_counter() - t0)))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        log.close()
+    seconds = time.perf_counter() - t0
+    for repo, (proc, _) in procs.items():
+        assert proc.returncode == 0, (f"dvc repro in {repo} exited with {proc.returncode} after {seconds:.0f} s:\n"
+                                      + (root / f"repro-{repo.name}.log").read_text()[-4000:])
+    print(f"smoke: two side-by-side `dvc repro` of the tiny params took {seconds:.0f} s")
+    return {"a": a, "b": b, "seconds": seconds}

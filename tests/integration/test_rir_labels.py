@@ -17,6 +17,7 @@ from anavi import stages
 from anavi.acoustics.labels import PARAMETER_KEYS, max_db
 from anavi.config import load_params
 from anavi.io import read_dataset
+from anavi.io.runs import read_run_record
 from anavi.schemas import POSES, RIR, labels_schema
 
 from .conftest import run_cli
@@ -91,7 +92,9 @@ def test_bad_irs_are_rejected_and_reported(pipeline, tmp_path):
 def test_second_run_is_served_from_the_cache(pipeline, tmp_path):
     assert run_cli(pipeline, "rir", "--out", str(tmp_path / "rir2")) == 0
     summary = json.loads((tmp_path / "rir2/summary.json").read_text())
-    assert summary["n_chunks_cached"] == summary["n_chunks"] > 0
+    run = read_run_record(tmp_path / "rir2")["facts"]  # cache hits are a fact of the run, not of the data
+    assert run["n_chunks_cached"] == summary["n_chunks"] > 0
+    assert (tmp_path / "rir2/summary.json").read_bytes() == (pipeline / "data/rir/summary.json").read_bytes()
     assert read_dataset(tmp_path / "rir2/samples", RIR).equals(read_dataset(pipeline / "data/rir/samples", RIR))
 
 
@@ -99,8 +102,7 @@ def test_injected_transient_failures_are_retried(pipeline, tmp_path, monkeypatch
     monkeypatch.setenv("ANAVI_INJECT_TRANSIENT", "2")
     monkeypatch.setenv("PREFECT_TASKS_REFRESH_CACHE", "true")
     assert run_cli(pipeline, "rir", "--out", str(tmp_path / "rir3")) == 0
-    summary = json.loads((tmp_path / "rir3/summary.json").read_text())
-    assert summary["n_chunks_cached"] == 0
+    assert read_run_record(tmp_path / "rir3")["facts"]["n_chunks_cached"] == 0
     assert read_dataset(tmp_path / "rir3/samples", RIR).equals(read_dataset(pipeline / "data/rir/samples", RIR))
 
 
@@ -133,8 +135,9 @@ def test_killed_run_resumes_with_only_unfinished_chunks(pipeline, tmp_path):
     result = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
     summary = json.loads((tmp_path / "out/summary.json").read_text())
-    assert summary["n_chunks_cached"] >= done >= 2
-    assert summary["n_chunks_computed"] == summary["n_chunks"] - summary["n_chunks_cached"] > 0
+    run = read_run_record(tmp_path / "out")["facts"]
+    assert run["n_chunks_cached"] >= done >= 2
+    assert run["n_chunks_computed"] == summary["n_chunks"] - run["n_chunks_cached"] > 0
     assert read_dataset(tmp_path / "out/samples", RIR).num_rows == read_dataset(pipeline / "data/rir/samples", RIR).num_rows
 
 
@@ -151,7 +154,7 @@ def test_rir_on_a_dask_cluster_address_equals_the_local_run(pipeline, tmp_path, 
         (tmp_path / "data").symlink_to(pipeline / "data")
         assert run_cli(tmp_path, "rir", "--out", str(tmp_path / "out")) == 0
     summary = json.loads((tmp_path / "out/summary.json").read_text())
-    assert summary["n_chunks_computed"] == summary["n_chunks"]
+    assert read_run_record(tmp_path / "out")["facts"]["n_chunks_computed"] == summary["n_chunks"]
     assert read_dataset(tmp_path / "out/samples", RIR).equals(read_dataset(pipeline / "data/rir/samples", RIR))
 
 

@@ -12,6 +12,7 @@ from PIL import Image
 
 from anavi.config import load_params
 from anavi.io import read_dataset, samples_dir
+from anavi.io.runs import read_run_record
 from anavi.models.train import load_checkpoint, predict_grid, predict_one
 from anavi.schemas import VIEWS
 from anavi.vision import decode_panorama
@@ -38,7 +39,7 @@ def test_another_run_in_the_folder_is_cleared_not_resumed(trained, tmp_path):
     (out / "last.pt").write_bytes((out / "best.pt").read_bytes())
     assert run_cli(trained, "train", "dirdismlp", "--out", str(out), "--no-progress") == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["model"] == "dirdismlp" and not summary["resumed"]
+    assert summary["model"] == "dirdismlp" and not read_run_record(out)["facts"]["resumed"]
     load_checkpoint(out / "best.pt", expect_name="dirdismlp")
 
 

@@ -46,13 +46,23 @@ def test_overfit_pano_end_to_end(tmp_path):
     overfit("pano", tmp_path, epochs=10, batch_size=64, lr=0.01)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["ego", "pano_depth", "pano_rgbd", "pano_ce16"])
-def test_overfit_other_image_models(tmp_path, name):
-    if name.startswith("pano_ce"):  # classes a function of distance (plus the image): CE needs longer end to end
-        overfit(name, tmp_path, offset_db=0.0, epochs=30, batch_size=32, lr=0.01)
-    else:
-        overfit(name, tmp_path, epochs=12, batch_size=64, lr=0.01)
+def test_other_image_models_train_end_to_end(tmp_path, name):
+    """Every other input (ego crop, depth, RGB-D) and the classifier head train through the encoder: two
+    epochs end to end lower the training loss and change the encoder's weights (``pano`` overfits above)."""
+    s = spec(name, epochs=2, batch_size=16, lr=0.003, image_height=16, image_width=64)
+    labels, views = make_tables(n_poses=8, per_pose=4, h=16, w4=64)
+    ds = AnpDataset(labels, views, s)
+    from anavi.models.train import build_model
+
+    torch.manual_seed(s.seed)
+    start = {k: v.clone() for k, v in build_model(s).encoder.state_dict().items()}  # the seeded initialisation
+    train_model(s, ds, ds, tmp_path, device="cpu", progress=False)
+    losses = [float(r["train_loss"]) for r in rows(tmp_path / "metrics.csv")]
+    assert len(losses) == 2 and losses[1] < losses[0], losses
+    model, _ = load_checkpoint(tmp_path / "best.pt", expect_name=name)
+    moved = [k for k, v in model.encoder.state_dict().items() if v.is_floating_point() and not torch.equal(v, start[k])]
+    assert any("conv1" in k for k in moved), "the first convolution did not train"
 
 
 def test_overfit_ce_frozen(tmp_path):

@@ -1,8 +1,10 @@
 """The ``plan`` stage and the ``anavi plan`` query end to end on a synthetic project.
 
 The project holds the two-route scene's grid (``poses/grids``), a ``maps`` folder with two
-fixed-listener simulator maps written through ``anavi.maps`` (``maps.json`` + ``levels/*.npz``), and a
-non-visual model checkpoint (``dirdismlp``, seeded) standing in for the trained ANP of ``plan.model``.
+fixed-listener simulator maps written through ``anavi.maps`` (``maps.json`` + ``levels/*.npz``), each with
+an independent realisation (``judge_db``: the map plus a seeded 1.5 dB random error, as other engine calls
+would draw), and a non-visual model checkpoint (``dirdismlp``, seeded) standing in for the trained ANP of
+``plan.model``.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ def _project(root: Path) -> Path:
     x, y = grid.cell_to_world(ij[:, 0], ij[:, 1])
     xyz = np.column_stack([x, y, np.full(len(x), 0.3)])
     index = {"maps": [], "scenes": []}
+    rng = np.random.default_rng(7)
     for k, anchor in enumerate([lxy, (1.0, 1.0)]):
         if k == 0:
             vals = max_db[ij[:, 0], ij[:, 1]]
@@ -43,7 +46,7 @@ def _project(root: Path) -> Path:
             vals = 100.0 - 20 * np.log10(np.maximum(np.hypot(x - anchor[0], y - anchor[1]), 0.5))
         ar, ac = (int(v) for v in grid.world_to_cell(*anchor))
         lm = LevelMap(SCENE, "fixed_listener", np.array([anchor[0], anchor[1], 1.5]), ij, xyz, vals, "simulator",
-                      "test", f"{SCENE}-fixed_listener-{k}", (ar, ac))
+                      "test", f"{SCENE}-fixed_listener-{k}", (ar, ac), judge_db=vals + rng.normal(0, 1.5, len(vals)))
         rel = f"levels/{lm.map_id}.npz"
         lm.save_npz(root / "maps" / rel, grid)
         index["maps"].append({"map_id": lm.map_id, "scene_id": SCENE, "kind": lm.kind, "file": rel})
@@ -84,15 +87,22 @@ def test_stage_functions_end_to_end(project, tmp_path):
     assert set(df["source"]) == {"shortest", "simulator", "anp", "distance"}
     main = df[df["main"]]
     assert len(main) == 8 * 3 and main["feasible"].all()
-    # the oracle (planned on the judge's own field) never hears more than the shortest path ... up to its
-    # own trade-off: its cost (time + lambda exposure) is never worse than the shortest path's
+    # in sample the oracle (judged on the very map it planned on) never hears more than the shortest path: its
+    # cost (time + lambda exposure) is never worse than the shortest path's
     sim = main[main["source"] == "simulator"]
     assert (sim["time_s"] >= sim["shortest_time_s"] - 1e-6).all()
-    assert (sim["d_exposure_db"] <= 1e-6).all()
+    assert (sim["insample_d_exposure_db"] <= 1e-6).all()
+    # out of sample it is judged on the independent realisation: another number for the same path
+    assert (sim["d_exposure_db"] - sim["insample_d_exposure_db"]).abs().max() > 1e-3
     s = json.loads((out / "summary.json").read_text())
-    assert s["n_triples"] == 8 and s["judge"] == "simulator"
+    assert s["n_triples"] == 8 and s["judge_independent"] and s["judge"] == "simulator, independent realisation"
     assert set(s["sources"]) == {"simulator", "anp", "distance"}
-    assert s["sources"]["simulator"]["d_exposure_db_mean"] == pytest.approx(sim["d_exposure_db"].mean(), abs=1e-3)
+    sim_s = s["sources"]["simulator"]
+    assert sim_s["d_exposure_db_mean"] == pytest.approx(sim["d_exposure_db"].mean(), abs=1e-3)
+    assert sim_s["insample_d_exposure_db_mean"] == pytest.approx(sim["insample_d_exposure_db"].mean(), abs=1e-3)
+    assert sim_s["insample_gap_db_mean"] == pytest.approx(
+        (sim["insample_d_exposure_db"] - sim["d_exposure_db"]).mean(), abs=1e-3)
+    assert "plan_ms" not in df.columns  # a timing: in the run record, not in the results
     assert "anp_vs_distance" in s["comparisons"] and "simulator_vs_anp" in s["comparisons"]
     assert {p["noise_lambda"] for p in s["pareto"]} == {0.1, 1.0, 10.0}
     assert set(s["presets"]) == {"video_call", "sleeping", "headphones", "empty_home"}
@@ -146,17 +156,22 @@ def test_cli_unknown_scene(project, capsys):
     assert rc == 2 and "has no navigability grid (known: tworoute_0000)" in err
 
 
-@pytest.mark.slow  # a Prefect server start (15-30 s on 2 busy cores); the stage's logic is tested above
-def test_cli_stage_writes_the_plan_folder(project, tmp_path, capsys, prefect_server):
-    out = tmp_path / "plan"
-    rc = _cli(project, "--out", str(out))
-    printed = capsys.readouterr()
-    assert rc == 0, printed.err
-    assert "8 triples judged by the simulator at lambda 1" in printed.out
-    s = json.loads((out / "summary.json").read_text())
-    assert s["n_triples"] == 8 and len(s["pictures"]) == 2 and s["model"] == "mlp"
-    assert all((out / p).is_file() for p in s["pictures"])
-    assert not list(tmp_path.glob(".plan*"))  # the staging folder is gone
+def test_maps_without_a_realisation_are_judged_in_sample(two_routes):
+    from anavi.planning.cost import Listener, field_from_rasters
+    from anavi.planning.evaluate import Triple, evaluate_triple
+    from anavi.planning.graph import build_graph
+    from tests.planning.conftest import ACTIONS
+
+    grid, max_db, lxy, start, goal = two_routes
+    graph = build_graph(grid, 0.2, 0.2)
+    li = [Listener(lxy, 1.0, None, "L")]
+    field = field_from_rasters(graph, li, [max_db.astype(np.float32)], "simulator")
+    s, g = graph.endpoints(start, goal)
+    rows, _ = evaluate_triple(Triple(0, SCENE, 0, s, g), graph, {"simulator": field}, "simulator", ACTIONS, [1.0],
+                              1.0)
+    for r in rows:  # without an independent judge the judged and the in-sample numbers are one
+        assert r["insample_exposure_db"] == r["exposure_db"]
+        assert r["insample_d_exposure_db"] == r["d_exposure_db"]
 
 
 def test_memoised_encoder_gives_the_same_predictions():

@@ -139,6 +139,20 @@ def test_tone_offset_columns_and_optional_columns(tmp_path):
     assert "recording_id 'f/1' must be" in rows[5].error
 
 
+def test_synthetic_column(tmp_path):
+    path = write(tmp_path, [
+        "a.wav,s,source,go2,run,fast,0,origin,,,p,none,yes",
+        "b.wav,s,source,go2,run,fast,0,origin,,,p,none,",
+        "c.wav,s,source,go2,run,fast,0,origin,,,p,none,perhaps",
+        "d.wav,s,source,go2,run,fast,0,magic,,,p,none,yes",
+    ], ",synthetic")
+    a, b, c, d = read_manifest(path).rows
+    assert a.synthetic and a.error is None
+    assert not b.synthetic and b.error is None  # empty: a real recording
+    assert c.error.startswith("line 4 (c): synthetic 'perhaps' is not yes/no")
+    assert d.synthetic and d.error is not None  # an error row still says what it was
+
+
 def test_row_fields_are_the_schema_columns():
     assert {f.name for f in fields(ManifestRow)} - {"error"} == set(RECORDINGS_MANIFEST.names)
     assert set(MANIFEST_REQUIRED_COLUMNS) <= set(RECORDINGS_MANIFEST.names)

@@ -27,6 +27,7 @@ def test_demo_session(demo_project, prefect_server, capsys):
     manifest = pd.read_csv(demo_project / "data/recordings_demo/manifest.csv", comment="#")
     assert list(rec.recording_id) == list(manifest.recording_id)
     assert (rec.status == "ok").all(), rec.error.dropna().tolist()
+    assert rec.synthetic.all()  # the demo session says it is made up
     assert set(rec.trim_method) == {"markers", "manifest", "energy"}
     # trimmed bounds: the dry sound's true start (in the notes) within 50 ms; the end may add the room's tail
     for r in rec.itertuples():

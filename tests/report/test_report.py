@@ -1,4 +1,4 @@
-"""The report on a tiny project: numbers equal metrics.json, every figure it names exists, optional sections
+"""The report on a tiny project: numbers equal evaluation.json, every figure it names exists, optional sections
 say "not run" (or show the recordings and planning outputs when present), and Chromium renders report.html."""
 
 import json
@@ -63,7 +63,7 @@ def md_tables(md: str) -> list[list[dict[str, str]]]:
 
 def test_model_numbers_equal_metrics_json(project, report):
     out, _ = report
-    metrics = json.loads((project["evaluate"] / "metrics.json").read_text())
+    metrics = json.loads((project["evaluate"] / "evaluation.json").read_text())
     md = (out / "report.md").read_text()
     models = next(t for t in md_tables(md) if t and "MAE (dB)" in t[0] and t[0]["model"] in metrics["models"])
     assert [r["model"] for r in models] == list(metrics["models"])
@@ -110,13 +110,13 @@ def test_every_figure_named_exists_and_html_is_self_contained(report):
 def test_optional_sections_say_not_run(report):
     out, _ = report
     md = (out / "report.md").read_text()
-    for line in ("Acoustic maps: not run.", "Real recordings (`recordings` stage): not run.",
+    for line in ("Acoustic maps: not run.", "Recordings (`recordings` stage): not run.",
                  "Planning (`plan` stage): not run."):
         assert line in md
     assert "## Provenance" in md and "anavi 0.1.0" in md and "evaluate:" in md  # params and code version
 
 
-def _recordings_table(n: int = 2) -> pa.Table:
+def _recordings_table(n: int = 2, synthetic: tuple[bool, ...] = (False, False)) -> pa.Table:
     rows = []
     for i in range(n):
         row = {f.name: None for f in RECORDINGS}
@@ -124,9 +124,28 @@ def _recordings_table(n: int = 2) -> pa.Table:
                     "role": "listener", "robot": "stretch", "action": "forward", "speed": "fast",
                     "distance_m": 1.0 + i, "direction": f"{i + 1}m-west", "direction_deg": 180.0, "device": "phone",
                     "calibration": "offset", "status": "ok", "flags": "", "level_unit": "dB SPL",
-                    "lafmax_db": 54.2 - 2 * i, "laeq_db": 50.0 - 2 * i})
+                    "lafmax_db": 54.2 - 2 * i, "laeq_db": 50.0 - 2 * i, "synthetic": synthetic[i]})
         rows.append(row)
     return pa.Table.from_pylist(rows, schema=RECORDINGS)
+
+
+@pytest.mark.parametrize(("synthetic", "title"), [
+    ((False, False), "## Real recordings"), ((True, True), "## Synthetic recordings (not measurements)"),
+    ((True, False), "## Recordings: real and synthetic")])
+def test_recordings_say_what_they_are(project, tmp_path, synthetic, title):
+    rec = tmp_path / "recordings"
+    write_table(_recordings_table(synthetic=synthetic), rec / "recordings.parquet", RECORDINGS)
+    build(project, tmp_path / "out", rec, None)
+    md = (tmp_path / "out" / "report.md").read_text()
+    assert title in md
+    section = md.split(title)[1].split("\n## ")[0]
+    recs = next(t for t in md_tables(section) if t and "recording_id" in t[0])
+    if any(synthetic):
+        assert [r["synthetic"] for r in recs] == [str(v) for v in synthetic]  # every row says what it is
+        assert f"{sum(synthetic)} of them are synthetic" in section
+        assert "Real recordings" not in md
+    else:
+        assert "synthetic" not in section and len(recs) == 2
 
 
 def test_recordings_and_plan_sections_when_present(project, tmp_path):

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 import trimesh
@@ -266,13 +264,9 @@ def _office(w=30.0, d=20.0, nx=6, ny=4, t=0.12, h=2.8, door=0.9):
     return merge(parts)
 
 
-@pytest.mark.slow
-def test_600_m2_office_takes_seconds_at_most():
-    mesh = _office()
-    t0 = time.perf_counter()
-    grid = compute_navigability(mesh, None, P, "office")
-    elapsed = time.perf_counter() - t0
+def test_600_m2_office_of_24_rooms_is_one_component():
+    # (how long it takes is measured in benchmarks/bench_scenes_poses.py, not asserted here)
+    grid = compute_navigability(_office(), None, P, "office")
     assert grid.floor_area_m2 > 600
     assert grid.n_components == 1
     assert len(np.unique(grid.room_id[grid.room_id >= 0])) == 24
-    assert elapsed < 5.0, f"{elapsed:.2f} s"

@@ -288,15 +288,12 @@ def test_no_pair_at_all_raises():
         sample_poses(grid, mesh, params, 10, np.random.default_rng(0), "tiny", "train")
 
 
-@pytest.mark.slow
-def test_5000_samples_on_200_m2_take_seconds():
+def test_a_thousand_samples_on_200_m2():
+    # (the paper's 5,000 per scene and how long they take: benchmarks/bench_scenes_poses.py)
     mesh, layout = l_shaped(a=20.0, b=6.0)  # 20 x 6 + 6 x 14 = 204 m2
     grid = compute_navigability(mesh, layout, P, "ell")
-    t0 = time.perf_counter()
-    table = sample_poses(grid, mesh, P, 5000, np.random.default_rng(0), "ell", "train")
-    elapsed = time.perf_counter() - t0
-    assert table.num_rows == 5000
-    assert elapsed < 5.0, f"{elapsed:.2f} s"
+    table = sample_poses(grid, mesh, P, 1000, np.random.default_rng(0), "ell", "train")
+    assert table.num_rows == 1000 and len(set(table.column("sample_id").to_pylist())) == 1000
 
 
 def test_preview_draws_a_png(two, tmp_path):

@@ -1,0 +1,187 @@
+"""Bad input and faults, on the outputs of the smoke run (``smoke`` fixture): a truncated shard in the input of
+each stage, a missing input folder, a read-only ``data/`` and a full disk during the writes.
+
+Each gives a one-line error naming the file or folder and a non-zero exit, leaves the stage's output folder as
+it was (no half-written folder, no staging folder), and once the fault is fixed the next run writes the same
+bytes as the clean run.  A read-only ``data/`` and a full disk are real: a read-only bind mount and a small
+tmpfs (both need root and mount(2); without them those tests are skipped, saying so).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import run_cli
+
+#: Every stage with (the input file to truncate, relative to data/, as a glob; the command; data folders used).
+STAGES = {
+    "poses": ("scenes/scenes.parquet", ["poses"], ["scenes"]),
+    "rir": ("poses/samples/*/*/part-0.parquet", ["rir"], ["scenes", "poses"]),
+    "labels": ("rir/samples/*/*/part-0.parquet", ["labels"], ["rir"]),
+    "views": ("poses/samples/*/*/part-0.parquet", ["views"], ["scenes", "poses"]),
+    "train": ("views/samples/*/*/part-0.parquet", ["train", "pano", "--no-progress"], ["labels", "views"]),
+    "recordings": ("train/pano/best.pt", ["recordings"], ["recordings_demo", "train/pano"]),
+    "maps": ("scenes/scenes.parquet", ["maps"], ["scenes", "poses"]),
+    "evaluate": ("labels/samples/*/*/part-0.parquet", ["evaluate"], ["labels", "views", "poses", "train", "maps",
+                                                                  "scenes"]),
+    "plan": ("maps/cells/*/*/part-0.parquet", ["plan"], ["poses", "maps", "train/pano", "recordings"]),
+    "report": ("recordings/recordings.parquet", ["report"], ["evaluate", "train", "recordings", "plan"]),
+}
+
+
+def out_of(stage: str) -> str:
+    return "train/pano" if stage == "train" else stage
+
+
+def tree(folder: Path) -> dict[str, str]:
+    """sha256 of every file under ``folder`` (empty when it does not exist)."""
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()} if folder.exists() else {}
+
+
+def workdir(smoke: dict, root: Path, stage: str, copy: tuple[str, ...] = ()) -> Path:
+    """A project for ``stage``: the smoke run's params, its output folder and ``copy`` copied, the other inputs
+    linked (read only by the stage)."""
+    src = smoke["a"] / "data"
+    (root / "data" / "train").mkdir(parents=True, exist_ok=True)
+    shutil.copy(smoke["a"] / "params.yaml", root / "params.yaml")
+    for rel in {*STAGES[stage][2], out_of(stage), *copy}:
+        if (root / "data" / rel).exists() or not (src / rel).exists():
+            continue
+        if rel == out_of(stage) or rel in copy or any(c.startswith(rel + "/") for c in copy):
+            shutil.copytree(src / rel, root / "data" / rel)
+        else:
+            (root / "data" / rel).symlink_to(src / rel, target_is_directory=True)
+    return root
+
+
+def staging_left(data: Path) -> list[str]:
+    return [str(p) for p in data.rglob(".*.tmp")]
+
+
+def one_line_error(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
+
+
+@pytest.mark.parametrize("stage", sorted(STAGES))
+def test_truncated_input_is_one_line_naming_the_file(smoke, tmp_path, capsys, stage):
+    pattern, args, _ = STAGES[stage]
+    victim_rel = str(min((smoke["a"] / "data").glob(pattern)).relative_to(smoke["a"] / "data"))
+    wd = workdir(smoke, tmp_path, stage, copy=(str(Path(victim_rel).parent),))
+    victim = wd / "data" / victim_rel
+    victim.write_bytes(victim.read_bytes()[: victim.stat().st_size // 2])
+    before = tree(wd / "data" / out_of(stage))
+    assert run_cli(wd, *args) == 2
+    err = one_line_error(capsys)
+    assert err.startswith(f"anavi {args[0]}: error: ") and victim_rel in err, err
+    assert tree(wd / "data" / out_of(stage)) == before  # the last output is kept as it was
+    assert not staging_left(wd / "data")
+
+
+@pytest.mark.parametrize(("stage", "missing"), [
+    ("poses", "scenes"), ("rir", "poses"), ("labels", "rir"), ("views", "poses"), ("train", "labels"),
+    ("recordings", "recordings_demo"), ("maps", "poses"), ("evaluate", "views"), ("plan", "maps"),
+    ("report", "evaluate")])
+def test_missing_input_folder_is_one_line_naming_it(smoke, tmp_path, capsys, stage, missing):
+    wd = workdir(smoke, tmp_path, stage)
+    gone = wd / "data" / missing
+    gone.unlink() if gone.is_symlink() else shutil.rmtree(gone)
+    before = tree(wd / "data" / out_of(stage))
+    rc = run_cli(wd, *STAGES[stage][1])
+    err = one_line_error(capsys)
+    assert rc == 2 and f"data/{missing}" in err, err
+    assert tree(wd / "data" / out_of(stage)) == before
+    assert not staging_left(wd / "data")
+
+
+def test_the_run_after_a_fixed_input_writes_the_clean_bytes(smoke, tmp_path, capsys):
+    wd = workdir(smoke, tmp_path, "labels", copy=("rir",))
+    victim = min((wd / "data/rir/samples").rglob("part-0.parquet"))
+    good = victim.read_bytes()
+    victim.write_bytes(good[:100])
+    assert run_cli(wd, "labels") == 2
+    victim.write_bytes(good)  # fixed
+    assert run_cli(wd, "labels") == 0
+    assert tree(wd / "data/labels") == tree(smoke["a"] / "data/labels")
+
+
+# ------------------------------------------------------------------------------------- real file systems
+def _can_mount(tmp_path: Path) -> bool:
+    probe = tmp_path / "probe"
+    probe.mkdir()
+    if os.geteuid() != 0:
+        return False
+    ok = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(probe)], capture_output=True,
+                        check=False).returncode == 0
+    if ok:
+        subprocess.run(["umount", str(probe)], check=True)
+    return ok
+
+
+@contextmanager
+def mounted(*args: str, target: Path, read_only: bool = False) -> Iterator[None]:
+    """``mount ARGS TARGET`` (then remounted read-only when asked) for the body; unmounted after it."""
+    subprocess.run(["mount", *args, str(target)], check=True, capture_output=True)
+    try:
+        if read_only:
+            subprocess.run(["mount", "-o", "remount,bind,ro", str(target)], check=True, capture_output=True)
+        yield
+    finally:
+        subprocess.run(["umount", str(target)], check=True, capture_output=True)
+
+
+def test_read_only_data_is_one_line_and_changes_nothing(smoke, tmp_path, capsys):
+    if not _can_mount(tmp_path):
+        pytest.skip("a read-only data/ needs root and mount(2) (a bind mount); not possible here")
+    wd = workdir(smoke, tmp_path / "project", "views", copy=("scenes", "poses"))
+    data = wd / "data"
+    before = tree(data)
+    with mounted("--bind", str(data), target=data, read_only=True):
+        rc = run_cli(wd, "views")
+        err = one_line_error(capsys)
+        assert rc == 1 and err.startswith("anavi views: error: ") and "data/views" in err, err
+        assert "Read-only file system" in err
+    assert tree(data) == before and not staging_left(data)
+    assert run_cli(wd, "views") == 0  # writable again: the clean bytes
+    assert tree(data / "views") == tree(smoke["a"] / "data/views")
+
+
+def test_full_disk_during_the_writes_leaves_nothing_half_written(smoke, tmp_path, capsys):
+    if not _can_mount(tmp_path):
+        pytest.skip("a full disk needs root and mount(2) (a small tmpfs); not possible here")
+    src = smoke["a"] / "data"
+    wd = tmp_path / "project"
+    (wd / "data").mkdir(parents=True)
+    shutil.copy(smoke["a"] / "params.yaml", wd / "params.yaml")
+    inputs = ("evaluate", "recordings", "plan")
+    need = sum(len(p.read_bytes()) for d in inputs for p in (src / d).rglob("*") if p.is_file())
+    size_kb = (need + 4096 * 200) // 1024 + 256  # room for the inputs and a few hundred KB, not the report
+    data = wd / "data"
+    with mounted("-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", target=data):
+        for d in inputs:
+            shutil.copytree(src / d, data / d)
+        (data / "train").mkdir()
+        for run_dir in (src / "train").iterdir():  # the report reads the training summaries and curves only
+            if run_dir.is_dir():
+                (data / "train" / run_dir.name).mkdir()
+                for name in ("summary.json", "metrics.csv"):
+                    shutil.copy(run_dir / name, data / "train" / run_dir.name / name)
+        before = tree(data)
+        rc = run_cli(wd, "report")
+        err = one_line_error(capsys)
+        assert rc == 1 and err.startswith("anavi report: error: ") and "data/report/" in err, err
+        assert "No space left on device" in err
+        assert tree(data) == before and not staging_left(data)  # nothing of the report left behind
+        subprocess.run(["mount", "-o", f"remount,size={size_kb + 8192}k", str(data)], check=True)  # disk freed
+        assert run_cli(wd, "report") == 0
+        assert tree(data / "report") == tree(src / "report")

@@ -1,0 +1,183 @@
+"""Every stage of ``dvc.yaml`` end to end, as a user runs it: ``dvc repro`` on tiny params in two copies of this
+repository (``tests/integration/project.py``), side by side (the ``smoke`` fixture of ``conftest.py``).
+
+The two copies are independent runs (each its own Prefect result cache; one Prefect server serves both, as a
+user's own server would), so equal bytes mean the pipeline is reproducible: same code + same params = same
+``dvc.lock``.  The tests then read every stage's outputs, compare the report with ``metrics.json``, and check
+that editing ``anavi/schemas.py`` makes ``dvc status`` name every stage whose code reads it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import subprocess
+from pathlib import Path
+
+import yaml
+
+from anavi.evaluation.metrics import COMPACT_KEYS, fmt
+from anavi.io import read_dataset, read_table, samples_dir
+from anavi.io.runs import read_run_record
+from tests.code_deps import ROOT, stage_code
+from tests.integration.project import run, tiny_params, tool_env
+
+
+def _stages(repo: Path) -> dict[str, str]:
+    """name -> cmd of every stage of ``dvc.yaml`` as DVC resolves it (``train@pano``, ...)."""
+    lock = yaml.safe_load((repo / "dvc.lock").read_text())
+    return {name: st["cmd"] for name, st in lock["stages"].items()}
+
+
+def _tree(repo: Path, folder: str = "data") -> dict[str, str]:
+    """sha256 of every file under ``repo/folder`` that git does not track (the pipeline's outputs)."""
+    tracked = set(subprocess.run(["git", "ls-files", folder], cwd=repo, capture_output=True, text=True,
+                                 check=True).stdout.split())
+    return {str(p.relative_to(repo)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted((repo / folder).rglob("*")) if p.is_file() and str(p.relative_to(repo)) not in tracked}
+
+
+def test_every_stage_ran_and_dvc_status_is_clean(smoke):
+    a = smoke["a"]
+    models = tiny_params()["train"]["models"]
+    want = {"scenes", "poses", "rir", "labels", "views", "recordings", "maps", "evaluate", "plan", "report",
+            *(f"train@{m}" for m in models)}
+    assert set(_stages(a)) == want
+    assert "Data and pipelines are up to date." in run(a, "dvc", "status").stdout
+
+
+def test_two_copies_write_the_same_bytes(smoke):
+    a, b = smoke["a"], smoke["b"]
+    ta, tb = _tree(a), _tree(b)
+    differ = sorted(k for k in ta.keys() | tb.keys() if ta.get(k) != tb.get(k) and not k.endswith(".run.json"))
+    assert not differ, f"outputs that differ between two runs of the same code and params: {differ[:20]}"
+    assert (a / "dvc.lock").read_bytes() == (b / "dvc.lock").read_bytes()
+
+
+def test_git_status_lists_only_the_lock_and_the_metrics(smoke):
+    """Nothing a run writes is left untracked or unignored (run records, caches, DVC's own .gitignore entries):
+    ``git status`` names only what the tiny params change, the committed ``dvc.lock`` and ``metrics.json``."""
+    out = run(smoke["a"], "git", "status", "--porcelain", "--untracked-files=all").stdout.splitlines()
+    assert {line[3:] for line in out} <= {"dvc.lock", "data/evaluate/metrics.json"}, out
+
+
+def test_run_records_beside_the_outputs(smoke):
+    a = smoke["a"]
+    for stage in ("scenes", "rir", "views", "maps", "evaluate", "plan", "report"):
+        rec = read_run_record(a / "data" / stage)
+        assert rec["stage"] == stage and rec["seconds"] >= 0 and rec["host"] and rec["cpu"]
+    rir = read_run_record(a / "data" / "rir")["facts"]
+    assert rir["n_chunks_cached"] + rir["n_chunks_computed"] == json.loads(
+        (a / "data/rir/summary.json").read_text())["n_chunks"]
+    assert "resumed" in read_run_record(a / "data" / "train" / "pano")["facts"]
+
+
+def test_stage_outputs_are_readable(smoke):
+    from anavi.acoustics.labels import PARAMETER_KEYS
+    from anavi.maps import load_cells, load_maps
+    from anavi.models.train import load_checkpoint
+    from anavi.schemas import (
+        NAVIGABILITY,
+        POSES,
+        PREDICTIONS,
+        RECORDINGS,
+        RIR,
+        SCENES,
+        VIEWS,
+        labels_schema,
+    )
+
+    d = smoke["a"] / "data"
+    scenes = read_table(d / "scenes/scenes.parquet", SCENES)
+    assert scenes.num_rows == 3 and set(scenes.column("split").to_pylist()) == {"train", "val", "test"}
+    assert read_table(d / "poses/navigability.parquet", NAVIGABILITY).num_rows == 3
+    poses = read_dataset(samples_dir(d / "poses"), POSES)
+    assert read_dataset(samples_dir(d / "rir"), RIR).num_rows == poses.num_rows == 32
+    assert read_dataset(samples_dir(d / "labels"), labels_schema(PARAMETER_KEYS)).num_rows == poses.num_rows
+    assert read_dataset(samples_dir(d / "views"), VIEWS).num_rows == len(set(poses.column("pose_id").to_pylist()))
+    for model in tiny_params()["train"]["models"]:
+        load_checkpoint(d / "train" / model / "best.pt", expect_name=model)
+    maps = load_maps(d / "maps")
+    assert {m.kind for m in maps} == {"fixed_listener", "fixed_robot"}
+    assert all(m.judge_db is not None for m in maps if m.kind == "fixed_listener")
+    assert load_cells(d / "maps", maps[0].scene_id).n_cells == len(maps[0])
+    assert read_table(d / "recordings/recordings.parquet", RECORDINGS).num_rows == 13
+    pred = read_table(d / "evaluate/predictions.parquet", PREDICTIONS)
+    assert set(pred.column("model").to_pylist()) == set(tiny_params()["train"]["models"])
+    evaluation = json.loads((d / "evaluate/evaluation.json").read_text())
+    assert list(evaluation["models"]) == list(tiny_params()["train"]["models"])  # params order
+    plan = json.loads((d / "plan/summary.json").read_text())
+    assert plan["n_triples"] == 4 and plan["judge_independent"]
+    assert plan["pictures"] and all((d / "plan" / p).is_file() for p in plan["pictures"])
+    assert (d / "report/report.md").read_text().startswith("# anavi")
+    assert (d / "report/report.html").stat().st_size > 100_000
+    assert not list(d.rglob(".*.tmp")) and not list(d.glob(".*.old"))  # no staging folder left
+
+
+def test_report_numbers_equal_metrics_json(smoke):
+    """The models table of the report shows exactly the compact metrics.json, rounded by the one formatter."""
+    d = smoke["a"] / "data"
+    metrics = json.loads((d / "evaluate/metrics.json").read_text())
+    assert set(metrics) == {"n_samples", "models", "noise_ceiling"}
+    assert all(set(m) == {*COMPACT_KEYS, "gain_vs_best_baseline_db"} for m in metrics["models"].values())
+    md = (d / "report/report.md").read_text()
+    heads = {"MAE (dB)": "mae_db", "RMSE (dB)": "rmse_db", "acc ≤1 dB": "acc_1db", "acc ≤3 dB": "acc_3db",
+             "acc ≤5 dB": "acc_5db"}
+    lines = [ln for ln in md.splitlines() if ln.startswith("| ")]
+    head = next(ln for ln in lines if "MAE (dB)" in ln and "acc ≤1 dB" in ln)
+    cols = [c.strip() for c in head.strip("|").split(" | ")]
+    rows = {}
+    for ln in lines[lines.index(head) + 2:]:
+        cells = dict(zip(cols, (c.strip() for c in ln.strip("|").split(" | "))))
+        if cells.get("model") not in metrics["models"] or cells["model"] in rows:
+            break
+        rows[cells["model"]] = cells
+    assert list(rows) == list(metrics["models"])
+    for model, cells in rows.items():
+        for head_, key in heads.items():
+            assert cells[head_] == fmt(metrics["models"][model][key], key), (model, head_)
+
+
+def test_dvc_metrics_show_the_compact_summary(smoke):
+    shown = json.loads(run(smoke["a"], "dvc", "metrics", "show", "--json").stdout)
+    data = next(iter(shown.values()))["data"]["data/evaluate/metrics.json"]["data"]
+    n_values = sum(len(m) for m in data["models"].values()) + len(data["noise_ceiling"]) + 1
+    assert n_values == len(data["models"]) * (len(COMPACT_KEYS) + 1) + 4  # a few numbers per model, no breakdowns
+
+
+def test_report_says_what_the_recordings_and_the_planning_judge_are(smoke):
+    md = (smoke["a"] / "data/report/report.md").read_text()
+    assert "## Synthetic recordings (not measurements)" in md and "## Real recordings" not in md
+    assert "13 of them are synthetic" in md
+    assert "judged by the simulator on an independent realisation of its maps" in md
+    assert "In sample vs out of sample" in md
+
+
+def test_maps_rerun_comes_from_the_cache_with_the_same_bytes(smoke):
+    """``anavi maps`` again in a copy: every unit is served from Prefect's result cache, same bytes as DVC's run."""
+    from prefect.settings import PREFECT_API_URL
+
+    a = smoke["a"]
+    run(a, "anavi", "maps", "--out", "data/maps_again", env=tool_env(a, PREFECT_API_URL.value()))
+    facts = read_run_record(a / "data/maps_again")["facts"]
+    assert facts["n_units_cached"] == json.loads((a / "data/maps/summary.json").read_text())["n_units"] > 0
+    again = {k.replace("data/maps_again/", ""): v for k, v in _tree(a, "data/maps_again").items()}
+    assert again == {k.replace("data/maps/", ""): v for k, v in _tree(a, "data/maps").items()}
+
+
+def test_editing_a_schema_reruns_every_stage_that_reads_it(smoke):
+    """``anavi/schemas.py`` changed in a copy: ``dvc status`` names exactly the stages whose code imports it."""
+    b = smoke["b"]
+    readers = {name for name, cmd in _stages(b).items() if ROOT / "anavi/schemas.py" in stage_code(cmd)}
+    assert {"scenes", "rir", "train@pano", "evaluate", "report"} <= readers
+    schemas = b / "anavi" / "schemas.py"
+    original = schemas.read_bytes()
+    try:
+        schemas.write_bytes(original + b"\n# an edit\n")
+        status = json.loads(run(b, "dvc", "status", "--json").stdout)
+        changed = {name for name, items in status.items()
+                   if any(isinstance(i, dict) and "anavi/schemas.py" in i.get("changed deps", {}) for i in items)}
+        assert changed == readers
+    finally:
+        schemas.write_bytes(original)
+    assert "Data and pipelines are up to date." in run(b, "dvc", "status").stdout
