@@ -52,7 +52,8 @@ def simulate_chunk_task(chunk: stages.RirChunk, cfg: RirParams):
 
 
 def run_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path, out_dir: str | Path) -> dict:
-    """Simulate every pose of ``poses_dir`` into ``out_dir``; returns the summary it writes."""
+    """Simulate every pose of ``poses_dir`` into ``out_dir``; returns the summary it writes plus this run's cache
+    hits and seconds (not written: the run record's)."""
     # absolute paths: a task may run in another process or on another machine
     poses_dir, scenes_dir, out_dir = (
         Path(poses_dir).resolve(), Path(scenes_dir).resolve(), Path(out_dir).resolve()

@@ -31,7 +31,8 @@ def render_chunk_task(chunk: stages.ViewsChunk, cfg: ViewsParams):
 
 def run_views(cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool, scenes_dir: str | Path,
               poses_dir: str | Path, out_dir: str | Path) -> dict:
-    """Panoramas at every robot position of ``poses_dir`` into ``out_dir``; returns the summary."""
+    """Panoramas at every robot position of ``poses_dir`` into ``out_dir``; returns the summary it writes plus this
+    run's cache hits and seconds (not written: the run record's)."""
     # absolute paths: a task may run in another process or on another machine
     scenes_dir, poses_dir, out_dir = Path(scenes_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
 

@@ -20,7 +20,7 @@ def dvc_stages() -> dict[str, tuple[str, list[str]]]:
     from dvc.repo import Repo
 
     with Repo(str(ROOT)) as repo:
-        return {st.addressing: (st.cmd, [d.def_path for d in st.deps]) for st in repo.index.stages}
+        return {st.name: (st.cmd, [d.def_path for d in st.deps]) for st in repo.index.stages}
 
 
 STAGES = dvc_stages()

@@ -177,6 +177,21 @@ def read_table(path: str | Path, schema: pa.Schema) -> pa.Table:
     return conform(table, schema, str(path))
 
 
+def read_table_name(path: str | Path) -> str:
+    """The anavi table a Parquet file holds (its ``anavi.table`` metadata; ``""`` for another file).
+
+    Raises
+    ------
+    SchemaError
+        When the file is not a readable Parquet file (the message names it).
+    """
+    try:
+        meta = pq.read_schema(path).metadata or {}
+    except (pa.ArrowException, OSError) as err:
+        raise SchemaError(f"{path}: not a readable Parquet file ({err})") from None
+    return meta.get(META_TABLE, b"").decode()
+
+
 def read_params_meta(path: str | Path) -> dict[str, Any]:
     """The producing params block stored in a Parquet file's metadata."""
     meta = pq.read_schema(path).metadata or {}
@@ -353,6 +368,7 @@ __all__: Sequence[str] = (
     "read_dataset",
     "read_params_meta",
     "read_table",
+    "read_table_name",
     "samples_dir",
     "staged_dir",
     "write_dataset",

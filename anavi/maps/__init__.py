@@ -11,11 +11,12 @@ The ``maps`` stage (``anavi maps``, :mod:`anavi.stages.maps`) writes ``data/maps
 
 * ``maps.json`` -- the index: every simulator map (id, scene, kind, anchor, file, value range) and every
   scene (cells table, grid, spacing, picture);
-* ``levels/<map_id>.npz`` -- one :class:`LevelMap` with its (R, C) raster (:meth:`LevelMap.load_npz`);
+* ``levels/<map_id>.npz`` -- one :class:`LevelMap` with its (R, C) raster (:meth:`LevelMap.load_npz`); a
+  fixed-listener map also holds ``judge_db``, an independent realisation that judges the plans;
 * ``cells/split=test/scene_id=<id>/part-<k>.parquet`` -- the coarse cells with their panoramas
   (:data:`anavi.schemas.MAP_CELLS`, read by :func:`load_cells`);
-* ``pictures/<scene_id>.png``, ``maps.png`` (all scenes), ``summary.json`` (counts, timings,
-  reciprocity check).
+* ``pictures/<scene_id>.png``, ``maps.png`` (all scenes), ``summary.json`` (counts, reciprocity check;
+  the timings are in the run record ``data/maps.run.json``).
 """
 
 from __future__ import annotations

@@ -202,7 +202,8 @@ def plan_scene(unit: dict, cfg: PlanParams, max_step_m: float, poses_dir: str | 
 
     Returns
     -------
-    dict with ``rows`` (the results rows), ``scene`` (counts and timings) and ``pictures`` (relative paths).
+    dict with ``rows`` (the results rows), ``scene`` (counts, the judge), ``timing`` (seconds: for the run record
+    only) and ``pictures`` (relative paths).
     """
     from anavi.planning.evaluate import CostCache, evaluate_triple, sample_triples
     from anavi.planning.graph import build_graph

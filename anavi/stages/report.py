@@ -73,16 +73,14 @@ def _rows(table) -> list[dict[str, Any]]:
 def _recordings(recordings_dir: Path) -> dict[str, list[dict[str, Any]]] | None:
     """Rows of every anavi table (by its ``anavi.table`` metadata) directly in ``recordings_dir``;
     None when ``recordings.parquet`` is absent (the stage has not run)."""
-    import pyarrow.parquet as pq
-
-    from anavi.io import read_table
+    from anavi.io import read_table, read_table_name
     from anavi.schemas import TABLES
 
     if not (recordings_dir / "recordings.parquet").is_file():
         return None
     out: dict[str, list[dict[str, Any]]] = {}
     for f in sorted(recordings_dir.glob("*.parquet")):
-        name = (pq.read_schema(f).metadata or {}).get(b"anavi.table", b"").decode()
+        name = read_table_name(f)  # a corrupt file: SchemaError naming it
         if name in ("recordings", "recordings_comparison", "action_profiles"):
             out[name] = _rows(read_table(f, TABLES[name]))
     return out

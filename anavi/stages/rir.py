@@ -153,5 +153,6 @@ def write_rir_chunk(table: pa.Table, chunk: RirChunk, cfg: RirParams, out_dir: s
 
 
 def finish_rir(summary: dict, out_dir: str | Path) -> Path:
-    """Write ``summary.json``: counts of chunks, samples and IRs, cached vs computed, seconds."""
+    """Write ``summary.json``: counts of chunks, samples and IRs, the backend (cache hits and seconds are the run
+    record's: they depend on the run, not on the data)."""
     return atomic_write_bytes(Path(out_dir) / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import time
@@ -76,9 +77,16 @@ REPRO_TIMEOUT_S = 1200
 
 @pytest.fixture(scope="session")
 def smoke(tmp_path_factory, prefect_server) -> dict:
-    """``dvc repro`` in two copies of the repository on the tiny params; their folders and the wall time."""
+    """``dvc repro`` in two copies of the repository on the tiny params; their folders and the wall time.
+
+    ``ANAVI_SMOKE_REUSE=DIR`` reuses the copies ``DIR/a`` and ``DIR/b`` of an earlier run (the ``smoke0``
+    folder of its pytest temporary directory), to work on the tests without running the pipeline again.
+    """
     from prefect.settings import PREFECT_API_URL
 
+    if os.environ.get("ANAVI_SMOKE_REUSE"):
+        reuse = Path(os.environ["ANAVI_SMOKE_REUSE"])
+        return {"a": reuse / "a", "b": reuse / "b", "seconds": float("nan")}
     root = tmp_path_factory.mktemp("smoke")
     a = make_repo(root / "a", tiny_params())
     b = clone_repo(a, root / "b")

@@ -51,15 +51,17 @@ def workdir(smoke: dict, root: Path, stage: str, copy: tuple[str, ...] = ()) -> 
     """A project for ``stage``: the smoke run's params, its output folder and ``copy`` copied, the other inputs
     linked (read only by the stage)."""
     src = smoke["a"] / "data"
-    (root / "data" / "train").mkdir(parents=True, exist_ok=True)
+    (root / "data").mkdir(parents=True, exist_ok=True)
     shutil.copy(smoke["a"] / "params.yaml", root / "params.yaml")
-    for rel in {*STAGES[stage][2], out_of(stage), *copy}:
-        if (root / "data" / rel).exists() or not (src / rel).exists():
+    for rel in sorted({*STAGES[stage][2], out_of(stage), *copy}):
+        dest = root / "data" / rel
+        if dest.exists() or not (src / rel).exists():
             continue
+        dest.parent.mkdir(parents=True, exist_ok=True)
         if rel == out_of(stage) or rel in copy or any(c.startswith(rel + "/") for c in copy):
-            shutil.copytree(src / rel, root / "data" / rel)
+            shutil.copytree(src / rel, dest)
         else:
-            (root / "data" / rel).symlink_to(src / rel, target_is_directory=True)
+            dest.symlink_to(src / rel, target_is_directory=True)
     return root
 
 

@@ -24,9 +24,11 @@ from tests.integration.project import run, tiny_params, tool_env
 
 
 def _stages(repo: Path) -> dict[str, str]:
-    """name -> cmd of every stage of ``dvc.yaml`` as DVC resolves it (``train@pano``, ...)."""
-    lock = yaml.safe_load((repo / "dvc.lock").read_text())
-    return {name: st["cmd"] for name, st in lock["stages"].items()}
+    """name -> cmd of every stage of ``repo``'s ``dvc.yaml`` as DVC resolves it with its params (``train@pano``, ...)."""
+    from dvc.repo import Repo
+
+    with Repo(str(repo)) as r:
+        return {st.name: st.cmd for st in r.index.stages}
 
 
 def _tree(repo: Path, folder: str = "data") -> dict[str, str]:
@@ -43,6 +45,8 @@ def test_every_stage_ran_and_dvc_status_is_clean(smoke):
     want = {"scenes", "poses", "rir", "labels", "views", "recordings", "maps", "evaluate", "plan", "report",
             *(f"train@{m}" for m in models)}
     assert set(_stages(a)) == want
+    lock = yaml.safe_load((a / "dvc.lock").read_text())["stages"]
+    assert all(lock[name]["outs"] for name in want)  # each ran and recorded its outputs
     assert "Data and pipelines are up to date." in run(a, "dvc", "status").stdout
 
 
@@ -100,7 +104,7 @@ def test_stage_outputs_are_readable(smoke):
     maps = load_maps(d / "maps")
     assert {m.kind for m in maps} == {"fixed_listener", "fixed_robot"}
     assert all(m.judge_db is not None for m in maps if m.kind == "fixed_listener")
-    assert load_cells(d / "maps", maps[0].scene_id).n_cells == len(maps[0])
+    assert len(load_cells(d / "maps", maps[0].scene_id)) == len(maps[0])
     assert read_table(d / "recordings/recordings.parquet", RECORDINGS).num_rows == 13
     pred = read_table(d / "evaluate/predictions.parquet", PREDICTIONS)
     assert set(pred.column("model").to_pylist()) == set(tiny_params()["train"]["models"])
@@ -175,8 +179,13 @@ def test_editing_a_schema_reruns_every_stage_that_reads_it(smoke):
     try:
         schemas.write_bytes(original + b"\n# an edit\n")
         status = json.loads(run(b, "dvc", "status", "--json").stdout)
+        edited = Path("anavi/schemas.py")
+
+        def names_it(dep: str) -> bool:  # the file, or a folder holding it (the report depends on anavi/)
+            return Path(dep) == edited or Path(dep) in edited.parents
+
         changed = {name for name, items in status.items()
-                   if any(isinstance(i, dict) and "anavi/schemas.py" in i.get("changed deps", {}) for i in items)}
+                   if any(isinstance(i, dict) and any(map(names_it, i.get("changed deps", {}))) for i in items)}
         assert changed == readers
     finally:
         schemas.write_bytes(original)
