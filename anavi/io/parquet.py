@@ -372,7 +372,7 @@ __all__: Sequence[str] = (
     "samples_dir",
     "staged_dir",
     "write_dataset",
-    "write_partition",
     "write_error",
+    "write_partition",
     "write_table",
 )
