@@ -170,3 +170,24 @@ def test_tables_markdown_and_csv():
     assert md.splitlines()[1] == "| --- | ---: | ---: | ---: | ---: |"
     assert md.splitlines()[2] == "| pano | 1.23 | 0.500 | 3 | n/a |"
     assert M.to_csv(rows, ["model", "mae_db", "r2"]).decode() == "model,mae_db,r2\npano,1.23456,\n"
+
+
+def test_compact_metrics_keep_a_few_numbers_per_model():
+    s = _samples()
+    preds = {"heuristic": 120 - 20 * np.log10(s.distance_m), "dislinreg": np.full(len(s), 90.0),
+             "pano": s.true_db + 1.0}
+    m = M.evaluate_models(s, preds, {k: k for k in preds}, n_boot=20, label_noise_sd_db=0.8, label_calls=4)
+    c = M.compact_metrics(m)
+    assert list(c) == ["n_samples", "models", "noise_ceiling"] and list(c["models"]) == list(preds)
+    best = min(m["models"][b]["mae_db"] for b in ("heuristic", "dislinreg"))
+    for run, row in c["models"].items():
+        assert list(row) == [*M.COMPACT_KEYS, "gain_vs_best_baseline_db"]
+        assert row["mae_db"] == m["models"][run]["mae_db"] and row["acc_3db"] == m["models"][run]["acc_3db"]
+        assert row["gain_vs_best_baseline_db"] == pytest.approx(best - m["models"][run]["mae_db"], abs=2e-6)
+    assert max(c["models"][b]["gain_vs_best_baseline_db"] for b in ("heuristic", "dislinreg")) == 0.0
+    assert c["models"]["pano"]["gain_vs_best_baseline_db"] > 0  # 1 dB off beats both baselines
+    want = M.label_noise_ceiling([1 / 128, 3 / 128, 5 / 128], 0.4)["perfect"]  # 0.8 dB / sqrt(4 calls)
+    np.testing.assert_allclose(list(c["noise_ceiling"].values()), want, atol=1e-6)
+    assert list(c["noise_ceiling"]) == ["acc_1db", "acc_3db", "acc_5db"]
+    no_base = M.compact_metrics(M.evaluate_models(s, {"pano": preds["pano"]}, {"pano": "pano"}, n_boot=0))
+    assert no_base["models"]["pano"]["gain_vs_best_baseline_db"] is None
