@@ -171,12 +171,17 @@ def command_entry(command: str) -> list[tuple[str, str]]:
 
 def stage_code(cmd: str) -> set[Path]:
     """The code files (absolute paths) a stage whose ``cmd`` is ``anavi <command> ...`` runs."""
-    words = cmd.split()
+    import shlex
+
+    from anavi.cli import build_parser
+
+    words = shlex.split(cmd)
     if len(words) < 2 or words[0] != "anavi":
         raise ValueError(f"stage command {cmd!r} is not `anavi <command> ...`")
+    command = build_parser().parse_args(words[1:]).command  # options before the command are allowed
     c = Closure()
     c.whole("anavi.config")
-    for module, name in command_entry(words[1]):
+    for module, name in command_entry(command):
         c.name(module, name)
     return c.files | {d for f in c.files for d in data_files(f.parent)}
 

@@ -53,5 +53,5 @@ def test_the_closure_follows_lazy_imports_and_package_reexports():
             "anavi/stages/__init__.py", "anavi/schemas.py", "anavi/config.py"} <= labels
     assert "anavi/stages/maps.py" not in labels and "anavi/vision/render.py" not in labels  # other stages' code
     assert "anavi/cli.py" not in labels
-    rir = {str(f.relative_to(ROOT)) for f in stage_code("anavi rir")}
+    rir = {str(f.relative_to(ROOT)) for f in stage_code("anavi --params params.yaml rir")}
     assert "anavi/acoustics/materials/materials.json" in rir  # package data beside a module
