@@ -3,8 +3,9 @@ each stage, a missing input folder, a read-only ``data/`` and a full disk during
 
 Each gives a one-line error naming the file or folder and a non-zero exit, leaves the stage's output folder as
 it was (no half-written folder, no staging folder), and once the fault is fixed the next run writes the same
-bytes as the clean run.  A read-only ``data/`` and a full disk are real: a read-only bind mount and a small
-tmpfs (both need root and mount(2); without them those tests are skipped, saying so).
+bytes as the clean run.  A read-only ``data/`` and a full disk are real: a read-only bind mount (or, for a
+user without root, folders without write permission) and a small tmpfs (root and mount(2); without them the
+full-disk test is skipped, saying so).
 """
 
 from __future__ import annotations
@@ -142,17 +143,35 @@ def mounted(*args: str, target: Path, read_only: bool = False) -> Iterator[None]
         subprocess.run(["umount", str(target)], check=True, capture_output=True)
 
 
+@contextmanager
+def read_only(data: Path, tmp_path: Path) -> Iterator[str]:
+    """``data`` read-only for the body: a read-only bind mount (root), else no write permission on its folders
+    (a user without root); yields the reason a write then fails with."""
+    if _can_mount(tmp_path):
+        with mounted("--bind", str(data), target=data, read_only=True):
+            yield "Read-only file system"
+        return
+    if os.geteuid() == 0:
+        pytest.skip("root without mount(2): no way to make data/ read-only here (root ignores permissions)")
+    folders = [data, *(p for p in data.rglob("*") if p.is_dir() and not p.is_symlink())]
+    for f in folders:
+        f.chmod(0o555)
+    try:
+        yield "Permission denied"
+    finally:
+        for f in folders:
+            f.chmod(0o755)
+
+
 def test_read_only_data_is_one_line_and_changes_nothing(smoke, tmp_path, capsys):
-    if not _can_mount(tmp_path):
-        pytest.skip("a read-only data/ needs root and mount(2) (a bind mount); not possible here")
     wd = workdir(smoke, tmp_path / "project", "views", copy=("scenes", "poses"))
     data = wd / "data"
     before = tree(data)
-    with mounted("--bind", str(data), target=data, read_only=True):
+    with read_only(data, tmp_path) as reason:
         rc = run_cli(wd, "views")
         err = one_line_error(capsys)
         assert rc == 1 and err.startswith("anavi views: error: ") and "data/views" in err, err
-        assert "Read-only file system" in err
+        assert reason in err
     assert tree(data) == before and not staging_left(data)
     assert run_cli(wd, "views") == 0  # writable again: the clean bytes
     assert tree(data / "views") == tree(smoke["a"] / "data/views")
