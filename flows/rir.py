@@ -52,7 +52,8 @@ def simulate_chunk_task(chunk: stages.RirChunk, cfg: RirParams):
 
 
 def run_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path, out_dir: str | Path) -> dict:
-    """Simulate every pose of ``poses_dir`` into ``out_dir``; returns the summary it writes."""
+    """Simulate every pose of ``poses_dir`` into ``out_dir``; returns the summary it writes plus this run's cache
+    hits and seconds (not written: the run record's)."""
     # absolute paths: a task may run in another process or on another machine
     poses_dir, scenes_dir, out_dir = (
         Path(poses_dir).resolve(), Path(scenes_dir).resolve(), Path(out_dir).resolve()
@@ -73,12 +74,14 @@ def run_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path, out_d
                 write,
                 "rir", "IR", size=lambda c: c.n_irs(cfg), cfg=cfg,
             )
-            summary = {**counts, **stages.rir_summary(chunks, cfg),
-                       "n_samples": sum(c.n_samples for c in chunks if c.purpose == "label"),
-                       "seconds": round(time.perf_counter() - t0, 2)}
+            summary = {"n_chunks": counts["n_chunks"], "n_rows": counts["n_rows"], **stages.rir_summary(chunks, cfg),
+                       "n_samples": sum(c.n_samples for c in chunks if c.purpose == "label")}
             stages.finish_rir(summary, tmp)
+        # cache hits and timings are facts of this run, not of the data: returned, not written into out_dir
+        run = {"n_chunks_cached": counts["n_chunks_cached"], "n_chunks_computed": counts["n_chunks_computed"],
+               "seconds": round(time.perf_counter() - t0, 2)}
         log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s", len(chunks),
-                 summary["n_chunks_cached"], summary["n_chunks_computed"], summary["n_rows"], summary["seconds"])
-        return summary
+                 run["n_chunks_cached"], run["n_chunks_computed"], summary["n_rows"], run["seconds"])
+        return {**summary, **run}
 
     return rir_flow()

@@ -30,7 +30,7 @@ _EXPORTS: dict[str, str] = {
     "build_scene": "anavi.stages.scenes",
     "calibrate_recordings": "anavi.stages.recordings",
     "calibration_for": "anavi.stages.recordings",
-    "checks_dir": "anavi.stages.rir",
+    "checks_dir": "anavi.stages.common",
     "code_version": "anavi.stages.report",
     "contact_sheet_png": "anavi.stages.common",
     "decode_ir": "anavi.acoustics.storage",

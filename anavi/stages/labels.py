@@ -20,6 +20,7 @@ from anavi.io import atomic_write_bytes, write_partition
 from anavi.plotting import serialised
 from anavi.schemas import PATH_TYPES, POSES, RIR
 from anavi.stages.common import (
+    checks_dir,
     log,
     png_bytes,
     samples_dir,
@@ -78,7 +79,6 @@ def label_checks(cfg: LabelsParams, rir_dir: str | Path, poses_dir: str | Path, 
     """
     from anavi.acoustics.label_quality import calibrate, measure_noise
     from anavi.io import read_dataset
-    from anavi.stages.rir import checks_dir
 
     out: dict[str, Any] = {"calibration": None, "noise": {}, "corrections": {}}
     cdir = checks_dir(rir_dir)

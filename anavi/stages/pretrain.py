@@ -80,7 +80,7 @@ def pretrain_run(cfg: PretrainParams, views_dir: str | Path, out_dir: str | Path
     import torch
 
     from anavi.io import read_dataset
-    from anavi.models.pretrain import pretrain, predict_maps
+    from anavi.models.pretrain import predict_maps, pretrain
     from anavi.schemas import VIEWS
 
     torch.set_num_threads(cfg.threads)

@@ -21,6 +21,7 @@ from anavi.config import (
 from anavi.io import atomic_write_bytes, conform, write_partition
 from anavi.schemas import POSES, RIR
 from anavi.stages.common import (
+    checks_dir,
     load_scene_mesh,
     read_scenes,
     samples_dir,
@@ -222,11 +223,6 @@ def write_rir_chunk(table: pa.Table, chunk: RirChunk, cfg: RirParams, out_dir: s
     return paths[0]
 
 
-def checks_dir(rir_dir: str | Path) -> Path:
-    """The folder of the rir stage's check rows (``purpose`` noise and calibration)."""
-    return Path(rir_dir) / "checks"
-
-
 def rir_summary(chunks: list[RirChunk], cfg: RirParams) -> dict:
     """What the stage simulates: pairs and IRs per split and purpose, and each split's fidelity."""
     out: dict[str, Any] = {"backend": cfg.backend, "fidelities": {k: block_dict(v) for k, v in cfg.fidelities.items()},
@@ -245,5 +241,6 @@ def rir_summary(chunks: list[RirChunk], cfg: RirParams) -> dict:
 
 
 def finish_rir(summary: dict, out_dir: str | Path) -> Path:
-    """Write ``summary.json``: :func:`rir_summary` plus the flow's counts (chunks cached vs computed)."""
+    """Write ``summary.json``: :func:`rir_summary` plus the flow's counts of chunks and rows (cache hits and
+    seconds are the run record's: they depend on the run, not on the data)."""
     return atomic_write_bytes(Path(out_dir) / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())

@@ -6,8 +6,10 @@ model with :func:`anavi.models.train.train_model` and writes, into ``data/train/
 * ``best.pt`` -- state dict + model spec of the epoch with the lowest validation loss
   (``torch.load(weights_only=True)``; :func:`anavi.models.train.load_checkpoint`);
 * ``metrics.csv`` -- one row per epoch (``dvc plots`` reads it);
-* ``summary.json`` -- spec, data fingerprint, best epoch, validation MAE, samples per second, seconds, and
-  the training samples' distance and direction range (``train_range``, also in the checkpoint);
+* ``summary.json`` -- spec, data fingerprint, best epoch, validation MAE, every seed's result, and the
+  training samples' distance and direction range (``train_range``, also in the checkpoint): what the data and
+  the spec determine (timings, throughput and whether the run resumed go to the run record
+  ``data/train/<key>.run.json``);
 * ``last.pt`` while training runs (resumable); it is removed once the run has finished.
 
 A run folder whose ``run.json`` names the same spec and the same training data resumes from its
@@ -101,7 +103,8 @@ def train_run(key: str, params: TrainParams, labels_dir: str | Path, views_dir: 
     Returns
     -------
     The summary written to ``summary.json`` (``seeds``: each seed's best epoch and validation loss/MAE;
-    ``chosen_seed``).
+    ``chosen_seed``) plus the facts of this run that are not written (``resumed``, ``train_samples_per_s``,
+    ``seconds_data``, ``seconds_train``, ``epoch_seconds``).
 
     Raises
     ------
@@ -116,8 +119,9 @@ def train_run(key: str, params: TrainParams, labels_dir: str | Path, views_dir: 
 
     from anavi.models.data import AnpDataset, load_split
     from anavi.models.nets import IMAGE_MODELS
-    from anavi.models.train import build_model, train_model
+    from anavi.models.train import build_model, deterministic_torch, train_model
 
+    deterministic_torch()  # fixed CPU threads, deterministic kernels: the same data give the same checkpoint
     spec: ModelSpec = params.spec(key)
     out = Path(out_dir)
     visual = spec.name in IMAGE_MODELS
@@ -154,18 +158,21 @@ def train_run(key: str, params: TrainParams, labels_dir: str | Path, views_dir: 
         "n_train": len(train_ds), "n_val": len(val_ds), "n_train_images": train_ds.n_images,
         "n_val_images": val_ds.n_images, "n_train_scenes": len(set(labels_tr.column("scene_id").to_pylist())),
         "device": str(dev), "torch": torch.__version__,
-        "resumed": resumable, "chosen_seed": chosen, "best_epoch": result["best_epoch"],
+        "chosen_seed": chosen, "best_epoch": result["best_epoch"],
         "best_val_loss": result["best_val_loss"], "best_val_mae_db": result["best_val_mae_db"],
-        "epochs_run": result["epochs_run"], "last_epoch": result["last_epoch"],
-        "train_samples_per_s": result["train_samples_per_s"],
-        "seeds": {str(s): {k: r[k] for k in ("best_epoch", "best_val_loss", "best_val_mae_db", "epochs_run")}
+        "last_epoch": result["last_epoch"],
+        "seeds": {str(s): {k: r[k] for k in ("best_epoch", "best_val_loss", "best_val_mae_db", "last_epoch")}
                   for s, r in seeds.items()},
-        "seconds_data": t_data, "seconds_train": seconds, "train_range": result["train_range"],
+        "train_range": result["train_range"],
     }
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=2, allow_nan=True).encode())
     log.info("train %s: seed %d chosen of %s, best epoch %d, val MAE %.2f dB, %.1f s", key, chosen,
              list(seeds), result["best_epoch"], result["best_val_mae_db"], seconds)
-    return summary
+    run_facts = {"resumed": resumable, "epochs_run": {str(s): r["epochs_run"] for s, r in seeds.items()},
+                 "train_samples_per_s": result["train_samples_per_s"], "seconds_data": round(t_data, 3),
+                 "seconds_train": round(seconds, 3),
+                 "epoch_seconds": {str(s): r["epoch_seconds"] for s, r in seeds.items()}}
+    return {**summary, **run_facts}
 
 
 def _file_digest(path: str | Path) -> str:

@@ -23,13 +23,26 @@ from anavi.models.train import ModelSpec, build_model
 @pytest.mark.parametrize("name", MODEL_NAMES)
 def test_forward_shapes(name):
     torch.manual_seed(0)
-    model = build_model(ModelSpec(name=name)).eval()
+    spec = ModelSpec(name=name)
+    model = build_model(spec).eval()
     dirdis = torch.rand(4, 2)
     c = image_channels(name)
+    # look models read the encoder's map at the spec's size; the others pool, any size works
+    h, w = (spec.image_height, spec.image_width) if name.startswith("look") else (32, 128)
+    geo = torch.tensor([[1.0, 1.0, 0.0], [0.0, 1.0, 0.1], [0.0, 0.0, 0.5], [1.0, 0.0, 0.0]])
     with torch.no_grad():
-        out = model(dirdis, torch.randn(4, c, 32, 128)) if c else model(dirdis)
+        if name == "oracle_geometry":
+            out = model(dirdis, geo)
+        else:
+            out = model(dirdis, torch.randn(4, c, h, w)) if c else model(dirdis)
     assert out.shape == (4, n_bins(name) or 1)
     assert torch.isfinite(out).all()
+
+
+def test_oracle_geometry_refuses_to_run_without_the_map_geometry():
+    model = build_model(ModelSpec(name="oracle_geometry")).eval()
+    with pytest.raises(ValueError, match="line of sight"):
+        model(torch.rand(2, 2))
 
 
 def test_head_on_features_matches_forward():

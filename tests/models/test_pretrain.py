@@ -7,7 +7,14 @@ import torch
 
 from anavi.config import ModelSpec, PretrainParams
 from anavi.models.nets import ImageEncoder, WeightsError
-from anavi.models.pretrain import FORMAT, N_CATEGORIES, PretrainNet, load_sim_weights, pretrain, pretrain_targets
+from anavi.models.pretrain import (
+    FORMAT,
+    N_CATEGORIES,
+    PretrainNet,
+    load_sim_weights,
+    pretrain,
+    pretrain_targets,
+)
 from anavi.models.train import build_model
 
 
