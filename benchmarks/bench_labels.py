@@ -18,7 +18,7 @@ listeners together): bias (mean error), sd and RMSE per method, for the referenc
 (5,000 x 1), anavi's cheap training label (raw and with its bias correction) and anavi's test fidelity
 (``rir.fidelities`` of the test split, simulated here on the same subset).
 
-Run from the repository root: ``.venv/bin/python benchmarks/bench_labels.py`` (about 20 minutes on 2 cores);
+Run from the repository root: ``.venv/bin/python benchmarks/bench_labels.py`` (about 25 minutes on 2 cores);
 ``--quick`` for a smoke run (printed only).  Writes the ``labels-at-scale`` section of RESULTS.md.
 """
 
@@ -50,7 +50,7 @@ from anavi.config import load_params  # noqa: E402
 from anavi.io import read_dataset  # noqa: E402
 from anavi.schemas import POSES, labels_schema  # noqa: E402
 from anavi.stages.rir import scene_acoustics  # noqa: E402
-from anavi.stages.scenes import read_scenes  # noqa: E402
+from anavi.stages.common import read_scenes  # noqa: E402
 
 ANAVI = [sys.executable, "-m", "anavi.cli", "--params", "params.yaml"]
 
@@ -138,7 +138,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="tiny smoke run, printed only")
     args = ap.parse_args()
-    n_scenes, per_scene, calib, n_ref_poses = (2, 20, 10, 2) if args.quick else (4, 60, 30, 4)
+    n_scenes, per_scene, calib, n_ref_poses = (2, 20, 10, 2) if args.quick else (8, 60, 30, 4)
     ref_rays, ref_calls = (2000, 2) if args.quick else (20000, 8)
     t_all = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="anavi-bench-labels-") as d:

@@ -18,8 +18,8 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-__all__ = ["PROFILE_BINS", "bearing_fraction", "bearing_sincos", "depth_profile", "log_ratio", "profile_at",
-           "read_columns"]
+__all__ = ["PROFILE_BINS", "bearing_fraction", "bearing_sincos", "column_weights", "depth_profile", "log_ratio",
+           "profile_at", "read_columns"]
 
 #: row bands of :func:`depth_profile` (elevation -45..45 degrees in 8 bands of ~11 degrees)
 PROFILE_BINS = 8
@@ -67,17 +67,20 @@ def read_columns(fmap: torch.Tensor, direction_deg: torch.Tensor, offsets: tuple
     """
     n, c, h, w = fmap.shape
     centre = bearing_fraction(direction_deg).to(fmap.dtype) * w - 0.5  # continuous column index
-    out = []
-    for off in offsets:
-        x = centre + off
-        i0 = torch.floor(x)
-        t = (x - i0).view(n, 1, 1)
-        i0 = torch.remainder(i0.long(), w)
-        i1 = torch.remainder(i0 + 1, w)
-        g0 = fmap.gather(3, i0.view(n, 1, 1, 1).expand(n, c, h, 1))[..., 0]
-        g1 = fmap.gather(3, i1.view(n, 1, 1, 1).expand(n, c, h, 1))[..., 0]
-        out.append(((1 - t) * g0 + t * g1).reshape(n, c * h))
-    return torch.cat(out, dim=1)
+    # interpolation weights over the columns, (N, len(offsets), w): a batched matmul reads them (a gather's
+    # backward, a scatter, is ~10x slower on the CPU and the map is tiny)
+    weights = torch.stack([column_weights(centre + off, w) for off in offsets], dim=1).to(fmap.dtype)
+    out = torch.einsum("nchw,now->noch", fmap, weights)
+    return out.reshape(n, len(offsets) * c * h)
+
+
+def column_weights(x: torch.Tensor, w: int) -> torch.Tensor:
+    """Circular linear-interpolation weights of continuous column positions ``x`` (N,) over ``w`` columns:
+    (N, w), two non-zero entries per row that sum to 1 (column ``floor(x)`` and the next, mod ``w``)."""
+    i0 = torch.floor(x)
+    t = (x - i0)[:, None]
+    i0 = torch.remainder(i0.long(), w)
+    return (1 - t) * F.one_hot(i0, w).to(x.dtype) + t * F.one_hot(torch.remainder(i0 + 1, w), w).to(x.dtype)
 
 
 def depth_profile(depth: torch.Tensor, bins: int = PROFILE_BINS) -> torch.Tensor:

@@ -48,6 +48,7 @@ IMAGE_MODELS = ("pano", "ego", "pano_depth", "pano_rgbd", "pano_ce16", "pano_ce6
 #: models whose image input includes depth
 DEPTH_MODELS = ("pano_depth", "pano_rgbd", "look_depth", "look_rgbd")
 MAP_CHANNELS = 256  # ResNet-18 layer 3: the map LookNet reads (stride 16)
+LOCAL_CHANNELS = 32  # LookNet's features per read location of that map
 FEATURE_DIM = 512
 DIRDIS_DIM = 16
 PREDICTOR_SIZES = (FEATURE_DIM + DIRDIS_DIM, 256, 64, 8)
@@ -203,14 +204,18 @@ class LookNet(nn.Module):
     (``dirdis`` (N, 2) as every model, decoded to degrees and metres here).  Per sample it reads
 
     * the encoder's layer-3 feature map along the bearing (:func:`~anavi.models.bearing.read_columns`:
-      3 columns of 22.5 degrees at 64 x 256 px, every row) -> LayerNorm -> Linear -> 256;
+      3 columns of 22.5 degrees at 64 x 256 px, every row), each location LayerNorm -> Linear -> 32 (shared
+      weights) -> all locations Linear -> 256;
     * the global (pooled layer-4) feature -> Linear -> 64;
     * the bearing as sin and cos, ``r / 10`` and ``log r``;
     * depth models: the depth panorama's nearest surface per row band along the bearing
       (:func:`~anavi.models.bearing.profile_at`), as ``log(depth / r)`` (> 0: the view reaches past the
       listener) and depth / 10 m;
 
-    then a 2-layer MLP (Linear -> BatchNorm -> GELU, 256 and 64) -> the label.  With ``aux`` three more
+    then a 2-layer MLP (Linear -> BatchNorm -> GELU, 256 and 64) -> a correction added to a distance law
+    ``a + b r / 10 + c log10 r`` (``base``, fitted in closed form on the training labels by
+    :meth:`fit_base` before training; the correction's layer starts at zero, so an untrained model is the
+    distance fit and training learns what the view adds to it).  With ``aux`` three more
     outputs predict the pair's line of sight and same room (logits) and log10 geodesic distance from the
     same 64 features (training only; :data:`~anavi.models.baselines.GEOMETRY_KEYS`).
 
@@ -231,12 +236,19 @@ class LookNet(nn.Module):
         self.uses_depth = name in DEPTH_MODELS
         self.encoder = ImageEncoder(image_channels(name))
         rows = image_height // 16
-        self.local = nn.Sequential(nn.LayerNorm(MAP_CHANNELS * rows * 3), nn.Linear(MAP_CHANNELS * rows * 3, 256),
-                                   nn.GELU())
+        self.rows = rows
+        # each read location (3 columns x rows of the map) -> LOCAL_CHANNELS with weights shared over the
+        # locations, then all of them -> 256: a quarter of the multiply-adds of one linear layer on all of it
+        self.point = nn.Sequential(nn.LayerNorm(MAP_CHANNELS), nn.Linear(MAP_CHANNELS, LOCAL_CHANNELS), nn.GELU())
+        self.local = nn.Sequential(nn.Linear(LOCAL_CHANNELS * rows * 3, 256), nn.GELU())
         self.glob = nn.Sequential(nn.Linear(FEATURE_DIM, 64), nn.GELU())
         extra = 4 + (2 * PROFILE_BINS if self.uses_depth else 0)
         self.trunk = nn.Sequential(_block(256 + 64 + extra, 256), _block(256, 64))
         self.out = nn.Linear(64, 1 + (3 if self.aux else 0))
+        with torch.no_grad():
+            self.out.weight[0].zero_()
+            self.out.bias[0] = 0.0
+        self.register_buffer("base", torch.zeros(3))  # (a, b, c) of the distance law, y units (dB / 128)
         if self.frozen:
             self.encoder.requires_grad_(False)
             self.encoder.eval()
@@ -245,6 +257,21 @@ class LookNet(nn.Module):
         super().train(mode)
         if self.frozen:
             self.encoder.eval()
+        return self
+
+    @staticmethod
+    def _base_features(r: torch.Tensor) -> torch.Tensor:
+        """(N,) distances, m -> (N, 3) [1, r / 10, log10 r] of the distance law."""
+        return torch.stack([torch.ones_like(r), r / 10.0, torch.log10(r)], dim=1)
+
+    def fit_base(self, dirdis: torch.Tensor, y: torch.Tensor) -> LookNet:
+        """Least squares of the training labels ``y`` (N,) (dB / 128) on the distance law's features of
+        ``dirdis[:, 1] * 10`` m (``torch.linalg.lstsq``); the model then predicts a correction to it."""
+        r = (dirdis[:, 1].double() * 10.0).clamp_min(0.05)
+        if r.numel() < 3:
+            raise ValueError("LookNet.fit_base: needs at least 3 samples")
+        sol = torch.linalg.lstsq(self._base_features(r), y.double().reshape(-1, 1), driver="gelsd").solution
+        self.base.copy_(sol.reshape(3).to(self.base.dtype))
         return self
 
     def encode(self, image: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -263,12 +290,17 @@ class LookNet(nn.Module):
 
         deg = dirdis[:, 0] * 360.0
         r = (dirdis[:, 1] * 10.0).clamp_min(0.05)
-        parts = [self.local(read_columns(features["map"].float(), deg)), self.glob(features["global"].float()),
+        cols = read_columns(features["map"].float(), deg)  # (N, 3 * 256 * rows): [offset, channel, row]
+        cols = cols.view(len(deg), 3, MAP_CHANNELS, self.rows).transpose(2, 3)  # (N, 3, rows, 256)
+        local = self.local(self.point(cols).flatten(1))
+        parts = [local, self.glob(features["global"].float()),
                  bearing_sincos(deg), (r / 10.0)[:, None], torch.log(r)[:, None]]
         if self.uses_depth:
             d = profile_at(features["profile"].float(), deg) * 10.0  # m
             parts += [log_ratio(d, r), d / 10.0]
-        return self.out(self.trunk(torch.cat(parts, dim=1)))
+        out = self.out(self.trunk(torch.cat(parts, dim=1)))
+        base = self._base_features(r) @ self.base.to(out.dtype)
+        return torch.cat([out[:, :1] + base[:, None], out[:, 1:]], dim=1)
 
     def forward(self, dirdis: torch.Tensor, image: torch.Tensor | None = None) -> torch.Tensor:
         if image is None:

@@ -324,8 +324,10 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
         best_state = ck.get("best_state")
     else:
         metrics.unlink(missing_ok=True)
-        if not m:  # start regression outputs at the training mean of y (else Huber's linear region crawls)
-            final = model.out if isinstance(model, (AnpNet, LookNet)) else model.net[-1]
+        if isinstance(model, LookNet):  # a correction to the distance law fitted on the training labels
+            model.fit_base(train_ds.dirdis, train_ds.y)
+        elif not m:  # start regression outputs at the training mean of y (else Huber's linear region crawls)
+            final = model.out if isinstance(model, AnpNet) else model.net[-1]
             with torch.no_grad():
                 final.bias[0].fill_(float(train_ds.y.mean()))
 

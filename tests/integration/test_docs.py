@@ -45,7 +45,7 @@ def test_every_written_file_is_documented(e2e_project):
     undocumented = []
     for folder, paths in rows:
         tops = {p.split("/")[0] for p in paths}
-        for d in e2e_project.glob(folder.rstrip("/")):
+        for d in (d for d in e2e_project.glob(folder.rstrip("/")) if d.is_dir()):  # not the run records beside
             undocumented += [str(e.relative_to(e2e_project)) for e in d.iterdir()
                              if not e.name.startswith(".") and not any(fnmatch.fnmatch(e.name, t) for t in tops)]
     folders = [f.rstrip("/") for f, _ in rows]

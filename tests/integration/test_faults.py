@@ -26,15 +26,17 @@ from tests.conftest import run_cli
 STAGES = {
     "poses": ("scenes/scenes.parquet", ["poses"], ["scenes"]),
     "rir": ("poses/samples/*/*/part-0.parquet", ["rir"], ["scenes", "poses"]),
-    "labels": ("rir/samples/*/*/part-0.parquet", ["labels"], ["rir"]),
+    "labels": ("rir/samples/*/*/part-0.parquet", ["labels"], ["rir", "poses"]),
     "views": ("poses/samples/*/*/part-0.parquet", ["views"], ["scenes", "poses"]),
-    "train": ("views/samples/*/*/part-0.parquet", ["train", "pano", "--no-progress"], ["labels", "views"]),
-    "recordings": ("train/pano/best.pt", ["recordings"], ["recordings_demo", "train/pano"]),
+    "pretrain": ("views/samples/*/*/part-0.parquet", ["pretrain", "--no-progress"], ["views"]),
+    "train": ("views/samples/*/*/part-0.parquet", ["train", "pano", "--no-progress"], ["labels", "views", "pretrain"]),
+    "recordings": ("train/look_rgb/best.pt", ["recordings"], ["recordings_demo", "train/look_rgb"]),
     "maps": ("scenes/scenes.parquet", ["maps"], ["scenes", "poses"]),
     "evaluate": ("labels/samples/*/*/part-0.parquet", ["evaluate"], ["labels", "views", "poses", "train", "maps",
                                                                   "scenes"]),
     "plan": ("maps/cells/*/*/part-0.parquet", ["plan"], ["poses", "maps", "train/pano", "recordings"]),
-    "report": ("recordings/recordings.parquet", ["report"], ["evaluate", "train", "recordings", "plan"]),
+    "report": ("recordings/recordings.parquet", ["report"], ["evaluate", "labels", "pretrain", "train", "recordings",
+                                                            "plan"]),
 }
 
 

@@ -42,7 +42,7 @@ def _tree(repo: Path, folder: str = "data") -> dict[str, str]:
 def test_every_stage_ran_and_dvc_status_is_clean(smoke):
     a = smoke["a"]
     models = tiny_params()["train"]["models"]
-    want = {"scenes", "poses", "rir", "labels", "views", "recordings", "maps", "evaluate", "plan", "report",
+    want = {"scenes", "poses", "rir", "labels", "views", "pretrain", "recordings", "maps", "evaluate", "plan", "report",
             *(f"train@{m}" for m in models)}
     assert set(_stages(a)) == want
     lock = yaml.safe_load((a / "dvc.lock").read_text())["stages"]
@@ -96,8 +96,13 @@ def test_stage_outputs_are_readable(smoke):
     assert scenes.num_rows == 3 and set(scenes.column("split").to_pylist()) == {"train", "val", "test"}
     assert read_table(d / "poses/navigability.parquet", NAVIGABILITY).num_rows == 3
     poses = read_dataset(samples_dir(d / "poses"), POSES)
-    assert read_dataset(samples_dir(d / "rir"), RIR).num_rows == poses.num_rows == 32
-    assert read_dataset(samples_dir(d / "labels"), labels_schema(PARAMETER_KEYS)).num_rows == poses.num_rows
+    rir = read_dataset(samples_dir(d / "rir"), RIR)
+    calls = {s: f["calls"] for s, f in ((s, tiny_params()["rir"]["fidelities"][fid])
+                                         for s, fid in tiny_params()["rir"]["split_fidelity"].items())}
+    assert poses.num_rows == 32 and len(set(rir.column("sample_id").to_pylist())) == poses.num_rows
+    assert rir.num_rows == sum(calls.get(s, 1) for s in poses.column("split").to_pylist())  # a row per call
+    labels = read_dataset(samples_dir(d / "labels"), labels_schema(PARAMETER_KEYS))
+    assert labels.num_rows == 2 * poses.num_rows  # every pair and its swapped sample (reciprocity)
     assert read_dataset(samples_dir(d / "views"), VIEWS).num_rows == len(set(poses.column("pose_id").to_pylist()))
     for model in tiny_params()["train"]["models"]:
         load_checkpoint(d / "train" / model / "best.pt", expect_name=model)

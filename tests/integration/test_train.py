@@ -99,12 +99,14 @@ def test_predict_grid_matches_predict_one(trained, tmp_path):
     for key in ("pano", "ego", "pano_ce16", "look_rgb", "look_rgbd"):
         ck = load_checkpoint(trained / "data" / "train" / key / "best.pt")
         dep = depth if key == "look_rgbd" else None
-        grid = predict_grid(ck, rgb, [10.0, 200.0, 359.95, 0.05], [0.5, 4.0], depth_m=dep)
+        grid = predict_grid(ck, rgb, [10.0, 200.0, 359.95, 0.05, 0.15], [0.5, 4.0], depth_m=dep)
         for i, d in enumerate((10.0, 200.0)):
             for j, r in enumerate((0.5, 4.0)):
                 assert grid[i, j] == pytest.approx(predict_one(ck, rgb, d, r, depth_m=dep), abs=1e-3), (key, d, r)
-        if key.startswith("look"):  # the bearing is an angle: no jump across 0/360 degrees
-            assert np.abs(grid[2] - grid[3]).max() < 0.05, key
+        if key.startswith("look"):  # the bearing is an angle: the 0.1-degree step across 0/360 degrees is
+            # no bigger than the next 0.1-degree step (a seam would be a jump of many of them)
+            seam, step = np.abs(grid[2] - grid[3]), np.abs(grid[3] - grid[4])
+            assert (seam <= 3 * step + 1e-3).all(), (key, seam, step)
 
 
 def test_weights_sim_needs_a_fitting_pretrain_output(trained, tmp_path, capsys):

@@ -67,6 +67,23 @@ def test_look_outputs_and_cached_head_agree():
     assert feats["map"].shape == (3, 256, 2, 8) and feats["profile"].shape == (3, 8, 128)
 
 
+def test_an_untrained_look_model_is_the_fitted_distance_law():
+    """``fit_base`` recovers a distance law exactly; the correction starts at zero, so before training the
+    model predicts that law whatever it sees (and training moves it from there)."""
+    torch.manual_seed(0)
+    r = torch.rand(200) * 9.5 + 0.5
+    y = (110.0 - 0.8 * r - 15.0 * torch.log10(r)) / 128
+    dirdis = torch.stack([torch.rand(200), r / 10], dim=1)
+    net = _look().eval()
+    net.fit_base(dirdis, y)
+    np.testing.assert_allclose(net.base.numpy(), [110 / 128, -8 / 128, -15 / 128], atol=1e-5)
+    with torch.no_grad():
+        out = net(dirdis[:5], torch.randn(5, 4, 32, 128))
+    np.testing.assert_allclose(out[:, 0].numpy(), y[:5].numpy(), atol=1e-5)
+    with pytest.raises(ValueError, match="at least 3"):
+        net.fit_base(dirdis[:2], y[:2])
+
+
 def test_bearing_is_an_angle_no_seam_for_look_models_but_for_the_paper_encoding():
     img = torch.randn(4, 4, 32, 128)
     r = torch.full((4,), 0.3)
