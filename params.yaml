@@ -214,10 +214,10 @@ train:
     pano_ce64: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
     pano_ce128: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
     # direction-aware models: read the panorama along the listener's bearing (anavi/models/nets.py LookNet)
-    look_rgb: {weights: sim, frozen: true, epochs: 40, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, aux_weight: 0.3}
-    look_depth: {weights: sim, frozen: true, epochs: 40, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, aux_weight: 0.3}
-    look_rgbd: {weights: sim, frozen: true, epochs: 40, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, aux_weight: 0.3}
-    look_rgbd_noaux: {name: look_rgbd, weights: sim, frozen: true, epochs: 40, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003}
+    look_rgb: {weights: sim, frozen: true, epochs: 30, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, lr_step_epochs: 6, lr_gamma: 0.5, aux_weight: 0.3}
+    look_depth: {weights: sim, frozen: true, epochs: 30, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, lr_step_epochs: 6, lr_gamma: 0.5, aux_weight: 0.3}
+    look_rgbd: {weights: sim, frozen: true, epochs: 30, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, lr_step_epochs: 6, lr_gamma: 0.5, aux_weight: 0.3}
+    look_rgbd_noaux: {name: look_rgbd, weights: sim, frozen: true, epochs: 30, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, lr_step_epochs: 6, lr_gamma: 0.5}
 
 evaluate:
   split: test                  # held-out scenes
