@@ -22,16 +22,16 @@ stages:
       - flows/__init__.py
       - flows/runner.py
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
+      - anavi/semantics/categories.py
       - anavi/scenes/geometry.py
       - anavi/scenes/importer.py
       - anavi/scenes/layout.py
       - anavi/scenes/mapping.py
-      - anavi/scenes/mesh.py
+      - anavi/semantics/mesh.py
       - anavi/scenes/plan_preview.py
       - anavi/scenes/procedural.py
       - anavi/acoustics/__init__.py
-      - anavi/acoustics/materials
+      - anavi/semantics/materials
       - anavi/stages/scenes.py
       - flows/scenes.py
     params:
@@ -52,14 +52,14 @@ stages:
       - flows/__init__.py
       - flows/runner.py
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
+      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
+      - anavi/semantics/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
       - anavi/acoustics/__init__.py
-      - anavi/acoustics/materials
+      - anavi/semantics/materials
       - anavi/stages/poses.py
       - flows/poses.py
     params:
@@ -81,13 +81,13 @@ stages:
       - flows/__init__.py
       - flows/runner.py
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
-      - anavi/scenes/mesh.py
+      - anavi/semantics/categories.py
+      - anavi/semantics/mesh.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
       - anavi/acoustics/label_quality.py
       - anavi/acoustics/material_assignment.py
-      - anavi/acoustics/materials
+      - anavi/semantics/materials
       - anavi/acoustics/storage.py
       - anavi/stages/rir.py
       - flows/rir.py
@@ -110,12 +110,12 @@ stages:
       - flows/__init__.py
       - flows/runner.py
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
-      - anavi/scenes/mesh.py
+      - anavi/semantics/categories.py
+      - anavi/semantics/mesh.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/label_quality.py
       - anavi/acoustics/labels.py
-      - anavi/acoustics/materials
+      - anavi/semantics/materials
       - anavi/acoustics/storage.py
       - anavi/stages/labels.py
       - flows/labels.py
@@ -138,11 +138,11 @@ stages:
       - flows/__init__.py
       - flows/runner.py
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
+      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
+      - anavi/semantics/mesh.py
       - anavi/acoustics/__init__.py
-      - anavi/acoustics/materials
+      - anavi/semantics/materials
       - anavi/vision
       - anavi/stages/views.py
       - flows/views.py
@@ -173,12 +173,12 @@ stages:
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
+      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
+      - anavi/semantics/mesh.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/labels.py
-      - anavi/acoustics/materials
+      - anavi/semantics/materials
       - anavi/stages/recordings.py
       - flows/recordings.py
     params:
@@ -205,9 +205,9 @@ stages:
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
+      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
+      - anavi/semantics/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
@@ -216,7 +216,7 @@ stages:
       - anavi/acoustics/label_quality.py
       - anavi/acoustics/labels.py
       - anavi/acoustics/material_assignment.py
-      - anavi/acoustics/materials
+      - anavi/semantics/materials
       - anavi/acoustics/storage.py
       - anavi/stages/maps.py
       - anavi/stages/rir.py
@@ -257,12 +257,12 @@ stages:
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
+      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
+      - anavi/semantics/mesh.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/labels.py
-      - anavi/acoustics/materials
+      - anavi/semantics/materials
       - anavi/stages/pretrain.py
       - flows/pretrain.py
     params:
@@ -286,12 +286,12 @@ stages:
         - anavi/models
         - anavi/vision
         - anavi/scenes/__init__.py
-        - anavi/scenes/categories.py
+        - anavi/semantics/categories.py
         - anavi/scenes/layout.py
-        - anavi/scenes/mesh.py
+        - anavi/semantics/mesh.py
         - anavi/acoustics/__init__.py
         - anavi/acoustics/labels.py
-        - anavi/acoustics/materials
+        - anavi/semantics/materials
         - anavi/stages/__init__.py
         - anavi/stages/train.py
         - flows/__init__.py
@@ -322,16 +322,16 @@ stages:
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
+      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
+      - anavi/semantics/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
       - anavi/acoustics/labels.py
-      - anavi/acoustics/materials
+      - anavi/semantics/materials
       - anavi/acoustics/storage.py
       - anavi/stages/plan.py
       - flows/plan.py
@@ -368,16 +368,16 @@ stages:
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
+      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
+      - anavi/semantics/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
       - anavi/acoustics/labels.py
-      - anavi/acoustics/materials
+      - anavi/semantics/materials
       - anavi/acoustics/storage.py
       - anavi/stages/evaluate.py
       - anavi/stages/train.py

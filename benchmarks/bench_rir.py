@@ -64,11 +64,11 @@ from anavi.acoustics.labels import PARAMETER_KEYS, parameter_keys
 from anavi.acoustics.material_assignment import MaterialTable
 from anavi.config import LabelsParams, PosesParams, PyroomacousticsParams, RirParams, RlrParams, ScenesParams
 from anavi.scenes.boxes import three_rooms
-from anavi.scenes.mesh import SceneMesh
 from anavi.scenes.navigability import compute_navigability
 from anavi.scenes.procedural import generate_scene
 from anavi.scenes.sampling import sample_poses
 from anavi.schemas import labels_schema
+from anavi.semantics.mesh import SceneMesh
 
 SPLIT = "train"
 

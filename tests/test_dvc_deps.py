@@ -54,4 +54,4 @@ def test_the_closure_follows_lazy_imports_and_package_reexports():
     assert "anavi/stages/maps.py" not in labels and "anavi/vision/render.py" not in labels  # other stages' code
     assert "anavi/cli.py" not in labels
     rir = {str(f.relative_to(ROOT)) for f in stage_code("anavi --params params.yaml rir")}
-    assert "anavi/acoustics/materials/materials.json" in rir  # package data beside a module
+    assert "anavi/semantics/materials/materials.json" in rir  # package data beside a module

@@ -38,8 +38,8 @@ import numpy as np
 import yaml
 
 from anavi.acoustics.labels import band_t20, band_t30
-from anavi.acoustics.materials import BANDS_HZ
 from anavi.config import LabelsParams
+from anavi.semantics.materials import BANDS_HZ
 
 __all__ = [
     "EYRING_CONSTANT",

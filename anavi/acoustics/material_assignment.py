@@ -1,14 +1,14 @@
 """The acoustic materials a scene actually uses, optionally randomised per scene.
 
 A :class:`MaterialTable` holds, for every material id of a mesh (index into
-:data:`anavi.acoustics.materials.MATERIAL_NAMES`), its absorption, scattering and transmission
+:data:`anavi.semantics.materials.MATERIAL_NAMES`), its absorption, scattering and transmission
 coefficients in the database's 6 octave bands (125-4000 Hz).  By default they are the database's
 values; :func:`assign_materials` can randomise them per scene as SoundSpaces 2.0 does for domain
 randomisation: a random choice of material among the category's candidates, plus Gaussian noise on
 the coefficients.
 
 Faces of a scene's own surface materials (a mapping file's named materials and inline coefficients,
-:class:`~anavi.acoustics.materials.SurfaceMaterial`) have the material id ``SURFACE_ID_BASE + k``
+:class:`~anavi.semantics.materials.SurfaceMaterial`) have the material id ``SURFACE_ID_BASE + k``
 (``SceneMesh.acoustic_ids``); their coefficients are what the scene states, and randomisation leaves
 them alone: they are what the user knows about the room.
 """
@@ -21,7 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from anavi.acoustics.backends.base import AcousticInputError, canonical_hash
-from anavi.acoustics.materials import (
+from anavi.config import MaterialRandomisation
+from anavi.semantics.categories import MPCAT40
+from anavi.semantics.materials import (
     BANDS_HZ,
     MATERIAL_NAMES,
     SURFACE_ID_BASE,
@@ -31,9 +33,7 @@ from anavi.acoustics.materials import (
     material,
     material_id,
 )
-from anavi.config import MaterialRandomisation
-from anavi.scenes.categories import MPCAT40
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.mesh import SceneMesh
 
 _COEFFS = ("absorption", "scattering", "transmission")
 

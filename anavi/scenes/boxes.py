@@ -6,11 +6,11 @@ slab, wall slabs, optionally interior walls with doorways and furniture boxes --
 *box spec* ``(lo, hi, category, material)``:
 
 * ``lo``, ``hi``: the ``(x, y, z)`` corners of the box, m, ``lo < hi`` component-wise;
-* ``category``: a name of :data:`anavi.scenes.categories.MPCAT40` (``"floor"``, ``"wall"``, ...);
-* ``material``: a name of :data:`anavi.acoustics.materials.MATERIAL_NAMES`.
+* ``category``: a name of :data:`anavi.semantics.categories.MPCAT40` (``"floor"``, ``"wall"``, ...);
+* ``material``: a name of :data:`anavi.semantics.materials.MATERIAL_NAMES`.
 
 Box faces wind counter-clockwise seen from outside, so every normal points out of the solid, into
-the air, as :class:`~anavi.scenes.mesh.SceneMesh` wants.  Frame: metres, Z up, the air volume of a
+the air, as :class:`~anavi.semantics.mesh.SceneMesh` wants.  Frame: metres, Z up, the air volume of a
 room starts at ``z = 0`` (the top of the floor slab).  All functions are pure.
 """
 
@@ -20,9 +20,9 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from anavi.acoustics.materials import material_id
-from anavi.scenes.categories import category_id
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.categories import category_id
+from anavi.semantics.materials import material_id
+from anavi.semantics.mesh import SceneMesh
 
 __all__ = [
     "Box",
@@ -82,8 +82,8 @@ def boxes_mesh(boxes: Iterable[Box]) -> SceneMesh:
     Raises
     ------
     KeyError
-        An unknown category name (:func:`~anavi.scenes.categories.category_id`).
-    anavi.acoustics.materials.MaterialError
+        An unknown category name (:func:`~anavi.semantics.categories.category_id`).
+    anavi.semantics.materials.MaterialError
         An unknown material name.
     ValueError
         No boxes at all (nothing to concatenate).

@@ -2,7 +2,7 @@
 
 Every solid of a procedural scene (wall piece, slab, door panel, glass pane, furniture part) is a closed
 axis-aligned box with outward-facing triangles, so that its normals face the surrounding air.  Boxes are
-collected in a :class:`BoxSet` and merged into one :class:`~anavi.scenes.mesh.SceneMesh`; each box carries
+collected in a :class:`BoxSet` and merged into one :class:`~anavi.semantics.mesh.SceneMesh`; each box carries
 a Matterport3D category and one material per side, so that e.g. the two faces of a wall can show the
 materials of the two rooms it separates.
 
@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from anavi.acoustics.materials import material_id
-from anavi.scenes.categories import category_id
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.categories import category_id
+from anavi.semantics.materials import material_id
+from anavi.semantics.mesh import SceneMesh
 
 SIDES: tuple[str, ...] = ("-x", "+x", "-y", "+y", "-z", "+z")
 """Order of the six per-side materials of a box."""

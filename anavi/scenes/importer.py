@@ -15,8 +15,8 @@ translated so that the lowest floor lies at z = 0 and the xy bounding box starts
 Each face's material, first rule that applies: the mapping entry of its group or label when it names
 a material or coefficients (a *surface material* of the scene, stored with its mesh); the mapping's
 ``categories:`` entry of its category (likewise); a candidate of its category that the group's names
-ask for (``Floor_Carpet`` -> carpet, :func:`anavi.acoustics.materials.hinted_material`); the
-residential import default of its category (:func:`anavi.acoustics.materials.import_default`).
+ask for (``Floor_Carpet`` -> carpet, :func:`anavi.semantics.materials.hinted_material`); the
+residential import default of its category (:func:`anavi.semantics.materials.import_default`).
 
 Everything here is pure: file bytes are read with trimesh from the path given, nothing is written.
 """
@@ -32,16 +32,6 @@ import numpy as np
 import trimesh
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
-from anavi.acoustics.materials import (
-    SURFACE_ID_BASE,
-    MaterialError,
-    SurfaceMaterial,
-    candidates,
-    hinted_material,
-    import_default,
-    material_id,
-)
-from anavi.scenes.categories import MPCAT40, category_id
 from anavi.scenes.layout import FurnitureItem, SceneLayout
 from anavi.scenes.mapping import (
     AUTO,
@@ -52,7 +42,17 @@ from anavi.scenes.mapping import (
     category_from_name,
     load_mapping,
 )
-from anavi.scenes.mesh import MeshError, SceneMesh
+from anavi.semantics.categories import MPCAT40, category_id
+from anavi.semantics.materials import (
+    SURFACE_ID_BASE,
+    MaterialError,
+    SurfaceMaterial,
+    candidates,
+    hinted_material,
+    import_default,
+    material_id,
+)
+from anavi.semantics.mesh import MeshError, SceneMesh
 
 if TYPE_CHECKING:
     from anavi.config import ImportSpec

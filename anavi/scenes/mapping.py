@@ -37,14 +37,14 @@ from typing import Any
 
 import yaml
 
-from anavi.acoustics.materials import (
+from anavi.semantics.categories import MPCAT40
+from anavi.semantics.materials import (
     MaterialError,
     SurfaceMaterial,
     import_default,
     material,
     parse_coefficients,
 )
-from anavi.scenes.categories import MPCAT40
 
 __all__ = [
     "AUTO",

@@ -52,9 +52,9 @@ from scipy.sparse.csgraph import connected_components
 
 from anavi.config import PosesParams
 from anavi.io import atomic_write_bytes
-from anavi.scenes.categories import category_id
 from anavi.scenes.layout import SceneLayout
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.categories import category_id
+from anavi.semantics.mesh import SceneMesh
 
 #: Erosion radius of free floor before labelling rooms geometrically, m (closes doorways up to 1.0 m).
 ROOM_EROSION_M = 0.5

@@ -18,11 +18,11 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Arc, Patch, Rectangle
 from matplotlib.transforms import offset_copy
 
-from anavi.acoustics.materials import MATERIAL_NAMES, appearance
 from anavi.plotting import serialised
-from anavi.scenes.categories import MPCAT40
 from anavi.scenes.layout import SceneLayout
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.categories import MPCAT40
+from anavi.semantics.materials import MATERIAL_NAMES, appearance
+from anavi.semantics.mesh import SceneMesh
 
 _STRUCTURE = ("floor", "wall", "ceiling", "door", "window", "void", "unlabeled")
 _WINDOW_RGB = (0.35, 0.65, 0.95)

@@ -24,9 +24,9 @@ from matplotlib.patches import Patch, Rectangle
 
 from anavi.plotting import serialised
 from anavi.scenes.layout import SceneLayout
-from anavi.scenes.mesh import SceneMesh
 from anavi.scenes.navigability import NavGrid
 from anavi.scenes.sampling import circle_centres
+from anavi.semantics.mesh import SceneMesh
 
 _CELL_COLOURS = ListedColormap(["#ffffff", "#b9b9b9", "#bfe6b0", "#f6cf99"])
 _LOS, _NLOS = "#1f77b4", "#d62728"

@@ -65,11 +65,11 @@ import networkx as nx
 import numpy as np
 from scipy import ndimage
 
-from anavi.acoustics.materials import candidates
 from anavi.config import ScenesParams
 from anavi.scenes.geometry import BoxSet, Frame, LocalBox, Rect
 from anavi.scenes.layout import FurnitureItem, Opening, Room, SceneLayout
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.materials import candidates
+from anavi.semantics.mesh import SceneMesh
 
 GENERATOR_VERSION: str = "1"
 """Bump whenever the output for a given (params, kind, seed) changes."""

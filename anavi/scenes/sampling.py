@@ -40,9 +40,9 @@ from scipy.sparse.csgraph import dijkstra
 
 from anavi.config import PosesParams
 from anavi.io import conform
-from anavi.scenes.mesh import SceneMesh
 from anavi.scenes.navigability import NavGrid, nav_graph, ray_intersector
 from anavi.schemas import POSES
+from anavi.semantics.mesh import SceneMesh
 
 #: A hit closer than this to the listener (m) does not block the line of sight.
 LOS_EPS_M = 1e-3

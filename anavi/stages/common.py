@@ -31,7 +31,7 @@ def load_scene_mesh(mesh_path: str | Path, mesh_sha256: str, scene_id: str):
 
     Raises ``MeshError`` naming the file when it is missing, changed since the scenes stage, or corrupt.
     """
-    from anavi.scenes.mesh import MeshError, SceneMesh, sha256_file
+    from anavi.semantics.mesh import MeshError, SceneMesh, sha256_file
 
     mesh_path = Path(mesh_path)
     if not mesh_path.is_file():

@@ -159,7 +159,7 @@ def plan_maps(params: Params, scenes_dir: str | Path, poses_dir: str | Path) -> 
         ``maps.anchors`` entry of another scene, outside the map or not navigable (naming the entry).
     """
     from anavi.maps import cell_points, coarse_cells, farthest_anchors, load_grid, locate_anchor, solid_free
-    from anavi.scenes.mesh import sha256_file
+    from anavi.semantics.mesh import sha256_file
 
     cfg, poses = params.maps, params.poses
     scenes_dir, poses_dir = Path(scenes_dir), Path(poses_dir)
@@ -225,7 +225,7 @@ def maps_units(scenes: list[MapsScene], cfg: MapsParams) -> list[MapsUnit]:
 
 def maps_unit_key(unit: MapsUnit, settings: MapsSettings) -> str:
     """Cache key of a unit: mesh and grid hashes + the unit + the settings + materials + package version."""
-    from anavi.acoustics.materials import database_hash
+    from anavi.semantics.materials import database_hash
 
     sc = unit.scene
     payload = {"mesh": sc.mesh_sha256, "grid": sc.grid_sha256, "task": unit.task, "index": unit.index,

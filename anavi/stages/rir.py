@@ -74,7 +74,7 @@ def rir_unit_key(chunk: RirChunk, cfg: RirParams) -> str:
     fidelity, calls, materials, codec) + the package version; not how work is spread, nor the
     other splits' settings."""
     from anavi.acoustics.backends import make_backend
-    from anavi.acoustics.materials import database_hash
+    from anavi.semantics.materials import database_hash
 
     fid = cfg.fidelities[chunk.fidelity]
     payload = {
@@ -207,7 +207,7 @@ def write_rir_chunk(table: pa.Table, chunk: RirChunk, cfg: RirParams, out_dir: s
     """Write one chunk's rows: label rows as ``samples/split=S/scene_id=ID/part-<index>.parquet``, noise
     and calibration rows as ``checks/...`` (same schema) in ``out_dir``.  Returns the first path written."""
     from anavi.acoustics.backends import make_backend
-    from anavi.acoustics.materials import database_hash
+    from anavi.semantics.materials import database_hash
 
     fid = cfg.fidelities[chunk.fidelity]
     meta = {"rir": block_dict(cfg), "fidelity": chunk.fidelity,

@@ -91,8 +91,8 @@ def build_scene(spec: SceneSpec, cfg: ScenesParams, out_dir: str | Path, root: s
 
     Returns the scene's row of the ``scenes`` table.
     """
-    from anavi.scenes.mesh import SceneMesh  # noqa: F401  (import cost only when building)
     from anavi.scenes.plan_preview import plan_png
+    from anavi.semantics.mesh import SceneMesh  # noqa: F401  (import cost only when building)
 
     out_dir = Path(out_dir)
     t0 = time.perf_counter()
@@ -117,8 +117,8 @@ def build_scene(spec: SceneSpec, cfg: ScenesParams, out_dir: str | Path, root: s
     png = plan_png(mesh, layout, title=f"{spec.scene_id} ({spec.split}, {spec.kind})")
     atomic_write_bytes(out_dir / "plans" / f"{spec.scene_id}.png", png)
 
-    from anavi.acoustics.materials import MATERIAL_NAMES
-    from anavi.scenes.categories import category_id
+    from anavi.semantics.categories import category_id
+    from anavi.semantics.materials import MATERIAL_NAMES
 
     lo, hi = mesh.bounds
     floor_mask = (mesh.category_id == category_id("floor")) & (mesh.face_normals()[:, 2] > 0.7)

@@ -6,7 +6,7 @@
 * ``<pose_id>.depth.npy`` -- (H, 4W) float32 metric depth, m, ``inf`` where the ray hits nothing
   (``anavi predict --depth`` reads it as it is);
 * ``<pose_id>.material_ids.npy`` / ``.category_ids.npy`` -- (H, 4W) int16 ids (-1: no hit) into
-  ``anavi.acoustics.materials.MATERIAL_NAMES`` / ``anavi.scenes.categories.MPCAT40``;
+  ``anavi.semantics.materials.MATERIAL_NAMES`` / ``anavi.semantics.categories.MPCAT40``;
 * ``<pose_id>.material_ids.png`` / ``.category_ids.png`` -- the same ids in colour (:func:`id_colours`);
 * ``<pose_id>.legend.csv`` -- ``kind, id, name, r, g, b, pixels`` for every id in the picture;
 * ``<pose_id>.view.json`` -- scene, pose, camera position (m), pitch, sizes and the conventions.
@@ -68,8 +68,8 @@ def view_files(pano, pose_id: str, meta: dict) -> dict[str, bytes]:
     -------
     dict of file name -> bytes.
     """
-    from anavi.acoustics.materials import MATERIAL_NAMES
-    from anavi.scenes.categories import MPCAT40
+    from anavi.semantics.categories import MPCAT40
+    from anavi.semantics.materials import MATERIAL_NAMES
 
     h, w = pano.rgb.shape[:2]
     files = {f"{pose_id}.rgb.png": _png(pano.rgb),

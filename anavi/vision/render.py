@@ -35,9 +35,9 @@ from scipy.sparse.csgraph import connected_components
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from anavi.config import ViewsParams
-from anavi.scenes.categories import MPCAT40
 from anavi.scenes.layout import SceneLayout
-from anavi.scenes.mesh import MeshError, SceneMesh
+from anavi.semantics.categories import MPCAT40
+from anavi.semantics.mesh import MeshError, SceneMesh
 from anavi.vision.camera import N_VIEWS, panorama_rays
 from anavi.vision.textures import dominant_axis, surface_albedo
 

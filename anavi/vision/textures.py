@@ -1,6 +1,6 @@
 """Procedural surface textures evaluated at ray hit points (vectorised numpy, no per-pixel loops).
 
-Every material of :mod:`anavi.acoustics.materials` has an appearance: an albedo, an accent colour (grout,
+Every material of :mod:`anavi.semantics.materials` has an appearance: an albedo, an accent colour (grout,
 mortar, joints, stripes), a pattern, a period ``scale_m`` and a contrast.  The pattern is evaluated from
 two tangent coordinates of the 3D hit point chosen from the face's dominant normal axis:
 
@@ -19,7 +19,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from anavi.acoustics.materials import MATERIAL_NAMES, appearance
+from anavi.semantics.materials import MATERIAL_NAMES, appearance
 
 PATTERNS: tuple[str, ...] = ("smooth", "noise", "speckle", "weave", "planks", "grain", "tiles", "bricks",
                              "dots", "stripes", "brushed")

@@ -13,11 +13,11 @@ from anavi.acoustics.backends.base import check_ir, inside_solid
 from anavi.acoustics.backends.pra import PyroomacousticsBackend, air_volume, wall_polygons
 from anavi.acoustics.backends.rlr import RlrBackend, material_database, material_label
 from anavi.acoustics.material_assignment import MaterialTable, assign_materials
-from anavi.acoustics.materials import MATERIAL_NAMES, MaterialError, candidates, material, material_id
 from anavi.config import MaterialRandomisation, PyroomacousticsParams, RirParams, RlrParams
 from anavi.scenes.boxes import boxes_mesh, shell_boxes, shoebox, solid_box
-from anavi.scenes.categories import MPCAT40
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.categories import MPCAT40
+from anavi.semantics.materials import MATERIAL_NAMES, MaterialError, candidates, material, material_id
+from anavi.semantics.mesh import SceneMesh
 
 SRC = [1.5, 2.0, 1.2]
 LIS = [[4.3, 3.1, 1.6], [2.0, 4.0, 1.5], [5.0, 1.0, 0.8]]

@@ -92,13 +92,13 @@ def make_maps(root: Path) -> dict[str, Path]:
     import numpy as np
 
     from anavi import stages
-    from anavi.acoustics.materials import MATERIAL_NAMES
     from anavi.config import parse_params
     from anavi.io import write_table
     from anavi.scenes.boxes import two_rooms
     from anavi.scenes.layout import SceneLayout
     from anavi.scenes.navigability import compute_navigability
     from anavi.schemas import SCENES
+    from anavi.semantics.materials import MATERIAL_NAMES
 
     params = parse_params({
         "rir": {"rlr": {"indirect_ray_count": 300, "max_ir_length_s": 0.3}},

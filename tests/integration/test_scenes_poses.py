@@ -15,10 +15,10 @@ import pytest
 from anavi import stages
 from anavi.config import load_params
 from anavi.io import read_dataset, read_table
-from anavi.scenes.categories import MPCAT40
-from anavi.scenes.mesh import SceneMesh, sha256_file
 from anavi.scenes.navigability import NavGrid
 from anavi.schemas import NAVIGABILITY, POSES, SCENES
+from anavi.semantics.categories import MPCAT40
+from anavi.semantics.mesh import SceneMesh, sha256_file
 
 from .conftest import TINY, run_cli, write_params
 

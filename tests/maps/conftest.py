@@ -32,7 +32,7 @@ def tiny_params(**maps):
 
 
 def _scene_row(sid: str, split: str, mesh, out: Path) -> dict:
-    from anavi.acoustics.materials import MATERIAL_NAMES
+    from anavi.semantics.materials import MATERIAL_NAMES
 
     sha = mesh.save(out / "meshes" / f"{sid}.ply")
     SceneLayout(scene_id=sid, kind="imported").save(out / "layouts" / f"{sid}.json")

@@ -13,12 +13,12 @@ import trimesh
 
 from anavi.acoustics.backends.rlr import material_database, material_label
 from anavi.acoustics.material_assignment import MaterialTable, assign_materials
-from anavi.acoustics.materials import MATERIAL_NAMES, SURFACE_ID_BASE, material
 from anavi.config import ImportSpec, MaterialRandomisation, RirParams, ScenesParams
 from anavi.scenes.boxes import shoebox
-from anavi.scenes.categories import MPCAT40, category_id
 from anavi.scenes.importer import MeshImportError, import_mesh, load_mapping
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.categories import MPCAT40, category_id
+from anavi.semantics.materials import MATERIAL_NAMES, SURFACE_ID_BASE, material
+from anavi.semantics.mesh import SceneMesh
 from anavi.stages.rir import RirChunk, rir_unit_key, scene_acoustics
 from anavi.stages.scenes import SceneSpec, build_scene
 
@@ -266,7 +266,7 @@ def test_gltf_node_names_are_categories(tmp_path):
 
 def test_the_documented_import_defaults_are_the_codes():
     """docs/materials.md's table of import defaults lists every category with the material it gets."""
-    from anavi.acoustics.materials import import_default
+    from anavi.semantics.materials import import_default
 
     doc = (Path(__file__).resolve().parents[2] / "docs" / "materials.md").read_text()
     documented = {}
@@ -284,7 +284,7 @@ def test_the_documented_import_defaults_are_the_codes():
 
 
 def _has_candidates(cat) -> bool:
-    from anavi.acoustics.materials import MaterialError, candidates
+    from anavi.semantics.materials import MaterialError, candidates
 
     try:
         return bool(candidates(cat))

@@ -10,9 +10,7 @@ import pytest
 import trimesh
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
-from anavi.acoustics.materials import MATERIAL_NAMES, candidates, import_default
 from anavi.config import ImportSpec
-from anavi.scenes.categories import MPCAT40, category_id
 from anavi.scenes.importer import (
     DEFAULT_KEY,
     ImportMapping,
@@ -23,7 +21,9 @@ from anavi.scenes.importer import (
     up_axis_rotation,
 )
 from anavi.scenes.mapping import MappingEntry
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.categories import MPCAT40, category_id
+from anavi.semantics.materials import MATERIAL_NAMES, candidates, import_default
+from anavi.semantics.mesh import SceneMesh
 
 ROOT = Path(__file__).resolve().parents[2]
 MESHES = ROOT / "tests" / "data" / "meshes"

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 import trimesh
 
-from anavi.acoustics.materials import material_id
 from anavi.config import PosesParams
-from anavi.scenes.categories import category_id
 from anavi.scenes.layout import Room, SceneLayout
-from anavi.scenes.mesh import SceneMesh
 from anavi.scenes.navigability import NavGrid, NavigabilityError, compute_navigability, nav_graph
+from anavi.semantics.categories import category_id
+from anavi.semantics.materials import material_id
+from anavi.semantics.mesh import SceneMesh
 
 P = PosesParams()  # cell 0.1 m, robot radius 0.25 m, height 1 m, clearance 0.05 m, max step 0.2 m
 CS, RAD = P.cell_size_m, P.robot_radius_m

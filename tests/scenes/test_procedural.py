@@ -20,14 +20,14 @@ import trimesh
 from scipy import ndimage
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
-from anavi.acoustics.materials import MATERIAL_NAMES, candidates
 from anavi.config import ScenesParams
-from anavi.scenes.categories import MPCAT40, category_id
 from anavi.scenes.geometry import BoxSet, Frame, box_triangles
 from anavi.scenes.layout import ROOM_KINDS, SceneLayout
-from anavi.scenes.mesh import SceneMesh
 from anavi.scenes.plan_preview import plan_png, render_plan
 from anavi.scenes.procedural import GENERATOR_VERSION, SceneGenerationError, generate_scene
+from anavi.semantics.categories import MPCAT40, category_id
+from anavi.semantics.materials import MATERIAL_NAMES, candidates
+from anavi.semantics.mesh import SceneMesh
 
 AREA_TOL = 0.03
 

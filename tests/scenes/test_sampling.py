@@ -12,11 +12,11 @@ import pytest
 from anavi.config import PosesParams
 from anavi.scenes.boxes import boxes_mesh
 from anavi.scenes.layout import Room, SceneLayout
-from anavi.scenes.mesh import SceneMesh
 from anavi.scenes.navigability import compute_navigability
 from anavi.scenes.pose_preview import render_poses, render_poses_png
 from anavi.scenes.sampling import SamplingError, circle_centres, geodesic_m, line_of_sight, sample_poses
 from anavi.schemas import POSES
+from anavi.semantics.mesh import SceneMesh
 
 P = PosesParams()
 CS, RAD = P.cell_size_m, P.robot_radius_m

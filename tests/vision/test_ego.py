@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from anavi.config import ViewsParams
-from anavi.scenes.categories import category_id
 from anavi.scenes.geometry import BoxSet
+from anavi.semantics.categories import category_id
 from anavi.vision.camera import column_azimuth_deg
 from anavi.vision.ego import ego_crop, ego_start_column
 from anavi.vision.render import Renderer

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from anavi.acoustics.materials import MATERIAL_NAMES, material_id
 from anavi.config import ScenesParams, ViewRandomisation, ViewsParams
-from anavi.scenes.categories import category_id
 from anavi.scenes.geometry import BoxSet
 from anavi.scenes.layout import SceneLayout
-from anavi.scenes.mesh import SceneMesh
 from anavi.scenes.procedural import generate_scene
+from anavi.semantics.categories import category_id
+from anavi.semantics.materials import MATERIAL_NAMES, material_id
+from anavi.semantics.mesh import SceneMesh
 from anavi.vision.camera import azimuth_to_column, panorama_rays
 from anavi.vision.contact_sheet import contact_sheet
 from anavi.vision.render import (

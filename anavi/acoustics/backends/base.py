@@ -1,6 +1,6 @@
 """The interface every acoustic simulator backend implements, and the checks they share.
 
-A backend turns a :class:`~anavi.scenes.mesh.SceneMesh`, the scene's
+A backend turns a :class:`~anavi.semantics.mesh.SceneMesh`, the scene's
 :class:`~anavi.acoustics.material_assignment.MaterialTable`, one source (the robot) and ``K``
 listeners into mono room impulse responses (RIRs).  Backends are stateless between calls: each
 :meth:`AcousticBackend.simulate` builds a fresh engine scene, so a result depends only on
@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.mesh import SceneMesh
 
 #: Tolerance around the mesh's bounding box for source/listener positions, m.
 BBOX_MARGIN_M: float = 0.01

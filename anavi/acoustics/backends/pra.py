@@ -1,6 +1,6 @@
 """pyroomacoustics (MIT licence) as an anavi backend: image sources + ray tracing on the scene mesh.
 
-The same :class:`~anavi.scenes.mesh.SceneMesh` and materials as the RLR backend are turned into a
+The same :class:`~anavi.semantics.mesh.SceneMesh` and materials as the RLR backend are turned into a
 polygon ``pra.Room``:
 
 * Coplanar neighbouring triangles of one material (trimesh facets) become one polygon wall when
@@ -62,7 +62,7 @@ from anavi.acoustics.backends.base import (
     check_positions,
 )
 from anavi.config import PyroomacousticsParams, block_dict
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.mesh import SceneMesh
 
 _LOCK = threading.Lock()
 _LIBROOM_EPS = 1e-5  # libroom's planarity tolerance (m), libroom.cpp

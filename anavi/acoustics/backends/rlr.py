@@ -56,9 +56,9 @@ from anavi.acoustics.backends.base import (
     check_ir,
     check_positions,
 )
-from anavi.acoustics.materials import DEFAULT_MATERIAL, material
 from anavi.config import RlrParams, block_dict
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.materials import DEFAULT_MATERIAL, material
+from anavi.semantics.mesh import SceneMesh
 
 #: ``frequency_bands`` values the engine honours.
 SUPPORTED_BANDS: tuple[int, ...] = (4, 8, 16)

@@ -1,5 +1,5 @@
 # Category mapping of pffdtd_living_room.obj (one usemtl group per material; names match
-# case-insensitively).  Categories are Matterport3D mpcat40 names (anavi/scenes/categories.py).
+# case-insensitively).  Categories are Matterport3D mpcat40 names (anavi/semantics/categories.py).
 names:
   Walls: wall
   Floor: floor

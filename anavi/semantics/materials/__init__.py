@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 
-from anavi.scenes.categories import MPCAT40
+from anavi.semantics.categories import MPCAT40
 
 _DB_FILE = "materials.json"
 _DEFAULTS_FILE = "import_defaults.json"

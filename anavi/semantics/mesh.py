@@ -3,12 +3,12 @@
 A :class:`SceneMesh` is what every later stage consumes: the acoustic simulators group faces by
 material, the renderer shades faces by material appearance, navigability looks for ``floor`` faces.
 It is stored as a binary little-endian PLY whose face element has two extra ``short`` properties,
-``category_id`` (index into :data:`anavi.scenes.categories.MPCAT40`) and ``material_id`` (index into
-:data:`anavi.acoustics.materials.MATERIAL_NAMES`), plus per-face RGB colours so that any mesh viewer
+``category_id`` (index into :data:`anavi.semantics.categories.MPCAT40`) and ``material_id`` (index into
+:data:`anavi.semantics.materials.MATERIAL_NAMES`), plus per-face RGB colours so that any mesh viewer
 shows the materials.
 
 A scene whose mapping file states materials (a named database material or inline coefficients)
-carries them as :class:`~anavi.acoustics.materials.SurfaceMaterial` s: one header line
+carries them as :class:`~anavi.semantics.materials.SurfaceMaterial` s: one header line
 ``comment anavi_surface {json}`` per surface and a third face property ``surface_id`` (index into
 them, -1 for none).  ``material_id`` then holds the surface's base material (what the renderer
 shows), and the acoustic code uses :attr:`SceneMesh.acoustic_ids`.  Meshes without surfaces are
@@ -28,15 +28,15 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from anavi.acoustics.materials import (
+from anavi.io import atomic_write_bytes
+from anavi.semantics.categories import MPCAT40
+from anavi.semantics.materials import (
     MATERIAL_NAMES,
     SURFACE_ID_BASE,
     MaterialError,
     SurfaceMaterial,
     appearance,
 )
-from anavi.io import atomic_write_bytes
-from anavi.scenes.categories import MPCAT40
 
 
 class MeshError(ValueError):
@@ -57,7 +57,7 @@ class SceneMesh:
     category_id : (F,) int16 index into ``MPCAT40``
     material_id : (F,) int16 index into ``MATERIAL_NAMES`` (for a face with a surface: its base material)
     surface_id : (F,) int16 index into ``surfaces``, -1 where the face has none (default: all -1)
-    surfaces : the scene's own materials, :class:`~anavi.acoustics.materials.SurfaceMaterial`
+    surfaces : the scene's own materials, :class:`~anavi.semantics.materials.SurfaceMaterial`
     """
 
     vertices: np.ndarray
