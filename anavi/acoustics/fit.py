@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from anavi.acoustics.labels import band_t20, band_t30
+from anavi.acoustics.decay import band_t20, band_t30
 from anavi.config import LabelsParams
 from anavi.semantics.materials import BANDS_HZ
 

@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from anavi.acoustics.labels import IRError, max_db
+from anavi.acoustics.ir import IRError
+from anavi.acoustics.labels import max_db
 from anavi.acoustics.storage import decode_ir, encode_ir
 from anavi.config import LabelsParams, RirParams
 from anavi.maps.levelmap import KINDS, LevelMap, MapError

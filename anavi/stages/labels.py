@@ -51,7 +51,8 @@ def _pose_geometry(poses_dir: str | Path, split: str | None = None, scene_id: st
 
 def _ir_labels(table: pa.Table, cfg: LabelsParams, where: str) -> tuple[list[dict], list[dict | None]]:
     """(rows without the IR column, acoustic parameters of each IR or None when it cannot be analysed)."""
-    from anavi.acoustics.labels import IRError, acoustic_parameters
+    from anavi.acoustics.ir import IRError
+    from anavi.acoustics.labels import acoustic_parameters
 
     cols = table.drop_columns(["ir_pcm"]).to_pylist()
     pcm_col = table.column("ir_pcm")

@@ -24,8 +24,8 @@ import soundfile as sf
 import yaml
 
 from anavi.acoustics.backends.rlr import RlrBackend
+from anavi.acoustics.decay import band_t30
 from anavi.acoustics.fit import FitError, read_measurement, room_geometry, scaled_absorption
-from anavi.acoustics.labels import band_t30
 from anavi.acoustics.material_assignment import MaterialTable
 from anavi.cli import main
 from anavi.config import ImportSpec, MaterialRandomisation, RlrParams, ScenesParams

@@ -52,7 +52,7 @@ def test_pink_noise_through_the_a_and_c_filters_matches_the_standard(fc):
 def test_weighting_filter_magnitude_follows_the_analogue_formula_up_to_12_5_khz():
     from scipy import signal
 
-    from anavi.recordings.levels import weighting_sos
+    from anavi.acoustics.weighting import weighting_sos
 
     for fs in (16000, 22050, 44100, 48000):
         f = np.array([f for f in (31.5, 63, 125, 250, 500, 1000, 2000, 4000, 8000, 10000, 12500) if f < 0.45 * fs])
