@@ -17,11 +17,13 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from anavi.acoustics.backends.base import AcousticInputError, canonical_hash
 from anavi.config import MaterialRandomisation
+from anavi.seeds import stable_seed
 from anavi.semantics.categories import MPCAT40
 from anavi.semantics.materials import (
     BANDS_HZ,
@@ -33,7 +35,7 @@ from anavi.semantics.materials import (
     material,
     material_id,
 )
-from anavi.semantics.mesh import SceneMesh
+from anavi.semantics.mesh import SceneMesh, load_scene_mesh
 
 _COEFFS = ("absorption", "scattering", "transmission")
 
@@ -261,3 +263,24 @@ def assign_materials(
                                         scattering=np.where(noisy, scattering, table.scattering))
     return out, table
 
+
+@lru_cache(maxsize=4)
+def scene_acoustics(mesh_path: str, mesh_sha256: str, materials_cfg_json: str, allow_default: bool,
+                    scene_id: str) -> tuple[SceneMesh, MaterialTable]:
+    """(SceneMesh, MaterialTable) of a scene as every acoustic stage sees it (``rir``, ``maps``).
+
+    The mesh is checked against its hash (:func:`~anavi.semantics.mesh.load_scene_mesh`); the faces the mapping
+    left open are randomised by :func:`assign_materials` with the seed ``stable_seed("materials", scene_id)``,
+    so the two stages simulate the same materials.  Cached per process (arguments are strings: hashable).
+
+    Parameters
+    ----------
+    mesh_path : the scene's PLY file
+    mesh_sha256 : its hex sha256 from ``scenes.parquet``
+    materials_cfg_json : the ``rir.materials`` params (:class:`~anavi.config.MaterialRandomisation`) as JSON
+    allow_default : whether faces without any material may take the database default
+    scene_id : the scene (the seed, and named in errors)
+    """
+    mesh = load_scene_mesh(mesh_path, mesh_sha256, scene_id)
+    cfg = MaterialRandomisation.model_validate_json(materials_cfg_json)
+    return assign_materials(mesh, cfg, stable_seed("materials", scene_id), allow_default)

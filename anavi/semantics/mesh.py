@@ -225,3 +225,25 @@ def sha256_file(path: str | Path) -> str:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
+
+
+def load_scene_mesh(mesh_path: str | Path, mesh_sha256: str, scene_id: str) -> SceneMesh:
+    """The ``SceneMesh`` of a scene, checked against the hash recorded in ``scenes.parquet``.
+
+    Parameters
+    ----------
+    mesh_path : the scene's PLY file
+    mesh_sha256 : hex sha256 of the file as the scenes stage wrote it
+    scene_id : named in the messages
+
+    Raises
+    ------
+    MeshError
+        Naming the file when it is missing, changed since the scenes stage, or corrupt.
+    """
+    mesh_path = Path(mesh_path)
+    if not mesh_path.is_file():
+        raise MeshError(f"{mesh_path}: mesh of scene {scene_id} not found")
+    if sha256_file(mesh_path) != mesh_sha256:
+        raise MeshError(f"{mesh_path}: sha256 differs from scenes.parquet (re-run the scenes stage)")
+    return SceneMesh.load(mesh_path)

@@ -17,12 +17,10 @@ from anavi.config import (
     block_dict,
 )
 from anavi.io import atomic_write_bytes, write_partition
-from anavi.plotting import serialised
 from anavi.schemas import PATH_TYPES, POSES, RIR
 from anavi.stages.common import (
     checks_dir,
     log,
-    png_bytes,
     samples_dir,
     stable_seed,
 )
@@ -211,6 +209,7 @@ def finish_labels(summaries: list[dict], cfg: LabelsParams, out_dir: str | Path,
     """Write ``summary.json`` (counts per split and fidelity, rejected IRs, the label-quality ``checks`` of
     :func:`label_checks`: bias calibration and measured noise) and ``histogram.png`` (label distribution)."""
     from anavi.acoustics.labels import parameter_keys
+    from anavi.evaluation.plots import label_histogram_png
     from anavi.io import read_dataset
     from anavi.schemas import labels_schema
 
@@ -232,29 +231,7 @@ def finish_labels(summaries: list[dict], cfg: LabelsParams, out_dir: str | Path,
         stats.update({"max_db_mean": float(db.mean()), "max_db_sd": float(db.std()),
                       "max_db_min": float(db.min()), "max_db_max": float(db.max()),
                       "audible_max_db_mean": float(aud.mean())})
-        atomic_write_bytes(out_dir / "histogram.png", png_bytes(_label_histogram(table)))
+        # the one label histogram of the library, the paper's modes marked (also the evaluate stage's figure)
+        atomic_write_bytes(out_dir / "histogram.png", label_histogram_png(
+            {"max_db (the paper's label)": db, "audible_max_db (20 Hz-20 kHz)": aud}))
     return atomic_write_bytes(out_dir / "summary.json", json.dumps(stats, indent=1, sort_keys=True).encode())
-
-
-@serialised
-def _label_histogram(table: pa.Table):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 4))
-    bins = np.arange(0, 129, 2)
-    ax.hist(table.column("max_db").to_numpy(), bins=bins, alpha=0.75, label="max_db (paper's label)",
-            color="tab:blue")
-    ax.hist(table.column("audible_max_db").to_numpy(), bins=bins, alpha=0.5,
-            label="audible_max_db (20 Hz-20 kHz)", color="tab:orange")
-    for mode in (68, 110):
-        ax.axvline(mode, color="k", ls="--", lw=1)
-    ax.text(68, ax.get_ylim()[1] * 0.95, " paper mode 68 dB", fontsize=8, va="top")
-    ax.text(110, ax.get_ylim()[1] * 0.95, " 110 dB", fontsize=8, va="top")
-    ax.set_xlabel("dB (re 1e-12 W/m², impulse of 120 dB at the robot)")
-    ax.set_ylabel("samples")
-    ax.set_title(f"Label distribution, {table.num_rows} samples")
-    ax.legend(fontsize=8)
-    return fig

@@ -254,7 +254,7 @@ def _renderer(mesh_path: str, mesh_sha256: str, layout_path: str, views_json: st
 
 
 def _acoustics(sc: MapsScene, rir: RirParams):
-    from anavi.stages.rir import scene_acoustics  # the rir stage's materials, per scene, cached
+    from anavi.acoustics.material_assignment import scene_acoustics  # the rir stage's materials, cached
 
     return scene_acoustics(sc.mesh_path, sc.mesh_sha256, rir.materials.model_dump_json(),
                             rir.allow_default_material, sc.scene_id)

@@ -58,25 +58,13 @@ def build_poses(scene: dict, cfg: PosesParams, scenes_dir: str | Path, out_dir: 
                            title=f"{sid} ({split}): {poses.num_rows} samples")
     atomic_write_bytes(out_dir / preview_rel, png)
 
-    comp = grid.component
-    sizes = np.bincount(comp[comp >= 0].ravel()) if (comp >= 0).any() else np.zeros(1, int)
-    cell_area = grid.cell_size_m**2
     log.info("poses %s: %d samples in %.2f s", sid, poses.num_rows, time.perf_counter() - t0)
     return {
         "scene_id": sid,
         "split": split,
         "grid_path": grid_rel,
         "preview_path": preview_rel,
-        "cell_size_m": grid.cell_size_m,
-        "origin_x": float(grid.origin_xy[0]),
-        "origin_y": float(grid.origin_xy[1]),
-        "n_rows": int(grid.navigable.shape[0]),
-        "n_cols": int(grid.navigable.shape[1]),
-        "n_floor_cells": int(np.isfinite(grid.floor_z).sum()),
-        "n_navigable_cells": int(grid.navigable.sum()),
-        "navigable_area_m2": float(grid.navigable.sum() * cell_area),
-        "n_components": int(len(sizes)),
-        "largest_component_m2": float(sizes.max() * cell_area),
+        **grid.stats(),
         "n_samples": int(poses.num_rows),
     }
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +12,7 @@ import numpy as np
 import pyarrow as pa
 
 from anavi import __version__
+from anavi.acoustics.material_assignment import scene_acoustics
 from anavi.acoustics.storage import encode_ir
 from anavi.config import (
     RirParams,
@@ -22,7 +22,6 @@ from anavi.io import atomic_write_bytes, conform, write_partition
 from anavi.schemas import POSES, RIR
 from anavi.stages.common import (
     checks_dir,
-    load_scene_mesh,
     read_scenes,
     samples_dir,
     stable_seed,
@@ -150,17 +149,6 @@ def plan_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path) -> l
                                         tuple(tuple(sorted(r.items())) for r in rows if r["pose_id"] in keep),
                                         cfg.split_fidelity["test"], "calibration"))
     return sorted(chunks + calibration, key=lambda c: -c.cost(cfg))  # stable: ties keep scene and pose order
-
-
-@lru_cache(maxsize=4)
-def scene_acoustics(mesh_path: str, mesh_sha256: str, materials_cfg_json: str, allow_default: bool, scene_id: str):
-    """(SceneMesh, MaterialTable) of a scene, checked against its hash; cached per process (also used by maps)."""
-    from anavi.acoustics.material_assignment import assign_materials
-    from anavi.config import MaterialRandomisation
-
-    mesh = load_scene_mesh(mesh_path, mesh_sha256, scene_id)
-    cfg = MaterialRandomisation.model_validate_json(materials_cfg_json)
-    return assign_materials(mesh, cfg, stable_seed("materials", scene_id), allow_default)
 
 
 def simulate_chunk(chunk: RirChunk, cfg: RirParams) -> pa.Table:

@@ -26,11 +26,10 @@ import yaml
 from anavi.acoustics.backends.rlr import RlrBackend
 from anavi.acoustics.decay import band_t30
 from anavi.acoustics.fit import FitError, read_measurement, room_geometry, scaled_absorption
-from anavi.acoustics.material_assignment import MaterialTable
+from anavi.acoustics.material_assignment import MaterialTable, scene_acoustics
 from anavi.cli import main
 from anavi.config import ImportSpec, MaterialRandomisation, RlrParams, ScenesParams
 from anavi.scenes.importer import import_mesh, load_mapping
-from anavi.stages.rir import scene_acoustics
 from anavi.stages.scenes import SceneSpec, build_scene
 from tests.acoustics.test_physics import eyring, sabine, schroeder_t20
 from tests.engine_noise import assert_consistent, diff_se, mean_se

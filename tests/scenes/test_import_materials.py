@@ -12,14 +12,14 @@ import pytest
 import trimesh
 
 from anavi.acoustics.backends.rlr import material_database, material_label
-from anavi.acoustics.material_assignment import MaterialTable, assign_materials
+from anavi.acoustics.material_assignment import MaterialTable, assign_materials, scene_acoustics
 from anavi.config import ImportSpec, MaterialRandomisation, RirParams, ScenesParams
 from anavi.scenes.boxes import shoebox
 from anavi.scenes.importer import MeshImportError, import_mesh, load_mapping
 from anavi.semantics.categories import MPCAT40, category_id
 from anavi.semantics.materials import MATERIAL_NAMES, SURFACE_ID_BASE, material
 from anavi.semantics.mesh import SceneMesh
-from anavi.stages.rir import RirChunk, rir_unit_key, scene_acoustics
+from anavi.stages.rir import RirChunk, rir_unit_key
 from anavi.stages.scenes import SceneSpec, build_scene
 
 PANEL = [0.3, 0.6, 0.9, 0.9, 0.8, 0.7]

@@ -270,3 +270,14 @@ def test_600_m2_office_of_24_rooms_is_one_component():
     assert grid.floor_area_m2 > 600
     assert grid.n_components == 1
     assert len(np.unique(grid.room_id[grid.room_id >= 0])) == 24
+
+
+def test_stats_of_a_grid_without_navigable_cells_say_zero_components():
+    """The row the poses stage writes for a scene comes from ``NavGrid.stats()``: an empty grid has no component
+    (it once said 1), a largest component of 0 m^2, and its floor cells still count."""
+    floor = np.full((3, 4), np.nan)
+    floor[0, :2] = 0.0
+    grid = NavGrid((1.0, 2.0), 0.5, floor, np.zeros((3, 4), bool), np.full((3, 4), -1), np.full((3, 4), -1))
+    assert grid.stats() == {"cell_size_m": 0.5, "origin_x": 1.0, "origin_y": 2.0, "n_rows": 3, "n_cols": 4,
+                            "n_floor_cells": 2, "n_navigable_cells": 0, "navigable_area_m2": 0.0,
+                            "n_components": 0, "largest_component_m2": 0.0}
