@@ -29,7 +29,7 @@ stages:
       - anavi/scenes/mapping.py
       - anavi/semantics/mesh.py
       - anavi/scenes/plan_preview.py
-      - anavi/scenes/procedural.py
+      - anavi/scenes/procedural
       - anavi/acoustics/__init__.py
       - anavi/semantics/materials
       - anavi/stages/scenes.py
