@@ -28,7 +28,7 @@ stages:
       - anavi/scenes/layout.py
       - anavi/scenes/mapping.py
       - anavi/semantics/mesh.py
-      - anavi/scenes/plan_preview.py
+      - anavi/scenes/floor_plan_preview.py
       - anavi/scenes/procedural
       - anavi/acoustics/__init__.py
       - anavi/semantics/materials

@@ -87,11 +87,11 @@ def plan_scenes(cfg: ScenesParams) -> list[SceneSpec]:
 
 
 def build_scene(spec: SceneSpec, cfg: ScenesParams, out_dir: str | Path, root: str | Path = ".") -> dict:
-    """Generate or import one scene and write its mesh, layout and plan picture into ``out_dir``.
+    """Generate or import one scene and write its mesh, layout and floor-plan picture into ``out_dir``.
 
     Returns the scene's row of the ``scenes`` table.
     """
-    from anavi.scenes.plan_preview import plan_png
+    from anavi.scenes.floor_plan_preview import floor_plan_png
     from anavi.semantics.mesh import SceneMesh  # noqa: F401  (import cost only when building)
 
     out_dir = Path(out_dir)
@@ -114,8 +114,8 @@ def build_scene(spec: SceneSpec, cfg: ScenesParams, out_dir: str | Path, root: s
     sha = mesh.save(out_dir / mesh_rel)
     layout.save(out_dir / layout_rel)
 
-    png = plan_png(mesh, layout, title=f"{spec.scene_id} ({spec.split}, {spec.kind})")
-    atomic_write_bytes(out_dir / "plans" / f"{spec.scene_id}.png", png)
+    png = floor_plan_png(mesh, layout, title=f"{spec.scene_id} ({spec.split}, {spec.kind})")
+    atomic_write_bytes(out_dir / "floor_plans" / f"{spec.scene_id}.png", png)
 
     from anavi.semantics.categories import category_id
     from anavi.semantics.materials import MATERIAL_NAMES
@@ -148,12 +148,12 @@ def build_scene(spec: SceneSpec, cfg: ScenesParams, out_dir: str | Path, root: s
 
 
 def finish_scenes(rows: list[dict], cfg: ScenesParams, out_dir: str | Path) -> Path:
-    """Write ``scenes.parquet`` (rows sorted by scene_id) and a contact sheet of all plans."""
+    """Write ``scenes.parquet`` (rows sorted by scene_id) and a contact sheet of all floor plans."""
     out_dir = Path(out_dir)
     rows = sorted(rows, key=lambda r: r["scene_id"])
     table = pa.Table.from_pylist(rows, schema=SCENES)
     path = write_table(table, out_dir / "scenes.parquet", SCENES, params=block_dict(cfg))
-    contact_sheet_png(sorted(out_dir.glob("plans/*.png")), out_dir / "plans.png")
+    contact_sheet_png(sorted(out_dir.glob("floor_plans/*.png")), out_dir / "floor_plans.png")
     return path
 
 

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from anavi.acoustics import material_assignment as ma
+from anavi.acoustics import material_assignment
 from anavi.acoustics.backends import AcousticBackend, AcousticInputError, SimulationError, make_backend
 from anavi.acoustics.backends.base import check_ir, inside_solid
 from anavi.acoustics.backends.pra import PyroomacousticsBackend, air_volume, wall_polygons
@@ -246,7 +246,7 @@ def test_assign_materials_without_candidates(room, monkeypatch):
             raise MaterialError("no candidates")
         return candidates(category)
 
-    monkeypatch.setattr(ma, "candidates", no_floor)
+    monkeypatch.setattr(material_assignment, "candidates", no_floor)
     params = MaterialRandomisation(enabled=True, coefficient_noise_std=0.0)
     mesh, _ = assign_materials(room, params, scene_seed=1)
     floor = mesh.category_id == MPCAT40.index("floor")

@@ -34,7 +34,7 @@ def test_scenes_outputs(pipeline):
         mesh = SceneMesh.load(mesh_path)
         assert len(mesh.faces) == s["n_faces"]
         assert (pipeline / "data/scenes/plans" / f"{s['scene_id']}.png").stat().st_size > 10_000
-    assert (pipeline / "data/scenes/plans.png").is_file()
+    assert (pipeline / "data/scenes/floor_plans.png").is_file()
 
 
 def test_imported_mesh_keeps_its_categories(pipeline):

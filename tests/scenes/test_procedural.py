@@ -21,9 +21,9 @@ from scipy import ndimage
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from anavi.config import ScenesParams
+from anavi.scenes.floor_plan_preview import floor_plan_png, render_floor_plan
 from anavi.scenes.geometry import BoxSet, Frame, box_triangles
 from anavi.scenes.layout import ROOM_KINDS, SceneLayout
-from anavi.scenes.plan_preview import plan_png, render_plan
 from anavi.scenes.procedural import GENERATOR_VERSION, SceneGenerationError, generate_scene
 from anavi.semantics.categories import MPCAT40, category_id
 from anavi.semantics.materials import MATERIAL_NAMES, candidates
@@ -359,12 +359,12 @@ def test_triangle_budget_and_furniture_switch():
     assert [r.kind for r in bare_layout.rooms] == [r.kind for r in layout.rooms]
 
 
-def test_render_plan_draws_and_handles_imported_layouts():
+def test_render_floor_plan_draws_and_handles_imported_layouts():
     mesh, layout, _ = scene("home", 2, 60.0)
-    ax = render_plan(mesh, layout)
+    ax = render_floor_plan(mesh, layout)
     assert len(ax.collections) >= 3 and len(ax.texts) >= len(layout.rooms)
-    png = plan_png(mesh, layout, title="t", dpi=40)
+    png = floor_plan_png(mesh, layout, title="t", dpi=40)
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
     bare = SceneLayout(scene_id="imp", kind="imported")
-    ax2 = render_plan(mesh, bare)
+    ax2 = render_floor_plan(mesh, bare)
     assert len(ax2.collections) >= 2

@@ -134,24 +134,24 @@ def generate_scene(params: ScenesParams, kind: Literal["home", "office"], scene_
     t_mm = int(np.clip(round(float(rng.uniform(t_lo, t_hi)) * 1000), math.ceil(t_lo * 1000), math.floor(t_hi * 1000)))
     door_h = float(params.door_height_m)
 
-    plan = _make_floor_plan(params, kind, area, t_mm, rng)
-    walls = _wall_segments(plan)
+    floor_plan = _make_floor_plan(params, kind, area, t_mm, rng)
+    walls = _wall_segments(floor_plan)
     _junctions(walls, t_mm)
-    doors = _choose_doors(plan, walls, params, t_mm, rng)
-    windows = _choose_windows(plan, walls, kind, params, t_mm, height, rng)
+    doors = _choose_doors(floor_plan, walls, params, t_mm, rng)
+    windows = _choose_windows(floor_plan, walls, kind, params, t_mm, height, rng)
     mats = _Materials(rng)
-    rmats, exterior = _choose_room_materials(kind, plan, mats)
+    rmats, exterior = _choose_room_materials(kind, floor_plan, mats)
 
     boxes = BoxSet()
     static: list[tuple[tuple, tuple]] = []
-    _build_structure(boxes, plan, walls, rmats, exterior, t_mm, height, door_h, static)
+    _build_structure(boxes, floor_plan, walls, rmats, exterior, t_mm, height, door_h, static)
 
     m = _Frame3(t_mm)
     half = t_mm / 2000.0
-    centre_rects = [Rect(m(r.x0), m(r.y0), m(r.x1), m(r.y1)) for r in plan]
+    centre_rects = [Rect(m(r.x0), m(r.y0), m(r.x1), m(r.y1)) for r in floor_plan]
     interiors = [r.grown(-half) for r in centre_rects]
-    placed = _furnish(plan, walls, doors, windows, interiors, mats, height, t_mm, kind, params, rng)
-    kept = _keep_reachable(plan, doors, centre_rects, interiors, static, placed, m)
+    placed = _furnish(floor_plan, walls, doors, windows, interiors, mats, height, t_mm, kind, params, rng)
+    kept = _keep_reachable(floor_plan, doors, centre_rects, interiors, static, placed, m)
     for p in kept:
         for lo, hi, cat, mat in p.parts:
             boxes.add(lo, hi, cat, mat)
@@ -161,7 +161,7 @@ def generate_scene(params: ScenesParams, kind: Literal["home", "office"], scene_
         scene_id=scene_id,
         kind=kind,
         rooms=[Room(i, r.kind, _round4(ir.x0), _round4(ir.y0), _round4(ir.x1), _round4(ir.y1), 0.0, height, rm.floor, rm.wall, rm.ceiling)
-               for i, (r, ir, rm) in enumerate(zip(plan, interiors, rmats))],
+               for i, (r, ir, rm) in enumerate(zip(floor_plan, interiors, rmats))],
         openings=[_opening(d, m, 0.0, door_h, d.closed, (d.wall.lo, d.wall.hi)) for d in doors]
         + [_opening(w, m, w.z0, w.z1, False, (max(w.wall.lo, w.wall.hi), -1)) for w in windows],
         furniture=[FurnitureItem(p.item.category, p.item.material,

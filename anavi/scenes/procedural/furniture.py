@@ -481,16 +481,16 @@ def _furnish_open_office(placer: _Placer, mats: _Materials, height: float) -> No
             break
 
 
-def _furnish(plan: list[_PRoom], walls: list[_Wall], doors: list[_Door], windows: list[_Window],
+def _furnish(floor_plan: list[_PRoom], walls: list[_Wall], doors: list[_Door], windows: list[_Window],
              interiors: list[Rect], mats: _Materials, height: float, t_mm: int, kind: str,
              params: ScenesParams, rng: np.random.Generator) -> list[_Placed]:
     if not params.furniture:
         return []
     m = _Frame3(t_mm)
     half = t_mm / 2000.0
-    zones: list[list[Rect]] = [[] for _ in plan]
-    wins: list[list[tuple[Rect, float]]] = [[] for _ in plan]
-    curtain_at: list[list[tuple[int, float, float, float]]] = [[] for _ in plan]
+    zones: list[list[Rect]] = [[] for _ in floor_plan]
+    wins: list[list[tuple[Rect, float]]] = [[] for _ in floor_plan]
+    curtain_at: list[list[tuple[int, float, float, float]]] = [[] for _ in floor_plan]
     for d in doors:
         w = d.wall
         c = m(w.c)
@@ -513,11 +513,11 @@ def _furnish(plan: list[_PRoom], walls: list[_Wall], doors: list[_Door], windows
             side = 3 if w.hi == rid else 1
             u0, u1 = (m(win.u0) - ir.y0, m(win.u1) - ir.y0) if side == 1 else (ir.y1 - m(win.u1), ir.y1 - m(win.u0))
         curtain_at[rid].append((side, u0, u1, win.z1))
-    kinds = [r.kind for r in plan]
+    kinds = [r.kind for r in floor_plan]
     has_kitchen, has_dining = "kitchen" in kinds, "dining_room" in kinds
     curtains = rng.random() < 0.6
     placed: list[_Placed] = []
-    for rid, r in enumerate(plan):
+    for rid, r in enumerate(floor_plan):
         placer = _Placer(rid, interiors[rid], zones[rid], wins[rid], rng)
         if curtains and r.kind in ("living_room", "bedroom"):
             _curtains(placer, mats, curtain_at[rid])

@@ -81,14 +81,14 @@ class _NavGrid:
         return True
 
 
-def _keep_reachable(plan: list[_PRoom], doors: list[_Door], centre_rects: list[Rect], interiors: list[Rect],
+def _keep_reachable(floor_plan: list[_PRoom], doors: list[_Door], centre_rects: list[Rect], interiors: list[Rect],
                     static: list[tuple[tuple, tuple]], placed: list[_Placed], m: _Frame3) -> list[_Placed]:
     """Drop furniture that cuts off a room or door reachable from room 0 through open doors."""
     if not placed:
         return placed
     grid = _NavGrid(centre_rects)
     base = grid.blocked(static)
-    g = _door_graph(len(plan), doors, open_only=True)
+    g = _door_graph(len(floor_plan), doors, open_only=True)
     reach = sorted(nx.node_connected_component(g, 0))
     door_cells = []
     for d in doors:

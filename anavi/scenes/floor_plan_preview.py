@@ -1,8 +1,8 @@
-"""Bird's-eye plan pictures of scenes, coloured by material.
+"""Bird's-eye floor-plan pictures of scenes, coloured by material.
 
-:func:`render_plan` draws onto a matplotlib ``Axes`` (pure: no files, no pyplot state; a new figure
-on the Agg canvas is made when no ``ax`` is given); :func:`plan_png` returns PNG bytes.  The plan is
-drawn from the mesh itself (floor faces, wall footprints, furniture tops), so it works for imported
+:func:`render_floor_plan` draws onto a matplotlib ``Axes`` (pure: no files, no pyplot state; a new figure
+on the Agg canvas is made when no ``ax`` is given); :func:`floor_plan_png` returns PNG bytes.  The floor plan
+is drawn from the mesh itself (floor faces, wall footprints, furniture tops), so it works for imported
 meshes too; the layout adds room labels, doors (open: swing arc, closed: panel) and windows.
 """
 
@@ -42,9 +42,9 @@ def _darker(rgb: tuple[float, float, float], f: float) -> tuple[float, float, fl
 
 
 @serialised
-def render_plan(mesh: SceneMesh, layout: SceneLayout, ax: Axes | None = None,
+def render_floor_plan(mesh: SceneMesh, layout: SceneLayout, ax: Axes | None = None,
                 legend: bool = True) -> Axes:
-    """Draw a top-down plan of a scene.
+    """Draw a top-down floor plan of a scene.
 
     Floors are filled by the albedo of their material, walls (their footprint at floor level) in a
     dark shade of their material, furniture by the tops of its parts (higher parts drawn last) in
@@ -56,7 +56,7 @@ def render_plan(mesh: SceneMesh, layout: SceneLayout, ax: Axes | None = None,
     mesh : the scene (metres, Z up)
     layout : its plan (rooms may be empty for imported meshes)
     ax : where to draw; a new 8 x 8 inch Agg figure when None
-    legend : draw the material legend beside the plan
+    legend : draw the material legend beside the floor plan
 
     Returns
     -------
@@ -154,7 +154,7 @@ def render_plan(mesh: SceneMesh, layout: SceneLayout, ax: Axes | None = None,
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.tick_params(labelsize=7)
-    # scale bar below the plan
+    # scale bar below the floor plan
     bar = next(b for b in (1.0, 2.0, 5.0, 10.0, 20.0, 50.0) if b >= 0.15 * span)
     bx, by = lo[0], lo[1] - 1.1 * pad
     ax.add_patch(Rectangle((bx, by), bar, 0.012 * span, color="black", zorder=7))
@@ -171,12 +171,12 @@ def render_plan(mesh: SceneMesh, layout: SceneLayout, ax: Axes | None = None,
 
 
 @serialised
-def plan_png(mesh: SceneMesh, layout: SceneLayout, title: str | None = None, dpi: int = 120) -> bytes:
-    """The plan of :func:`render_plan` as PNG bytes."""
+def floor_plan_png(mesh: SceneMesh, layout: SceneLayout, title: str | None = None, dpi: int = 120) -> bytes:
+    """The floor plan of :func:`render_floor_plan` as PNG bytes."""
     fig = Figure(figsize=(8, 8))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
-    render_plan(mesh, layout, ax=ax)
+    render_floor_plan(mesh, layout, ax=ax)
     if title:
         ax.set_title(title, fontsize=9)
     buf = io.BytesIO()
