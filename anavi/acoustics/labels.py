@@ -4,13 +4,14 @@ Conventions of the IR (shape, units, checks) as in :mod:`anavi.acoustics.ir`; th
 :mod:`anavi.acoustics.levels`, the decay measures in :mod:`anavi.acoustics.decay`;
 :func:`acoustic_parameters` computes the label and all of them from one FFT.
 
-The label (paper appendix, eqs. 2-7; FACTS.md "The label")
+The label (paper appendix "More details on Room Impulse Response (RIR)"; docs/acoustics-facts.md, "The label")
     ``W = FFT(ir)`` (full, unnormalised FFT of the raw samples), ``I(f) = |W(f)|^2 / (rho c)``,
     ``I_max = max_f I(f)`` clipped to ``intensity_clip``, ``dB = 10 log10(I_max) + db_offset`` and
     ``y = dB / db_norm`` clamped to [0, 1].  For a real IR ``|W|`` is symmetric, so the maximum is
     taken over the ``rfft`` bins (0 .. fs/2), which hold every distinct value of the full FFT: the
     result is the paper's to rounding (tested against ``np.fft.fft``).  Note that the 0 Hz bin is
-    ``(sum ir)^2``: FACTS.md measured that same-room labels are mostly set by it, hence
+    ``(sum ir)^2``: same-room labels are mostly set by it (measured, docs/acoustics-facts.md, "What the label
+    measures"), hence
     :func:`max_db_frequency_hz` and the audible-band variant :func:`audible_max_db` (the same maximum
     over the bins with ``audible_band_hz[0] <= f <= audible_band_hz[1]``).
 

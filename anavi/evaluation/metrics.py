@@ -36,7 +36,7 @@ __all__ = [
     "to_markdown",
 ]
 
-DB_NORM = 128.0  # y = dB / 128 (FACTS: labels lie in [0, 128] dB)
+DB_NORM = 128.0  # y = dB / 128 (labels lie in [0, 128] dB: docs/acoustics-facts.md, "The label")
 TOL_DB = 1e-9  # inclusive-boundary tolerance of epsilon-accuracy, dB
 EPS_GRID_PAPER: tuple[float, ...] = (0.001, 0.007, 0.009, 0.01, 0.02, 0.025, 0.03, 0.07, 0.1, 0.3, 0.5, 1.0)
 EPS_EXTRA: tuple[float, ...] = (1 / 128, 3 / 128, 5 / 128)  # 1, 3 and 5 dB
@@ -497,7 +497,7 @@ def to_csv(rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> bytes:
 
 
 # --------------------------------------------------------------------------------- label distribution
-PAPER_MODES_DB: tuple[float, ...] = (68.0, 110.0)  # FACTS: the paper's label histogram is bimodal near 68 and 110 dB
+PAPER_MODES_DB: tuple[float, ...] = (68.0, 110.0)  # the paper's modes (docs/acoustics-facts.md)
 LABEL_KEYS: tuple[str, ...] = ("n", "mean_db", "sd_db", "min_db", "p05_db", "p50_db", "p95_db", "max_db",
                                "frac_ge_96db", "mode1_db", "mode2_db")
 

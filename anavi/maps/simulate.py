@@ -10,8 +10,8 @@ to A (acoustic reciprocity), so a whole map needs a single engine context with `
 
 The RLR engine's cost grows with the receivers (about 0.1 s per receiver at 1,000 rays on 3-12k
 triangles, 2-core Xeon), not with the number of maps a source serves.  Reciprocity holds to the
-engine's random error (FACTS.md: mean |difference| ~0.9 dB over 3-call means; at 1,000 rays one call
-has ~1.1 dB sd), checked by :func:`simulate_pairs` on a few cells per scene in the ``maps`` stage.
+engine's random error (mean |difference| ~0.9 dB over 3-call means; at 1,000 rays one call has ~1.1 dB sd:
+docs/acoustics-facts.md, "The engine's randomness and reciprocity"), checked by :func:`simulate_pairs` on a few cells per scene in the ``maps`` stage.
 
 Labels are the ``labels`` stage's exactly: each IR goes through the ``rir`` table's storage codec
 (trim at ``rir.trim_floor_db`` re its peak, 16-bit PCM) and :func:`anavi.acoustics.labels.max_db`

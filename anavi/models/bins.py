@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-DB_RANGE = 128.0  # labels lie in [0, 128] dB (FACTS: dB_max = 10 log10(I_max) + 120, I_max <= 10**0.8)
+DB_RANGE = 128.0  # labels lie in [0, 128] dB (docs/acoustics-facts.md, "The label")
 
 __all__ = ["DB_RANGE", "bin_centroid", "db_to_bin"]
 

@@ -36,7 +36,7 @@ def test_fixed_robot_map_is_loudest_at_the_robot(k):
     """Near-anechoic box (absorption 0.99): the map follows the inverse-square law, loudest at the robot.
 
     (With real materials the paper's label is set by the reverberant field and barely changes with
-    distance in one room, docs/ACOUSTICS.md: there the robot's cell is only among the loudest.)"""
+    distance in one room, docs/acoustics-facts.md "What the label measures": there the robot's cell is only among the loudest.)"""
     mesh = shoebox(6.0, 4.0, 2.8)
     grid = compute_navigability(mesh, None, PosesParams(), "box")
     cells, _ = coarse_cells(grid, 1.0)

@@ -31,7 +31,7 @@ What it cannot model (documented limitations)
 * Levels follow pyroomacoustics' convention: direct sound amplitude ``1 / r`` (RLR with
   ``global_volume`` 0.25 gives ~``1 / (4 pi r)``, 20 log10(4 pi) = 22 dB less).  Measured label offset
   pyroomacoustics - RLR: +23.6 dB in a 6 x 5 x 3 m room (4 listeners), +22 to +27 dB in the 4-room
-  flat (``the raycount section of benchmarks/RESULTS.md``); FACTS.md's "~+10 dB" was measured with another setup.  Compare
+  flat (``the raycount section of benchmarks/RESULTS.md``); an earlier setup gave ~+10 dB (docs/acoustics-facts.md).  Compare
   backends through differences, never absolute levels.
 
 Reproducibility
