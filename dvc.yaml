@@ -15,6 +15,8 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
@@ -22,16 +24,12 @@ stages:
       - flows/__init__.py
       - flows/runner.py
       - anavi/scenes/__init__.py
-      - anavi/semantics/categories.py
       - anavi/scenes/geometry.py
       - anavi/scenes/importer.py
       - anavi/scenes/layout.py
       - anavi/scenes/mapping.py
-      - anavi/semantics/mesh.py
       - anavi/scenes/floor_plan_preview.py
       - anavi/scenes/procedural
-      - anavi/acoustics/__init__.py
-      - anavi/semantics/materials
       - anavi/stages/scenes.py
       - flows/scenes.py
     params:
@@ -45,6 +43,8 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
@@ -52,14 +52,10 @@ stages:
       - flows/__init__.py
       - flows/runner.py
       - anavi/scenes/__init__.py
-      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/semantics/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
-      - anavi/acoustics/__init__.py
-      - anavi/semantics/materials
       - anavi/stages/poses.py
       - flows/poses.py
     params:
@@ -74,20 +70,18 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
-      - anavi/scenes/__init__.py
-      - anavi/semantics/categories.py
-      - anavi/semantics/mesh.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
       - anavi/acoustics/label_quality.py
       - anavi/acoustics/material_assignment.py
-      - anavi/semantics/materials
       - anavi/acoustics/storage.py
       - anavi/stages/rir.py
       - flows/rir.py
@@ -103,20 +97,23 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
-      - anavi/scenes/__init__.py
-      - anavi/semantics/categories.py
-      - anavi/semantics/mesh.py
       - anavi/acoustics/__init__.py
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
+      - anavi/acoustics/label_histogram.py
       - anavi/acoustics/label_quality.py
       - anavi/acoustics/labels.py
-      - anavi/semantics/materials
+      - anavi/acoustics/levels.py
       - anavi/acoustics/storage.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/labels.py
       - flows/labels.py
     params:
@@ -131,6 +128,8 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
@@ -138,11 +137,7 @@ stages:
       - flows/__init__.py
       - flows/runner.py
       - anavi/scenes/__init__.py
-      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/semantics/mesh.py
-      - anavi/acoustics/__init__.py
-      - anavi/semantics/materials
       - anavi/vision
       - anavi/stages/views.py
       - flows/views.py
@@ -163,6 +158,8 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
@@ -173,12 +170,13 @@ stages:
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/semantics/mesh.py
       - anavi/acoustics/__init__.py
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
       - anavi/acoustics/labels.py
-      - anavi/semantics/materials
+      - anavi/acoustics/levels.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/recordings.py
       - flows/recordings.py
     params:
@@ -195,6 +193,8 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
@@ -205,21 +205,20 @@ stages:
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/semantics/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
-      - anavi/acoustics/label_quality.py
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
       - anavi/acoustics/labels.py
+      - anavi/acoustics/levels.py
       - anavi/acoustics/material_assignment.py
-      - anavi/semantics/materials
       - anavi/acoustics/storage.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/maps.py
-      - anavi/stages/rir.py
       - flows/maps.py
     params:
       - maps
@@ -250,6 +249,7 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
@@ -257,12 +257,13 @@ stages:
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/semantics/mesh.py
       - anavi/acoustics/__init__.py
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
       - anavi/acoustics/labels.py
-      - anavi/semantics/materials
+      - anavi/acoustics/levels.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/pretrain.py
       - flows/pretrain.py
     params:
@@ -282,16 +283,18 @@ stages:
         - anavi/__init__.py
         - anavi/config.py
         - anavi/schemas.py
+        - anavi/semantics
         - anavi/io
         - anavi/models
         - anavi/vision
         - anavi/scenes/__init__.py
-        - anavi/semantics/categories.py
         - anavi/scenes/layout.py
-        - anavi/semantics/mesh.py
         - anavi/acoustics/__init__.py
+        - anavi/acoustics/decay.py
+        - anavi/acoustics/ir.py
         - anavi/acoustics/labels.py
-        - anavi/semantics/materials
+        - anavi/acoustics/levels.py
+        - anavi/acoustics/weighting.py
         - anavi/stages/__init__.py
         - anavi/stages/train.py
         - flows/__init__.py
@@ -311,6 +314,8 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
@@ -322,17 +327,18 @@ stages:
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/semantics/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
       - anavi/acoustics/labels.py
-      - anavi/semantics/materials
+      - anavi/acoustics/levels.py
       - anavi/acoustics/storage.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/plan.py
       - flows/plan.py
     params:
@@ -357,6 +363,8 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
@@ -368,17 +376,19 @@ stages:
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/semantics/categories.py
       - anavi/scenes/layout.py
-      - anavi/semantics/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
+      - anavi/acoustics/label_histogram.py
       - anavi/acoustics/labels.py
-      - anavi/semantics/materials
+      - anavi/acoustics/levels.py
       - anavi/acoustics/storage.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/evaluate.py
       - anavi/stages/train.py
       - flows/evaluate.py

@@ -32,6 +32,7 @@ from anavi.acoustics.levels import _a_energy, _band_energy
 from anavi.config import LabelsParams
 
 __all__ = [
+    "PAPER_MODES_DB",
     "PARAMETER_KEYS",
     "acoustic_parameters",
     "audible_max_db",
@@ -41,6 +42,11 @@ __all__ = [
     "normalised_label",
     "parameter_keys",
 ]
+
+
+#: The modes of the paper's label histogram, dB (section "Acoustic Noise Prediction (ANP)", paragraph "Data":
+#: docs/acoustics-facts.md, "The paper's label distribution").
+PAPER_MODES_DB: tuple[float, ...] = (68.0, 110.0)
 
 
 def _label(power_max: float, p: LabelsParams) -> float:

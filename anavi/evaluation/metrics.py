@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from anavi.acoustics.labels import PAPER_MODES_DB  # re-exported: the paper's modes
+
 __all__ = [
     "BASELINE_COLUMNS", "BREAKDOWNS", "BREAKDOWN_COLUMNS", "COMPACT_KEYS", "DB_NORM", "DEFAULT_EPS_GRID",
     "EPS_DB_KEYS", "EPS_EXTRA", "EPS_GRID_PAPER", "EVALUATION_FILE", "EvalSamples", "LABEL_KEYS",
@@ -497,7 +499,6 @@ def to_csv(rows: Sequence[Mapping[str, Any]], columns: Sequence[str]) -> bytes:
 
 
 # --------------------------------------------------------------------------------- label distribution
-PAPER_MODES_DB: tuple[float, ...] = (68.0, 110.0)  # the paper's modes (docs/acoustics-facts.md)
 LABEL_KEYS: tuple[str, ...] = ("n", "mean_db", "sd_db", "min_db", "p05_db", "p50_db", "p95_db", "max_db",
                                "frac_ge_96db", "mode1_db", "mode2_db")
 

@@ -6,7 +6,8 @@ Every figure function holds :data:`anavi.plotting.MPL_LOCK` (``@serialised``) an
   model's predictions (red), one panel per model;
 * :func:`eps_curves_png` -- epsilon-accuracy of all models in one chart, with the label-noise ceiling;
 * :func:`ablations_png` -- the ablation overlays (bins 16/64/128, ego vs pano, RGB vs depth vs RGB-D);
-* :func:`label_histogram_png` -- the simulated label distribution against the paper's modes.
+* :func:`label_histogram_png` -- the simulated label distribution against the paper's modes (the one
+  label histogram of the library, :mod:`anavi.acoustics.label_histogram`; the ``labels`` stage draws it too).
 
 The ``*_rows`` functions return the same data as long tables (a ``series`` column names the curve)
 for the CSV files that ``dvc plots`` reads with the templates in ``anavi/evaluation/dvc_templates``.
@@ -14,13 +15,14 @@ for the CSV files that ``dvc plots`` reads with the templates in ``anavi/evaluat
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from anavi.evaluation.metrics import PAPER_MODES_DB, fmt
+from anavi.acoustics.label_histogram import histogram_rows, label_histogram_png
+from anavi.acoustics.labels import PAPER_MODES_DB
+from anavi.evaluation.metrics import fmt
 from anavi.plotting import png_bytes, serialised
 
 __all__ = [
@@ -156,47 +158,6 @@ def ablations_png(metrics: Mapping[str, Any], groups: Mapping[str, Sequence[str]
         eps_curves_png(metrics, runs, title=title, ax=ax)
     fig.tight_layout()
     return png_bytes(fig)
-
-
-@serialised
-def label_histogram_png(db_by_split: Mapping[str, Any], bin_db: float = 2.0,
-                        paper_modes_db: Sequence[float] = PAPER_MODES_DB) -> bytes:
-    """Histogram (density) of the simulated labels of each split with the paper's modes marked.
-
-    Parameters
-    ----------
-    db_by_split : split (or any series name) -> (N,) labels, dB
-    bin_db : bin width, dB
-    paper_modes_db : the paper's label modes, dB (dashed lines)
-    """
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7.5, 4))
-    bins = np.arange(0.0, 128.0 + bin_db, bin_db)
-    for name, db in db_by_split.items():
-        v = np.asarray(db, float)
-        ax.hist(v, bins=bins, density=True, histtype="stepfilled", alpha=0.35, label=f"{name} (N = {v.size})")
-    for mode in paper_modes_db:
-        ax.axvline(mode, color="k", ls="--", lw=1)
-        ax.text(mode, ax.get_ylim()[1] * 0.97, f" paper mode {mode:g} dB", fontsize=8, va="top")
-    ax.set_xlim(0, 128)
-    ax.set_xlabel("max dB (the paper's label)")
-    ax.set_ylabel("density")
-    ax.set_title("Simulated label distribution against the paper's modes", fontsize=10)
-    ax.legend(fontsize=8)
-    return png_bytes(fig)
-
-
-def histogram_rows(db_by_split: Mapping[str, Any], bin_db: float = 2.0) -> list[dict[str, Any]]:
-    """Long table of the label histograms: series, db (bin centre), count, density (per dB)."""
-    bins = np.arange(0.0, 128.0 + bin_db, bin_db)
-    rows = []
-    for name, db in db_by_split.items():
-        v = np.asarray(db, float)
-        counts, _ = np.histogram(v, bins=bins)
-        for lo, c in zip(bins[:-1], counts):
-            rows.append({"series": name, "db": float(lo + bin_db / 2), "count": int(c),
-                         "density": float(c / (v.size * bin_db)) if v.size else math.nan})
-    return rows
 
 
 def distance_rows(sample_id: Sequence[str], distance_m: Any, true_db: Any,

@@ -208,8 +208,8 @@ def swapped_sample(row: dict) -> dict:
 def finish_labels(summaries: list[dict], cfg: LabelsParams, out_dir: str | Path, checks: dict | None = None) -> Path:
     """Write ``summary.json`` (counts per split and fidelity, rejected IRs, the label-quality ``checks`` of
     :func:`label_checks`: bias calibration and measured noise) and ``histogram.png`` (label distribution)."""
+    from anavi.acoustics.label_histogram import label_histogram_png
     from anavi.acoustics.labels import parameter_keys
-    from anavi.evaluation.plots import label_histogram_png
     from anavi.io import read_dataset
     from anavi.schemas import labels_schema
 
