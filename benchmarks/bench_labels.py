@@ -46,11 +46,11 @@ from _results import machine, update_section  # noqa: E402
 from anavi.acoustics.backends import make_backend  # noqa: E402
 from anavi.acoustics.label_quality import path_type  # noqa: E402
 from anavi.acoustics.labels import PARAMETER_KEYS, max_db  # noqa: E402
+from anavi.acoustics.material_assignment import scene_acoustics  # noqa: E402
 from anavi.config import load_params  # noqa: E402
 from anavi.io import read_dataset  # noqa: E402
 from anavi.schemas import POSES, labels_schema  # noqa: E402
-from anavi.stages.rir import scene_acoustics  # noqa: E402
-from anavi.stages.scenes import read_scenes  # noqa: E402
+from anavi.stages.common import read_scenes  # noqa: E402
 
 ANAVI = [sys.executable, "-m", "anavi.cli", "--params", "params.yaml"]
 
