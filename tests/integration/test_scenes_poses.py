@@ -33,7 +33,7 @@ def test_scenes_outputs(pipeline):
         assert sha256_file(mesh_path) == s["mesh_sha256"]
         mesh = SceneMesh.load(mesh_path)
         assert len(mesh.faces) == s["n_faces"]
-        assert (pipeline / "data/scenes/plans" / f"{s['scene_id']}.png").stat().st_size > 10_000
+        assert (pipeline / "data/scenes/floor_plans" / f"{s['scene_id']}.png").stat().st_size > 10_000
     assert (pipeline / "data/scenes/floor_plans.png").is_file()
 
 
