@@ -1,8 +1,10 @@
 """The ``anavi`` command: one subcommand per pipeline stage (argument parsing only).
 
-Each stage subcommand reads ``params.yaml`` (``--params``), runs its Prefect flow and writes its
-``data/<stage>/`` folder.  Errors in the input are printed as one line naming the file, row or field,
-and the command exits with status 2 leaving no partial output.
+Each stage subcommand runs its stage's Prefect flow (``flows/<stage>.py``), which reads ``params.yaml``
+(``--params``) and writes the ``data/<stage>/`` folder; ``anavi pipeline`` runs the DVC pipeline as one
+flow.  The runs report to the Prefect API of ``PREFECT_API_URL`` when one is set (``prefect server start``),
+else to one temporary server per command (:mod:`flows.api`).  Errors in the input are printed as one line
+naming the file, row or field, and the command exits with status 2 leaving no partial output.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -17,16 +20,25 @@ from pathlib import Path
 EXIT_BAD_INPUT = 2
 
 
-def _environment() -> None:
+def _environment(verbose: bool = False) -> None:
     """Quiet, local defaults for Prefect and DVC (a user's own settings win)."""
     os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
     os.environ.setdefault("DO_NOT_TRACK", "1")
     os.environ.setdefault("DVC_NO_ANALYTICS", "1")
     os.environ.setdefault("PREFECT_HOME", str(Path.cwd() / ".prefect"))
-    # Prefect's own logs (task tracebacks) stay quiet: anavi prints one line per error itself.
-    os.environ.setdefault("PREFECT_LOGGING_LEVEL", "CRITICAL")
-    os.environ.setdefault("PREFECT_LOGGING_TO_API_ENABLED", "false")
+    # Everything goes to the Prefect API (the run logs a person sees in the UI): Prefect's own lines and
+    # anavi's, also from Dask workers.  The terminal stays quiet: anavi prints its progress and one line
+    # per error itself (-v shows Prefect's lines too).
+    os.environ.setdefault("PREFECT_LOGGING_LEVEL", "INFO")
+    os.environ.setdefault("PREFECT_LOGGING_HANDLERS_CONSOLE_LEVEL", "INFO" if verbose else "CRITICAL")
+    os.environ.setdefault("PREFECT_LOGGING_EXTRA_LOGGERS", "anavi")
+    os.environ.setdefault("PREFECT_LOGGING_TO_API_WHEN_MISSING_FLOW", "ignore")
     os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "warning")
+
+
+def _quiet_prefect(record: logging.LogRecord) -> bool:
+    """Console filter: Prefect's records only when critical (they all reach the run logs in the API)."""
+    return not record.name.startswith("prefect") or record.levelno >= logging.CRITICAL
 
 
 def _logging(verbose: bool) -> None:
@@ -35,8 +47,38 @@ def _logging(verbose: bool) -> None:
         format="%(asctime)s %(levelname)-7s %(name)s: %(message)s",
         datefmt="%H:%M:%S",
     )
+    if not verbose:
+        for handler in logging.getLogger().handlers:
+            handler.addFilter(_quiet_prefect)
     for noisy in ("distributed", "trimesh", "matplotlib", "PIL", "asyncio", "httpx", "EventsWorker"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
+
+
+#: The Prefect API of this command (:func:`flows.api.start_api`), started in ``main`` before any import of
+#: Prefect so that a temporary server boots while the command imports the library and its flow.
+_API = None
+
+
+def _run(flow, **parameters):
+    """Run a stage's flow against this command's Prefect API; its result (bad input raises)."""
+    from flows.api import run
+
+    if _API is not None:
+        _API.wait()
+    return run(flow, **parameters)
+
+
+def _uses_prefect(args) -> bool:
+    """Whether the command runs a Prefect flow (``train`` only with a configured API; see flows/train.py)."""
+    if args.command in ("predict",) or getattr(args, "scenes_command", None) == "import":
+        return False
+    if args.command == "plan" and args.scene is not None:
+        return False
+    if args.command == "train":
+        from flows.api import configured_api_url
+
+        return configured_api_url() is not None
+    return True
 
 
 def _params(args):
@@ -47,9 +89,9 @@ def _params(args):
 
 # ------------------------------------------------------------------------------------------ commands
 def cmd_scenes(args) -> None:
-    from flows.scenes import run_scenes
+    from flows.scenes import scenes
 
-    run_scenes(_params(args).scenes, args.out, root=Path.cwd())
+    _run(scenes, params_path=args.params, out_dir=args.out, root=str(Path.cwd()))
     print(f"anavi scenes: wrote {args.out}/scenes.parquet")
 
 
@@ -69,43 +111,41 @@ def cmd_scenes_import(args) -> None:
 
 
 def cmd_poses(args) -> None:
-    from flows.poses import run_poses
+    from flows.poses import poses
 
-    run_poses(_params(args).poses, args.scenes, args.out)
+    _run(poses, params_path=args.params, scenes_dir=args.scenes, out_dir=args.out)
     print(f"anavi poses: wrote {args.out}")
 
 
 def cmd_rir(args) -> None:
-    from flows.rir import run_rir
+    from flows.rir import rir
 
-    summary = run_rir(_params(args).rir, args.poses, args.scenes, args.out)
+    summary = _run(rir, params_path=args.params, poses_dir=args.poses, scenes_dir=args.scenes, out_dir=args.out)
     print(f"anavi rir: wrote {summary['n_rows']} IRs of {summary['n_samples']} samples to {args.out} "
           f"({summary['n_chunks_computed']} chunks computed, {summary['n_chunks_cached']} from cache)")
 
 
 def cmd_labels(args) -> None:
-    from flows.labels import run_labels
+    from flows.labels import labels
 
-    summaries = run_labels(_params(args).labels, args.rir, args.out)
+    summaries = _run(labels, params_path=args.params, rir_dir=args.rir, out_dir=args.out)
     n = sum(s["n_samples"] for s in summaries)
     bad = sum(len(s["rejected"]) for s in summaries)
     print(f"anavi labels: wrote {n} labelled samples to {args.out}" + (f" ({bad} IRs rejected)" if bad else ""))
 
 
 def cmd_views(args) -> None:
-    from flows.views import run_views
+    from flows.views import views
 
-    params = _params(args)
-    summary = run_views(params.views, params.poses, params.rir.reciprocity, args.scenes, args.poses, args.out)
+    summary = _run(views, params_path=args.params, scenes_dir=args.scenes, poses_dir=args.poses, out_dir=args.out)
     print(f"anavi views: wrote {summary['n_views']} panoramas to {args.out} "
           f"({summary['n_chunks_computed']} chunks rendered, {summary['n_chunks_cached']} from cache)")
 
 
 def cmd_recordings(args) -> None:
-    from flows.recordings import run_recordings
+    from flows.recordings import recordings
 
-    cfg = _params(args).recordings
-    summary = run_recordings(cfg, args.manifest or cfg.manifest, args.out, root=Path.cwd())
+    summary = _run(recordings, params_path=args.params, manifest=args.manifest, out_dir=args.out, root=str(Path.cwd()))
     extra = f", {summary['comparison']['n_rows']} compared" if "comparison" in summary else ""
     print(f"anavi recordings: wrote {summary['n_ok']} of {summary['n_rows']} recordings to {args.out} "
           f"({summary['n_errors']} errors, {len(summary['flagged'])} flagged, "
@@ -113,20 +153,26 @@ def cmd_recordings(args) -> None:
 
 
 def cmd_maps(args) -> None:
-    from flows.maps import run_maps
+    from flows.maps import maps
 
-    summary = run_maps(_params(args), args.scenes, args.poses, args.out)
+    summary = _run(maps, params_path=args.params, scenes_dir=args.scenes, poses_dir=args.poses, out_dir=args.out)
     print(f"anavi maps: wrote {summary['n_maps']} maps of {summary['n_scenes']} test scenes "
           f"({summary['n_cells']} cells with panoramas) to {args.out} in {summary['seconds']:.0f} s "
           f"({summary['n_units_cached']} of {summary['n_units']} units from cache)")
 
 
 def cmd_train(args) -> None:
-    from flows.train import run_train
-
     out = args.out or f"data/train/{args.model}"
-    s = run_train(args.model, _params(args).train, args.labels, args.views, out, device=args.device,
-                  progress=not args.no_progress)
+    if _API is not None:  # a configured Prefect API: the train flow, seen in the UI
+        from flows.train import train
+
+        s = _run(train, model=args.model, params_path=args.params, labels_dir=args.labels, views_dir=args.views,
+                 out_dir=out, device=args.device, progress=not args.no_progress)
+    else:  # the function the flow runs, without starting a temporary server (see flows/train.py)
+        from anavi.stages.train import train_run
+
+        s = train_run(args.model, _params(args).train, Path(args.labels).resolve(), Path(args.views).resolve(),
+                      Path(out).resolve(), device=args.device, progress=not args.no_progress)
     print(f"anavi train: {args.model} ({s['model']}) best epoch {s['best_epoch']}, val MAE "
           f"{s['best_val_mae_db']:.2f} dB on {s['n_val']} samples; wrote {out}/best.pt")
 
@@ -236,14 +282,14 @@ def _xy_arg(text: str, name: str, extra: int = 0) -> list[float]:
 
 
 def cmd_plan(args) -> None:
-    params = _params(args)
     if args.scene is None:
         if any(v for v in (args.start, args.goal, args.listener)):
             raise ValueError("--start, --goal and --listener plan one query: give --scene too")
-        from flows.plan import run_plan
+        from flows.plan import plan
 
         out = args.out or "data/plan"
-        s = run_plan(params.plan, params.poses.max_step_m, args.poses, args.maps, args.train, args.recordings, out)
+        s = _run(plan, params_path=args.params, poses_dir=args.poses, maps_dir=args.maps, train_dir=args.train,
+                 recordings_dir=args.recordings, out_dir=out)
         parts = [f"{k} {v['d_exposure_db_mean']:+.1f} dB exposure, {v['time_overhead_pct_mean']:+.0f}% time"
                  for k, v in s["sources"].items()]
         print(f"anavi plan: {s['n_triples']} triples judged by the simulator at lambda {s['noise_lambda']:g}: "
@@ -252,6 +298,7 @@ def cmd_plan(args) -> None:
     from anavi.planning import Listener
     from anavi.stages.plan import plan_query
 
+    params = _params(args)
     if args.start is None or args.goal is None or not args.listener:
         raise ValueError("a plan query needs --start x,y, --goal x,y and at least one --listener x,y[,weight]")
     listeners = []
@@ -288,25 +335,49 @@ def cmd_plan(args) -> None:
 
 
 def cmd_evaluate(args) -> None:
-    from flows.evaluate import run_evaluate
+    from flows.evaluate import evaluate
 
-    params = _params(args)
-    maps = Path(args.maps) if args.maps and Path(args.maps).is_dir() else None
-    m = run_evaluate(params.evaluate, params.train, args.labels, args.views, args.poses, args.train, maps, args.out,
-                     scenes_dir=args.scenes if Path(args.scenes).is_dir() else None)
+    m = _run(evaluate, params_path=args.params, labels_dir=args.labels, views_dir=args.views, poses_dir=args.poses,
+             train_dir=args.train, maps_dir=args.maps, scenes_dir=args.scenes, out_dir=args.out)
+    split = _params(args).evaluate.split
     best = min(m["models"], key=lambda r: m["models"][r]["mae_db"] if m["models"][r]["mae_db"] is not None
                else float("inf"))
-    print(f"anavi evaluate: {len(m['models'])} models on {m['n_samples']} {params.evaluate.split} samples "
+    print(f"anavi evaluate: {len(m['models'])} models on {m['n_samples']} {split} samples "
           f"({m['n_scenes']} scenes); lowest MAE {best} {m['models'][best]['mae_db']:.2f} dB; "
           f"wrote {args.out}/metrics.json")
 
 
 def cmd_report(args) -> None:
-    from flows.report import run_report
+    from flows.report import report
 
-    w = run_report(_params(args), args.evaluate, args.train, args.recordings, args.plan, args.out, root=Path.cwd())
+    w = _run(report, params_path=args.params, evaluate_dir=args.evaluate, train_dir=args.train,
+             recordings_dir=args.recordings, plan_dir=args.plan, out_dir=args.out, root=str(Path.cwd()))
     print(f"anavi report: {len(w['sections'])} sections, {len(w['figures'])} figures; "
           f"open {Path(args.out) / w['report_html']} (markdown: {Path(args.out) / w['report_md']})")
+
+
+def cmd_pipeline(args) -> None:
+    from flows.pipeline import pipeline
+
+    if Path(args.params).resolve() != Path("params.yaml").resolve():
+        raise ValueError(f"--params {args.params}: the pipeline runs dvc.yaml, which reads params.yaml")
+    s = _run(pipeline, root=str(Path.cwd()), stages=args.stages or None, force=args.force)
+    ran = [name for r in s["stages"].values() for name in r["ran"]]
+    print(f"anavi pipeline: {len(s['stages'])} stages in {s['seconds']:.0f} s; DVC ran "
+          f"{len(ran)} ({', '.join(ran) or 'all up to date'})")
+
+
+def cmd_run_deployment(args) -> None:
+    from flows.deployments import parse_parameters, run_deployment
+
+    state = run_deployment(args.name, parse_parameters(args.param), timeout_s=args.timeout)
+    print(f"anavi run-deployment: {args.name}: flow run {state['flow_run_name']} {state['state']}"
+          + (f" ({state['message']})" if state["message"] else "") + f"; {state['url']}")
+    if not state["final"]:
+        raise RuntimeError(f"flow run {state['flow_run_name']} is still {state['state']} after {args.timeout:g} s "
+                           "(is a worker of its work pool running?)")
+    if state["state"] != "COMPLETED":
+        raise RuntimeError(f"flow run {state['flow_run_name']} ended {state['state']}: {state['message']}")
 
 
 # ---------------------------------------------------------------------------------------------- main
@@ -433,18 +504,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plan", default="data/plan")
     p.add_argument("--out", default="data/report")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("pipeline", help="the DVC pipeline as one Prefect flow: `dvc repro <stage>` per stage, "
+                       "the stages' runs inside it (watch it with `prefect server start`)")
+    p.add_argument("stages", nargs="*", metavar="STAGE", help="stages to run (default: all of dvc.yaml)")
+    p.add_argument("--force", action="store_true", help="rerun the stages even when DVC finds them up to date")
+    p.set_defaults(func=cmd_pipeline)
+
+    p = sub.add_parser("run-deployment", help="start a run of a Prefect deployment (`prefect deploy --all`) "
+                       "and wait for it; fails at once when its work pool does not exist")
+    p.add_argument("name", metavar="FLOW/DEPLOYMENT", help="e.g. pipeline/anavi-pipeline")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a flow parameter (VALUE as JSON, else a string); repeatable")
+    p.add_argument("--timeout", type=float, default=None, metavar="S", help="stop waiting after S seconds")
+    p.set_defaults(func=cmd_run_deployment)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    _environment()
+    global _API
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.verbose:
-        os.environ["PREFECT_LOGGING_LEVEL"] = "INFO"
-    _logging(args.verbose)
+    _environment(args.verbose)
     t0 = time.perf_counter()
     try:
+        if _uses_prefect(args):
+            from flows.api import start_api
+
+            _API = start_api()
+        _logging(args.verbose)
         args.func(args)
     except KeyboardInterrupt:
         print(f"anavi {args.command}: interrupted", file=sys.stderr)
@@ -453,7 +541,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.traceback:
             raise
         msg = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        print(f"anavi {args.command}: error: {msg}", file=sys.stderr)
+        if not re.match(r"anavi [\w-]+: error: ", msg):  # a stage's own line (pipeline) is kept as it is
+            msg = f"anavi {args.command}: error: {msg}"
+        print(msg, file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as err:
         if args.traceback:
@@ -462,6 +552,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"anavi {args.command}: failed: {type(err).__name__}: {msg} (re-run with --traceback)",
               file=sys.stderr)
         return 1
+    finally:
+        api, _API = _API, None
+        if api is not None:
+            api.close()
     logging.getLogger("anavi").info("anavi %s finished in %.1f s", args.command, time.perf_counter() - t0)
     return 0
 

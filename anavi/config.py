@@ -612,13 +612,56 @@ def parse_params(data: Any, source: str = "params") -> Params:
         raise ConfigError(_format_error(source, err)) from None
 
 
-def load_params(path: str | Path = "params.yaml") -> Params:
-    """Read and validate a params file.
+def apply_overrides(data: dict[str, Any], block: str, overrides: dict[str, Any] | None,
+                    source: str = "params") -> dict[str, Any]:
+    """``data`` (a parsed params mapping) with ``overrides`` merged into its block ``block``.
+
+    ``overrides`` maps keys of the block to new values; a key may be dotted (``"task_runner.workers"``)
+    or a nested mapping (``{"task_runner": {"workers": 1}}``), which is merged into the block's mapping
+    of that name instead of replacing it.  The result is validated like the file itself, so an unknown
+    key fails naming it (``params.yaml: rir.foo: unknown key``).  ``data`` is not changed.
 
     Raises
     ------
     ConfigError
-        When the file is missing, is not YAML, or holds a bad key or value (the message names it).
+        When ``block`` is no stage block or ``overrides`` is not a mapping with string keys.
+    """
+    if not overrides:
+        return data
+    if block not in Params.model_fields:
+        raise ConfigError(f"{source}: {block}: no such params block (blocks: {', '.join(Params.model_fields)})")
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"{source}: {block}: overrides must be a mapping of keys to values")
+
+    def merge(base: Any, extra: dict[str, Any], where: str) -> dict[str, Any]:
+        out = dict(base) if isinstance(base, dict) else {}
+        for key, value in extra.items():
+            if not isinstance(key, str) or not key:
+                raise ConfigError(f"{source}: {where}: override keys must be non-empty strings, got {key!r}")
+            head, _, rest = key.partition(".")
+            if rest:
+                value = {rest: value}
+            if isinstance(value, dict) and isinstance(out.get(head, {}), dict):
+                out[head] = merge(out.get(head, {}), value, f"{where}.{head}")
+            else:
+                out[head] = value
+        return out
+
+    data = dict(data or {})
+    data[block] = merge(data.get(block) or {}, overrides, block)
+    return data
+
+
+def load_params(path: str | Path = "params.yaml", block: str | None = None,
+                overrides: dict[str, Any] | None = None) -> Params:
+    """Read and validate a params file, optionally with ``overrides`` of its block ``block``
+    (see :func:`apply_overrides`).
+
+    Raises
+    ------
+    ConfigError
+        When the file is missing, is not YAML, or holds a bad key or value (the message names it),
+        also when an override names an unknown key or gives a bad value.
     """
     path = Path(path)
     try:
@@ -629,6 +672,12 @@ def load_params(path: str | Path = "params.yaml") -> Params:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
         raise ConfigError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
+    if overrides:
+        if block is None:
+            raise ConfigError(f"{path}: overrides need the name of the block they change")
+        if data is not None and not isinstance(data, dict):
+            raise ConfigError(f"{path}: the top level must be a mapping of stage blocks")
+        data = apply_overrides(data, block, overrides, str(path))
     return parse_params(data, str(path))
 
 

@@ -1,5 +1,6 @@
-"""Flow of the ``evaluate`` stage: one prediction task per trained model, one acoustic-maps task per test
-scene of the ``maps`` stage, then the metrics, tables and figures of all of them (:mod:`anavi.stages.evaluate`).
+"""Flow of the ``evaluate`` stage (``anavi evaluate``, ``python -m flows.evaluate``): one prediction task
+per trained model, one acoustic-maps task per test scene of the ``maps`` stage, then the metrics, tables
+and figures of all of them (:mod:`anavi.stages.evaluate`).
 
 Predictions are cheap next to training and DVC reruns the stage only when a model, the data or the
 params change, so the tasks are not cached by Prefect; a failed unit fails the stage, naming it.
@@ -8,66 +9,90 @@ params change, so the tasks are not cached by Prefect; a failed unit fails the s
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from prefect import flow, task
 from prefect.cache_policies import NO_CACHE
 
 from anavi import stages
-from anavi.config import EvaluateParams, TrainParams
+from anavi.config import EvaluateParams
 from anavi.io import staged_dir
-from flows.runner import make_task_runner, map_with_progress, retrying
+from flows.runner import fan_out, map_with_progress, retrying, stage_flow, stage_params, stage_tags
 
 log = logging.getLogger("anavi")
 
 
-@task(name="evaluate-model", cache_policy=NO_CACHE)
+@task(name="evaluate-model", task_run_name="evaluate-model-{unit[0]}", cache_policy=NO_CACHE)
 def predict_task(unit: tuple[str, str], labels_dir: str, views_dir: str, split: str, device: str,
                  batch_size: int) -> dict:
     return stages.predict_run(unit[0], unit[1], labels_dir, views_dir, split, device, batch_size)
 
 
-@task(name="evaluate-maps", cache_policy=NO_CACHE)
+@task(name="evaluate-maps", task_run_name="evaluate-maps-{scene_id}", cache_policy=NO_CACHE)
 def maps_task(scene_id: str, cfg: EvaluateParams, checkpoints: dict, maps_dir: str, poses_dir: str,
               scenes_dir: str | None, out_dir: str) -> list[dict]:
     return stages.map_scene(scene_id, cfg, checkpoints, maps_dir, poses_dir, scenes_dir, out_dir)
 
 
-def run_evaluate(cfg: EvaluateParams, train: TrainParams | None, labels_dir: str | Path, views_dir: str | Path,
-                 poses_dir: str | Path, train_dir: str | Path, maps_dir: str | Path | None,
-                 out_dir: str | Path, scenes_dir: str | Path | None = None, label_calls: int | None = None) -> dict:
-    """Evaluate every trained model of ``train_dir`` on ``cfg.split`` into ``out_dir``; returns the metrics.
+@flow(name="evaluate")
+@stage_flow("evaluate")
+def evaluate(params_path: str = "params.yaml", labels_dir: str = "data/labels", views_dir: str = "data/views",
+             poses_dir: str = "data/poses", train_dir: str = "data/train", maps_dir: str = "data/maps",
+             scenes_dir: str = "data/scenes", out_dir: str = "data/evaluate",
+             overrides: dict[str, Any] | None = None) -> dict:
+    """Every trained model on the held-out split: metrics, tables, figures and acoustic maps.
 
-    ``maps_dir`` is the ``maps`` stage folder (simulator acoustic maps), or None to skip the maps;
-    ``scenes_dir`` (optional) gives the map pictures their walls.
+    Parameters
+    ----------
+    params_path
+        The params file (its ``evaluate`` block; ``train.models`` names the runs).
+    labels_dir, views_dir, poses_dir, train_dir
+        Folders of the ``labels``, ``views``, ``poses`` and ``train`` stages.
+    maps_dir
+        Folder of the ``maps`` stage (simulator maps); the maps part is skipped when it does not exist.
+    scenes_dir
+        Folder of the ``scenes`` stage (walls of the map pictures; drawn without when it does not exist).
+    out_dir
+        The folder this stage writes (replaced only when the stage succeeds).
+    overrides
+        Keys of the ``evaluate`` block to change for this run, e.g. ``{"bootstrap": 200}``.
+
+    Returns
+    -------
+    dict
+        ``metrics.json``'s content.
     """
+    params, ptag = stage_params(params_path, "evaluate", overrides)
+    cfg = params.evaluate
     # absolute paths: a task may run in another process or on another machine
-    labels_dir, views_dir, poses_dir, train_dir, out_dir = (
-        Path(p).resolve() for p in (labels_dir, views_dir, poses_dir, train_dir, out_dir))
-    maps_dir = Path(maps_dir).resolve() if maps_dir is not None else None
-    scenes_dir = str(Path(scenes_dir).resolve()) if scenes_dir is not None else None
+    labels, views, poses, train, out = (Path(p).resolve() for p in (labels_dir, views_dir, poses_dir, train_dir, out_dir))
+    maps_path = Path(maps_dir).resolve() if Path(maps_dir).is_dir() else None
+    scenes_path = str(Path(scenes_dir).resolve()) if Path(scenes_dir).is_dir() else None
+    t0 = time.perf_counter()
+    units = stages.plan_evaluate(cfg, params.train, train)
+    scenes = stages.plan_map_scenes(cfg, units, maps_path) if maps_path is not None and cfg.map_models else []
+    with stage_tags("evaluate", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
+        results = map_with_progress(runner, retrying(predict_task, cfg.task_runner), units, "evaluate", "model",
+                                    key=lambda u: u[0], labels_dir=str(labels), views_dir=str(views),
+                                    split=cfg.split, device=cfg.device, batch_size=cfg.batch_size)
+        t1 = time.perf_counter()
+        maps = None
+        if scenes:
+            rows = map_with_progress(runner, retrying(maps_task, cfg.task_runner), scenes, "evaluate maps", "scene",
+                                     scene=lambda s: s, cfg=cfg, checkpoints=dict(units), maps_dir=str(maps_path),
+                                     poses_dir=str(poses), scenes_dir=scenes_path, out_dir=str(tmp))
+            maps = stages.maps_metrics(cfg, [r for scene_rows in rows for r in scene_rows])
+        t2 = time.perf_counter()
+        metrics = stages.finish_evaluate(cfg, results, labels, poses, tmp, None, maps)
+    log.info("evaluate: predictions %.1f s, maps %.1f s (%d scenes), metrics/tables/figures %.1f s",
+             t1 - t0, t2 - t1, len(scenes), time.perf_counter() - t2)
+    return metrics
 
-    @flow(name="evaluate", task_runner=make_task_runner(cfg.task_runner), validate_parameters=False)
-    def evaluate_flow() -> dict:
-        t0 = time.perf_counter()
-        units = stages.plan_evaluate(cfg, train, train_dir)
-        scenes = stages.plan_map_scenes(cfg, units, maps_dir) if maps_dir is not None and cfg.map_models else []
-        with staged_dir(out_dir) as tmp:
-            results = map_with_progress(retrying(predict_task, cfg.task_runner), units, "evaluate", "model",
-                                        key=lambda u: u[0], labels_dir=str(labels_dir), views_dir=str(views_dir),
-                                        split=cfg.split, device=cfg.device, batch_size=cfg.batch_size)
-            t1 = time.perf_counter()
-            maps = None
-            if scenes:
-                rows = map_with_progress(retrying(maps_task, cfg.task_runner), scenes, "evaluate maps", "scene",
-                                         cfg=cfg, checkpoints=dict(units), maps_dir=str(maps_dir),
-                                         poses_dir=str(poses_dir), scenes_dir=scenes_dir, out_dir=str(tmp))
-                maps = stages.maps_metrics(cfg, [r for scene_rows in rows for r in scene_rows])
-            t2 = time.perf_counter()
-            metrics = stages.finish_evaluate(cfg, results, labels_dir, poses_dir, tmp, label_calls, maps)
-        log.info("evaluate: predictions %.1f s, maps %.1f s (%d scenes), metrics/tables/figures %.1f s",
-                 t1 - t0, t2 - t1, len(scenes), time.perf_counter() - t2)
-        return metrics
 
-    return evaluate_flow()
+if __name__ == "__main__":
+    from flows.api import script
+
+    sys.exit(script("flows.evaluate:evaluate"))  # the module's own flow object, not __main__'s

@@ -1,36 +1,62 @@
-"""Flow of the ``labels`` stage: one task per scene (labels are cheap; DVC decides when they rerun)."""
+"""Flow of the ``labels`` stage (``anavi labels``, ``python -m flows.labels``): one task per scene
+(labels are cheap; DVC decides when they rerun)."""
 
 from __future__ import annotations
 
+import os
+import sys
 from pathlib import Path
+from typing import Any
 
 from prefect import flow, task
 
 from anavi import stages
-from anavi.config import LabelsParams
+from anavi.config import LabelsParams, TaskRunnerParams
 from anavi.io import staged_dir
-from flows.runner import map_with_progress
+from flows.runner import fan_out, map_with_progress, stage_flow, stage_params, stage_tags
 
 
-@task(name="label-partition")
+@task(name="label-partition", task_run_name="label-partition-{part[0]}-{part[1]}")
 def label_partition_task(part: tuple[str, str], cfg: LabelsParams, rir_dir: str, out_dir: str) -> dict:
     return stages.label_partition(part[0], part[1], cfg, rir_dir, out_dir)
 
 
-def run_labels(cfg: LabelsParams, rir_dir: str | Path, out_dir: str | Path) -> list[dict]:
-    """Labels and acoustic parameters of every IR in ``rir_dir`` into ``out_dir`` (one task per scene)."""
+@flow(name="labels")
+@stage_flow("labels")
+def labels(params_path: str = "params.yaml", rir_dir: str = "data/rir", out_dir: str = "data/labels",
+           overrides: dict[str, Any] | None = None) -> list[dict]:
+    """Max-dB labels and acoustic parameters of every IR of the ``rir`` stage (one task per scene).
+
+    Parameters
+    ----------
+    params_path
+        The params file (its ``labels`` block).
+    rir_dir
+        Folder of the ``rir`` stage.
+    out_dir
+        The folder this stage writes (replaced only when every partition succeeded).
+    overrides
+        Keys of the ``labels`` block to change for this run, e.g. ``{"db_offset": 120.0}``.
+
+    Returns
+    -------
+    list of dict
+        One summary per (split, scene) partition: samples, rejected IRs.
+    """
+    params, ptag = stage_params(params_path, "labels", overrides)
+    cfg = params.labels
     # absolute paths: a task may run in another process or on another machine
-    rir_dir, out_dir = (
-        Path(rir_dir).resolve(), Path(out_dir).resolve()
-    )
+    rir_path, out = Path(rir_dir).resolve(), Path(out_dir).resolve()
+    parts = stages.plan_labels(rir_path)
+    threads = TaskRunnerParams(kind="threads", workers=os.cpu_count() or 1)  # labels are cheap; numpy frees the GIL
+    with stage_tags("labels", ptag), staged_dir(out) as tmp, fan_out(threads) as runner:
+        summaries = map_with_progress(runner, label_partition_task, parts, "labels", "scene", key=lambda p: p[1],
+                                      scene=lambda p: p[1], cfg=cfg, rir_dir=str(rir_path), out_dir=str(tmp))
+        stages.finish_labels(summaries, cfg, tmp)
+    return summaries
 
-    @flow(name="labels", validate_parameters=False)
-    def labels_flow() -> list[dict]:
-        parts = stages.plan_labels(rir_dir)
-        with staged_dir(out_dir) as tmp:
-            summaries = map_with_progress(label_partition_task, parts, "labels", "scene",
-                                          key=lambda p: p[1], cfg=cfg, rir_dir=str(rir_dir), out_dir=str(tmp))
-            stages.finish_labels(summaries, cfg, tmp)
-        return summaries
 
-    return labels_flow()
+if __name__ == "__main__":
+    from flows.api import script
+
+    sys.exit(script("flows.labels:labels"))  # the module's own flow object, not __main__'s

@@ -1,47 +1,75 @@
-"""Flow of the ``plan`` stage: one task per test scene with listener maps, then the tables and pictures."""
+"""Flow of the ``plan`` stage (``anavi plan``, ``python -m flows.plan``): one task per test scene with
+listener maps, then the tables and pictures."""
 
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from prefect import flow, task
 
 from anavi.config import PlanParams
 from anavi.io import staged_dir
 from anavi.stages import plan as plan_stage
-from flows.runner import make_task_runner, map_with_progress
+from flows.runner import fan_out, map_with_progress, stage_flow, stage_params, stage_tags
 
 log = logging.getLogger("anavi")
 
 
-@task(name="plan-scene")
+@task(name="plan-scene", task_run_name="plan-scene-{unit[scene_id]}")
 def plan_scene_task(unit: dict, cfg: PlanParams, max_step_m: float, poses_dir: str, maps_dir: str, train_dir: str,
                     actions: tuple, out_dir: str) -> dict:
     return plan_stage.plan_scene(unit, cfg, max_step_m, poses_dir, maps_dir, train_dir, actions, out_dir)
 
 
-def run_plan(cfg: PlanParams, max_step_m: float, poses_dir: str | Path, maps_dir: str | Path,
-             train_dir: str | Path, recordings_dir: str | Path | None, out_dir: str | Path) -> dict:
-    """Evaluate the planner on the listeners of ``maps_dir`` into ``out_dir``; returns ``summary.json``'s content."""
+@flow(name="plan")
+@stage_flow("plan")
+def plan(params_path: str = "params.yaml", poses_dir: str = "data/poses", maps_dir: str = "data/maps",
+         train_dir: str = "data/train", recordings_dir: str | None = "data/recordings", out_dir: str = "data/plan",
+         overrides: dict[str, Any] | None = None) -> dict:
+    """The noise-aware planner on the listeners of the ``maps`` stage, judged by the simulator.
+
+    Parameters
+    ----------
+    params_path
+        The params file (its ``plan`` block; ``poses.max_step_m``).
+    poses_dir, maps_dir, train_dir
+        Folders of the ``poses``, ``maps`` and ``train`` stages.
+    recordings_dir
+        Folder of the ``recordings`` stage: its action profiles set the actions' levels when present.
+    out_dir
+        The folder this stage writes (replaced only when the stage succeeds).
+    overrides
+        Keys of the ``plan`` block to change for this run, e.g. ``{"n_triples": 20}``.
+
+    Returns
+    -------
+    dict
+        ``summary.json``'s content.
+    """
+    params, ptag = stage_params(params_path, "plan", overrides)
+    cfg = params.plan
     # absolute paths: a task may run in another process or on another machine
-    poses_dir, maps_dir, train_dir, out_dir = (Path(p).resolve() for p in (poses_dir, maps_dir, train_dir, out_dir))
+    poses, maps, train, out = (Path(p).resolve() for p in (poses_dir, maps_dir, train_dir, out_dir))
+    t0 = time.perf_counter()
+    actions, origin = plan_stage.load_actions(cfg, recordings_dir)
+    units = plan_stage.plan_plan(cfg, maps)
+    with stage_tags("plan", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
+        results = map_with_progress(
+            runner, plan_scene_task, units, "plan", "scene", key=lambda u: u["scene_id"],
+            scene=lambda u: u["scene_id"], cfg=cfg, max_step_m=params.poses.max_step_m, poses_dir=str(poses),
+            maps_dir=str(maps), train_dir=str(train), actions=actions, out_dir=str(tmp),
+        )
+        summary = plan_stage.finish_plan(results, cfg, actions, origin, tmp, seconds=time.perf_counter() - t0)
+    log.info("plan: %d triples over %d scenes judged by the simulator, wrote %s in %.1f s",
+             summary["n_triples"], len(units), out, time.perf_counter() - t0)
+    return summary
 
-    @flow(name="plan", task_runner=make_task_runner(cfg.task_runner), validate_parameters=False)
-    def plan_flow() -> dict:
-        t0 = time.perf_counter()
-        actions, origin = plan_stage.load_actions(cfg, recordings_dir)
-        units = plan_stage.plan_plan(cfg, maps_dir)
-        with staged_dir(out_dir) as tmp:
-            results = map_with_progress(
-                plan_scene_task, units, "plan", "scene", key=lambda u: u["scene_id"], cfg=cfg, max_step_m=max_step_m,
-                poses_dir=str(poses_dir), maps_dir=str(maps_dir), train_dir=str(train_dir), actions=actions,
-                out_dir=str(tmp),
-            )
-            summary = plan_stage.finish_plan(results, cfg, actions, origin, tmp, seconds=time.perf_counter() - t0)
-        log.info("plan: %d triples over %d scenes judged by the simulator, wrote %s in %.1f s",
-                 summary["n_triples"], len(units), out_dir, time.perf_counter() - t0)
-        return summary
 
-    return plan_flow()
+if __name__ == "__main__":
+    from flows.api import script
+
+    sys.exit(script("flows.plan:plan"))  # the module's own flow object, not __main__'s

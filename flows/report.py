@@ -1,29 +1,55 @@
-"""Flow of the ``report`` stage: read the pipeline's outputs and write ``data/report`` (one step, no fan-out)."""
+"""Flow of the ``report`` stage (``anavi report``, ``python -m flows.report``): read the pipeline's outputs
+and write ``data/report`` (one step, no fan-out)."""
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from prefect import flow
 
 from anavi import stages
-from anavi.config import Params
 from anavi.io import staged_dir
+from flows.runner import stage_flow, stage_params
 
 
-def run_report(params: Params, evaluate_dir: str | Path, train_dir: str | Path | None,
-               recordings_dir: str | Path | None, plan_dir: str | Path | None, out_dir: str | Path,
-               root: str | Path = ".") -> dict:
-    """Write ``out_dir/report.md``, ``report.html`` and ``figures/``; returns what was written (paths)."""
-    evaluate_dir, out_dir, root = Path(evaluate_dir).resolve(), Path(out_dir).resolve(), Path(root).resolve()
+@flow(name="report")
+@stage_flow("report")
+def report(params_path: str = "params.yaml", evaluate_dir: str = "data/evaluate", train_dir: str | None = "data/train",
+           recordings_dir: str | None = "data/recordings", plan_dir: str | None = "data/plan",
+           out_dir: str = "data/report", root: str = ".", overrides: dict[str, Any] | None = None) -> dict:
+    """``report.md``, a self-contained ``report.html`` and ``figures/`` from the pipeline's outputs.
 
-    @flow(name="report", validate_parameters=False)
-    def report_flow() -> dict:
-        t0 = time.perf_counter()
-        inp = stages.read_report_inputs(params, evaluate_dir, train_dir, recordings_dir, plan_dir, root)
-        with staged_dir(out_dir) as tmp:
-            written = stages.write_report(inp, params.report, tmp)
-        return {**written, "out_dir": str(out_dir), "seconds": round(time.perf_counter() - t0, 2)}
+    Parameters
+    ----------
+    params_path
+        The params file (its ``report`` block, and every block the report quotes).
+    evaluate_dir, train_dir, recordings_dir, plan_dir
+        Folders of the ``evaluate``, ``train``, ``recordings`` and ``plan`` stages.
+    out_dir
+        The folder this stage writes (replaced only when the stage succeeds).
+    root
+        The project folder (the code version the report names).
+    overrides
+        Keys of the ``report`` block to change for this run, e.g. ``{"title": "..."}``.
 
-    return report_flow()
+    Returns
+    -------
+    dict
+        What was written (paths) and the seconds it took.
+    """
+    params, _ = stage_params(params_path, "report", overrides)
+    evaluate_path, out, root_dir = Path(evaluate_dir).resolve(), Path(out_dir).resolve(), Path(root).resolve()
+    t0 = time.perf_counter()
+    inp = stages.read_report_inputs(params, evaluate_path, train_dir, recordings_dir, plan_dir, root_dir)
+    with staged_dir(out) as tmp:
+        written = stages.write_report(inp, params.report, tmp)
+    return {**written, "out_dir": str(out), "seconds": round(time.perf_counter() - t0, 2)}
+
+
+if __name__ == "__main__":
+    from flows.api import script
+
+    sys.exit(script("flows.report:report"))  # the module's own flow object, not __main__'s

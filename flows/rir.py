@@ -1,4 +1,4 @@
-"""Flow of the ``rir`` stage.
+"""Flow of the ``rir`` stage (``anavi rir``, ``python -m flows.rir``, deployment ``rir``).
 
 ``rir`` is the expensive stage: chunks of robot positions fan out over a task runner (local Dask
 processes by default, or a remote Dask cluster), a chunk that crashes the engine is retried with
@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import logging
 import os
+import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from prefect import flow, task
 from prefect.cache_policies import CacheKeyFnPolicy
@@ -24,7 +26,7 @@ from prefect.cache_policies import CacheKeyFnPolicy
 from anavi import stages
 from anavi.config import RirParams
 from anavi.io import staged_dir
-from flows.runner import make_task_runner, retrying, run_cached_chunks
+from flows.runner import fan_out, retrying, run_cached_chunks, stage_flow, stage_params, stage_tags
 
 log = logging.getLogger("anavi")
 
@@ -45,42 +47,62 @@ def _maybe_inject_failure(chunk: stages.RirChunk) -> None:
         raise SimulationError(f"injected transient failure in chunk {chunk.scene_id}/{chunk.index}")
 
 
-@task(name="simulate-chunk", cache_policy=CacheKeyFnPolicy(cache_key_fn=_rir_cache_key), persist_result=True)
+@task(name="simulate-chunk", task_run_name="simulate-chunk-{chunk.scene_id}-{chunk.index}",
+      cache_policy=CacheKeyFnPolicy(cache_key_fn=_rir_cache_key), persist_result=True)
 def simulate_chunk_task(chunk: stages.RirChunk, cfg: RirParams):
     _maybe_inject_failure(chunk)
     return stages.simulate_chunk(chunk, cfg)
 
 
-def run_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path, out_dir: str | Path) -> dict:
-    """Simulate every pose of ``poses_dir`` into ``out_dir``; returns the summary it writes."""
+@flow(name="rir")
+@stage_flow("rir")
+def rir(params_path: str = "params.yaml", poses_dir: str = "data/poses", scenes_dir: str = "data/scenes",
+        out_dir: str = "data/rir", overrides: dict[str, Any] | None = None) -> dict:
+    """Room impulse responses of every robot/listener pair of the ``poses`` stage.
+
+    Parameters
+    ----------
+    params_path
+        The params file (its ``rir`` block; relative paths are relative to the working directory).
+    poses_dir, scenes_dir
+        Folders of the ``poses`` and ``scenes`` stages.
+    out_dir
+        The folder this stage writes (replaced only when every chunk succeeded).
+    overrides
+        Keys of the ``rir`` block to change for this run, e.g. ``{"rlr.indirect_ray_count": 1000}``
+        or ``{"task_runner": {"address": "tcp://scheduler:8786"}}``.
+
+    Returns
+    -------
+    dict
+        The ``summary.json`` it writes (chunks computed and cached, IR rows, seconds).
+    """
+    params, ptag = stage_params(params_path, "rir", overrides)
+    cfg = params.rir
     # absolute paths: a task may run in another process or on another machine
-    poses_dir, scenes_dir, out_dir = (
-        Path(poses_dir).resolve(), Path(scenes_dir).resolve(), Path(out_dir).resolve()
-    )
+    poses, scenes, out = Path(poses_dir).resolve(), Path(scenes_dir).resolve(), Path(out_dir).resolve()
+    t0 = time.perf_counter()
+    chunks = stages.plan_rir(cfg, poses, scenes)
+    with stage_tags("rir", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
 
-    @flow(name="rir", task_runner=make_task_runner(cfg.task_runner), validate_parameters=False)
-    def rir_flow() -> dict:
-        t0 = time.perf_counter()
-        chunks = stages.plan_rir(cfg, poses_dir, scenes_dir)
-        with staged_dir(out_dir) as tmp:
+        def write(table, chunk) -> int:
+            stages.write_rir_chunk(table, chunk, cfg, tmp)
+            return table.num_rows
 
-            def write(table, chunk) -> int:
-                stages.write_rir_chunk(table, chunk, cfg, tmp)
-                return table.num_rows
+        counts = run_cached_chunks(runner, retrying(simulate_chunk_task, cfg.task_runner), chunks, write,
+                                   "rir", "sample", size=lambda c: c.n_samples, scene=lambda c: c.scene_id, cfg=cfg)
+        summary = {
+            **counts, "n_samples": sum(c.n_samples for c in chunks),
+            "backend": cfg.backend, "calls_per_sample": cfg.calls_per_sample,
+            "reciprocity": cfg.reciprocity, "seconds": round(time.perf_counter() - t0, 2),
+        }
+        stages.finish_rir(summary, tmp)
+    log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s", len(chunks),
+             summary["n_chunks_cached"], summary["n_chunks_computed"], summary["n_rows"], summary["seconds"])
+    return summary
 
-            counts = run_cached_chunks(
-                retrying(simulate_chunk_task, cfg.task_runner), chunks,
-                write,
-                "rir", "sample", size=lambda c: c.n_samples, cfg=cfg,
-            )
-            summary = {
-                **counts, "n_samples": sum(c.n_samples for c in chunks),
-                "backend": cfg.backend, "calls_per_sample": cfg.calls_per_sample,
-                "reciprocity": cfg.reciprocity, "seconds": round(time.perf_counter() - t0, 2),
-            }
-            stages.finish_rir(summary, tmp)
-        log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s", len(chunks),
-                 summary["n_chunks_cached"], summary["n_chunks_computed"], summary["n_rows"], summary["seconds"])
-        return summary
 
-    return rir_flow()
+if __name__ == "__main__":
+    from flows.api import script
+
+    sys.exit(script("flows.rir:rir"))  # the module's own flow object, not __main__'s

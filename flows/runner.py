@@ -1,23 +1,94 @@
-"""Task runners from params and a progress-reporting map shared by every flow."""
+"""What every stage flow shares: its params (with overrides) and tags, one-line errors as the run's
+state, task runners from params, transient-only retries, and a progress-reporting fan-out.
+
+Names a person sees in the Prefect UI are stable: a flow is named after its stage (``rir``), a task
+after its unit (``simulate-chunk``), a task run after the unit's scene and index
+(``simulate-chunk-home_0003-2``).  Every run of a stage carries the tags ``stage:<stage>`` and
+``params:<hash of its params block>``; every unit's task run also ``scene:<scene_id>``.
+"""
 
 from __future__ import annotations
 
+import functools
 import logging
+import os
 import sys
 import time
-from collections.abc import Callable, Sequence
-from typing import Any
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any, Self
 
-from prefect import Task
+from prefect import Task, tags
 from prefect.futures import as_completed, wait
+from prefect.states import Failed
 from prefect.task_runners import ThreadPoolTaskRunner
 from tqdm.auto import tqdm
 
-from anavi.config import TaskRunnerParams
+from anavi.config import Params, TaskRunnerParams, block_hash, load_params
+from flows.api import one_line
 
 log = logging.getLogger("anavi")
 
+#: Errors of bad input (the CLI's exit 2): a stage flow fails with their first line as its state message.
+BAD_INPUT: tuple[type[BaseException], ...] = (ValueError, FileNotFoundError, KeyError)
 
+
+# ------------------------------------------------------------------------------------ flow helpers
+def stage_flow(stage: str) -> Callable:
+    """Decorator of a stage flow's function (put it under ``@flow``): bad input ends the run ``Failed``
+    with the one-line error ``anavi <stage>: error: ...`` as its state message (no traceback in the run's
+    logs); the exception stays attached, so a caller in this process gets it raised by ``state.result()``.
+    """
+
+    def wrap(fn: Callable) -> Callable:
+        @functools.wraps(fn)
+        def inner(*args: Any, **kwargs: Any) -> Any:
+            try:
+                return fn(*args, **kwargs)
+            except BAD_INPUT as err:
+                line = one_line(err)  # a stage's own one-line error (pipeline) is kept as it is
+                message = line if line.startswith("anavi ") and ": error: " in line else f"anavi {stage}: error: {line}"
+                return Failed(message=message, data=err)
+
+        return inner
+
+    return wrap
+
+
+def stage_params(params_path: str, stage: str, overrides: dict[str, Any] | None = None) -> tuple[Params, str]:
+    """The validated params of a stage run (``overrides`` merged into block ``stage``) and the tag
+    ``params:<hash>`` of that block, which the current flow run gets together with ``stage:<stage>``."""
+    params = load_params(params_path, stage, overrides)
+    tag = f"params:{block_hash(getattr(params, stage))}"
+    tag_flow_run(f"stage:{stage}", tag)
+    return params, tag
+
+
+def tag_flow_run(*new_tags: str) -> None:
+    """Add tags to the current flow run (the UI filters by them)."""
+    from prefect import get_client
+    from prefect.context import FlowRunContext
+
+    ctx = FlowRunContext.get()
+    if ctx is None or ctx.flow_run is None:
+        return
+    merged = list(dict.fromkeys([*(ctx.flow_run.tags or []), *new_tags]))
+    try:
+        with get_client(sync_client=True) as client:
+            client.update_flow_run(ctx.flow_run.id, tags=merged)
+        ctx.flow_run.tags = merged
+    except Exception as err:  # noqa: BLE001 (tags are for people; a failed update must not fail the stage)
+        log.debug("could not tag flow run %s: %s", ctx.flow_run.id, err)
+
+
+@contextmanager
+def stage_tags(stage: str, params_tag: str) -> Iterator[None]:
+    """Tags every task run submitted inside gets (``stage:``, ``params:``)."""
+    with tags(f"stage:{stage}", params_tag):
+        yield
+
+
+# ------------------------------------------------------------------------------------ task runners
 def make_task_runner(cfg: TaskRunnerParams):
     """The Prefect task runner a ``task_runner`` params block asks for.
 
@@ -39,6 +110,53 @@ def make_task_runner(cfg: TaskRunnerParams):
     )
 
 
+@contextmanager
+def fan_out(cfg: TaskRunnerParams) -> Iterator[Any]:
+    """The started task runner of ``cfg``, its workers reporting to this flow run's Prefect API.
+
+    Every worker (thread, local Dask process, or a remote Dask worker: the settings travel with each
+    task) uses the API this flow run uses, so none starts a temporary server of its own.  Before the
+    workers stop, the events and logs they still queue are sent (else a task's last state could be lost).
+    """
+    from prefect.context import FlowRunContext
+    from prefect.settings import PREFECT_API_URL, temporary_settings
+
+    url = PREFECT_API_URL.value()
+    ctx = FlowRunContext.get()
+    settings = None
+    saved_env = os.environ.get("PREFECT_API_URL")
+    if not url and ctx is not None and ctx.client is not None:
+        # Prefect started a temporary server for this flow run: share it with the workers
+        url = str(ctx.client.api_url).rstrip("/")
+        settings = temporary_settings(updates={PREFECT_API_URL: url})
+        settings.__enter__()
+        os.environ["PREFECT_API_URL"] = url
+    try:
+        with make_task_runner(cfg) as runner:
+            try:
+                yield runner
+            finally:
+                if hasattr(runner, "client") and getattr(runner, "_client", None) is not None:
+                    try:
+                        runner.client.run(_flush_worker)
+                    except Exception as err:  # noqa: BLE001 (a worker already gone has nothing to send)
+                        log.debug("could not flush the Dask workers' Prefect queues: %s", err)
+    finally:
+        if settings is not None:
+            settings.__exit__(None, None, None)
+            if saved_env is None:
+                os.environ.pop("PREFECT_API_URL", None)
+            else:
+                os.environ["PREFECT_API_URL"] = saved_env
+
+
+def _flush_worker() -> None:
+    from flows.api import flush_prefect
+
+    if "prefect" in sys.modules:
+        flush_prefect()
+
+
 DETERMINISTIC_ERRORS: tuple[type[BaseException], ...] = (ValueError, TypeError, KeyError, NotImplementedError)
 
 
@@ -52,7 +170,7 @@ def retry_if_transient(task: Task, task_run: Any, state: Any) -> bool:
         state.result()
     except DETERMINISTIC_ERRORS:
         return False
-    except BaseException:
+    except BaseException:  # noqa: BLE001 (everything else is worth another try)
         return True
     return False
 
@@ -63,6 +181,7 @@ def retrying(t: Task, cfg: TaskRunnerParams) -> Task:
     return t.with_options(retries=cfg.retries, retry_delay_seconds=delays, retry_condition_fn=retry_if_transient)
 
 
+# ----------------------------------------------------------------------------------------- progress
 class progress:
     """A progress bar on a terminal; on a log (CI, ``dvc repro > log``) one line per 10 % instead."""
 
@@ -81,7 +200,7 @@ class progress:
             while self._next <= self.done / self.total + 1e-9:
                 self._next += 0.1
 
-    def __enter__(self) -> progress:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -89,13 +208,33 @@ class progress:
             self._bar.close()
 
 
-def map_with_progress(task: Task, items: Sequence[Any], desc: str, unit: str,
-                      key: Callable[[Any], str] = str, **kwargs: Any) -> list[Any]:
-    """Submit ``task(item, **kwargs)`` for every item, show a progress bar, return results in order.
+def _submit(runner: Any, task: Task, item: Any, scene: Callable[[Any], str | None] | None, kwargs: dict) -> Any:
+    first = _first_parameter(task)
+    scene_id = scene(item) if scene is not None else None
+    with tags(*([f"scene:{scene_id}"] if scene_id else [])):
+        return runner.submit(task, parameters={first: item, **kwargs})
+
+
+@functools.cache
+def _first_parameter_of(fn: Callable) -> str:
+    import inspect
+
+    return next(iter(inspect.signature(fn).parameters))
+
+
+def _first_parameter(task: Task) -> str:
+    return _first_parameter_of(task.fn)
+
+
+def map_with_progress(runner: Any, task: Task, items: Sequence[Any], desc: str, unit: str,
+                      key: Callable[[Any], str] = str, scene: Callable[[Any], str | None] | None = None,
+                      **kwargs: Any) -> list[Any]:
+    """Submit ``task(item, **kwargs)`` for every item to ``runner`` (from :func:`fan_out`), show a
+    progress bar, return results in order.  ``scene(item)`` names the item's scene (its tag).
 
     A unit that still fails after its retries raises here, naming the unit.
     """
-    futures = [task.submit(item, **kwargs) for item in items]
+    futures = [_submit(runner, task, item, scene, kwargs) for item in items]
     index = {f.task_run_id: i for i, f in enumerate(futures)}
     results: list[Any] = [None] * len(items)
     with progress(len(items), desc, unit) as bar:
@@ -110,23 +249,25 @@ def map_with_progress(task: Task, items: Sequence[Any], desc: str, unit: str,
                     raise
                 try:
                     wrapped = type(err)(f"{desc} {name}: {err}")
-                except Exception:
+                except Exception:  # noqa: BLE001 (an exception type that takes other arguments)
                     raise err from None
                 raise wrapped from err
             bar.update(1)
     return results
 
 
-def run_cached_chunks(task: Task, chunks: Sequence[Any], write: Callable[[Any, Any], int], desc: str, unit: str,
-                      size: Callable[[Any], int], **kwargs: Any) -> dict[str, int]:
-    """Submit ``task(chunk, **kwargs)`` for every chunk and hand each result to ``write(result, chunk)``
-    as it arrives (in the flow's process), with a progress bar over ``size(chunk)`` units.
+def run_cached_chunks(runner: Any, task: Task, chunks: Sequence[Any], write: Callable[[Any, Any], int], desc: str,
+                      unit: str, size: Callable[[Any], int], scene: Callable[[Any], str | None] | None = None,
+                      **kwargs: Any) -> dict[str, int]:
+    """Submit ``task(chunk, **kwargs)`` for every chunk to ``runner`` and hand each result to
+    ``write(result, chunk)`` as it arrives (in the flow's process), with a progress bar over
+    ``size(chunk)`` units.
 
     ``write`` returns the number of rows it wrote.  Returns counts: chunks, chunks served from
     Prefect's result cache (state ``Cached``), chunks computed, rows.  On a failure the other chunks
     are waited for before the error propagates (their staging folder is then removed by the caller).
     """
-    submitted = [(task.submit(c, **kwargs), c) for c in chunks]
+    submitted = [(_submit(runner, task, c, scene, kwargs), c) for c in chunks]
     by_id = {f.task_run_id: c for f, c in submitted}
     n_cached = n_rows = 0
     with progress(sum(size(c) for c in chunks), desc, unit) as bar:

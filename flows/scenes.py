@@ -1,44 +1,67 @@
-"""Flow of the ``scenes`` stage: one task per scene, in parallel, with retries."""
+"""Flow of the ``scenes`` stage (``anavi scenes``, ``python -m flows.scenes``): one task per scene, in
+parallel, with retries."""
 
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from prefect import flow, task
 
 from anavi import stages
 from anavi.config import ScenesParams
 from anavi.io import staged_dir
-from flows.runner import make_task_runner, map_with_progress, retrying
+from flows.runner import fan_out, map_with_progress, retrying, stage_flow, stage_params, stage_tags
 
 log = logging.getLogger("anavi")
 
 
-@task(name="build-scene")
+@task(name="build-scene", task_run_name="build-scene-{spec.scene_id}")
 def build_scene_task(spec: stages.SceneSpec, cfg: ScenesParams, out_dir: str, root: str) -> dict:
     return stages.build_scene(spec, cfg, out_dir, root)
 
 
-def run_scenes(cfg: ScenesParams, out_dir: str | Path, root: str | Path = ".") -> Path:
-    """Build every scene of ``cfg`` into ``out_dir`` (replaced only when all scenes succeed)."""
+@flow(name="scenes")
+@stage_flow("scenes")
+def scenes(params_path: str = "params.yaml", out_dir: str = "data/scenes", root: str = ".",
+           overrides: dict[str, Any] | None = None) -> str:
+    """Build every scene of the ``scenes`` block (procedural and imported) into ``out_dir``.
+
+    Parameters
+    ----------
+    params_path
+        The params file (its ``scenes`` block).
+    out_dir
+        The folder this stage writes (replaced only when every scene succeeded).
+    root
+        The folder the paths of ``scenes.imports`` are relative to (the project folder).
+    overrides
+        Keys of the ``scenes`` block to change for this run, e.g. ``{"n_scenes": 4}``.
+
+    Returns
+    -------
+    str
+        The absolute path of ``out_dir``.
+    """
+    params, ptag = stage_params(params_path, "scenes", overrides)
+    cfg = params.scenes
     # absolute paths: a task may run in another process or on another machine
-    out_dir, root = (
-        Path(out_dir).resolve(), Path(root).resolve()
-    )
+    out, root_dir = Path(out_dir).resolve(), Path(root).resolve()
+    specs = stages.plan_scenes(cfg)
+    t0 = time.perf_counter()
+    with stage_tags("scenes", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
+        rows = map_with_progress(runner, retrying(build_scene_task, cfg.task_runner), specs, "scenes", "scene",
+                                 key=lambda s: s.scene_id, scene=lambda s: s.scene_id, cfg=cfg, out_dir=str(tmp),
+                                 root=str(root_dir))
+        stages.finish_scenes(rows, cfg, tmp)
+    log.info("scenes: wrote %d scenes to %s in %.1f s", len(rows), out, time.perf_counter() - t0)
+    return str(out)
 
-    @flow(name="scenes", task_runner=make_task_runner(cfg.task_runner), validate_parameters=False)
-    def scenes_flow() -> Path:
-        specs = stages.plan_scenes(cfg)
-        t0 = time.perf_counter()
-        with staged_dir(out_dir) as tmp:
-            rows = map_with_progress(
-                retrying(build_scene_task, cfg.task_runner), specs, "scenes", "scene",
-                key=lambda s: s.scene_id, cfg=cfg, out_dir=str(tmp), root=str(root),
-            )
-            stages.finish_scenes(rows, cfg, tmp)
-        log.info("scenes: wrote %d scenes to %s in %.1f s", len(rows), out_dir, time.perf_counter() - t0)
-        return Path(out_dir)
 
-    return scenes_flow()
+if __name__ == "__main__":
+    from flows.api import script
+
+    sys.exit(script("flows.scenes:scenes"))  # the module's own flow object, not __main__'s

@@ -1,21 +1,24 @@
-"""Flow of the ``views`` stage: chunks of robot positions fan out (one renderer per chunk) with
-retries, and every finished chunk is cached by Prefect like ``rir`` (key: mesh hash + cameras +
-render settings + package version, :func:`anavi.stages.views_unit_key`), so an interrupted run resumes.
+"""Flow of the ``views`` stage (``anavi views``, ``python -m flows.views``, deployment ``views``): chunks
+of robot positions fan out (one renderer per chunk) with retries, and every finished chunk is cached by
+Prefect like ``rir`` (key: mesh hash + cameras + render settings + package version,
+:func:`anavi.stages.views_unit_key`), so an interrupted run resumes.
 """
 
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from prefect import flow, task
 from prefect.cache_policies import CacheKeyFnPolicy
 
 from anavi import stages
-from anavi.config import PosesParams, ViewsParams
+from anavi.config import ViewsParams
 from anavi.io import staged_dir
-from flows.runner import make_task_runner, retrying, run_cached_chunks
+from flows.runner import fan_out, retrying, run_cached_chunks, stage_flow, stage_params, stage_tags
 
 log = logging.getLogger("anavi")
 
@@ -24,37 +27,59 @@ def _views_cache_key(context, parameters) -> str:
     return stages.views_unit_key(parameters["chunk"], parameters["cfg"])
 
 
-@task(name="render-chunk", cache_policy=CacheKeyFnPolicy(cache_key_fn=_views_cache_key), persist_result=True)
+@task(name="render-chunk", task_run_name="render-chunk-{chunk.scene_id}-{chunk.index}",
+      cache_policy=CacheKeyFnPolicy(cache_key_fn=_views_cache_key), persist_result=True)
 def render_chunk_task(chunk: stages.ViewsChunk, cfg: ViewsParams):
     return stages.render_chunk(chunk, cfg)
 
 
-def run_views(cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool, scenes_dir: str | Path,
-              poses_dir: str | Path, out_dir: str | Path) -> dict:
-    """Panoramas at every robot position of ``poses_dir`` into ``out_dir``; returns the summary."""
+@flow(name="views")
+@stage_flow("views")
+def views(params_path: str = "params.yaml", scenes_dir: str = "data/scenes", poses_dir: str = "data/poses",
+          out_dir: str = "data/views", overrides: dict[str, Any] | None = None) -> dict:
+    """RGB, depth and id panoramas at every robot position of the ``poses`` stage.
+
+    Parameters
+    ----------
+    params_path
+        The params file (its ``views`` block; ``poses`` for camera heights, ``rir.reciprocity`` for
+        the swapped robot positions).
+    scenes_dir, poses_dir
+        Folders of the ``scenes`` and ``poses`` stages.
+    out_dir
+        The folder this stage writes (replaced only when every chunk succeeded).
+    overrides
+        Keys of the ``views`` block to change for this run, e.g. ``{"width_px": 128, "height_px": 128}``
+        or ``{"task_runner.address": "tcp://scheduler:8786"}``.
+
+    Returns
+    -------
+    dict
+        The ``summary.json`` it writes (panoramas, chunks rendered and cached, seconds).
+    """
+    params, ptag = stage_params(params_path, "views", overrides)
+    cfg = params.views
     # absolute paths: a task may run in another process or on another machine
-    scenes_dir, poses_dir, out_dir = Path(scenes_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
+    scenes_path, poses_path, out = Path(scenes_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
+    t0 = time.perf_counter()
+    chunks = stages.plan_views(cfg, params.poses, params.rir.reciprocity, poses_path, scenes_path)
+    with stage_tags("views", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
 
-    @flow(name="views", task_runner=make_task_runner(cfg.task_runner), validate_parameters=False)
-    def views_flow() -> dict:
-        t0 = time.perf_counter()
-        chunks = stages.plan_views(cfg, poses_cfg, reciprocity, poses_dir, scenes_dir)
-        with staged_dir(out_dir) as tmp:
+        def write(table, chunk) -> int:
+            stages.write_views_chunk(table, chunk, cfg, tmp)
+            return table.num_rows
 
-            def write(table, chunk) -> int:
-                stages.write_views_chunk(table, chunk, cfg, tmp)
-                return table.num_rows
+        counts = run_cached_chunks(runner, retrying(render_chunk_task, cfg.task_runner), chunks, write, "views",
+                                   "panorama", size=lambda c: len(c.cameras), scene=lambda c: c.scene_id, cfg=cfg)
+        summary = {**counts, "n_views": counts["n_rows"], "scenes": sorted({c.scene_id for c in chunks}),
+                   "seconds": round(time.perf_counter() - t0, 2)}
+        stages.finish_views(summary, cfg, poses_path, tmp)
+    log.info("views: %d panoramas in %d chunks (%d cached) in %.1f s", summary["n_views"], len(chunks),
+             summary["n_chunks_cached"], summary["seconds"])
+    return summary
 
-            counts = run_cached_chunks(
-                retrying(render_chunk_task, cfg.task_runner), chunks,
-                write,
-                "views", "panorama", size=lambda c: len(c.cameras), cfg=cfg,
-            )
-            summary = {**counts, "n_views": counts["n_rows"], "scenes": sorted({c.scene_id for c in chunks}),
-                       "seconds": round(time.perf_counter() - t0, 2)}
-            stages.finish_views(summary, cfg, poses_dir, tmp)
-        log.info("views: %d panoramas in %d chunks (%d cached) in %.1f s", summary["n_views"], len(chunks),
-                 summary["n_chunks_cached"], summary["seconds"])
-        return summary
 
-    return views_flow()
+if __name__ == "__main__":
+    from flows.api import script
+
+    sys.exit(script("flows.views:views"))  # the module's own flow object, not __main__'s

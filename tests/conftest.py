@@ -22,12 +22,17 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 
 @pytest.fixture(scope="session")
-def prefect_server():
-    """One temporary Prefect server for the whole session (instead of one per flow run)."""
-    from prefect.testing.utilities import prefect_test_harness
+def prefect_server() -> str:
+    """One Prefect server for the whole session, on a free loopback port, with the session's database;
+    every flow run of the session and every process it starts (stages, Dask workers, Prefect workers)
+    reports to it.  Yields its API URL; stopped at the end of the session."""
+    from flows.api import LocalApi
 
-    with prefect_test_harness(server_startup_timeout=120):
-        yield
+    api = LocalApi(timeout_s=300)
+    try:
+        yield api.wait()
+    finally:
+        api.close()
 
 
 def run_cli(workdir: Path, *args: str) -> int:

@@ -1,0 +1,281 @@
+"""The one Prefect API of a run, and running a flow against it.
+
+A flow run needs a Prefect API.  When one is configured (``PREFECT_API_URL``, e.g. a ``prefect server
+start`` a person watches, or the server of a deployment's worker), every stage and every Dask worker
+reports to it.  When none is configured, :func:`start_api` starts **one** temporary server for the
+whole command (a stage, or ``anavi pipeline`` with all its stages) and points ``PREFECT_API_URL`` of
+this process and of every child process at it (Dask workers, ``dvc repro``, the stages it starts), so
+that no worker starts a server of its own.  Its database is ``$PREFECT_HOME/prefect.db``, so a later
+``prefect server start`` with the same ``PREFECT_HOME`` shows these runs too.
+
+The server is started *before* Prefect is imported (it boots while this process imports Prefect, the
+library and the flow) and stopped cleanly after the run's events and logs have been sent: no
+"Error flushing events" at exit.  This module imports Prefect only inside functions.
+"""
+
+from __future__ import annotations
+
+import atexit
+import logging
+import os
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+log = logging.getLogger("anavi")
+
+#: Seconds a temporary server may take to answer (a busy 2-core machine needs far more than Prefect's 20 s).
+STARTUP_TIMEOUT_S = float(os.environ.get("ANAVI_API_STARTUP_TIMEOUT_S", "180"))
+#: Environment of a stage started by the pipeline flow: its flow run becomes a child of this task run.
+PARENT_TASK_RUN_ENV = "ANAVI_PARENT_TASK_RUN_ID"
+#: Environment of a stage started by the pipeline flow: extra tags of its flow run (comma separated).
+RUN_TAGS_ENV = "ANAVI_RUN_TAGS"
+
+
+def configured_api_url() -> str | None:
+    """The Prefect API this process is configured for (environment, profile or Prefect's settings
+    context), or None."""
+    if "prefect" in sys.modules:
+        from prefect.settings import PREFECT_API_URL
+
+        return PREFECT_API_URL.value() or None
+    if os.environ.get("PREFECT_API_URL"):
+        return os.environ["PREFECT_API_URL"]
+    from prefect.settings import PREFECT_API_URL  # reads the active profile as well
+
+    return PREFECT_API_URL.value() or None
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _healthy(url: str) -> bool:
+    try:
+        with urllib.request.urlopen(f"{url}/health", timeout=2) as r:
+            return r.status == 200
+    except (urllib.error.URLError, OSError, ValueError):
+        return False
+
+
+class LocalApi:
+    """A temporary Prefect API server (uvicorn running Prefect's server app, as Prefect's own temporary
+    server does) on a free loopback port, started in the background.
+
+    ``url`` is known at once; :meth:`wait` blocks until the server answers.  ``close`` sends what the
+    Prefect clients of this process still hold (events, logs) and stops the server.
+    """
+
+    def __init__(self, timeout_s: float = STARTUP_TIMEOUT_S):
+        self.timeout_s = timeout_s
+        self.process: subprocess.Popen | None = None
+        self._ready = False
+        self._settings_ctx = None
+        self._saved_env = os.environ.get("PREFECT_API_URL")
+        self._t0 = time.perf_counter()
+        self._launch()
+        os.environ["PREFECT_API_URL"] = self.url  # this process (if Prefect is not imported yet) and children
+        atexit.register(self.close)
+
+    def _launch(self) -> None:
+        self.port = _free_port()
+        self.url = f"http://127.0.0.1:{self.port}/api"
+        import importlib.util
+
+        spec = importlib.util.find_spec("prefect")
+        app_dir = str(Path(spec.origin).parent.parent) if spec and spec.origin else None
+        env = {k: v for k, v in os.environ.items() if k != "PREFECT_API_URL"}
+        # what Prefect's own temporary server sets: no UI; server-side services of an ephemeral server
+        env.update(PREFECT_UI_ENABLED="0", PREFECT__SERVER_EPHEMERAL="1", PREFECT__SERVER_FINAL="1")
+        env.setdefault("PREFECT_API_BLOCKS_REGISTER_ON_START", "false")  # no block types: saves seconds
+        cmd = [sys.executable, "-m", "uvicorn", *(["--app-dir", app_dir] if app_dir else []), "--factory",
+               "prefect.server.api.server:create_app", "--host", "127.0.0.1", "--port", str(self.port),
+               "--log-level", "error", "--lifespan", "on"]
+        self.process = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                        stderr=subprocess.PIPE, start_new_session=True)
+
+    def wait(self) -> str:
+        """Block until the server answers; its API URL.  RuntimeError when it does not start in time."""
+        if self._ready:
+            return self.url
+        deadline = time.perf_counter() + self.timeout_s
+        while not _healthy(self.url):
+            code = self.process.poll() if self.process else None
+            if code == 3:  # uvicorn: the port was taken meanwhile; another one
+                self._launch()
+                os.environ["PREFECT_API_URL"] = self.url
+                continue
+            if code is not None:
+                err = self.process.stderr.read().decode(errors="replace").strip().splitlines() if self.process.stderr else []
+                raise RuntimeError(f"the temporary Prefect server exited with status {code}"
+                                   + (f": {err[-1]}" if err else ""))
+            if time.perf_counter() > deadline:
+                self.close()
+                raise RuntimeError(f"the temporary Prefect server did not answer within {self.timeout_s:.0f} s "
+                                   "(set ANAVI_API_STARTUP_TIMEOUT_S, or PREFECT_API_URL to a running server)")
+            time.sleep(0.05)
+        self._ready = True
+        if "prefect" in sys.modules:  # imported before the URL was known (e.g. in a test session)
+            from prefect.settings import PREFECT_API_URL, get_current_settings, temporary_settings
+
+            if get_current_settings().api.url != self.url:
+                self._settings_ctx = temporary_settings(updates={PREFECT_API_URL: self.url})
+                self._settings_ctx.__enter__()
+        log.debug("temporary Prefect API at %s after %.1f s", self.url, time.perf_counter() - self._t0)
+        return self.url
+
+    def close(self) -> None:
+        """Send the events and logs still queued in this process, then stop the server."""
+        if self.process is None:
+            return
+        if self._ready:
+            flush_prefect()
+        proc, self.process = self.process, None
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        if proc.stderr:
+            proc.stderr.close()
+        if self._settings_ctx is not None:
+            self._settings_ctx.__exit__(None, None, None)
+            self._settings_ctx = None
+        if self._saved_env is None:
+            os.environ.pop("PREFECT_API_URL", None)
+        else:
+            os.environ["PREFECT_API_URL"] = self._saved_env
+        atexit.unregister(self.close)
+
+
+class ConfiguredApi:
+    """A Prefect API that runs anyway (``PREFECT_API_URL``): nothing to start or stop."""
+
+    def __init__(self, url: str):
+        self.url = url
+
+    def wait(self) -> str:
+        return self.url
+
+    def close(self) -> None:
+        if "prefect" in sys.modules:
+            flush_prefect()
+
+
+def start_api() -> LocalApi | ConfiguredApi:
+    """The configured Prefect API, or a temporary one started now in the background (see module doc)."""
+    url = configured_api_url()
+    return ConfiguredApi(url) if url else LocalApi()
+
+
+def flush_prefect() -> None:
+    """Send everything this process's Prefect clients still queue (events, run logs), waiting for it.
+
+    Safe in a thread that runs an event loop (a Dask worker's): the wait then happens in a helper thread.
+    """
+    import asyncio
+    import threading
+
+    try:
+        asyncio.get_running_loop()
+    except RuntimeError:
+        _drain()
+        return
+    helper = threading.Thread(target=_drain, name="anavi-flush-prefect")
+    helper.start()
+    helper.join(timeout=60)
+
+
+def _drain() -> None:
+    from prefect.events.worker import EventsWorker
+    from prefect.logging.handlers import APILogWorker
+
+    for worker in (APILogWorker, EventsWorker):
+        try:
+            worker.drain_all(timeout=30)
+        except Exception as err:  # noqa: BLE001 (a server already gone must not fail a finished run)
+            log.debug("could not flush Prefect %s: %s", worker.__name__, err)
+
+
+def run(flow, **parameters: Any) -> Any:
+    """Run ``flow`` with ``parameters`` in this process and return its result.
+
+    A failed run raises its exception (a bad input: the one-line error its state message shows).  Under
+    the pipeline flow (:data:`PARENT_TASK_RUN_ENV` set) the run is created as a child of the pipeline's
+    task run and tagged with :data:`RUN_TAGS_ENV`, so the UI shows it inside the pipeline run.
+    """
+    parent = os.environ.get(PARENT_TASK_RUN_ENV)
+    extra_tags = [t for t in os.environ.get(RUN_TAGS_ENV, "").split(",") if t]
+    if not parent:
+        from prefect import tags
+
+        with tags(*extra_tags):
+            state = flow(**parameters, return_state=True)
+        return state.result()
+    from uuid import UUID
+
+    from prefect import get_client
+    from prefect.flow_engine import run_flow_sync
+
+    with get_client(sync_client=True) as client:
+        flow_run = client.create_flow_run(flow, parameters=flow.serialize_parameters(parameters),
+                                          tags=extra_tags, parent_task_run_id=UUID(parent))
+    state = run_flow_sync(flow, flow_run=flow_run, parameters=parameters, return_type="state")
+    return state.result()
+
+
+def script(entrypoint: str, argv: Sequence[str] | None = None, present: Callable[[Any], str] | None = None) -> int:
+    """``python -m flows.<stage>``: run the flow ``module:name`` with its parameters given as
+    ``--name value`` options (``--overrides`` as JSON); one-line errors, exit 2 on bad input.
+
+    The flow is imported by its module's name (not as ``__main__``), so that its tasks reach Dask
+    workers by reference.  Returns the exit status.
+    """
+    import argparse
+    import importlib
+    import inspect
+    import json
+
+    module, _, name = entrypoint.partition(":")
+    flow = getattr(importlib.import_module(module), name)
+
+    sig = inspect.signature(flow.fn)
+    parser = argparse.ArgumentParser(prog=f"python -m flows.{flow.name}", description=(flow.description or "").split("\n")[0])
+    for name, p in sig.parameters.items():
+        default = None if p.default is inspect.Parameter.empty else p.default
+        kind = json.loads if name == "overrides" or isinstance(default, (dict, list, bool)) else str
+        if isinstance(default, (int, float)) and not isinstance(default, bool):
+            kind = type(default)
+        parser.add_argument(f"--{name.replace('_', '-')}", dest=name, type=kind, default=default,
+                            help=f"default: {json.dumps(default)}" + (" (JSON)" if kind is json.loads else ""))
+    args = vars(parser.parse_args(argv))
+    for k in ("PREFECT_SERVER_ANALYTICS_ENABLED", "DO_NOT_TRACK"):
+        os.environ.setdefault(k, "false" if k.startswith("PREFECT") else "1")
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)-7s %(name)s: %(message)s",
+                        datefmt="%H:%M:%S")
+    api = start_api()
+    try:
+        api.wait()
+        result = run(flow, **args)
+    except (ValueError, FileNotFoundError, KeyError) as err:
+        print(f"{flow.name}: error: {one_line(err)}", file=sys.stderr)
+        return 2
+    finally:
+        api.close()
+    print(present(result) if present else f"{flow.name}: {json.dumps(result, default=str)[:2000]}")
+    return 0
+
+
+def one_line(err: BaseException) -> str:
+    """The first line of an error's message (its type's name when it has none)."""
+    text = str(err).strip()
+    return text.splitlines()[0] if text else type(err).__name__

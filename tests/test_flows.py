@@ -1,0 +1,121 @@
+"""The stage flows as Prefect objects: importable module-level flows, their runs in the API (state
+messages of bad input, tags), one API for a stage and all its workers, and the same outputs from
+``anavi <stage>`` and from the flow run as ``python -m flows.<stage>``."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from prefect import flow, get_client, task
+
+from flows.runner import fan_out, map_with_progress
+from tests.conftest import run_cli
+from tests.pipeline_project import ROOT, tool_env
+
+#: Two small procedural homes: the cheapest stage run there is (a few seconds).
+SCENES = {"scenes": {"seed": 3, "n_scenes": 2, "office_fraction": 0.0, "n_spaces": [2, 3],
+                     "home_area_m2": [30, 40], "imports": [], "task_runner": {"kind": "threads", "workers": 2}}}
+
+
+def _project(folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "params.yaml").write_text(yaml.safe_dump(SCENES))
+    return folder
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _api_run(flow_run_id):
+    with get_client(sync_client=True) as client:
+        return client.read_flow_run(flow_run_id)
+
+
+def test_every_stage_has_a_module_level_flow():
+    import importlib
+
+    for stage in ("scenes", "poses", "rir", "labels", "views", "recordings", "maps", "train", "evaluate", "plan",
+                  "report", "pipeline"):
+        obj = getattr(importlib.import_module(f"flows.{stage}"), stage)
+        assert obj.name == stage and obj.description, stage
+        assert "params_path" in obj.parameters.properties or stage == "pipeline", stage
+
+
+@pytest.mark.parametrize("case", ["missing params", "unknown override"])
+def test_bad_input_fails_the_run_with_the_one_line_error(case, tmp_path, prefect_server):
+    from flows.scenes import scenes
+
+    project = _project(tmp_path)
+    if case == "missing params":
+        kwargs, want = {"params_path": str(tmp_path / "nope.yaml")}, f"{tmp_path / 'nope.yaml'}: cannot read params file"
+    else:
+        kwargs, want = {"params_path": str(project / "params.yaml"), "overrides": {"n_scenez": 2}}, "scenes.n_scenez: unknown key"
+    state = scenes(out_dir=str(tmp_path / "out"), **kwargs, return_state=True)
+    assert state.is_failed()
+    assert state.message.startswith("anavi scenes: error: ") and want in state.message
+    assert "\n" not in state.message
+    stored = _api_run(state.state_details.flow_run_id).state
+    assert stored.is_failed() and stored.message == state.message
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_and_flow_write_identical_outputs_and_the_run_is_tagged(tmp_path, prefect_server):
+    """`anavi scenes` in-process and `python -m flows.scenes` in a subprocess (reporting to the same API)."""
+    cli = _project(tmp_path / "cli")
+    assert run_cli(cli, "scenes") == 0
+    script = _project(tmp_path / "script")
+    res = subprocess.run([sys.executable, "-m", "flows.scenes", "--params-path", "params.yaml", "--out-dir",
+                          "data/scenes", "--overrides", '{"seed": 3}'],
+                         cwd=script, env=tool_env(PREFECT_HOME=str(tmp_path / "home")), capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    a, b = _files(cli / "data/scenes"), _files(script / "data/scenes")
+    assert set(a) == set(b) and len(a) > 4
+    assert [k for k in a if a[k] != b[k]] == []
+    # the subprocess reported to the session's API: its run is there, tagged with the stage and params
+    from prefect.client.schemas.filters import FlowRunFilter
+
+    with get_client(sync_client=True) as client:
+        runs = client.read_flow_runs(flow_run_filter=FlowRunFilter(tags={"all_": ["stage:scenes"]}))
+    assert any(r.state.is_completed() and any(t.startswith("params:") for t in r.tags) for r in runs)
+
+
+@task(name="probe")
+def _probe(i: int) -> dict:
+    from prefect.server.api.server import SubprocessASGIServer
+    from prefect.settings import PREFECT_API_URL
+
+    return {"api": PREFECT_API_URL.value(), "servers": len(SubprocessASGIServer._instances)}
+
+
+@flow(name="probe-flow")
+def _probe_flow(n: int) -> list[dict]:
+    from anavi.config import TaskRunnerParams
+
+    with fan_out(TaskRunnerParams(kind="dask", workers=2, retries=0)) as runner:
+        return map_with_progress(runner, _probe, list(range(n)), "probe", "unit")
+
+
+def test_dask_workers_report_to_the_flows_api_and_start_no_server(prefect_server):
+    out = _probe_flow(4)
+    assert [o["api"].rstrip("/") for o in out] == [prefect_server.rstrip("/")] * 4
+    assert all(o["servers"] == 0 for o in out)
+
+
+def test_pipeline_orders_the_dvc_stages():
+    from flows.pipeline import dvc_stages
+
+    order = dvc_stages(ROOT)
+    assert set(order) >= {"scenes", "poses", "rir", "labels", "views", "recordings", "maps", "train", "plan",
+                          "evaluate", "report"}
+    pos = order.index
+    for before, after in [("scenes", "poses"), ("poses", "rir"), ("rir", "labels"), ("labels", "train"),
+                          ("views", "train"), ("train", "recordings"), ("maps", "plan"), ("train", "evaluate"),
+                          ("plan", "report"), ("evaluate", "report"), ("recordings", "report")]:
+        assert pos(before) < pos(after), (before, after)
+    assert order[0] == "scenes" and order[-1] == "report"
