@@ -8,8 +8,9 @@ STAMP  := $(VENV)/.anavi-installed
 export PREFECT_SERVER_ANALYTICS_ENABLED := false
 export DO_NOT_TRACK := 1
 export DVC_NO_ANALYTICS := 1
+# Prefect: result cache and run history in the project (.prefect/); a run reports to PREFECT_API_URL when
+# set (`prefect server start`), else to one temporary server per command.  Console logging: anavi/cli.py.
 export PREFECT_HOME := $(CURDIR)/.prefect
-export PREFECT_LOGGING_LEVEL := CRITICAL
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
 .PHONY: install browser repro test test-all bench clean-data

@@ -39,15 +39,15 @@ RUN_TAGS_ENV = "ANAVI_RUN_TAGS"
 
 
 def configured_api_url() -> str | None:
-    """The Prefect API this process is configured for (environment, profile or Prefect's settings
-    context), or None."""
-    if "prefect" in sys.modules:
-        from prefect.settings import PREFECT_API_URL
-
-        return PREFECT_API_URL.value() or None
-    if os.environ.get("PREFECT_API_URL"):
-        return os.environ["PREFECT_API_URL"]
-    from prefect.settings import PREFECT_API_URL  # reads the active profile as well
+    """The Prefect API this process is configured for (environment, Prefect profile or Prefect's settings
+    context), or None.  Imports Prefect only when it is imported already or a profiles file exists."""
+    if "prefect" not in sys.modules:
+        if os.environ.get("PREFECT_API_URL"):
+            return os.environ["PREFECT_API_URL"]
+        home = Path(os.environ.get("PREFECT_HOME") or "~/.prefect").expanduser()
+        if not Path(os.environ.get("PREFECT_PROFILES_PATH") or home / "profiles.toml").expanduser().is_file():
+            return None
+    from prefect.settings import PREFECT_API_URL
 
     return PREFECT_API_URL.value() or None
 
@@ -267,7 +267,8 @@ def script(entrypoint: str, argv: Sequence[str] | None = None, present: Callable
         api.wait()
         result = run(flow, **args)
     except (ValueError, FileNotFoundError, KeyError) as err:
-        print(f"{flow.name}: error: {one_line(err)}", file=sys.stderr)
+        line = one_line(err)
+        print(line if line.startswith("anavi ") else f"anavi {flow.name}: error: {line}", file=sys.stderr)
         return 2
     finally:
         api.close()

@@ -71,3 +71,19 @@ def test_paper_scale_params_validate():
     assert paper.poses.samples_per_scene.model_dump() == {"train": 5000, "val": 500, "test": 500}
     assert paper.rir.reciprocity and paper.rir.rlr.indirect_ray_count == 5000
     assert paper.views.width_px == 256 and paper.views.height_px == 256
+
+
+def test_overrides_merge_into_their_block_and_name_bad_keys(tmp_path):
+    path = tmp_path / "params.yaml"
+    path.write_text("rir:\n  chunk_poses: 4\n  rlr: {indirect_ray_count: 5000, max_ir_length_s: 2.0}\n")
+    p = load_params(path, "rir", {"rlr.indirect_ray_count": 1000, "task_runner": {"workers": 1}})
+    assert p.rir.rlr.indirect_ray_count == 1000 and p.rir.rlr.max_ir_length_s == 2.0  # merged, not replaced
+    assert p.rir.chunk_poses == 4 and p.rir.task_runner.workers == 1
+    assert load_params(path, "rir", {}) == load_params(path)
+    for overrides, key in [({"bogus": 1}, "rir.bogus: unknown key"), ({"rlr.rays": 1}, "rir.rlr.rays: unknown key"),
+                           ({"chunk_poses": 0}, "rir.chunk_poses:")]:
+        with pytest.raises(ConfigError) as err:
+            load_params(path, "rir", overrides)
+        assert str(err.value).startswith(f"{path}: ") and key in str(err.value) and "\n" not in str(err.value)
+    with pytest.raises(ConfigError, match="no such params block"):
+        load_params(path, "rirr", {"chunk_poses": 2})

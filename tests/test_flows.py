@@ -71,8 +71,8 @@ def test_cli_and_flow_write_identical_outputs_and_the_run_is_tagged(tmp_path, pr
     script = _project(tmp_path / "script")
     res = subprocess.run([sys.executable, "-m", "flows.scenes", "--params-path", "params.yaml", "--out-dir",
                           "data/scenes", "--overrides", '{"seed": 3}'],
-                         cwd=script, env=tool_env(PREFECT_HOME=str(tmp_path / "home")), capture_output=True,
-                         text=True, timeout=300)
+                         check=False, cwd=script, env=tool_env(PREFECT_HOME=str(tmp_path / "home")),
+                         capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr[-2000:]
     a, b = _files(cli / "data/scenes"), _files(script / "data/scenes")
     assert set(a) == set(b) and len(a) > 4

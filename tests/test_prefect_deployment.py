@@ -28,7 +28,7 @@ RUN_TIMEOUT_S = 600
 
 
 def _prefect(*args: str, cwd: Path, env: dict, timeout: float = 180) -> str:
-    res = subprocess.run([sys.executable, "-m", "prefect", "--no-prompt", *args], cwd=cwd, env=env,
+    res = subprocess.run([sys.executable, "-m", "prefect", "--no-prompt", *args], check=False, cwd=cwd, env=env,
                          capture_output=True, text=True, timeout=timeout)
     assert res.returncode == 0, f"prefect {' '.join(args)}:\n{res.stdout[-2000:]}\n{res.stderr[-2000:]}"
     return res.stdout

@@ -104,6 +104,14 @@ def test_injected_transient_failures_are_retried(pipeline, tmp_path, monkeypatch
     assert read_dataset(tmp_path / "rir3/samples", RIR).equals(read_dataset(pipeline / "data/rir/samples", RIR))
 
 
+def _complete_json(path) -> bool:
+    try:
+        json.loads(path.read_bytes())
+    except ValueError:
+        return False
+    return True
+
+
 def test_killed_run_resumes_with_only_unfinished_chunks(pipeline, tmp_path):
     """SIGKILL a real `anavi rir` half way; the rerun computes only the chunks that had not finished."""
     import yaml
@@ -128,7 +136,8 @@ def test_killed_run_resumes_with_only_unfinished_chunks(pipeline, tmp_path):
     assert proc.poll() is None, "the run finished before it could be killed"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    done = len([p for p in storage.iterdir() if p.name.startswith("rir-")])
+    # a result being written at the kill is a truncated file (Prefect does not write them atomically)
+    done = len([p for p in storage.iterdir() if p.name.startswith("rir-") and _complete_json(p)])
     assert not (tmp_path / "out").exists()
     result = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr[-2000:]
