@@ -77,8 +77,9 @@ class LocalApi:
     def __init__(self, timeout_s: float = STARTUP_TIMEOUT_S):
         self.timeout_s = timeout_s
         self.process: subprocess.Popen | None = None
-        self._ready = False
+        self._ready = self._closed = False
         self._settings_ctx = None
+        self._stderr = None
         self._saved_env = os.environ.get("PREFECT_API_URL")
         self._t0 = time.perf_counter()
         self._launch()
@@ -99,8 +100,14 @@ class LocalApi:
         cmd = [sys.executable, "-m", "uvicorn", *(["--app-dir", app_dir] if app_dir else []), "--factory",
                "prefect.server.api.server:create_app", "--host", "127.0.0.1", "--port", str(self.port),
                "--log-level", "error", "--lifespan", "on"]
+        import tempfile
+
+        if self._stderr is not None:
+            self._stderr.close()
+        # its messages go to a file (a pipe nobody reads could fill up and stall the server in a long run)
+        self._stderr = tempfile.TemporaryFile()  # noqa: SIM115 (open as long as the server runs)
         self.process = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                        stderr=subprocess.PIPE, start_new_session=True)
+                                        stderr=self._stderr, start_new_session=True)
 
     def wait(self) -> str:
         """Block until the server answers; its API URL.  RuntimeError when it does not start in time."""
@@ -114,7 +121,9 @@ class LocalApi:
                 os.environ["PREFECT_API_URL"] = self.url
                 continue
             if code is not None:
-                err = self.process.stderr.read().decode(errors="replace").strip().splitlines() if self.process.stderr else []
+                self._stderr.seek(0)
+                err = self._stderr.read().decode(errors="replace").strip().splitlines()
+                self.process = None
                 raise RuntimeError(f"the temporary Prefect server exited with status {code}"
                                    + (f": {err[-1]}" if err else ""))
             if time.perf_counter() > deadline:
@@ -134,19 +143,20 @@ class LocalApi:
 
     def close(self) -> None:
         """Send the events and logs still queued in this process, then stop the server."""
-        if self.process is None:
+        if self._closed:
             return
+        self._closed = True
         if self._ready:
             flush_prefect()
         proc, self.process = self.process, None
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        if proc.stderr:
-            proc.stderr.close()
+        if proc is not None:
+            proc.terminate()
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        self._stderr.close()
         if self._settings_ctx is not None:
             self._settings_ctx.__exit__(None, None, None)
             self._settings_ctx = None

@@ -31,8 +31,7 @@ def parse_parameters(items: Sequence[str]) -> dict[str, Any]:
 
 def missing_pool_message(deployment: str, pool: str | None) -> str:
     """The one-line error (without its ``anavi run-deployment: error:`` prefix) of a run whose work pool
-    does not exist (``pool`` None: the deployment has none,
-    as when its pool was deleted after ``prefect deploy``)."""
+    does not exist; ``pool`` None: the deployment has none, as when its pool was deleted after deploying."""
     if pool is None:
         return (f"deployment {deployment!r} has no work pool (was it deleted?): "
                 "create one with `prefect work-pool create anavi --type process`, deploy again with "

@@ -131,16 +131,22 @@ def fan_out(cfg: TaskRunnerParams) -> Iterator[Any]:
         settings = temporary_settings(updates={PREFECT_API_URL: url})
         settings.__enter__()
         os.environ["PREFECT_API_URL"] = url
+    t0 = time.perf_counter()
     try:
         with make_task_runner(cfg) as runner:
+            log.debug("fan-out: %s task runner started in %.1f s", cfg.kind, time.perf_counter() - t0)
             try:
                 yield runner
             finally:
+                t1 = time.perf_counter()
                 if hasattr(runner, "client") and getattr(runner, "_client", None) is not None:
                     try:
                         runner.client.run(_flush_worker)
                     except Exception as err:  # noqa: BLE001 (a worker already gone has nothing to send)
                         log.debug("could not flush the Dask workers' Prefect queues: %s", err)
+                log.debug("fan-out: workers flushed in %.1f s", time.perf_counter() - t1)
+                t1 = time.perf_counter()
+        log.debug("fan-out: %s task runner stopped in %.1f s", cfg.kind, time.perf_counter() - t1)
     finally:
         if settings is not None:
             settings.__exit__(None, None, None)

@@ -35,14 +35,19 @@ def _prefect(*args: str, cwd: Path, env: dict, timeout: float = 180) -> str:
 
 
 def _stop(proc: subprocess.Popen) -> None:
-    """A Prefect worker stops on SIGINT; its process group is killed if it has not after 15 s."""
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
+    """Stop a Prefect worker: SIGINT (a second one makes its CLI stop at once); its process group is
+    killed if it still runs after 15 s."""
+    for sig, wait_s in ((signal.SIGINT, 2), (signal.SIGINT, 15)):
+        if proc.poll() is not None:
+            return
+        os.killpg(proc.pid, sig)
         try:
-            proc.wait(timeout=15)
+            proc.wait(timeout=wait_s)
         except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+            pass
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
 
 
 @pytest.fixture(scope="module")
