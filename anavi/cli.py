@@ -68,6 +68,23 @@ def _run(flow, **parameters):
     return run(flow, **parameters)
 
 
+def _prestart(args) -> None:
+    """Start the stage's local Dask cluster now, while the API boots, when its params ask for one
+    (:mod:`flows.cluster`; bad params are left to the flow, which reports them)."""
+    from anavi.config import ConfigError, Params
+
+    if args.command not in Params.model_fields:
+        return
+    try:
+        cfg = getattr(getattr(_params(args), args.command), "task_runner", None)
+    except (ConfigError, OSError):
+        return
+    if cfg is not None and cfg.kind == "dask" and not cfg.address:
+        from flows.cluster import prestart
+
+        prestart(cfg.workers, [f"flows.{args.command}", f"anavi.stages.{args.command}"])
+
+
 def _uses_prefect(args) -> bool:
     """Whether the command runs a Prefect flow (``train`` only with a configured API; see flows/train.py)."""
     if args.command in ("predict",) or getattr(args, "scenes_command", None) == "import":
@@ -532,6 +549,7 @@ def main(argv: list[str] | None = None) -> int:
             from flows.api import start_api
 
             _API = start_api()
+            _prestart(args)
         _logging(args.verbose)
         args.func(args)
     except KeyboardInterrupt:
@@ -555,6 +573,11 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         api, _API = _API, None
         if api is not None:
+            from flows import cluster
+
+            t1 = time.perf_counter()
+            cluster.shutdown()
+            logging.getLogger("anavi").debug("early Dask clusters stopped in %.1f s", time.perf_counter() - t1)
             api.close()
     logging.getLogger("anavi").info("anavi %s finished in %.1f s", args.command, time.perf_counter() - t0)
     return 0

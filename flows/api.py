@@ -146,8 +146,10 @@ class LocalApi:
         if self._closed:
             return
         self._closed = True
+        t0 = time.perf_counter()
         if self._ready:
             flush_prefect()
+        t1 = time.perf_counter()
         proc, self.process = self.process, None
         if proc is not None:
             proc.terminate()
@@ -157,6 +159,7 @@ class LocalApi:
                 proc.kill()
                 proc.wait()
         self._stderr.close()
+        log.debug("temporary Prefect API: flushed in %.1f s, stopped in %.1f s", t1 - t0, time.perf_counter() - t1)
         if self._settings_ctx is not None:
             self._settings_ctx.__exit__(None, None, None)
             self._settings_ctx = None

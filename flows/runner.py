@@ -25,6 +25,7 @@ from prefect.task_runners import ThreadPoolTaskRunner
 from tqdm.auto import tqdm
 
 from anavi.config import Params, TaskRunnerParams, block_hash, load_params
+from flows import cluster
 from flows.api import one_line
 
 log = logging.getLogger("anavi")
@@ -93,8 +94,9 @@ def make_task_runner(cfg: TaskRunnerParams):
     """The Prefect task runner a ``task_runner`` params block asks for.
 
     ``sequential`` and ``threads`` use Prefect's thread pool (1 or ``workers`` threads); ``dask``
-    uses prefect-dask: a local cluster of ``workers`` single-threaded processes, or the running
-    cluster at ``address`` (``tcp://host:8786``) for many machines.
+    uses prefect-dask: a local cluster of ``workers`` single-threaded processes (the one the command
+    started early, :mod:`flows.cluster`, when there is one), or the running cluster at ``address``
+    (``tcp://host:8786``) for many machines.
     """
     if cfg.kind == "sequential":
         return ThreadPoolTaskRunner(max_workers=1)
@@ -104,6 +106,8 @@ def make_task_runner(cfg: TaskRunnerParams):
 
     if cfg.address:
         return DaskTaskRunner(address=cfg.address)
+    if early := cluster.take(cfg.workers):  # started by the command while its API booted (flows.cluster)
+        return DaskTaskRunner(address=early)
     return DaskTaskRunner(
         cluster_kwargs={"n_workers": cfg.workers, "threads_per_worker": 1, "processes": True,
                         "dashboard_address": None},
