@@ -21,24 +21,12 @@ EXIT_BAD_INPUT = 2
 
 
 def _environment(verbose: bool = False) -> None:
-    """Quiet, local defaults for Prefect and DVC (a user's own settings win)."""
-    os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
-    os.environ.setdefault("DO_NOT_TRACK", "1")
+    """Quiet, local defaults for Prefect and DVC (a user's own settings win; Prefect's:
+    :func:`flows.api.prefect_defaults`)."""
+    from flows.api import prefect_defaults
+
     os.environ.setdefault("DVC_NO_ANALYTICS", "1")
-    os.environ.setdefault("PREFECT_HOME", str(Path.cwd() / ".prefect"))
-    # Everything goes to the Prefect API (the run logs a person sees in the UI): Prefect's own lines and
-    # anavi's, also from Dask workers.  The terminal stays quiet: anavi prints its progress and one line
-    # per error itself (-v shows Prefect's lines too).
-    os.environ.setdefault("PREFECT_LOGGING_LEVEL", "INFO")
-    os.environ.setdefault("PREFECT_LOGGING_HANDLERS_CONSOLE_LEVEL", "INFO" if verbose else "CRITICAL")
-    os.environ.setdefault("PREFECT_LOGGING_EXTRA_LOGGERS", "anavi")
-    os.environ.setdefault("PREFECT_LOGGING_TO_API_WHEN_MISSING_FLOW", "ignore")
-    os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "warning")
-
-
-def _quiet_prefect(record: logging.LogRecord) -> bool:
-    """Console filter: Prefect's records only when critical (they all reach the run logs in the API)."""
-    return not record.name.startswith("prefect") or record.levelno >= logging.CRITICAL
+    prefect_defaults(verbose)
 
 
 def _logging(verbose: bool) -> None:
@@ -48,8 +36,10 @@ def _logging(verbose: bool) -> None:
         datefmt="%H:%M:%S",
     )
     if not verbose:
+        from flows.api import quiet_prefect
+
         for handler in logging.getLogger().handlers:
-            handler.addFilter(_quiet_prefect)
+            handler.addFilter(quiet_prefect)
     for noisy in ("distributed", "trimesh", "matplotlib", "PIL", "asyncio", "httpx", "EventsWorker"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
 

@@ -38,6 +38,34 @@ PARENT_TASK_RUN_ENV = "ANAVI_PARENT_TASK_RUN_ID"
 RUN_TAGS_ENV = "ANAVI_RUN_TAGS"
 
 
+def prefect_defaults(verbose: bool = False) -> None:
+    """Environment defaults of a command that runs flows (a user's own settings win); call it before
+    Prefect is imported.
+
+    Everything goes to the Prefect API (the run logs a person sees in the UI): Prefect's own lines and
+    anavi's, also from Dask workers.  The terminal stays quiet: anavi prints its progress and one line
+    per error itself (``verbose`` shows Prefect's lines too; see :func:`quiet_prefect`).
+    """
+    os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
+    os.environ.setdefault("DO_NOT_TRACK", "1")
+    os.environ.setdefault("PREFECT_HOME", str(Path.cwd() / ".prefect"))
+    os.environ.setdefault("PREFECT_LOGGING_LEVEL", "INFO")
+    os.environ.setdefault("PREFECT_LOGGING_HANDLERS_CONSOLE_LEVEL", "INFO" if verbose else "CRITICAL")
+    os.environ.setdefault("PREFECT_LOGGING_EXTRA_LOGGERS", "anavi")
+    os.environ.setdefault("PREFECT_LOGGING_TO_API_WHEN_MISSING_FLOW", "ignore")
+    os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "warning")
+
+
+#: Loggers of Prefect's client services that are not under ``prefect.``
+_PREFECT_SERVICES = ("EventsWorker", "APILogWorker")
+
+
+def quiet_prefect(record: logging.LogRecord) -> bool:
+    """Console filter: Prefect's records only when critical (they all reach the run logs in the API)."""
+    ours = not record.name.startswith("prefect") and record.name not in _PREFECT_SERVICES
+    return ours or record.levelno >= logging.CRITICAL
+
+
 def configured_api_url() -> str | None:
     """The Prefect API this process is configured for (environment, Prefect profile or Prefect's settings
     context), or None.  Imports Prefect only when it is imported already or a profiles file exists."""
@@ -56,6 +84,26 @@ def _free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def _die_with_parent() -> Callable[[], None] | None:
+    """A ``preexec_fn`` that has the child get SIGTERM when its parent dies (Linux ``PR_SET_PDEATHSIG``),
+    or None elsewhere.  libc is loaded here, in the parent: the child only makes the call."""
+    if not sys.platform.startswith("linux"):
+        return None
+    import ctypes
+    import signal
+
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return None
+    pr_set_pdeathsig, sigterm = 1, int(signal.SIGTERM)
+
+    def preexec() -> None:
+        prctl(pr_set_pdeathsig, sigterm)
+
+    return preexec
 
 
 def _healthy(url: str) -> bool:
@@ -106,8 +154,10 @@ class LocalApi:
             self._stderr.close()
         # its messages go to a file (a pipe nobody reads could fill up and stall the server in a long run)
         self._stderr = tempfile.TemporaryFile()  # noqa: SIM115 (open as long as the server runs)
+        # in this process group (a killed command's group takes the server with it), and on Linux told to
+        # stop when this process dies whatever the way
         self.process = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                        stderr=self._stderr, start_new_session=True)
+                                        stderr=self._stderr, preexec_fn=_die_with_parent())  # noqa: PLW1509 (one libc call)
 
     def wait(self) -> str:
         """Block until the server answers; its API URL.  RuntimeError when it does not start in time."""
@@ -258,25 +308,27 @@ def script(entrypoint: str, argv: Sequence[str] | None = None, present: Callable
     import inspect
     import json
 
-    module, _, name = entrypoint.partition(":")
-    flow = getattr(importlib.import_module(module), name)
-
-    sig = inspect.signature(flow.fn)
-    parser = argparse.ArgumentParser(prog=f"python -m flows.{flow.name}", description=(flow.description or "").split("\n")[0])
-    for name, p in sig.parameters.items():
-        default = None if p.default is inspect.Parameter.empty else p.default
-        kind = json.loads if name == "overrides" or isinstance(default, (dict, list, bool)) else str
-        if isinstance(default, (int, float)) and not isinstance(default, bool):
-            kind = type(default)
-        parser.add_argument(f"--{name.replace('_', '-')}", dest=name, type=kind, default=default,
-                            help=f"default: {json.dumps(default)}" + (" (JSON)" if kind is json.loads else ""))
-    args = vars(parser.parse_args(argv))
-    for k in ("PREFECT_SERVER_ANALYTICS_ENABLED", "DO_NOT_TRACK"):
-        os.environ.setdefault(k, "false" if k.startswith("PREFECT") else "1")
+    prefect_defaults()  # before Prefect is imported (with the flow's module)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)-7s %(name)s: %(message)s",
                         datefmt="%H:%M:%S")
-    api = start_api()
+    for handler in logging.getLogger().handlers:
+        handler.addFilter(quiet_prefect)
+    api = start_api()  # boots while the flow's module is imported
     try:
+        module, _, name = entrypoint.partition(":")
+        flow = getattr(importlib.import_module(module), name)
+        parser = argparse.ArgumentParser(prog=f"python -m {module}",
+                                         description=(flow.description or "").split("\n")[0])
+        for pname, p in inspect.signature(flow.fn).parameters.items():
+            default = None if p.default is inspect.Parameter.empty else p.default
+            structured = any(t in str(p.annotation) for t in ("dict", "list", "bool"))
+            kind = json.loads if structured or isinstance(default, (dict, list, bool)) else str
+            if isinstance(default, (int, float)) and not isinstance(default, bool):
+                kind = type(default)
+            parser.add_argument(f"--{pname.replace('_', '-')}", dest=pname, type=kind, default=default,
+                                required=p.default is inspect.Parameter.empty,
+                                help=f"default: {json.dumps(default)}" + (" (JSON)" if kind is json.loads else ""))
+        args = vars(parser.parse_args(argv))
         api.wait()
         result = run(flow, **args)
     except (ValueError, FileNotFoundError, KeyError) as err:

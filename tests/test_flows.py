@@ -1,6 +1,7 @@
 """The stage flows as Prefect objects: importable module-level flows, their runs in the API (state
-messages of bad input, tags), one API for a stage and all its workers, and the same outputs from
-``anavi <stage>`` and from the flow run as ``python -m flows.<stage>``."""
+messages of bad input, tags), one API for a stage and all its workers, the same outputs from
+``anavi <stage>`` and from the flow run as ``python -m flows.<stage>``, and a run without any API
+configured (one temporary server, a clean terminal)."""
 
 from __future__ import annotations
 
@@ -65,24 +66,31 @@ def test_bad_input_fails_the_run_with_the_one_line_error(case, tmp_path, prefect
 
 
 def test_cli_and_flow_write_identical_outputs_and_the_run_is_tagged(tmp_path, prefect_server):
-    """`anavi scenes` in-process and `python -m flows.scenes` in a subprocess (reporting to the same API)."""
-    cli = _project(tmp_path / "cli")
-    assert run_cli(cli, "scenes") == 0
-    script = _project(tmp_path / "script")
-    res = subprocess.run([sys.executable, "-m", "flows.scenes", "--params-path", "params.yaml", "--out-dir",
-                          "data/scenes", "--overrides", '{"seed": 3}'],
-                         check=False, cwd=script, env=tool_env(PREFECT_HOME=str(tmp_path / "home")),
-                         capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0, res.stderr[-2000:]
-    a, b = _files(cli / "data/scenes"), _files(script / "data/scenes")
-    assert set(a) == set(b) and len(a) > 4
-    assert [k for k in a if a[k] != b[k]] == []
-    # the subprocess reported to the session's API: its run is there, tagged with the stage and params
+    """`anavi scenes` in-process (reporting to the session's API) and `python -m flows.scenes` in a
+    subprocess without any API configured: its own temporary server, a clean stderr, its run kept in
+    ``$PREFECT_HOME/prefect.db``."""
+    import sqlite3
+
     from prefect.client.schemas.filters import FlowRunFilter
 
+    cli = _project(tmp_path / "cli")
+    assert run_cli(cli, "scenes") == 0
     with get_client(sync_client=True) as client:
         runs = client.read_flow_runs(flow_run_filter=FlowRunFilter(tags={"all_": ["stage:scenes"]}))
     assert any(r.state.is_completed() and any(t.startswith("params:") for t in r.tags) for r in runs)
+
+    script = _project(tmp_path / "script")
+    env = {k: v for k, v in tool_env(PREFECT_HOME=str(tmp_path / "home")).items() if k != "PREFECT_API_URL"}
+    res = subprocess.run([sys.executable, "-m", "flows.scenes", "--params-path", "params.yaml", "--out-dir",
+                          "data/scenes", "--overrides", '{"seed": 3}'], check=False, cwd=script, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "Traceback" not in res.stderr and "Error" not in res.stderr, res.stderr[-2000:]
+    a, b = _files(cli / "data/scenes"), _files(script / "data/scenes")
+    assert set(a) == set(b) and len(a) > 4
+    assert [k for k in a if a[k] != b[k]] == []
+    with sqlite3.connect(tmp_path / "home" / "prefect.db") as db:
+        assert db.execute("select state_type from flow_run").fetchall() == [("COMPLETED",)]
 
 
 @task(name="probe")
