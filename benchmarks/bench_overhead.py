@@ -10,7 +10,8 @@ times per variant, the variants interleaved, each with a cold Prefect result cac
   configured: the stage's temporary API server, and one per Dask worker.  Its temporary servers get
   120 s to start (``PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS``; Prefect's 20 s default fails
   on a busy 2-core machine).
-* ``after``: this tree, no API configured: one temporary server per stage run (``flows/api.py``).
+* ``after``: this tree, no API configured: one temporary server per stage run (``flows/api.py``),
+  booting while the command imports its flow and starts its Dask workers (``flows/cluster.py``).
 * ``after, server``: this tree reporting to a running Prefect server (``PREFECT_API_URL``).
 
 Timeline of a run (wall clock): the process starts at t0 and exits at t1; chunk k's Parquet part is
@@ -162,7 +163,7 @@ def main() -> None:
                "| fixed overhead s (wall - engine/workers) | `anavi labels` wall s |")
     body = [head, "", columns, "|---|---|---|---|---|---|"]
     what = {"before": f"before ({args.before}): a temporary API in the stage and in each Dask worker",
-            "after": "after: one temporary API per stage run, started before the imports",
+            "after": "after: one temporary API per stage run, booting while the imports run and the Dask workers start",
             "after, server": "after, with a running server (`PREFECT_API_URL`)"}
     for k, m in med.items():
         body.append(f"| {what[k]} | {m['wall']:.1f} | {m['first']:.1f} | {m['last']:.1f} | {m['fixed']:.1f} | "

@@ -154,10 +154,11 @@ class LocalApi:
             self._stderr.close()
         # its messages go to a file (a pipe nobody reads could fill up and stall the server in a long run)
         self._stderr = tempfile.TemporaryFile()  # noqa: SIM115 (open as long as the server runs)
-        # in this process group (a killed command's group takes the server with it), and on Linux told to
-        # stop when this process dies whatever the way
+        # a session of its own, so that Ctrl-C stops the command (which then records the run as crashed and
+        # stops the server) rather than the server first; told (Linux) to stop when this process dies
         self.process = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                        stderr=self._stderr, preexec_fn=_die_with_parent())  # noqa: PLW1509 (one libc call)
+                                        stderr=self._stderr, start_new_session=True,
+                                        preexec_fn=_die_with_parent())  # noqa: PLW1509 (one libc call)
 
     def wait(self) -> str:
         """Block until the server answers; its API URL.  RuntimeError when it does not start in time."""
@@ -197,7 +198,7 @@ class LocalApi:
             return
         self._closed = True
         t0 = time.perf_counter()
-        if self._ready:
+        if self._ready and self.process is not None and self.process.poll() is None:  # (Ctrl-C stops it too)
             flush_prefect()
         t1 = time.perf_counter()
         proc, self.process = self.process, None
