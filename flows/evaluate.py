@@ -19,8 +19,7 @@ from prefect.cache_policies import NO_CACHE
 
 from anavi import stages
 from anavi.config import EvaluateParams
-from anavi.io import staged_dir
-from flows.runner import fan_out, map_with_progress, retrying, stage_flow, stage_params, stage_tags
+from flows.runner import map_with_progress, retrying, stage_flow, stage_params, stage_run
 
 log = logging.getLogger("anavi")
 
@@ -74,7 +73,7 @@ def evaluate(params_path: str = "params.yaml", labels_dir: str = "data/labels", 
     t0 = time.perf_counter()
     units = stages.plan_evaluate(cfg, params.train, train)
     scenes = stages.plan_map_scenes(cfg, units, maps_path) if maps_path is not None and cfg.map_models else []
-    with stage_tags("evaluate", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
+    with stage_run("evaluate", ptag, out, cfg.task_runner) as (tmp, runner):
         results = map_with_progress(runner, retrying(predict_task, cfg.task_runner), units, "evaluate", "model",
                                     key=lambda u: u[0], labels_dir=str(labels), views_dir=str(views),
                                     split=cfg.split, device=cfg.device, batch_size=cfg.batch_size)

@@ -12,8 +12,7 @@ from prefect import flow, task
 
 from anavi import stages
 from anavi.config import LabelsParams, TaskRunnerParams
-from anavi.io import staged_dir
-from flows.runner import fan_out, map_with_progress, stage_flow, stage_params, stage_tags
+from flows.runner import map_with_progress, stage_flow, stage_params, stage_run
 
 
 @task(name="label-partition", task_run_name="label-partition-{part[0]}-{part[1]}")
@@ -49,7 +48,7 @@ def labels(params_path: str = "params.yaml", rir_dir: str = "data/rir", out_dir:
     rir_path, out = Path(rir_dir).resolve(), Path(out_dir).resolve()
     parts = stages.plan_labels(rir_path)
     threads = TaskRunnerParams(kind="threads", workers=os.cpu_count() or 1)  # labels are cheap; numpy frees the GIL
-    with stage_tags("labels", ptag), staged_dir(out) as tmp, fan_out(threads) as runner:
+    with stage_run("labels", ptag, out, threads) as (tmp, runner):
         summaries = map_with_progress(runner, label_partition_task, parts, "labels", "scene", key=lambda p: p[1],
                                       scene=lambda p: p[1], cfg=cfg, rir_dir=str(rir_path), out_dir=str(tmp))
         stages.finish_labels(summaries, cfg, tmp)

@@ -17,8 +17,7 @@ from prefect import flow, task
 from prefect.cache_policies import CacheKeyFnPolicy
 
 from anavi import stages
-from anavi.io import staged_dir
-from flows.runner import fan_out, retrying, run_cached_chunks, stage_flow, stage_params, stage_tags
+from flows.runner import retrying, run_cached_chunks, stage_flow, stage_params, stage_run
 
 log = logging.getLogger("anavi")
 
@@ -64,7 +63,7 @@ def maps(params_path: str = "params.yaml", scenes_dir: str = "data/scenes", pose
     scenes = stages.plan_maps(params, scenes_path, poses_path)
     units = stages.maps_units(scenes, params.maps)
     plan_s = time.perf_counter() - t0
-    with stage_tags("maps", ptag), staged_dir(out) as tmp, fan_out(params.maps.task_runner) as runner:
+    with stage_run("maps", ptag, out, params.maps.task_runner) as (tmp, runner):
         results: dict[str, dict] = {}
 
         def write(result: dict, unit: stages.MapsUnit) -> int:

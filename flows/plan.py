@@ -12,9 +12,8 @@ from typing import Any
 from prefect import flow, task
 
 from anavi.config import PlanParams
-from anavi.io import staged_dir
 from anavi.stages import plan as plan_stage
-from flows.runner import fan_out, map_with_progress, stage_flow, stage_params, stage_tags
+from flows.runner import map_with_progress, stage_flow, stage_params, stage_run
 
 log = logging.getLogger("anavi")
 
@@ -57,7 +56,7 @@ def plan(params_path: str = "params.yaml", poses_dir: str = "data/poses", maps_d
     t0 = time.perf_counter()
     actions, origin = plan_stage.load_actions(cfg, recordings_dir)
     units = plan_stage.plan_plan(cfg, maps)
-    with stage_tags("plan", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
+    with stage_run("plan", ptag, out, cfg.task_runner) as (tmp, runner):
         results = map_with_progress(
             runner, plan_scene_task, units, "plan", "scene", key=lambda u: u["scene_id"],
             scene=lambda u: u["scene_id"], cfg=cfg, max_step_m=params.poses.max_step_m, poses_dir=str(poses),

@@ -13,8 +13,7 @@ from prefect import flow, task
 
 from anavi import stages
 from anavi.config import PosesParams
-from anavi.io import staged_dir
-from flows.runner import fan_out, map_with_progress, retrying, stage_flow, stage_params, stage_tags
+from flows.runner import map_with_progress, retrying, stage_flow, stage_params, stage_run
 
 log = logging.getLogger("anavi")
 
@@ -52,7 +51,7 @@ def poses(params_path: str = "params.yaml", scenes_dir: str = "data/scenes", out
     scenes_path, out = Path(scenes_dir).resolve(), Path(out_dir).resolve()
     rows_in = stages.plan_poses(scenes_path)
     t0 = time.perf_counter()
-    with stage_tags("poses", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
+    with stage_run("poses", ptag, out, cfg.task_runner) as (tmp, runner):
         rows = map_with_progress(runner, retrying(build_poses_task, cfg.task_runner), rows_in, "poses", "scene",
                                  key=lambda s: s["scene_id"], scene=lambda s: s["scene_id"], cfg=cfg,
                                  scenes_dir=str(scenes_path), out_dir=str(tmp))

@@ -13,9 +13,8 @@ from prefect import flow, task
 
 from anavi import stages
 from anavi.config import RecordingsParams
-from anavi.io import staged_dir
 from anavi.recordings.manifest import ManifestRow
-from flows.runner import fan_out, map_with_progress, retrying, stage_flow, stage_params, stage_tags
+from flows.runner import map_with_progress, retrying, stage_flow, stage_params, stage_run
 
 log = logging.getLogger("anavi")
 
@@ -63,7 +62,7 @@ def recordings(params_path: str = "params.yaml", manifest: str | None = None, ou
     t0 = time.perf_counter()
     cals = stages.calibrate_recordings(plan, cfg)
     items = [(row, stages.calibration_for(row, cfg, cals)) for row in plan.rows]
-    with stage_tags("recordings", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
+    with stage_run("recordings", ptag, out, cfg.task_runner) as (tmp, runner):
         rows = map_with_progress(runner, retrying(recording_task, cfg.task_runner), items, "recordings", "recording",
                                  key=lambda it: it[0].recording_id, cfg=cfg, root=plan.root, out_dir=str(tmp))
         summary = stages.finish_recordings(plan, rows, cfg, tmp, predictor, seconds=time.perf_counter() - t0)

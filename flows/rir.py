@@ -25,8 +25,7 @@ from prefect.cache_policies import CacheKeyFnPolicy
 
 from anavi import stages
 from anavi.config import RirParams
-from anavi.io import staged_dir
-from flows.runner import fan_out, retrying, run_cached_chunks, stage_flow, stage_params, stage_tags
+from flows.runner import retrying, run_cached_chunks, stage_flow, stage_params, stage_run
 
 log = logging.getLogger("anavi")
 
@@ -83,7 +82,7 @@ def rir(params_path: str = "params.yaml", poses_dir: str = "data/poses", scenes_
     poses, scenes, out = Path(poses_dir).resolve(), Path(scenes_dir).resolve(), Path(out_dir).resolve()
     t0 = time.perf_counter()
     chunks = stages.plan_rir(cfg, poses, scenes)
-    with stage_tags("rir", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
+    with stage_run("rir", ptag, out, cfg.task_runner) as (tmp, runner):
 
         def write(table, chunk) -> int:
             stages.write_rir_chunk(table, chunk, cfg, tmp)

@@ -16,6 +16,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any, Self
 
 from prefect import Task, tags
@@ -25,6 +26,7 @@ from prefect.task_runners import ThreadPoolTaskRunner
 from tqdm.auto import tqdm
 
 from anavi.config import Params, TaskRunnerParams, block_hash, load_params
+from anavi.io import staged_dir
 from flows import cluster
 from flows.api import one_line
 
@@ -83,10 +85,13 @@ def tag_flow_run(*new_tags: str) -> None:
 
 
 @contextmanager
-def stage_tags(stage: str, params_tag: str) -> Iterator[None]:
-    """Tags every task run submitted inside gets (``stage:``, ``params:``)."""
-    with tags(f"stage:{stage}", params_tag):
-        yield
+def stage_run(stage: str, params_tag: str, out_dir: Path,
+              task_runner: TaskRunnerParams) -> Iterator[tuple[Path, Any]]:
+    """What a stage's units run in: the tags every task run gets (``stage:``, ``params:``), the staging
+    folder of ``out_dir`` (swapped in when the block ends without error, :func:`anavi.io.staged_dir`) and
+    the started task runner (:func:`fan_out`).  Yields (staging folder, runner)."""
+    with tags(f"stage:{stage}", params_tag), staged_dir(out_dir) as tmp, fan_out(task_runner) as runner:
+        yield tmp, runner
 
 
 # ------------------------------------------------------------------------------------ task runners

@@ -13,8 +13,7 @@ from prefect import flow, task
 
 from anavi import stages
 from anavi.config import ScenesParams
-from anavi.io import staged_dir
-from flows.runner import fan_out, map_with_progress, retrying, stage_flow, stage_params, stage_tags
+from flows.runner import map_with_progress, retrying, stage_flow, stage_params, stage_run
 
 log = logging.getLogger("anavi")
 
@@ -52,7 +51,7 @@ def scenes(params_path: str = "params.yaml", out_dir: str = "data/scenes", root:
     out, root_dir = Path(out_dir).resolve(), Path(root).resolve()
     specs = stages.plan_scenes(cfg)
     t0 = time.perf_counter()
-    with stage_tags("scenes", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
+    with stage_run("scenes", ptag, out, cfg.task_runner) as (tmp, runner):
         rows = map_with_progress(runner, retrying(build_scene_task, cfg.task_runner), specs, "scenes", "scene",
                                  key=lambda s: s.scene_id, scene=lambda s: s.scene_id, cfg=cfg, out_dir=str(tmp),
                                  root=str(root_dir))

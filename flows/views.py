@@ -17,8 +17,7 @@ from prefect.cache_policies import CacheKeyFnPolicy
 
 from anavi import stages
 from anavi.config import ViewsParams
-from anavi.io import staged_dir
-from flows.runner import fan_out, retrying, run_cached_chunks, stage_flow, stage_params, stage_tags
+from flows.runner import retrying, run_cached_chunks, stage_flow, stage_params, stage_run
 
 log = logging.getLogger("anavi")
 
@@ -63,7 +62,7 @@ def views(params_path: str = "params.yaml", scenes_dir: str = "data/scenes", pos
     scenes_path, poses_path, out = Path(scenes_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
     t0 = time.perf_counter()
     chunks = stages.plan_views(cfg, params.poses, params.rir.reciprocity, poses_path, scenes_path)
-    with stage_tags("views", ptag), staged_dir(out) as tmp, fan_out(cfg.task_runner) as runner:
+    with stage_run("views", ptag, out, cfg.task_runner) as (tmp, runner):
 
         def write(table, chunk) -> int:
             stages.write_views_chunk(table, chunk, cfg, tmp)
