@@ -6,7 +6,8 @@ with ``anavi scenes`` and ``anavi poses``.  Then ``anavi rir`` runs as a fresh p
 times per variant, the variants interleaved, each with a cold Prefect result cache
 (``PREFECT_TASKS_REFRESH_CACHE``) and its own ``PREFECT_HOME`` (its database warmed by one discarded run):
 
-* ``before`` (with ``--before REV``): the code of commit REV (a temporary clone), no Prefect API
+* ``before`` (with ``--before REV``, a commit that reads this ``rir`` block: ``fidelities``, ``checks``):
+  the code of commit REV (a temporary clone), no Prefect API
   configured: the stage's temporary API server, and one per Dask worker.  Its temporary servers get
   120 s to start (``PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS``; Prefect's 20 s default fails
   on a busy 2-core machine).
@@ -47,7 +48,9 @@ SMALL = {
                "task_runner": {"kind": "threads", "workers": 2}},
     "poses": {"samples_per_scene": {"train": 24, "val": 12, "test": 12}, "listeners_per_robot": 4,
               "task_runner": {"kind": "threads", "workers": 2}},
-    "rir": {"rlr": {"indirect_ray_count": 500, "max_ir_length_s": 1.0}, "chunk_poses": 2,
+    # one 500-ray call per pair, no label checks (only label chunks: one Parquet part per chunk)
+    "rir": {"rlr": {"max_ir_length_s": 1.0}, "fidelities": {"cheap": {"rays": 500}, "reference": {"rays": 500}},
+            "checks": {"calibration_pairs": 0, "noise_pairs": 0}, "chunk_poses": 2,
             "task_runner": {"kind": "dask", "workers": 2, "retries": 2, "retry_delay_s": 0.2}},
 }
 WORKERS = SMALL["rir"]["task_runner"]["workers"]

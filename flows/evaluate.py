@@ -62,7 +62,7 @@ def evaluate(params_path: str = "params.yaml", labels_dir: str = "data/labels", 
     Returns
     -------
     dict
-        ``metrics.json``'s content.
+        ``metrics.json``'s content, plus ``run``: this run's timings (not written; the run record's).
     """
     params, ptag = stage_params(params_path, "evaluate", overrides)
     cfg = params.evaluate
@@ -85,9 +85,12 @@ def evaluate(params_path: str = "params.yaml", labels_dir: str = "data/labels", 
                                      poses_dir=str(poses), scenes_dir=scenes_path, out_dir=str(tmp))
             maps = stages.maps_metrics(cfg, [r for scene_rows in rows for r in scene_rows])
         t2 = time.perf_counter()
-        metrics = stages.finish_evaluate(cfg, results, labels, poses, tmp, None, maps)
+        metrics = stages.finish_evaluate(cfg, results, labels, poses, tmp, maps)
     log.info("evaluate: predictions %.1f s, maps %.1f s (%d scenes), metrics/tables/figures %.1f s",
              t1 - t0, t2 - t1, len(scenes), time.perf_counter() - t2)
+    # timings are facts of this run (not written into out_dir): returned for the run record
+    metrics["run"] = {"predict_seconds": {r["model"]: round(r["seconds"], 3) for r in results},
+                      "maps_seconds": round(t2 - t1, 2), "finish_seconds": round(time.perf_counter() - t2, 2)}
     return metrics
 
 

@@ -1,5 +1,6 @@
-"""Flow of the ``labels`` stage (``anavi labels``, ``python -m flows.labels``): one task per scene
-(labels are cheap; DVC decides when they rerun)."""
+"""Flow of the ``labels`` stage (``anavi labels``, ``python -m flows.labels``): first the label checks
+(bias calibration, measured noise, from the ``rir`` stage's ``checks/``), then one task per scene with the
+bias correction (labels are cheap; DVC decides when they rerun)."""
 
 from __future__ import annotations
 
@@ -16,14 +17,15 @@ from flows.runner import map_with_progress, stage_flow, stage_params, stage_run
 
 
 @task(name="label-partition", task_run_name="label-partition-{part[0]}-{part[1]}")
-def label_partition_task(part: tuple[str, str], cfg: LabelsParams, rir_dir: str, out_dir: str) -> dict:
-    return stages.label_partition(part[0], part[1], cfg, rir_dir, out_dir)
+def label_partition_task(part: tuple[str, str], cfg: LabelsParams, rir_dir: str, poses_dir: str, out_dir: str,
+                         corrections: dict) -> dict:
+    return stages.label_partition(part[0], part[1], cfg, rir_dir, poses_dir, out_dir, corrections)
 
 
 @flow(name="labels")
 @stage_flow("labels")
-def labels(params_path: str = "params.yaml", rir_dir: str = "data/rir", out_dir: str = "data/labels",
-           overrides: dict[str, Any] | None = None) -> list[dict]:
+def labels(params_path: str = "params.yaml", rir_dir: str = "data/rir", poses_dir: str = "data/poses",
+           out_dir: str = "data/labels", overrides: dict[str, Any] | None = None) -> list[dict]:
     """Max-dB labels and acoustic parameters of every IR of the ``rir`` stage (one task per scene).
 
     Parameters
@@ -31,7 +33,9 @@ def labels(params_path: str = "params.yaml", rir_dir: str = "data/rir", out_dir:
     params_path
         The params file (its ``labels`` block).
     rir_dir
-        Folder of the ``rir`` stage.
+        Folder of the ``rir`` stage (IRs of ``samples/`` and ``checks/``).
+    poses_dir
+        Folder of the ``poses`` stage (path types and geodesic distances of the pairs).
     out_dir
         The folder this stage writes (replaced only when every partition succeeded).
     overrides
@@ -45,13 +49,15 @@ def labels(params_path: str = "params.yaml", rir_dir: str = "data/rir", out_dir:
     params, ptag = stage_params(params_path, "labels", overrides)
     cfg = params.labels
     # absolute paths: a task may run in another process or on another machine
-    rir_path, out = Path(rir_dir).resolve(), Path(out_dir).resolve()
+    rir_path, poses_path, out = Path(rir_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
     parts = stages.plan_labels(rir_path)
+    checks = stages.label_checks(cfg, rir_path, poses_path)
     threads = TaskRunnerParams(kind="threads", workers=os.cpu_count() or 1)  # labels are cheap; numpy frees the GIL
     with stage_run("labels", ptag, out, threads) as (tmp, runner):
         summaries = map_with_progress(runner, label_partition_task, parts, "labels", "scene", key=lambda p: p[1],
-                                      scene=lambda p: p[1], cfg=cfg, rir_dir=str(rir_path), out_dir=str(tmp))
-        stages.finish_labels(summaries, cfg, tmp)
+                                      scene=lambda p: p[1], cfg=cfg, rir_dir=str(rir_path), poses_dir=str(poses_path),
+                                      out_dir=str(tmp), corrections=checks["corrections"])
+        stages.finish_labels(summaries, cfg, tmp, checks)
     return summaries
 
 

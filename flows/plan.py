@@ -47,7 +47,7 @@ def plan(params_path: str = "params.yaml", poses_dir: str = "data/poses", maps_d
     Returns
     -------
     dict
-        ``summary.json``'s content.
+        ``summary.json``'s content, plus this run's ``seconds`` and per-scene ``timings`` (not written).
     """
     params, ptag = stage_params(params_path, "plan", overrides)
     cfg = params.plan
@@ -62,10 +62,11 @@ def plan(params_path: str = "params.yaml", poses_dir: str = "data/poses", maps_d
             scene=lambda u: u["scene_id"], cfg=cfg, max_step_m=params.poses.max_step_m, poses_dir=str(poses),
             maps_dir=str(maps), train_dir=str(train), actions=actions, out_dir=str(tmp),
         )
-        summary = plan_stage.finish_plan(results, cfg, actions, origin, tmp, seconds=time.perf_counter() - t0)
+        summary = plan_stage.finish_plan(results, cfg, actions, origin, tmp)
+    seconds = round(time.perf_counter() - t0, 2)  # timings are facts of this run: returned, not written
     log.info("plan: %d triples over %d scenes judged by the simulator, wrote %s in %.1f s",
-             summary["n_triples"], len(units), out, time.perf_counter() - t0)
-    return summary
+             summary["n_triples"], len(units), out, seconds)
+    return {**summary, "seconds": seconds, "timings": [r["timing"] for r in results]}
 
 
 if __name__ == "__main__":

@@ -51,7 +51,7 @@ def recordings(params_path: str = "params.yaml", manifest: str | None = None, ou
     Returns
     -------
     dict
-        The ``summary.json`` it writes.
+        The ``summary.json`` it writes, plus this run's ``seconds`` (not written).
     """
     params, ptag = stage_params(params_path, "recordings", overrides)
     cfg = params.recordings
@@ -65,10 +65,11 @@ def recordings(params_path: str = "params.yaml", manifest: str | None = None, ou
     with stage_run("recordings", ptag, out, cfg.task_runner) as (tmp, runner):
         rows = map_with_progress(runner, retrying(recording_task, cfg.task_runner), items, "recordings", "recording",
                                  key=lambda it: it[0].recording_id, cfg=cfg, root=plan.root, out_dir=str(tmp))
-        summary = stages.finish_recordings(plan, rows, cfg, tmp, predictor, seconds=time.perf_counter() - t0)
+        summary = stages.finish_recordings(plan, rows, cfg, tmp, predictor)
+    seconds = round(time.perf_counter() - t0, 2)  # a fact of this run: returned, not written into out_dir
     log.info("recordings: read %s (%d rows), wrote %s: %d ok, %d errors in %.1f s", manifest_path, summary["n_rows"],
-             out, summary["n_ok"], summary["n_errors"], time.perf_counter() - t0)
-    return summary
+             out, summary["n_ok"], summary["n_errors"], seconds)
+    return {**summary, "seconds": seconds}
 
 
 if __name__ == "__main__":

@@ -19,7 +19,8 @@ from flows.runner import stage_flow, stage_params
 @stage_flow("report")
 def report(params_path: str = "params.yaml", evaluate_dir: str = "data/evaluate", train_dir: str | None = "data/train",
            recordings_dir: str | None = "data/recordings", plan_dir: str | None = "data/plan",
-           out_dir: str = "data/report", root: str = ".", overrides: dict[str, Any] | None = None) -> dict:
+           labels_dir: str | None = "data/labels", pretrain_dir: str | None = "data/pretrain",
+           out_dir: str = "data/report", overrides: dict[str, Any] | None = None) -> dict:
     """``report.md``, a self-contained ``report.html`` and ``figures/`` from the pipeline's outputs.
 
     Parameters
@@ -28,10 +29,11 @@ def report(params_path: str = "params.yaml", evaluate_dir: str = "data/evaluate"
         The params file (its ``report`` block, and every block the report quotes).
     evaluate_dir, train_dir, recordings_dir, plan_dir
         Folders of the ``evaluate``, ``train``, ``recordings`` and ``plan`` stages.
+    labels_dir, pretrain_dir
+        Folders of the ``labels`` (label fidelity, calibration, measured noise) and ``pretrain`` stages;
+        their sections are left out when a folder does not exist.
     out_dir
         The folder this stage writes (replaced only when the stage succeeds).
-    root
-        The project folder (the code version the report names).
     overrides
         Keys of the ``report`` block to change for this run, e.g. ``{"title": "..."}``.
 
@@ -41,9 +43,10 @@ def report(params_path: str = "params.yaml", evaluate_dir: str = "data/evaluate"
         What was written (paths) and the seconds it took.
     """
     params, _ = stage_params(params_path, "report", overrides)
-    evaluate_path, out, root_dir = Path(evaluate_dir).resolve(), Path(out_dir).resolve(), Path(root).resolve()
+    evaluate_path, out = Path(evaluate_dir).resolve(), Path(out_dir).resolve()
     t0 = time.perf_counter()
-    inp = stages.read_report_inputs(params, evaluate_path, train_dir, recordings_dir, plan_dir, root_dir)
+    inp = stages.read_report_inputs(params, evaluate_path, train_dir, recordings_dir, plan_dir,
+                                    labels_dir=labels_dir, pretrain_dir=pretrain_dir)
     with staged_dir(out) as tmp:
         written = stages.write_report(inp, params.report, tmp)
     return {**written, "out_dir": str(out), "seconds": round(time.perf_counter() - t0, 2)}

@@ -46,7 +46,7 @@ def _maybe_inject_failure(chunk: stages.RirChunk) -> None:
         raise SimulationError(f"injected transient failure in chunk {chunk.scene_id}/{chunk.index}")
 
 
-@task(name="simulate-chunk", task_run_name="simulate-chunk-{chunk.scene_id}-{chunk.index}",
+@task(name="simulate-chunk", task_run_name="simulate-chunk-{chunk.scene_id}-{chunk.purpose}-{chunk.index}",
       cache_policy=CacheKeyFnPolicy(cache_key_fn=_rir_cache_key), persist_result=True)
 def simulate_chunk_task(chunk: stages.RirChunk, cfg: RirParams):
     _maybe_inject_failure(chunk)
@@ -74,7 +74,8 @@ def rir(params_path: str = "params.yaml", poses_dir: str = "data/poses", scenes_
     Returns
     -------
     dict
-        The ``summary.json`` it writes (chunks computed and cached, IR rows, seconds).
+        The ``summary.json`` it writes (chunks, IR rows, fidelities per split), plus this run's cache hits
+        and seconds (not written: the run record's).
     """
     params, ptag = stage_params(params_path, "rir", overrides)
     cfg = params.rir
@@ -89,16 +90,16 @@ def rir(params_path: str = "params.yaml", poses_dir: str = "data/poses", scenes_
             return table.num_rows
 
         counts = run_cached_chunks(runner, retrying(simulate_chunk_task, cfg.task_runner), chunks, write,
-                                   "rir", "sample", size=lambda c: c.n_samples, scene=lambda c: c.scene_id, cfg=cfg)
-        summary = {
-            **counts, "n_samples": sum(c.n_samples for c in chunks),
-            "backend": cfg.backend, "calls_per_sample": cfg.calls_per_sample,
-            "reciprocity": cfg.reciprocity, "seconds": round(time.perf_counter() - t0, 2),
-        }
+                                   "rir", "IR", size=lambda c: c.n_irs(cfg), scene=lambda c: c.scene_id, cfg=cfg)
+        summary = {"n_chunks": counts["n_chunks"], "n_rows": counts["n_rows"], **stages.rir_summary(chunks, cfg),
+                   "n_samples": sum(c.n_samples for c in chunks if c.purpose == "label")}
         stages.finish_rir(summary, tmp)
+    # cache hits and timings are facts of this run, not of the data: returned, not written into out_dir
+    run = {"n_chunks_cached": counts["n_chunks_cached"], "n_chunks_computed": counts["n_chunks_computed"],
+           "seconds": round(time.perf_counter() - t0, 2)}
     log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s", len(chunks),
-             summary["n_chunks_cached"], summary["n_chunks_computed"], summary["n_rows"], summary["seconds"])
-    return summary
+             run["n_chunks_cached"], run["n_chunks_computed"], summary["n_rows"], run["seconds"])
+    return {**summary, **run}
 
 
 if __name__ == "__main__":

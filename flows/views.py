@@ -41,7 +41,7 @@ def views(params_path: str = "params.yaml", scenes_dir: str = "data/scenes", pos
     Parameters
     ----------
     params_path
-        The params file (its ``views`` block; ``poses`` for camera heights, ``rir.reciprocity`` for
+        The params file (its ``views`` block; ``poses`` for camera heights, ``labels.reciprocity`` for
         the swapped robot positions).
     scenes_dir, poses_dir
         Folders of the ``scenes`` and ``poses`` stages.
@@ -54,14 +54,15 @@ def views(params_path: str = "params.yaml", scenes_dir: str = "data/scenes", pos
     Returns
     -------
     dict
-        The ``summary.json`` it writes (panoramas, chunks rendered and cached, seconds).
+        The ``summary.json`` it writes (panoramas, chunks, scenes), plus this run's cache hits and seconds
+        (not written: the run record's).
     """
     params, ptag = stage_params(params_path, "views", overrides)
     cfg = params.views
     # absolute paths: a task may run in another process or on another machine
     scenes_path, poses_path, out = Path(scenes_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
     t0 = time.perf_counter()
-    chunks = stages.plan_views(cfg, params.poses, params.rir.reciprocity, poses_path, scenes_path)
+    chunks = stages.plan_views(cfg, params.poses, params.labels.reciprocity, poses_path, scenes_path)
     with stage_run("views", ptag, out, cfg.task_runner) as (tmp, runner):
 
         def write(table, chunk) -> int:
@@ -70,12 +71,15 @@ def views(params_path: str = "params.yaml", scenes_dir: str = "data/scenes", pos
 
         counts = run_cached_chunks(runner, retrying(render_chunk_task, cfg.task_runner), chunks, write, "views",
                                    "panorama", size=lambda c: len(c.cameras), scene=lambda c: c.scene_id, cfg=cfg)
-        summary = {**counts, "n_views": counts["n_rows"], "scenes": sorted({c.scene_id for c in chunks}),
-                   "seconds": round(time.perf_counter() - t0, 2)}
+        summary = {"n_chunks": counts["n_chunks"], "n_rows": counts["n_rows"], "n_views": counts["n_rows"],
+                   "scenes": sorted({c.scene_id for c in chunks})}
         stages.finish_views(summary, cfg, poses_path, tmp)
+    # cache hits and timings are facts of this run, not of the data: returned, not written into out_dir
+    run = {"n_chunks_cached": counts["n_chunks_cached"], "n_chunks_computed": counts["n_chunks_computed"],
+           "seconds": round(time.perf_counter() - t0, 2)}
     log.info("views: %d panoramas in %d chunks (%d cached) in %.1f s", summary["n_views"], len(chunks),
-             summary["n_chunks_cached"], summary["seconds"])
-    return summary
+             run["n_chunks_cached"], run["seconds"])
+    return {**summary, **run}
 
 
 if __name__ == "__main__":

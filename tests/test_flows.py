@@ -40,8 +40,8 @@ def _api_run(flow_run_id):
 def test_every_stage_has_a_module_level_flow():
     import importlib
 
-    for stage in ("scenes", "poses", "rir", "labels", "views", "recordings", "maps", "train", "evaluate", "plan",
-                  "report", "pipeline"):
+    for stage in ("scenes", "poses", "rir", "labels", "views", "recordings", "maps", "pretrain", "train", "evaluate",
+                  "plan", "report", "pipeline"):
         obj = getattr(importlib.import_module(f"flows.{stage}"), stage)
         assert obj.name == stage and obj.description, stage
         assert "params_path" in obj.parameters.properties or stage == "pipeline", stage
@@ -119,11 +119,12 @@ def test_pipeline_orders_the_dvc_stages():
     from flows.pipeline import dvc_stages
 
     order = dvc_stages(ROOT)
-    assert set(order) >= {"scenes", "poses", "rir", "labels", "views", "recordings", "maps", "train", "plan",
-                          "evaluate", "report"}
+    assert set(order) >= {"scenes", "poses", "rir", "labels", "views", "recordings", "maps", "pretrain", "train",
+                          "plan", "evaluate", "report"}
     pos = order.index
-    for before, after in [("scenes", "poses"), ("poses", "rir"), ("rir", "labels"), ("labels", "train"),
-                          ("views", "train"), ("train", "recordings"), ("maps", "plan"), ("train", "evaluate"),
+    for before, after in [("scenes", "poses"), ("poses", "rir"), ("rir", "labels"), ("poses", "labels"),
+                          ("labels", "train"), ("views", "pretrain"), ("pretrain", "train"), ("views", "train"),
+                          ("train", "recordings"), ("maps", "plan"), ("train", "evaluate"),
                           ("plan", "report"), ("evaluate", "report"), ("recordings", "report")]:
         assert pos(before) < pos(after), (before, after)
     assert order[0] == "scenes" and order[-1] == "report"

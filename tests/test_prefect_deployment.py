@@ -18,7 +18,8 @@ import pytest
 from prefect import get_client
 from prefect.client.schemas.filters import FlowRunFilter, LogFilter, LogFilterFlowRunId
 
-from anavi.io import read_dataset
+from anavi.io import checks_dir, read_dataset, samples_dir
+from anavi.io.runs import read_run_record
 from anavi.schemas import RIR
 from flows.deployments import run_deployment
 from tests.pipeline_project import make_project, tool_env
@@ -81,13 +82,17 @@ def test_pipeline_deployment_run_completes_with_a_retried_chunk(deployed):
     assert res["state"] == "COMPLETED", f"{res['message']}\n{log}"
     print(f"deployment run: {time.monotonic() - t0:.0f} s")
 
-    # outputs: DVC ran the stages in the project; rir wrote one IR row per sample
+    # outputs: DVC ran the stages in the project; rir wrote every sample's IRs and the label checks' IRs
     lock = (deployed / "dvc.lock").read_text()
     assert all(f"  {s}:" in lock for s in STAGES)
     summary = json.loads((deployed / "data/rir/summary.json").read_text())
-    assert summary["n_rows"] == summary["n_samples"] > 0
-    assert summary["n_chunks_computed"] == summary["n_chunks"]
-    assert read_dataset(deployed / "data/rir/samples", RIR).num_rows == summary["n_rows"]
+    samples = read_dataset(samples_dir(deployed / "data/rir"), RIR)
+    checks = read_dataset(checks_dir(deployed / "data/rir"), RIR)
+    assert len(set(samples.column("sample_id").to_pylist())) == summary["n_samples"] > 0
+    assert checks.num_rows > 0 and samples.num_rows + checks.num_rows == summary["n_rows"]
+    assert "n_chunks_computed" not in summary  # a fact of the run: in its run record, not in the data
+    record = read_run_record(deployed / "data/rir")
+    assert record["facts"]["n_chunks_computed"] == summary["n_chunks"], record
 
     with get_client(sync_client=True) as client:
         run_id = res["flow_run_id"]

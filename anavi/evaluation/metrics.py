@@ -26,11 +26,13 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "BASELINE_COLUMNS", "BREAKDOWNS", "BREAKDOWN_COLUMNS", "DB_NORM", "DEFAULT_EPS_GRID", "EPS_DB_KEYS", "EPS_EXTRA",
-    "EPS_GRID_PAPER", "LABEL_KEYS", "MODEL_COLUMNS", "MODEL_KEYS", "PAPER_MODES_DB", "SUMMARY_KEYS", "TOL_DB", "EvalSamples", "baseline_comparison",
-    "baseline_rows", "breakdown", "breakdown_rows", "distance_bin_keys", "distance_bins", "eps_key", "eps_rows",
-    "epsilon_accuracy", "evaluate_models", "fmt", "jsonable", "label_distribution", "label_distribution_summary", "label_modes",
-    "label_noise_ceiling", "model_rows", "summary", "to_csv",
+    "BASELINE_COLUMNS", "BREAKDOWNS", "BREAKDOWN_COLUMNS", "COMPACT_KEYS", "DB_NORM", "DEFAULT_EPS_GRID",
+    "EPS_DB_KEYS", "EPS_EXTRA", "EPS_GRID_PAPER", "EVALUATION_FILE", "EvalSamples", "LABEL_KEYS",
+    "METRICS_FILE", "MIN_BOOTSTRAP_SCENES", "MODEL_COLUMNS", "MODEL_KEYS", "PAPER_MODES_DB", "SUMMARY_KEYS",
+    "TOL_DB", "baseline_comparison", "baseline_rows", "breakdown", "breakdown_rows", "compact_metrics",
+    "distance_bin_keys", "distance_bins", "eps_key", "eps_rows", "epsilon_accuracy", "evaluate_models", "fmt",
+    "jsonable", "label_distribution", "label_distribution_summary", "label_modes", "label_noise_ceiling",
+    "model_rows", "seed_spread", "summary", "to_csv",
     "to_markdown",
 ]
 
@@ -196,11 +198,14 @@ def baseline_comparison(true_db: Any, pred_db: Any, base_db: Any, scene_ids: Seq
                         n_boot: int, rng: np.random.Generator, db_norm: float = DB_NORM) -> dict[str, Any]:
     """How much a model beats (or trails) a baseline on the same samples.
 
-    ``mae_gain_db`` = MAE(baseline) - MAE(model) (positive: the model is better), with a 95 % paired
-    bootstrap interval over samples (``n_boot`` resamples; samples of one scene are not independent,
-    so the interval is optimistic when there are few scenes); ``acc_*_gain`` = accuracy(model) -
+    ``mae_gain_db`` = MAE(baseline) - MAE(model) (positive: the model is better), with a 95 % interval
+    from a bootstrap over **scenes** (``n_boot`` resamples of the test scenes with replacement, all samples
+    of a drawn scene together: samples within a scene are correlated, so resampling samples would give a
+    too narrow interval); ``scene_gains_db``: the gain per scene; ``acc_*_gain`` = accuracy(model) -
     accuracy(baseline) within 1/3/5 dB; ``scenes_better`` = scenes where the model's MAE is lower.
-    ``verdict``: ``better`` when the whole interval is above 0, ``worse`` when below, else ``no_clear_difference``.
+    ``verdict``: ``better`` when the whole interval is above 0, ``worse`` when below, else
+    ``no_clear_difference``; with fewer than :data:`MIN_BOOTSTRAP_SCENES` scenes the interval is still
+    given but ``too_few_scenes`` is set.
     """
     t, p = _clean(true_db, pred_db, db_norm)
     _, b = _clean(true_db, base_db, db_norm)
@@ -209,21 +214,39 @@ def baseline_comparison(true_db: Any, pred_db: Any, base_db: Any, scene_ids: Seq
         raise ValueError("baseline_comparison: no samples")
     d = np.abs(b - t) - np.abs(p - t)  # per-sample gain, dB
     gain = float(d.mean())
+    sc = np.asarray(scene_ids, dtype=object)
+    scenes = sorted(set(sc.tolist()))
+    idx = [np.flatnonzero(sc == s) for s in scenes]
+    sums = np.array([d[i].sum() for i in idx])
+    counts = np.array([len(i) for i in idx], dtype=np.float64)
     lo = hi = math.nan
-    if n_boot > 0 and n > 1:
-        means = np.empty(n_boot)
-        for i in range(0, n_boot, 256):  # bounded memory at any N
-            k = min(256, n_boot - i)
-            means[i:i + k] = d[rng.integers(0, n, (k, n))].mean(axis=1)
+    if n_boot > 0 and len(scenes) > 1:
+        draw = rng.integers(0, len(scenes), (n_boot, len(scenes)))
+        means = sums[draw].sum(axis=1) / counts[draw].sum(axis=1)  # the mean gain of the resampled samples
         lo, hi = (float(x) for x in np.percentile(means, [2.5, 97.5]))
     verdict = "better" if lo > 0 else "worse" if hi < 0 else "no_clear_difference"
     sm, sb = summary(t, p, db_norm), summary(t, b, db_norm)
-    sc = np.asarray(scene_ids, dtype=object)
-    scenes = sorted(set(sc.tolist()))
-    better = sum(1 for s in scenes if np.abs(p - t)[sc == s].mean() < np.abs(b - t)[sc == s].mean())
+    per_scene = {s: float(sums[k] / counts[k]) for k, s in enumerate(scenes)}
+    better = sum(1 for s in scenes if per_scene[s] > 0)
     return {"mae_gain_db": gain, "mae_gain_ci95_db": [lo, hi], "rmse_gain_db": sb["rmse_db"] - sm["rmse_db"],
             **{f"{k}_gain": sm[k] - sb[k] for k in EPS_DB_KEYS}, "scenes_better": better, "n_scenes": len(scenes),
-            "verdict": verdict}
+            "scene_gains_db": per_scene, "too_few_scenes": len(scenes) < MIN_BOOTSTRAP_SCENES, "verdict": verdict}
+
+
+def seed_spread(true_db: Any, seed_preds: Mapping[str, Any], db_norm: float = DB_NORM) -> dict[str, Any]:
+    """MAE and accuracy within 1/3/5 dB of each seed's predictions, with their mean and sd over seeds."""
+    rows = {seed: summary(true_db, pred, db_norm) for seed, pred in seed_preds.items()}
+    out: dict[str, Any] = {"n_seeds": len(rows), "seeds": sorted(rows, key=lambda k: int(k) if k.isdigit() else k)}
+    for key in ("mae_db", "rmse_db", *EPS_DB_KEYS):
+        vals = np.array([rows[s][key] for s in out["seeds"]], dtype=np.float64)
+        out[key] = vals.tolist()
+        out[f"{key}_mean"] = float(vals.mean()) if len(vals) else math.nan
+        out[f"{key}_sd"] = float(vals.std(ddof=1)) if len(vals) > 1 else math.nan
+    return out
+
+
+#: a scene bootstrap with fewer test scenes than this is flagged (its interval is too coarse to trust)
+MIN_BOOTSTRAP_SCENES = 8
 
 
 @dataclass(frozen=True)
@@ -276,9 +299,9 @@ def jsonable(x: Any) -> Any:
 
 def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Mapping[str, str],
                     eps_grid: Sequence[float] = DEFAULT_EPS_GRID, distance_edges_m: Sequence[float] = (0, 2, 4, 6, 8, 10),
-                    baselines: Sequence[str] = ("heuristic", "dislinreg"), label_noise_sd_db: float = 0.81,
-                    label_calls: int = 1, n_boot: int = 1000, seed: int = 0, db_norm: float = DB_NORM) -> dict[str, Any]:
-    """Every metric of every model, as JSON-able data (the content of ``metrics.json``).
+                    baselines: Sequence[str] = ("heuristic", "dislinreg"), label_noise: Mapping[str, Any] | None = None,
+                    n_boot: int = 1000, seed: int = 0, db_norm: float = DB_NORM) -> dict[str, Any]:
+    """Every metric of every model, as JSON-able data (the content of ``evaluation.json``).
 
     Parameters
     ----------
@@ -288,9 +311,9 @@ def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Ma
     eps_grid : epsilons of the accuracy curve, normalised units
     distance_edges_m : ascending distance bin edges, m (the last bin is open)
     baselines : network names of the distance baselines every model is compared with (when run)
-    label_noise_sd_db : label noise sd of one simulated label (one ``simulate()`` call), dB
-    label_calls : calls averaged per label; the labels' noise is ``label_noise_sd_db / sqrt(label_calls)``
-        (see :func:`label_noise_ceiling`)
+    label_noise : the measured noise of these labels (``anavi.acoustics.label_quality.LabelNoise`` as a
+        dict: ``label_sd_db`` with its interval ``label_sd_ci_db``, ``call_sd_db``, ``calls``, ...); None
+        when it was not measured (no label-noise ceiling then, see :func:`label_noise_ceiling`)
     n_boot, seed : bootstrap resamples and seed of :func:`baseline_comparison`
 
     Returns
@@ -328,18 +351,51 @@ def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Ma
                                    np.random.default_rng([seed, k, j]), db_norm)
             for j, b in enumerate(base_runs) if b != run}
         out_models[run] = entry
-    if label_calls < 1:
-        raise ValueError(f"evaluate_models: label_calls must be >= 1, got {label_calls}")
-    sd = label_noise_sd_db / math.sqrt(label_calls)
-    ceiling = label_noise_ceiling(eps, sd, db_norm)
+    noise: dict[str, Any] = {"measured": False, "sd_db": None}
+    sd = float((label_noise or {}).get("label_sd_db", float("nan")))
+    if math.isfinite(sd) and sd > 0:
+        ceiling = label_noise_ceiling(eps, sd, db_norm)
+        noise = {**dict(label_noise), "measured": True, "sd_db": sd,
+                 "perfect": dict(zip(keys, ceiling["perfect"].tolist())),
+                 "resimulation": dict(zip(keys, ceiling["resimulation"].tolist()))}
     return jsonable({
         "n_samples": n, "n_scenes": len(scenes), "scenes": scenes, "eps_grid": eps, "eps_keys": keys,
         "distance_bins": bin_keys, "distance_edges_m": [float(e) for e in distance_edges_m],
-        "label_noise": {"sd_one_call_db": label_noise_sd_db, "calls": int(label_calls), "sd_db": sd,
-                        "perfect": dict(zip(keys, ceiling["perfect"].tolist())),
-                        "resimulation": dict(zip(keys, ceiling["resimulation"].tolist()))},
-        "baselines": base_runs, "models": out_models,
+        "label_noise": noise, "baselines": base_runs, "models": out_models,
     })
+
+
+# ------------------------------------------------------------------------------------- compact metrics
+#: Files of the ``evaluate`` stage: the compact metrics ``dvc metrics`` shows (committed to git) and the
+#: full evaluation (:func:`evaluate_models` plus labels and maps) that the report reads.
+METRICS_FILE, EVALUATION_FILE = "metrics.json", "evaluation.json"
+#: Per model in the compact ``metrics.json`` (``dvc metrics``), besides ``gain_vs_best_baseline_db``.
+COMPACT_KEYS: tuple[str, ...] = ("mae_db", "rmse_db", "acc_1db", "acc_3db", "acc_5db")
+
+
+def compact_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    """The few numbers per model that ``dvc metrics show`` / ``diff`` print, from an :func:`evaluate_models` result.
+
+    Returns
+    -------
+    ``{"n_samples", "models": {run: {COMPACT_KEYS..., "gain_vs_best_baseline_db"}}, "noise_ceiling":
+    {"acc_1db", "acc_3db", "acc_5db"}}``: ``gain_vs_best_baseline_db`` = MAE(best baseline) - MAE(model), dB
+    (positive: the model beats every baseline; the best baseline is the baseline run of lowest MAE, its own
+    gain 0; None without a baseline); the noise ceiling is the accuracy a predictor of the expected level
+    reaches against the noisy labels (:func:`label_noise_ceiling`, ``perfect``).  Everything else (curves,
+    breakdowns, bootstrap intervals) stays in the full result.
+    """
+    models = metrics["models"]
+    maes = {b: models[b]["mae_db"] for b in metrics.get("baselines", []) if models[b]["mae_db"] is not None}
+    best = min(maes.values()) if maes else None
+    out = {}
+    for run, m in models.items():
+        gain = best - m["mae_db"] if best is not None and m["mae_db"] is not None else None
+        out[run] = {**{k: m[k] for k in COMPACT_KEYS}, "gain_vs_best_baseline_db": gain}
+    sd = metrics["label_noise"].get("sd_db")
+    ceiling = (dict(zip(EPS_DB_KEYS, label_noise_ceiling(list(EPS_DB_KEYS.values()), sd)["perfect"].tolist()))
+               if sd else dict.fromkeys(EPS_DB_KEYS))  # no measured noise: no ceiling
+    return jsonable({"n_samples": metrics["n_samples"], "models": out, "noise_ceiling": ceiling})
 
 
 # ------------------------------------------------------------------------------------------------ tables
@@ -363,8 +419,9 @@ def eps_rows(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
             rows.append({"series": run, "eps": e, "eps_db": round(e * DB_NORM, 6), "accuracy": m["eps_accuracy"][k]})
     for kind in ("perfect", "resimulation"):
         for e, k in zip(metrics["eps_grid"], metrics["eps_keys"]):
-            rows.append({"series": f"label_noise_{kind}", "eps": e, "eps_db": round(e * DB_NORM, 6),
-                         "accuracy": metrics["label_noise"][kind][k]})
+            if metrics["label_noise"].get("measured"):
+                rows.append({"series": f"label_noise_{kind}", "eps": e, "eps_db": round(e * DB_NORM, 6),
+                             "accuracy": metrics["label_noise"][kind][k]})
     return rows
 
 
@@ -392,7 +449,8 @@ def fmt(value: Any, key: str = "") -> str:
     other numbers (accuracies, R^2) to 3,
     integers as they are, None / NaN as ``n/a``.
 
-    The report and the tables use this one formatter, so their numbers equal ``metrics.json`` rounded.
+    The report and the tables use this one formatter, so their numbers equal ``evaluation.json`` (and the
+    compact ``metrics.json``) rounded.
     """
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "n/a"

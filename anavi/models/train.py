@@ -6,12 +6,15 @@
   StepLR stepped once per epoch, seeded, early stopping on the validation loss, best checkpoint
   ``best.pt`` and resumable ``last.pt``, per-epoch ``metrics.csv``.  Frozen-encoder models train the
   head on encoder features computed once per stored image.
-* :func:`load_checkpoint`, :func:`predict`, :func:`predict_one` -- inference in dB.
+* :func:`load_checkpoint`, :func:`predict`, :func:`predict_one`, :func:`predict_grid` -- inference in dB.
+  Checkpoints store the training samples' distance and direction range
+  (:class:`anavi.models.inputs.TrainRange`); a query outside it gets an ``OutOfRangeWarning``.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import math
 import time
 from pathlib import Path
@@ -24,18 +27,48 @@ from torch import nn
 from torch.utils.data import DataLoader
 
 from anavi.config import ModelSpec
-from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic
+from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic, OracleGeometry
 from anavi.models.bins import DB_RANGE, bin_centroid
 from anavi.models.data import AnpDataset, normalise_images, prepare_image
-from anavi.models.nets import IMAGE_MODELS, AnpNet, encode_images, load_imagenet_weights, n_bins
+from anavi.models.inputs import TrainRange, check_depth, check_panorama, warn_outside
+from anavi.models.nets import (
+    DEPTH_MODELS,
+    IMAGE_MODELS,
+    LOOK_MODELS,
+    AnpNet,
+    LookNet,
+    encode_images,
+    image_channels,
+    load_imagenet_weights,
+    n_bins,
+)
 
 __all__ = [
-    "IMAGENET_FILE", "CheckpointError", "ModelSpec", "build_model", "default_imagenet_path", "load_checkpoint",
+    "IMAGENET_FILE", "TORCH_THREADS", "CheckpointError", "ModelSpec", "build_model", "default_imagenet_path",
+    "deterministic_torch", "load_checkpoint",
     "predict", "predict_grid", "predict_one", "train_model",
 ]
 
 IMAGENET_FILE = "resnet18-f37072fd.pth"
-METRICS_FIELDS = ("epoch", "train_loss", "val_loss", "val_mae_db", "lr", "seconds")
+#: Columns of ``metrics.csv``: what the data and the spec determine (epoch timings go to the run record).
+METRICS_FIELDS = ("epoch", "train_loss", "val_loss", "val_mae_db", "lr")
+#: Intra-op threads of torch on the CPU in the stages.  How a float reduction is split over threads changes its
+#: last bits, so the count is fixed here instead of following the machine's cores or ``OMP_NUM_THREADS`` (which
+#: Dask sets to 1 in its workers): the same data and spec give the same checkpoint bytes.
+TORCH_THREADS = 2
+
+
+def deterministic_torch(threads: int = TORCH_THREADS) -> None:
+    """Make torch reproducible run to run: :data:`TORCH_THREADS` CPU threads, deterministic algorithms.
+
+    On CUDA the deterministic algorithms need cuBLAS's fixed workspace (``CUBLAS_WORKSPACE_CONFIG``, set here
+    unless given); operations without a deterministic CUDA kernel warn instead of failing.
+    """
+    import os
+
+    os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+    torch.set_num_threads(threads)
+    torch.use_deterministic_algorithms(True, warn_only=torch.cuda.is_available())
 
 class CheckpointError(ValueError):
     """A checkpoint that cannot be loaded: corrupt, or of another model."""
@@ -46,14 +79,25 @@ def default_imagenet_path() -> Path:
     return Path(torch.hub.get_dir()) / "checkpoints" / IMAGENET_FILE
 
 
+#: where ``weights: sim`` looks for the pretrain stage's encoder when ``weights_path`` is not set
+DEFAULT_SIM_WEIGHTS = "data/pretrain/encoder.pt"
+
+
+def _input_kind(name: str) -> str:
+    return {1: "depth", 3: "rgb", 4: "rgbd"}[image_channels(name)]
+
+
 def build_model(spec: ModelSpec, load_weights: bool = True) -> nn.Module:
-    """The module of a spec; with ``weights="imagenet"`` (and ``load_weights``) the encoder is loaded from
-    ``spec.weights_path`` or :func:`default_imagenet_path` -- never downloaded.
+    """The module of a spec.  With ``load_weights``, ``weights: imagenet`` loads the encoder from
+    ``spec.weights_path`` or :func:`default_imagenet_path` (never downloaded) and ``weights: sim`` from the
+    ``pretrain`` stage's checkpoint (``spec.weights_path`` or :data:`DEFAULT_SIM_WEIGHTS`).
 
     Raises
     ------
     FileNotFoundError
         When ImageNet weights are requested and the expected local file does not exist.
+    anavi.models.nets.WeightsError
+        ``weights: sim`` without a pretrain output, or a pretrain checkpoint of another encoder or input.
     """
     if spec.name == "heuristic":
         return Heuristic()
@@ -61,7 +105,17 @@ def build_model(spec: ModelSpec, load_weights: bool = True) -> nn.Module:
         return DisLinReg()
     if spec.name == "dirdismlp":
         return DirDisMlp()
-    model = AnpNet(spec.name, frozen=spec.frozen)
+    if spec.name == "oracle_geometry":
+        return OracleGeometry()
+    if spec.name in LOOK_MODELS:
+        model = LookNet(spec.name, image_height=spec.image_height, frozen=spec.frozen, aux=spec.aux_weight > 0)
+    else:
+        model = AnpNet(spec.name, frozen=spec.frozen)
+    if spec.weights == "sim" and load_weights:
+        from anavi.models.pretrain import load_sim_weights
+
+        size = (spec.image_height, spec.image_width) if spec.name != "ego" else None
+        load_sim_weights(model.encoder, spec.weights_path or DEFAULT_SIM_WEIGHTS, _input_kind(spec.name), size)
     if spec.weights == "imagenet" and load_weights:
         path = Path(spec.weights_path) if spec.weights_path else default_imagenet_path()
         if not path.is_file():
@@ -78,18 +132,21 @@ def _device(device: str | torch.device | None) -> torch.device:
 
 
 class _Features:
-    """Batches of cached encoder features for head-only training of frozen-encoder models."""
+    """Batches of cached encoder features for head-only training of frozen-encoder models (a tensor per
+    stored image, or LookNet's dict of them)."""
 
-    def __init__(self, ds: AnpDataset, feats: torch.Tensor) -> None:
+    def __init__(self, ds: AnpDataset, feats: torch.Tensor | dict[str, torch.Tensor]) -> None:
         self.ds, self.feats = ds, feats
 
     def __len__(self) -> int:
         return len(self.ds)
 
-    def __getitems__(self, indices: list[int]) -> dict[str, torch.Tensor]:
+    def __getitems__(self, indices: list[int]) -> dict[str, Any]:
         idx = torch.as_tensor(indices, dtype=torch.int64)
+        rows = self.ds.image_index[idx]
+        feats = ({k: v[rows] for k, v in self.feats.items()} if isinstance(self.feats, dict) else self.feats[rows])
         return {"dirdis": self.ds.dirdis[idx], "y": self.ds.y[idx], "bin": self.ds.bins[idx],
-                "features": self.feats[self.ds.image_index[idx]]}
+                "geo": self.ds.geo[idx], "features": feats}
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         return {k: v[0] for k, v in self.__getitems__([int(i)]).items()}
@@ -99,25 +156,43 @@ def _collate(batch: Any) -> Any:
     return batch
 
 
-def _cache_features(model: AnpNet, ds: AnpDataset, device: torch.device, chunk: int = 64) -> torch.Tensor:
-    out = [encode_images(model, ds.images(torch.arange(i, min(i + chunk, ds.n_images))).to(device))
-           for i in range(0, ds.n_images, chunk)]
-    return torch.cat(out).cpu() if out else torch.zeros((0, 512))
+def _cache_features(model: nn.Module, ds: AnpDataset, device: torch.device) -> Any:
+    """A frozen encoder's features of every stored image (shared across models: anavi.models.features)."""
+    from anavi.models.features import dataset_features
+
+    return dataset_features(model, ds, device)
 
 
-def _outputs(model: nn.Module, batch: dict[str, torch.Tensor], device: torch.device) -> torch.Tensor:
+def _to(x: Any, device: torch.device) -> Any:
+    return {k: v.to(device) for k, v in x.items()} if isinstance(x, dict) else x.to(device)
+
+
+def _outputs(model: nn.Module, batch: dict[str, Any], device: torch.device) -> torch.Tensor:
     dirdis = batch["dirdis"].to(device)
+    if isinstance(model, OracleGeometry):
+        return model(dirdis, batch["geo"].to(device))
     if "features" in batch:
-        return model.head(batch["features"].to(device), dirdis)
+        return model.head(_to(batch["features"], device), dirdis)
     if "image" in batch:
         return model(dirdis, batch["image"].to(device))
     return model(dirdis)
 
 
-def _loss(out: torch.Tensor, batch: dict[str, torch.Tensor], m: int, delta: float, device) -> torch.Tensor:
+def _loss(out: torch.Tensor, batch: dict[str, torch.Tensor], m: int, delta: float, device,
+          aux_weight: float = 0.0) -> torch.Tensor:
+    """Huber on y (regression, output column 0) or cross-entropy on the bin (``pano_ceM``); plus, with
+    ``aux_weight`` and auxiliary outputs (columns 1-3), BCE on line of sight and same room and Huber on
+    log10 geodesic distance, each weighted by ``aux_weight``."""
     if m:
         return F.cross_entropy(out, batch["bin"].to(device))
-    return F.huber_loss(out[:, 0], batch["y"].to(device), delta=delta)
+    loss = F.huber_loss(out[:, 0], batch["y"].to(device), delta=delta)
+    if aux_weight > 0 and out.shape[1] == 4:
+        geo = batch["geo"].to(device)
+        aux = (F.binary_cross_entropy_with_logits(out[:, 1], geo[:, 0])
+               + F.binary_cross_entropy_with_logits(out[:, 2], geo[:, 1])
+               + F.huber_loss(out[:, 3], geo[:, 2], delta=0.5))
+        loss = loss + aux_weight * aux
+    return loss
 
 
 def outputs_to_db(out: torch.Tensor, m: int) -> np.ndarray:
@@ -147,18 +222,26 @@ def _evaluate(model: nn.Module, data, m: int, delta: float, device, batch_size: 
 
 
 def _save(obj: dict, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(obj, tmp)
-    tmp.replace(path)
+    """``torch.save`` into memory, then an atomic write (a full disk is a ``WriteError`` naming ``path``)."""
+    from anavi.io import atomic_write_bytes
+
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    atomic_write_bytes(path, buf.getvalue())
 
 
 def _append_metrics(path: Path, row: dict) -> None:
+    from anavi.io import write_error
+
     new = not path.exists()
-    with path.open("a", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=METRICS_FIELDS)
-        if new:
-            w.writeheader()
-        w.writerow({k: row[k] for k in METRICS_FIELDS})
+    try:
+        with path.open("a", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=METRICS_FIELDS)
+            if new:
+                w.writeheader()
+            w.writerow({k: row[k] for k in METRICS_FIELDS})
+    except OSError as err:
+        raise write_error(path, err) from None
 
 
 def _seed(seed: int) -> None:
@@ -181,7 +264,9 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
     Returns
     -------
     dict with ``best_epoch``, ``best_val_loss``, ``epochs_run`` (this call), ``last_epoch``,
-    ``best_val_mae_db``, ``train_samples_per_s``, ``checkpoint`` (path of best.pt), ``metrics`` (path).
+    ``best_val_mae_db``, ``train_samples_per_s``, ``epoch_seconds`` (this call's epochs, s), ``checkpoint``
+    (path of best.pt), ``metrics`` (path), ``train_range`` (:meth:`TrainRange.to_dict` of the training
+    samples, also stored in the checkpoints; None for the heuristic, which is not fitted).
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -191,45 +276,61 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
     metrics = out / "metrics.csv"
     best_path, last_path = out / "best.pt", out / "last.pt"
     model = build_model(spec).to(dev)
-    base = {"spec": spec.model_dump()}
+    train_range = None if spec.name == "heuristic" else TrainRange.of(train_ds.direction_deg, train_ds.distance_m)
+    base = {"spec": spec.model_dump(), **({"train_range": train_range.to_dict()} if train_range else {})}
+    ranged = {"train_range": train_range.to_dict() if train_range else None}
 
-    if spec.name in ("heuristic", "dislinreg"):  # closed form: no epochs
+    if spec.name in ("heuristic", "dislinreg", "oracle_geometry"):  # closed form: no epochs
         t0 = time.perf_counter()
         if spec.name == "dislinreg":
             model.fit(train_ds.dirdis.to(dev), train_ds.y.to(dev))
+        if spec.name == "oracle_geometry":
+            if not torch.isfinite(train_ds.geo).all():
+                raise ValueError("oracle_geometry: the labels have no line_of_sight/same_room/geodesic_m columns")
+            model.fit(train_ds.dirdis.to(dev), train_ds.geo.to(dev), train_ds.y.to(dev))
         val_loss, pred = _evaluate(model, val_ds, m, spec.huber_delta, dev)
         mae = float(np.mean(np.abs(pred - val_ds.max_db))) if len(pred) else float("nan")
         secs = time.perf_counter() - t0
         _save({**base, "state_dict": model.state_dict(), "epoch": 0, "val_loss": val_loss}, best_path)
         metrics.unlink(missing_ok=True)
         _append_metrics(metrics, {"epoch": 0, "train_loss": float("nan"), "val_loss": val_loss, "val_mae_db": mae,
-                                  "lr": 0.0, "seconds": secs})
+                                  "lr": 0.0})
         return {"best_epoch": 0, "best_val_loss": val_loss, "best_val_mae_db": mae, "epochs_run": 0, "last_epoch": 0,
-                "train_samples_per_s": float("nan"), "checkpoint": str(best_path), "metrics": str(metrics)}
+                "train_samples_per_s": float("nan"), "epoch_seconds": [round(secs, 3)],
+                "checkpoint": str(best_path), "metrics": str(metrics), **ranged}
 
     if len(train_ds) < 2:
         raise ValueError(f"train_model {spec.name}: needs at least 2 training samples, got {len(train_ds)}")
     params = [p for p in model.parameters() if p.requires_grad]
     opt = torch.optim.AdamW(params, lr=spec.lr, weight_decay=spec.weight_decay)
     sched = torch.optim.lr_scheduler.StepLR(opt, step_size=spec.lr_step_epochs, gamma=spec.lr_gamma)
-    start, best_loss, best_epoch, bad = 0, math.inf, -1, 0
+    frozen = isinstance(model, (AnpNet, LookNet)) and model.frozen
+
+    def trainable_state() -> dict:
+        """The state that training changes (a frozen encoder is rebuilt from the spec: its weights file or
+        its seeded initialisation), copied."""
+        return {k: v.detach().clone() for k, v in model.state_dict().items()
+                if not (frozen and k.startswith("encoder."))}
+
+    start, best_loss, best_epoch, bad, best_state = 0, math.inf, -1, 0, None
     if last_path.exists():
         ck = _read(last_path)
         if ck.get("spec") != spec.model_dump():
             raise CheckpointError(f"{last_path}: written for another spec; remove it or use another out_dir")
-        model.load_state_dict(ck["state_dict"])
+        model.load_state_dict(ck["state_dict"], strict=not frozen)
         opt.load_state_dict(ck["optimizer"])
         sched.load_state_dict(ck["scheduler"])
         start, best_loss, best_epoch, bad = ck["epoch"] + 1, ck["best_val_loss"], ck["best_epoch"], ck["bad_epochs"]
+        best_state = ck.get("best_state")
     else:
         metrics.unlink(missing_ok=True)
         if not m:  # start regression outputs at the training mean of y (else Huber's linear region crawls)
-            final = model.out if isinstance(model, AnpNet) else model.net[-1]
+            final = model.out if isinstance(model, (AnpNet, LookNet)) else model.net[-1]
             with torch.no_grad():
-                final.bias.fill_(float(train_ds.y.mean()))
+                final.bias[0].fill_(float(train_ds.y.mean()))
 
     train_data, val_data = train_ds, val_ds
-    if isinstance(model, AnpNet) and model.frozen:  # features once per stored image
+    if frozen:  # features once per stored image
         train_data = _Features(train_ds, _cache_features(model, train_ds, dev))
         val_data = _Features(val_ds, _cache_features(model, val_ds, dev))
     drop_last = len(train_ds) % spec.batch_size == 1  # BatchNorm cannot train on a batch of one
@@ -238,7 +339,7 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
 
     epochs = range(start, spec.epochs)
     bar = tqdm(epochs, desc=f"train {spec.name}", disable=not progress, leave=False)
-    n_seen, t_train, run = 0, 0.0, 0
+    n_seen, t_train, run, epoch_s = 0, 0.0, 0, []
     for epoch in bar:
         if bad >= spec.patience:
             break
@@ -250,7 +351,7 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
         tot, n = 0.0, 0
         for batch in loader:
             opt.zero_grad(set_to_none=True)
-            loss = _loss(_outputs(model, batch, dev), batch, m, spec.huber_delta, dev)
+            loss = _loss(_outputs(model, batch, dev), batch, m, spec.huber_delta, dev, spec.aux_weight)
             loss.backward()
             opt.step()
             k = len(batch["y"])
@@ -263,18 +364,21 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
         val_loss, pred = _evaluate(model, val_data, m, spec.huber_delta, dev)
         mae = float(np.mean(np.abs(pred - val_ds.max_db))) if len(pred) else float("nan")
         if val_loss < best_loss:
-            best_loss, best_epoch, bad = val_loss, epoch, 0
-            _save({**base, "state_dict": model.state_dict(), "epoch": epoch, "val_loss": val_loss}, best_path)
+            best_loss, best_epoch, bad, best_state = val_loss, epoch, 0, trainable_state()
         else:
             bad += 1
         _append_metrics(metrics, {"epoch": epoch, "train_loss": tot / max(n, 1), "val_loss": val_loss,
-                                  "val_mae_db": mae, "lr": lr, "seconds": time.perf_counter() - t0})
-        _save({**base, "state_dict": model.state_dict(), "optimizer": opt.state_dict(),
+                                  "val_mae_db": mae, "lr": lr})
+        epoch_s.append(round(time.perf_counter() - t0, 3))
+        _save({**base, "state_dict": trainable_state(), "optimizer": opt.state_dict(),
                "scheduler": sched.state_dict(), "epoch": epoch, "val_loss": val_loss, "best_val_loss": best_loss,
-               "best_epoch": best_epoch, "bad_epochs": bad}, last_path)
+               "best_epoch": best_epoch, "bad_epochs": bad, "best_state": best_state}, last_path)
         bar.set_postfix(train=f"{tot / max(n, 1):.4f}", val=f"{val_loss:.4f}", mae_db=f"{mae:.2f}")
         run += 1
     bar.close()
+    if best_state is not None:  # the best epoch's model, whole (a frozen encoder included): best.pt
+        model.load_state_dict(best_state, strict=not frozen)
+        _save({**base, "state_dict": model.state_dict(), "epoch": best_epoch, "val_loss": best_loss}, best_path)
     best_mae = float("nan")
     if best_path.exists():
         with metrics.open() as fh:
@@ -282,7 +386,7 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
         best_mae = float(rows[-1]["val_mae_db"]) if rows else best_mae
     return {"best_epoch": best_epoch, "best_val_loss": best_loss, "best_val_mae_db": best_mae, "epochs_run": run,
             "last_epoch": start + run - 1, "train_samples_per_s": n_seen / t_train if t_train > 0 else float("nan"),
-            "checkpoint": str(best_path), "metrics": str(metrics)}
+            "epoch_seconds": epoch_s, "checkpoint": str(best_path), "metrics": str(metrics), **ranged}
 
 
 def _read(path: Path) -> dict:
@@ -307,7 +411,8 @@ def load_checkpoint(path: str | Path, expect_name: str | None = None) -> tuple[n
 
     Returns
     -------
-    (model on CPU in eval mode, its ModelSpec)
+    (model on CPU in eval mode, its ModelSpec).  ``model.train_range`` is the checkpoint's
+    :class:`~anavi.models.inputs.TrainRange` (None for checkpoints written without one).
 
     Raises
     ------
@@ -328,6 +433,11 @@ def load_checkpoint(path: str | Path, expect_name: str | None = None) -> tuple[n
     except RuntimeError as err:
         raise CheckpointError(f"{path}: weights do not fit model {spec.name!r} ({str(err).splitlines()[0]})") from None
     model.eval()
+    try:
+        model.train_range = TrainRange.from_dict(ck.get("train_range"))
+    except (KeyError, TypeError, ValueError):
+        raise CheckpointError(f"{path}: invalid train_range (needs distance_m, direction_deg, direction_sectors, "
+                              "n_samples)") from None
     return model, spec
 
 
@@ -342,9 +452,27 @@ def predict(model: nn.Module, ds: AnpDataset, device: str | torch.device | None 
     dev = _device(device)
     model = model.to(dev).eval()
     m = getattr(model, "n_bins", 0)
-    data = _Features(ds, _cache_features(model, ds, dev)) if isinstance(model, AnpNet) else ds
+    data = _Features(ds, _cache_features(model, ds, dev)) if isinstance(model, (AnpNet, LookNet)) else ds
     _, pred = _evaluate(model, data, m, 0.1, dev, batch_size)
     return pred
+
+
+def _check_images(spec: ModelSpec, panorama_rgb: np.ndarray | None, depth_m: np.ndarray | None,
+                  caller: str) -> None:
+    """ValueError for a panorama or depth the model cannot read (shape, aspect, depth values)."""
+    if spec.name not in IMAGE_MODELS:
+        return
+    aspect = spec.image_width / spec.image_height
+    if image_channels(spec.name) != 1 and panorama_rgb is not None:
+        check_panorama(panorama_rgb, aspect, f"{caller}: panorama")
+    if spec.name in DEPTH_MODELS and depth_m is not None:
+        check_depth(depth_m, aspect, f"{caller}: depth_m")
+
+
+def _no_oracle(spec: ModelSpec, caller: str) -> None:
+    if spec.name == "oracle_geometry":
+        raise ValueError(f"{caller}: oracle_geometry needs the pair's map geometry (line of sight, same room, "
+                         "geodesic distance), not a panorama: it is evaluated on the dataset only")
 
 
 def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_rgb: np.ndarray | None,
@@ -358,7 +486,7 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
         non-visual and depth-only models
     direction_deg : listener direction, degrees CCW from +x; taken modulo 360 (e.g. -90 -> 270)
     distance_m : horizontal robot -> listener distance, m (>= 0)
-    depth_m : (H, 4W) metric depth, m (inf: no hit), for ``pano_depth`` / ``pano_rgbd``
+    depth_m : (H, 4W) metric depth, m (> 0; inf: no hit), for ``pano_depth`` / ``pano_rgbd``
 
     Returns
     -------
@@ -367,7 +495,13 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
     Raises
     ------
     ValueError
-        NaN/infinite direction or distance, negative distance, or a missing/ill-shaped image.
+        NaN/infinite direction or distance, negative distance, a missing image, an image that is not a
+        panorama (width / height off the model's 4 by more than 5 %), or depth values that are not > 0 m.
+
+    Warns
+    -----
+    OutOfRangeWarning
+        When the distance or direction lies outside the checkpoint's training range.
     """
     model, spec = load_checkpoint(checkpoint) if isinstance(checkpoint, (str, Path)) else checkpoint
     try:
@@ -379,6 +513,9 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
     if not math.isfinite(r) or r < 0:
         raise ValueError(f"predict_one: distance_m must be finite and >= 0, got {distance_m!r}")
     d = d % 360.0
+    _no_oracle(spec, "predict_one")
+    _check_images(spec, panorama_rgb, depth_m, "predict_one")
+    warn_outside(getattr(model, "train_range", None), [d], [r], spec.name)
     dirdis = torch.tensor([[d / 360.0, r / 10.0]], dtype=torch.float32)
     model.eval()
     dev = next((p.device for p in model.parameters()), torch.device("cpu"))
@@ -387,10 +524,19 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
             rgb, dep = prepare_image(spec.name, (spec.image_height, spec.image_width), rgb=panorama_rgb,
                                      depth_m=depth_m, direction_deg=d)
             img = normalise_images(None if rgb is None else rgb[None], None if dep is None else dep[None])
-            out = model(dirdis.to(dev), img.to(dev))
+            if isinstance(model, LookNet):
+                from anavi.models.features import encode_batches
+
+                out = model.head(_to(encode_batches(model, lambda idx: img, 1, dev), dev), dirdis.to(dev))
+            else:
+                out = model(dirdis.to(dev), img.to(dev))
         else:
             out = model(dirdis.to(dev))
     return float(outputs_to_db(out, getattr(model, "n_bins", 0))[0])
+
+
+def _slice(x: Any, i: int, j: int) -> Any:
+    return {k: v[i:j] for k, v in x.items()} if isinstance(x, dict) else x[i:j]
 
 
 def predict_grid(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_rgb: np.ndarray | None,
@@ -416,16 +562,27 @@ def predict_grid(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_
     Raises
     ------
     ValueError
-        Non-finite directions, negative or non-finite distances, or a missing/ill-shaped image.
+        No directions or distances, non-finite directions, negative or non-finite distances, a missing
+        image, or an image or depth that :func:`predict_one` refuses.
+
+    Warns
+    -----
+    OutOfRangeWarning
+        When some distances or directions lie outside the checkpoint's training range.
     """
     model, spec = load_checkpoint(checkpoint) if isinstance(checkpoint, (str, Path)) else checkpoint
     dirs = np.asarray(directions_deg, dtype=np.float64).ravel()
     dists = np.asarray(distances_m, dtype=np.float64).ravel()
+    if dirs.size == 0 or dists.size == 0:
+        raise ValueError(f"predict_grid: needs at least one direction and one distance, got {dirs.size} x {dists.size}")
     if not np.isfinite(dirs).all():
         raise ValueError("predict_grid: directions must be finite")
     if not np.isfinite(dists).all() or (dists < 0).any():
         raise ValueError("predict_grid: distances must be finite and >= 0 m")
     dirs = np.mod(dirs, 360.0)
+    _no_oracle(spec, "predict_grid")
+    _check_images(spec, panorama_rgb, depth_m, "predict_grid")
+    warn_outside(getattr(model, "train_range", None), dirs, dists, spec.name)
     dd, rr = np.meshgrid(dirs, dists, indexing="ij")  # (D, R)
     dirdis = torch.from_numpy(np.stack([dd.ravel() / 360.0, rr.ravel() / 10.0], 1).astype(np.float32))
     m = getattr(model, "n_bins", 0)
@@ -441,8 +598,14 @@ def predict_grid(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_
             else:
                 rgb, dep = prepare_image(spec.name, size, rgb=panorama_rgb, depth_m=depth_m)
                 img = normalise_images(None if rgb is None else rgb[None], None if dep is None else dep[None])
-                feats = encode_images(model, img.to(dev)).expand(len(dirdis), -1)
-            outs = [model.head(feats[i:i + batch_size], dirdis[i:i + batch_size].to(dev))
+                if isinstance(model, LookNet):
+                    from anavi.models.features import encode_batches
+
+                    one = encode_batches(model, lambda idx: img, 1, dev)  # the stored precision, as in training
+                    feats = {k: v.to(dev).expand(len(dirdis), *v.shape[1:]) for k, v in one.items()}
+                else:
+                    feats = encode_images(model, img.to(dev)).expand(len(dirdis), -1)
+            outs = [model.head(_slice(feats, i, i + batch_size), dirdis[i:i + batch_size].to(dev))
                     for i in range(0, len(dirdis), batch_size)]
         else:
             outs = [model(dirdis[i:i + batch_size].to(dev)) for i in range(0, len(dirdis), batch_size)]

@@ -11,7 +11,7 @@ from typing import Any
 
 import pyarrow as pa
 
-from anavi.io import SAMPLES, atomic_write_bytes, read_table, samples_dir  # noqa: F401 (re-exported)
+from anavi.io import SAMPLES, atomic_write_bytes, checks_dir, read_table, samples_dir  # noqa: F401 (re-exported)
 from anavi.plotting import png_bytes  # noqa: F401 (re-exported)
 from anavi.schemas import SCENES
 

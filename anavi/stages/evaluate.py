@@ -6,15 +6,18 @@
 * :func:`map_scene` -- one unit: the acoustic maps of ``evaluate.map_models`` on one scene's simulator
   maps (``data/maps``), their error maps and pictures, :func:`maps_metrics` of all of them;
 * :func:`finish_evaluate` -- metrics (:func:`anavi.evaluation.metrics.evaluate_models`) into
-  ``metrics.json``, tables (``tables/*.md``, ``tables/*.csv``), figures and their ``dvc plots`` CSVs
-  (``plots/``), every prediction (``predictions.parquet``) and ``summary.json`` (timings, inputs).
+  ``evaluation.json`` (everything: curves, breakdowns, bootstrap comparisons, label noise, maps) and
+  the compact ``metrics.json`` that ``dvc metrics`` shows (per model MAE, RMSE, accuracy within 1/3/5 dB,
+  gain vs the best baseline; the noise ceiling: :func:`anavi.evaluation.metrics.compact_metrics`), tables
+  (``tables/*.md``, ``tables/*.csv``), figures and their ``dvc plots`` CSVs (``plots/``), every prediction
+  (``predictions.parquet``) and ``summary.json`` (inputs, files).
 
-Outputs (``data/evaluate/``): ``metrics.json``; ``tables/{models,eps_accuracy,vs_baselines,by_distance,
+Outputs (``data/evaluate/``): ``metrics.json``, ``evaluation.json``; ``tables/{models,eps_accuracy,vs_baselines,by_distance,
 by_line_of_sight,by_same_room,by_scene,labels}.{md,csv}`` and ``tables/ablations.md``;
 ``plots/{distance_vs_db,eps_accuracy,ablations,label_histogram}.png`` with
 ``plots/{distance_vs_db,eps_accuracy,label_histogram}.csv``; ``predictions.parquet``; ``summary.json``;
 with the ``maps`` stage's output: ``maps/<map_id>.png`` (simulator, ``evaluate.map_models`` and their error
-maps, cells >= ``evaluate.mark_db`` outlined), ``tables/maps.{md,csv}`` and a ``maps`` entry in ``metrics.json``.
+maps, cells >= ``evaluate.mark_db`` outlined), ``tables/maps.{md,csv}`` and a ``maps`` entry in ``evaluation.json``.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import pyarrow as pa
 import pyarrow.dataset as pads
 
 from anavi.config import EvaluateParams, TrainParams, block_dict
+from anavi.evaluation.metrics import EVALUATION_FILE, METRICS_FILE
 from anavi.io import atomic_write_bytes, read_dataset, samples_dir, write_table
 from anavi.schemas import PREDICTIONS
 
@@ -117,14 +121,26 @@ def _device(name: str) -> str:
     return name
 
 
+#: bearings either side of the 0/360-degree seam, degrees (the seam test)
+SEAM_DEG = (359.9, 0.1)
+
+
 def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_dir: str | Path, split: str,
                 device: str = "cpu", batch_size: int = 256) -> dict[str, Any]:
-    """One unit: the predictions of run ``run`` on every sample of ``split``.
+    """One unit: the predictions of run ``run`` on every sample of ``split``, of its chosen checkpoint
+    (``best.pt``) and of every seed's (the spread), and the seam test.
+
+    The seam test predicts every sample again with its bearing at 359.9 and at 0.1 degrees (same
+    panorama, same distance): a model that treats the bearing as an angle gives nearly the same level,
+    the paper's ``direction / 360`` input jumps.  (``ego`` crops by the direction, so its seam test
+    recrops: its image features are those of the original direction, the two crops being 0.2 degrees
+    apart.)
 
     Returns
     -------
     dict with ``model`` (run name), ``network``, ``spec`` (JSON), ``sample_ids`` (N,), ``pred_db`` (N,) list
-    of float dB, ``n_images``, ``seconds``.
+    of float dB, ``seed_pred_db`` (seed -> (N,) list), ``seam_jump_db`` (mean |pred(359.9) - pred(0.1)|, dB,
+    None for models without a bearing input), ``n_images``, ``seconds``.
 
     Raises
     ------
@@ -134,18 +150,58 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
     from anavi.models.data import AnpDataset, load_split
     from anavi.models.nets import IMAGE_MODELS
     from anavi.models.train import load_checkpoint, predict
+    from anavi.stages.train import seed_checkpoints
 
     t0 = time.perf_counter()
     model, spec = load_checkpoint(checkpoint)
     visual = spec.name in IMAGE_MODELS
     labels, views = load_split(labels_dir, views_dir if visual else None, split)
     ds = AnpDataset(labels, views, spec)
-    pred = predict(model, ds, device=_device(device), batch_size=batch_size)
+    dev = _device(device)
+    pred = predict(model, ds, device=dev, batch_size=batch_size)
+    seeds = {}
+    for ck in seed_checkpoints(Path(checkpoint).parent):
+        seed_model, seed_spec = load_checkpoint(ck)
+        seeds[str(seed_spec.seed)] = [float(x) for x in predict(seed_model, ds, device=dev, batch_size=batch_size)]
+    seam = None
+    if spec.name not in ("heuristic", "dislinreg", "oracle_geometry"):
+        sides = []
+        for deg in SEAM_DEG:
+            ds.dirdis[:, 0] = deg / 360.0
+            sides.append(predict(model, ds, device=dev, batch_size=batch_size))
+        ds.dirdis[:, 0] = torch_from(ds.direction_deg / 360.0)
+        seam = float(np.mean(np.abs(sides[0] - sides[1])))
     secs = time.perf_counter() - t0
-    log.info("evaluate %s (%s): %d samples, %d images, %.1f s", run, spec.name, len(ds), ds.n_images, secs)
+    log.info("evaluate %s (%s): %d samples, %d images, %d seed(s), %.1f s", run, spec.name, len(ds), ds.n_images,
+             len(seeds), secs)
     return {"model": run, "network": spec.name, "spec": json.loads(spec.model_dump_json()),
-            "sample_ids": list(ds.sample_ids), "pred_db": [float(x) for x in pred], "n_images": ds.n_images,
-            "seconds": secs}
+            "sample_ids": list(ds.sample_ids), "pred_db": [float(x) for x in pred], "seed_pred_db": seeds,
+            "seam_jump_db": seam, "n_images": ds.n_images, "seconds": secs}
+
+
+def torch_from(x: np.ndarray):
+    import torch
+
+    return torch.from_numpy(np.asarray(x, dtype=np.float32))
+
+
+def geometry_recovered(metrics: dict) -> dict[str, float | None]:
+    """Per model, the share of the geometry's information it recovers: (MAE(DisLinReg) - MAE(model)) /
+    (MAE(DisLinReg) - MAE(oracle_geometry)) -- 0 at the distance fit, 1 at the map's knowledge; None when
+    either reference is not evaluated (or the oracle is no better than the distance fit)."""
+    models = metrics["models"]
+    ref = next((r for r, m in models.items() if m["network"] == "dislinreg"), None)
+    oracle = next((r for r, m in models.items() if m["network"] == "oracle_geometry"), None)
+    if ref is None or oracle is None:
+        return {r: None for r in models}
+    span = models[ref]["mae_db"] - models[oracle]["mae_db"]
+    if not span or span <= 0:
+        return {r: None for r in models}
+    return {r: (models[ref]["mae_db"] - m["mae_db"]) / span for r, m in models.items()}
+
+
+def _align_values(samples, result: dict, values: list[float]) -> np.ndarray:
+    return _align(samples, {**result, "pred_db": values})
 
 
 def _align(samples, result: dict) -> np.ndarray:
@@ -198,8 +254,9 @@ def write_tables(metrics: dict, labels: dict, out_dir: str | Path) -> list[str]:
     files += _write_table(out, "eps_accuracy", eps_long, ("series", "eps", "eps_db", "accuracy"), md=False)
     wide = [{"model": run, **{k: m["eps_accuracy"][k] for k in metrics["eps_keys"]}}
             for run, m in metrics["models"].items()]
-    wide += [{"model": f"label noise ceiling ({kind})", **metrics["label_noise"][kind]}
-             for kind in ("perfect", "resimulation")]
+    if metrics["label_noise"].get("measured"):
+        wide += [{"model": f"label noise ceiling ({kind})", **metrics["label_noise"][kind]}
+                 for kind in ("perfect", "resimulation")]
     heads = ["model"] + [f"{e * M.DB_NORM:.3g} dB" for e in metrics["eps_grid"]]
     files.append("tables/eps_accuracy.md")
     atomic_write_bytes(out / files[-1], M.to_markdown(wide, ["model", *metrics["eps_keys"]], heads).encode())
@@ -215,8 +272,19 @@ def write_tables(metrics: dict, labels: dict, out_dir: str | Path) -> list[str]:
     return files
 
 
+def measured_label_noise(labels_dir: str | Path, split: str) -> dict | None:
+    """The measured noise of ``split``'s labels (``labels/summary.json``: the fidelity of the split's
+    labels and its noise check), or None when the rir stage did not measure it."""
+    path = Path(labels_dir) / "summary.json"
+    if not path.is_file():
+        return None
+    summary = json.loads(path.read_text())
+    fid = summary.get("splits", {}).get(split, {}).get("fidelity")
+    return summary.get("noise", {}).get(fid) if fid else None
+
+
 def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | Path, poses_dir: str | Path,
-                    out_dir: str | Path, label_calls: int | None = None, maps: dict | None = None) -> dict:
+                    out_dir: str | Path, maps: dict | None = None) -> dict:
     """Metrics, tables, figures and predictions of the finished units into ``out_dir``.
 
     Parameters
@@ -225,35 +293,41 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     results : :func:`predict_run` results, in plan order
     labels_dir, poses_dir : the ``labels`` and ``poses`` stage folders
     out_dir : the (staging) output folder
-    label_calls : simulator calls averaged per label (default: the labels' ``n_calls``)
     maps : :func:`maps_metrics` of the acoustic maps (their pictures already in ``out_dir/maps``), or None
 
     Returns
     -------
-    The metrics (the content of ``metrics.json``).
+    The full metrics (the content of ``evaluation.json``).
     """
     from anavi.evaluation import metrics as M
     from anavi.evaluation import plots as P
 
     out = Path(out_dir)
     t0 = time.perf_counter()
-    samples, _, calls = read_samples(labels_dir, poses_dir, cfg.split)
+    samples, _, _ = read_samples(labels_dir, poses_dir, cfg.split)
     preds = {r["model"]: _align(samples, r) for r in results}
     networks = {r["model"]: r["network"] for r in results}
     metrics = M.evaluate_models(samples, preds, networks, cfg.eps_grid, cfg.distance_bins_m, cfg.baselines,
-                                cfg.label_noise_sd_db, label_calls or calls, cfg.bootstrap, cfg.seed)
+                                measured_label_noise(labels_dir, cfg.split), cfg.bootstrap, cfg.seed)
+    metrics["seeds"] = M.jsonable({r["model"]: M.seed_spread(samples.true_db, {s: _align_values(samples, r, v)
+                                                                               for s, v in r["seed_pred_db"].items()})
+                                   for r in results if len(r.get("seed_pred_db") or {}) > 1})
+    metrics["seam_jump_db"] = M.jsonable({r["model"]: r.get("seam_jump_db") for r in results})
+    metrics["geometry_recovered"] = M.jsonable(geometry_recovered(metrics))
     dists = label_distributions(labels_dir)
     metrics["labels"] = M.label_distribution_summary(dists)
     metrics["split"] = cfg.split
     if maps is not None:
         metrics["maps"] = maps
-    atomic_write_bytes(out / "metrics.json", json.dumps(metrics, indent=1, allow_nan=False).encode())
-    files = ["metrics.json", *write_tables(metrics, metrics["labels"], out)]
+    atomic_write_bytes(out / EVALUATION_FILE, json.dumps(metrics, indent=1, allow_nan=False).encode())
+    atomic_write_bytes(out / METRICS_FILE, json.dumps(M.compact_metrics(metrics), indent=1, allow_nan=False).encode())
+    files = [METRICS_FILE, EVALUATION_FILE, *write_tables(metrics, metrics["labels"], out)]
     if maps is not None:
         files += _write_table(out, "maps", maps["maps"], MAP_COLUMNS)
         files += sorted(f"maps/{p.name}" for p in (out / "maps").glob("*.png"))
 
     (out / "plots").mkdir(parents=True, exist_ok=True)
+    (out / "maps").mkdir(parents=True, exist_ok=True)  # a DVC output of its own: present (maybe empty) every run
     titles = {r: f"{r} (MAE {M.fmt(m['mae_db'], 'mae_db')} dB)" for r, m in metrics["models"].items()}
     figs = {
         "distance_vs_db": P.distance_vs_db_png(samples.distance_m, samples.true_db, preds, titles),
@@ -296,9 +370,7 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     files.append("predictions.parquet")
     secs = time.perf_counter() - t0
     summary = {"split": cfg.split, "n_samples": n, "models": list(preds), "networks": networks,
-               "specs": {r["model"]: r["spec"] for r in results},
-               "predict_seconds": {r["model"]: round(r["seconds"], 3) for r in results},
-               "finish_seconds": round(secs, 3), "files": files}
+               "specs": {r["model"]: r["spec"] for r in results}, "files": files}
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=1).encode())
     best = min(preds, key=lambda r: metrics["models"][r]["mae_db"] or math.inf) if preds else None
     log.info("evaluate: %d models on %d %s samples; best MAE %s (%s dB); wrote %d files in %.1f s", len(preds), n,

@@ -18,7 +18,9 @@ poses:
   preview_pairs: 4
   task_runner: {kind: threads, workers: 2, retries: 1, retry_delay_s: 0.2}
 rir:
-  rlr: {indirect_ray_count: 200, max_ir_length_s: 0.5}
+  rlr: {max_ir_length_s: 0.5}
+  fidelities: {cheap: {rays: 200}, reference: {rays: 200}}
+  checks: {calibration_pairs: 2, calibration_extra_calls: 1, noise_pairs: 2, noise_extra_calls: 1}
   chunk_poses: 2
   task_runner: {kind: dask, workers: 2, retries: 2, retry_delay_s: 0.2}
 views:
@@ -40,6 +42,7 @@ maps:
   reciprocity_checks: 1
   chunk_cells: 8
   task_runner: {kind: threads, workers: 2, retries: 1, retry_delay_s: 0.2}
+pretrain: {image_height: 32, image_width: 128, epochs: 1, batch_size: 8, max_panoramas: 16, val_panoramas: 4}
 train:
   models:
     dirdismlp: {epochs: 3}

@@ -100,6 +100,34 @@ def test_baseline_comparison_verdicts():
     assert same["verdict"] == "no_clear_difference"
 
 
+def test_scene_bootstrap_on_hand_made_scenes():
+    """Ten scenes: the model is 2 dB better in nine and 6 dB worse in one.  Samples within a scene are
+    alike, so the interval must come from resampling scenes: wide enough to hold the scene-level
+    spread (a per-sample bootstrap of 1,000 samples would be ~0.1 dB wide)."""
+    scenes = np.repeat([f"s{k}" for k in range(10)], 100)
+    true = np.full(1000, 70.0)
+    base = true + 4.0
+    gain = np.where(scenes == "s9", -6.0, 2.0)
+    model = true + 4.0 - gain
+    c = M.baseline_comparison(true, model, base, scenes, 2000, np.random.default_rng(0))
+    assert c["mae_gain_db"] == pytest.approx(1.2)
+    assert c["scene_gains_db"] == {**{f"s{k}": pytest.approx(2.0) for k in range(9)}, "s9": pytest.approx(-6.0)}
+    lo, hi = c["mae_gain_ci95_db"]
+    assert -0.7 < lo < 0.5 and hi == pytest.approx(2.0)  # at best every drawn scene is a good one
+    assert c["verdict"] == "no_clear_difference" and c["scenes_better"] == 9 and not c["too_few_scenes"]
+    few = M.baseline_comparison(true[:300], model[:300], base[:300], scenes[:300], 200, np.random.default_rng(0))
+    assert few["too_few_scenes"] and few["verdict"] == "better"
+    one = M.baseline_comparison(true[:100], model[:100], base[:100], scenes[:100], 200, np.random.default_rng(0))
+    assert np.isnan(one["mae_gain_ci95_db"][0]) and one["verdict"] == "no_clear_difference"
+
+
+def test_seed_spread():
+    true = np.array([70.0, 80.0, 90.0])
+    s = M.seed_spread(true, {"42": true + 1, "43": true + 2, "44": true + 3})
+    assert s["n_seeds"] == 3 and s["seeds"] == ["42", "43", "44"] and s["mae_db"] == [1.0, 2.0, 3.0]
+    assert s["mae_db_mean"] == pytest.approx(2.0) and s["mae_db_sd"] == pytest.approx(1.0)
+
+
 def _samples(n=40, seed=0):
     rng = np.random.default_rng(seed)
     r = rng.uniform(0.5, 12, n)
@@ -116,14 +144,15 @@ def test_metrics_json_keys_are_stable():
     preds = {"heuristic": 120 - 20 * np.log10(s.distance_m), "dislinreg": np.full(len(s), 90.0),
              "pano": s.true_db + 1.0}
     nets = {"heuristic": "heuristic", "dislinreg": "dislinreg", "pano": "pano"}
-    m = M.evaluate_models(s, preds, nets, n_boot=50)
+    noise = {"fidelity": "reference", "calls": 2, "call_sd_db": 0.9, "label_sd_db": 0.64, "label_sd_ci_db": [0.5, 0.9]}
+    m = M.evaluate_models(s, preds, nets, label_noise=noise, n_boot=50)
     json.dumps(m, allow_nan=False)  # strict JSON: NaN written as null
     assert list(m) == ["n_samples", "n_scenes", "scenes", "eps_grid", "eps_keys", "distance_bins", "distance_edges_m",
                        "label_noise", "baselines", "models"]
     assert m["eps_keys"] == [M.eps_key(e) for e in M.DEFAULT_EPS_GRID]
     assert m["distance_bins"] == ["0_2m", "2_4m", "4_6m", "6_8m", "8_10m", "10m_up"]
     assert m["baselines"] == ["heuristic", "dislinreg"]
-    assert list(m["label_noise"]) == ["sd_one_call_db", "calls", "sd_db", "perfect", "resimulation"]
+    assert list(m["label_noise"]) == [*noise, "measured", "sd_db", "perfect", "resimulation"]
     for run, e in m["models"].items():
         assert list(e) == list(M.MODEL_KEYS), run
         assert list(e["eps_accuracy"]) == m["eps_keys"]
@@ -137,18 +166,24 @@ def test_metrics_json_keys_are_stable():
     assert list(m["models"]["heuristic"]["vs_baselines"]) == ["dislinreg"]  # never against itself
     assert list(m["models"]["pano"]["vs_baselines"]["dislinreg"]) == [
         "mae_gain_db", "mae_gain_ci95_db", "rmse_gain_db", "acc_1db_gain", "acc_3db_gain", "acc_5db_gain",
-        "scenes_better", "n_scenes", "verdict"]
+        "scenes_better", "n_scenes", "scene_gains_db", "too_few_scenes", "verdict"]
     # the numbers are the summary of the same arrays
     assert m["models"]["pano"]["mae_db"] == pytest.approx(1.0) and m["models"]["pano"]["acc_1db"] == 1.0
     assert m["models"]["pano"]["vs_baselines"]["dislinreg"]["verdict"] == "better"
     # a second run gives the same JSON (seeded bootstrap)
-    assert json.dumps(M.evaluate_models(s, preds, nets, n_boot=50)) == json.dumps(m)
+    assert json.dumps(M.evaluate_models(s, preds, nets, label_noise=noise, n_boot=50)) == json.dumps(m)
 
 
-def test_evaluate_models_label_calls_and_errors():
+def test_evaluate_models_measured_label_noise_and_errors():
     s = _samples()
-    m = M.evaluate_models(s, {"pano": s.true_db}, {"pano": "pano"}, label_noise_sd_db=0.8, label_calls=4, n_boot=0)
-    assert m["label_noise"]["sd_db"] == pytest.approx(0.4) and m["label_noise"]["calls"] == 4
+    noise = {"fidelity": "reference", "calls": 4, "call_sd_db": 0.8, "label_sd_db": 0.4, "label_sd_ci_db": [0.35, 0.47]}
+    m = M.evaluate_models(s, {"pano": s.true_db}, {"pano": "pano"}, label_noise=noise, n_boot=0)
+    assert m["label_noise"]["measured"] and m["label_noise"]["sd_db"] == pytest.approx(0.4)
+    assert m["label_noise"]["calls"] == 4 and m["label_noise"]["label_sd_ci_db"] == [0.35, 0.47]
+    assert m["label_noise"]["perfect"][M.eps_key(1 / 128)] == pytest.approx(0.9876, abs=1e-3)  # erf(1/(0.4 sqrt 2))
+    unmeasured = M.evaluate_models(s, {"pano": s.true_db}, {"pano": "pano"}, n_boot=0)
+    assert unmeasured["label_noise"] == {"measured": False, "sd_db": None}
+    assert not any(r["series"].startswith("label_noise") for r in M.eps_rows(unmeasured))
     assert m["baselines"] == [] and m["models"]["pano"]["vs_baselines"] == {}
     with pytest.raises(ValueError, match="model pano: 3 predictions for 40 samples"):
         M.evaluate_models(s, {"pano": np.zeros(3)}, {"pano": "pano"})
@@ -170,3 +205,25 @@ def test_tables_markdown_and_csv():
     assert md.splitlines()[1] == "| --- | ---: | ---: | ---: | ---: |"
     assert md.splitlines()[2] == "| pano | 1.23 | 0.500 | 3 | n/a |"
     assert M.to_csv(rows, ["model", "mae_db", "r2"]).decode() == "model,mae_db,r2\npano,1.23456,\n"
+
+
+def test_compact_metrics_keep_a_few_numbers_per_model():
+    s = _samples()
+    preds = {"heuristic": 120 - 20 * np.log10(s.distance_m), "dislinreg": np.full(len(s), 90.0),
+             "pano": s.true_db + 1.0}
+    m = M.evaluate_models(s, preds, {k: k for k in preds}, n_boot=20,
+                           label_noise={"label_sd_db": 0.4, "n_pairs": 30})
+    c = M.compact_metrics(m)
+    assert list(c) == ["n_samples", "models", "noise_ceiling"] and list(c["models"]) == list(preds)
+    best = min(m["models"][b]["mae_db"] for b in ("heuristic", "dislinreg"))
+    for run, row in c["models"].items():
+        assert list(row) == [*M.COMPACT_KEYS, "gain_vs_best_baseline_db"]
+        assert row["mae_db"] == m["models"][run]["mae_db"] and row["acc_3db"] == m["models"][run]["acc_3db"]
+        assert row["gain_vs_best_baseline_db"] == pytest.approx(best - m["models"][run]["mae_db"], abs=2e-6)
+    assert max(c["models"][b]["gain_vs_best_baseline_db"] for b in ("heuristic", "dislinreg")) == 0.0
+    assert c["models"]["pano"]["gain_vs_best_baseline_db"] > 0  # 1 dB off beats both baselines
+    want = M.label_noise_ceiling([1 / 128, 3 / 128, 5 / 128], 0.4)["perfect"]  # the measured labels' sd
+    np.testing.assert_allclose(list(c["noise_ceiling"].values()), want, atol=1e-6)
+    assert list(c["noise_ceiling"]) == ["acc_1db", "acc_3db", "acc_5db"]
+    no_base = M.compact_metrics(M.evaluate_models(s, {"pano": preds["pano"]}, {"pano": "pano"}, n_boot=0))
+    assert no_base["models"]["pano"]["gain_vs_best_baseline_db"] is None

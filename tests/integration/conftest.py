@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import subprocess
+import time
 from pathlib import Path
 
 import pytest
 import yaml
 
 from tests.conftest import run_cli
+from tests.integration.project import clone_repo, make_repo, tiny_params, tool_env
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -24,13 +28,24 @@ TINY = {
     },
     "poses": {"samples_per_scene": {"train": 24, "val": 12, "test": 12}, "listeners_per_robot": 4,
               "task_runner": {"kind": "threads", "workers": 2}},
-    "rir": {"rlr": {"indirect_ray_count": 500, "max_ir_length_s": 1.0}, "chunk_poses": 2,
+    "rir": {"rlr": {"max_ir_length_s": 1.0}, "chunk_poses": 2,
+            "fidelities": {"cheap": {"rays": 300, "ray_depth": 30}, "reference": {"rays": 500, "calls": 2}},
+            "checks": {"calibration_pairs": 6, "calibration_extra_calls": 1, "noise_pairs": 6, "noise_extra_calls": 2},
             "task_runner": {"kind": "dask", "workers": 2, "retries": 2, "retry_delay_s": 0.2}},
     "views": {"width_px": 64, "height_px": 64, "task_runner": {"kind": "threads", "workers": 2}},
+    "maps": {"n_scenes": 1, "max_cells_per_scene": 8, "listeners_per_scene": 1, "robots_per_scene": 1,
+             "indirect_ray_count": 200, "reciprocity_checks": 1, "task_runner": {"kind": "threads", "workers": 2}},
+    "evaluate": {"bootstrap": 50, "map_models": ["heuristic"]},
+    "plan": {"n_triples": 2, "example_pictures": 1, "lambda_grid": [0.1, 10.0]},
+    "pretrain": {"image_height": 32, "image_width": 128, "epochs": 1, "batch_size": 8, "max_panoramas": 16,
+                 "val_panoramas": 4},
     "train": {"models": {
-        "heuristic": {}, "dislinreg": {}, "dirdismlp": {"epochs": 5},
+        "heuristic": {}, "dislinreg": {}, "oracle_geometry": {}, "dirdismlp": {"epochs": 5, "n_seeds": 2},
         **{m: {"frozen": True, "epochs": 3, "image_height": 32, "image_width": 128}
-           for m in ("pano", "ego", "pano_depth", "pano_rgbd", "pano_ce16", "pano_ce64", "pano_ce128")},
+           for m in ("ego", "pano_depth", "pano_rgbd", "pano_ce16", "pano_ce64", "pano_ce128")},
+        "pano": {"frozen": True, "epochs": 3, "image_height": 32, "image_width": 128, "weights": "sim"},
+        **{m: {"frozen": True, "epochs": 3, "image_height": 32, "image_width": 128, "weights": "sim", "n_seeds": 2,
+               "aux_weight": 0.3, "batch_size": 32} for m in ("look_rgb", "look_depth", "look_rgbd")},
     }},
 }
 TINY_MODELS = tuple(TINY["train"]["models"])
@@ -61,7 +76,66 @@ def pipeline(workdir, prefect_server) -> Path:
 
 @pytest.fixture(scope="session")
 def trained(pipeline) -> Path:
-    """Every model of the tiny params trained by ``anavi train KEY`` into data/train/KEY; the project folder."""
+    """The encoder pretrained (``anavi pretrain``) and every model of the tiny params trained by ``anavi train
+    KEY`` into data/train/KEY; the project folder."""
+    assert run_cli(pipeline, "pretrain", "--no-progress") == 0
     for key in TINY_MODELS:
         assert run_cli(pipeline, "train", key, "--no-progress") == 0, key
     return pipeline
+
+
+@pytest.fixture(scope="session")
+def e2e_project(request) -> Path:
+    """A project through every stage (scenes -> report) on the tiny params; the project folder.
+
+    ``ANAVI_E2E_PROJECT`` names an already built one instead (e.g. the output folder of a tiny-params
+    ``dvc repro`` smoke test), so that tests reading a whole run need not build their own.
+    """
+    given = os.environ.get("ANAVI_E2E_PROJECT")
+    if given:
+        return Path(given)
+    d = request.getfixturevalue("trained")
+    shutil.copytree(ROOT / "data" / "recordings_demo", d / "data" / "recordings_demo", dirs_exist_ok=True)
+    for stage in ("recordings", "maps", "evaluate", "plan", "report"):
+        assert run_cli(d, stage) == 0, stage
+    return d
+
+
+#: Wall-clock limit of the two side-by-side runs, s (they take 2-4 minutes on 2 quiet cores).
+REPRO_TIMEOUT_S = 1200
+
+
+@pytest.fixture(scope="session")
+def smoke(tmp_path_factory, prefect_server) -> dict:
+    """``dvc repro`` in two copies of the repository on the tiny params; their folders and the wall time.
+
+    ``ANAVI_SMOKE_REUSE=DIR`` reuses the copies ``DIR/a`` and ``DIR/b`` of an earlier run (the ``smoke0``
+    folder of its pytest temporary directory), to work on the tests without running the pipeline again.
+    """
+    from prefect.settings import PREFECT_API_URL
+
+    if os.environ.get("ANAVI_SMOKE_REUSE"):
+        reuse = Path(os.environ["ANAVI_SMOKE_REUSE"])
+        return {"a": reuse / "a", "b": reuse / "b", "seconds": float("nan")}
+    root = tmp_path_factory.mktemp("smoke")
+    a = make_repo(root / "a", tiny_params())
+    b = clone_repo(a, root / "b")
+    t0 = time.perf_counter()
+    procs = {}
+    for repo in (a, b):
+        log = (root / f"repro-{repo.name}.log").open("w")  # beside the copy: nothing untracked inside it
+        procs[repo] = (subprocess.Popen(["dvc", "repro"], cwd=repo, env=tool_env(repo, PREFECT_API_URL.value()),
+                                        stdout=log, stderr=subprocess.STDOUT), log)
+    for repo, (proc, log) in procs.items():
+        try:
+            proc.wait(timeout=max(1.0, REPRO_TIMEOUT_S - (time.perf_counter() - t0)))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        log.close()
+    seconds = time.perf_counter() - t0
+    for repo, (proc, _) in procs.items():
+        assert proc.returncode == 0, (f"dvc repro in {repo} exited with {proc.returncode} after {seconds:.0f} s:\n"
+                                      + (root / f"repro-{repo.name}.log").read_text()[-4000:])
+    print(f"smoke: two side-by-side `dvc repro` of the tiny params took {seconds:.0f} s")
+    return {"a": a, "b": b, "seconds": seconds}

@@ -25,7 +25,8 @@ def test_dirdis_and_target_normalisation():
     np.testing.assert_allclose(ds.dirdis.numpy(), np.stack([d / 360, r / 10], 1), rtol=1e-6)
     np.testing.assert_allclose(ds.y.numpy(), labels.column("max_db").to_numpy() / 128, rtol=1e-6)
     item = ds[1]
-    assert set(item) == {"dirdis", "y", "bin"} and item["dirdis"].shape == (2,)
+    assert set(item) == {"dirdis", "y", "bin", "geo"} and item["dirdis"].shape == (2,)
+    assert item["geo"].shape == (3,)  # line of sight, same room, log geodesic ratio: auxiliary targets
 
 
 def test_decodes_each_panorama_once(monkeypatch):
@@ -34,7 +35,10 @@ def test_decodes_each_panorama_once(monkeypatch):
     real = vision.decode_panorama
     monkeypatch.setattr(vision, "decode_panorama", lambda row: calls.append(1) or real(row))
     ds = AnpDataset(labels, views, spec("pano_rgbd"))
-    assert len(calls) == 5 and ds.n_images == 5 and len(ds) == 20
+    assert not calls and ds.n_images == 5 and len(ds) == 20  # indexed, decoded on first use
+    ds.ensure_images()
+    ds.ensure_images()
+    assert len(calls) == 5
     assert ds.rgb.dtype == torch.uint8 and ds.rgb.shape == (5, 3, 32, 128)
     assert ds.depth.dtype == torch.float16 and ds.depth.shape == (5, 1, 32, 128)
     batch = ds.__getitems__([0, 5, 19])
@@ -65,6 +69,7 @@ def test_ego_uses_vision_ego_crop(monkeypatch):
     real = vision.ego_crop
     monkeypatch.setattr(vision, "ego_crop", lambda p, d, w: seen.append((d, w)) or real(p, d, w))
     ds = AnpDataset(labels, views, spec("ego"))
+    ds.ensure_images()
     assert len(seen) == 6 and all(w == 32 for _, w in seen)
     np.testing.assert_allclose([d for d, _ in seen], labels.column("direction_deg").to_numpy())
     # the stored crop equals a direct call (native size: 32 x 128 panorama -> 32 x 32 view)
@@ -87,8 +92,9 @@ def test_undecodable_png_is_an_error():
     labels, views = make_tables(n_poses=2, per_pose=1)
     col = views.schema.get_field_index("rgb_png")
     bad = views.set_column(col, VIEWS.field("rgb_png"), pa.array([b"garbage", b"garbage"], pa.binary()))
+    ds = AnpDataset(labels, bad, spec("pano"))
     with pytest.raises(DataError, match="rgb_png"):
-        AnpDataset(labels, bad, spec("pano"))
+        ds.ensure_images()
 
 
 def test_negative_distance_and_nan_direction_are_errors():

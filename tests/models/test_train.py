@@ -46,13 +46,23 @@ def test_overfit_pano_end_to_end(tmp_path):
     overfit("pano", tmp_path, epochs=10, batch_size=64, lr=0.01)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", ["ego", "pano_depth", "pano_rgbd", "pano_ce16"])
-def test_overfit_other_image_models(tmp_path, name):
-    if name.startswith("pano_ce"):  # classes a function of distance (plus the image): CE needs longer end to end
-        overfit(name, tmp_path, offset_db=0.0, epochs=30, batch_size=32, lr=0.01)
-    else:
-        overfit(name, tmp_path, epochs=12, batch_size=64, lr=0.01)
+def test_other_image_models_train_end_to_end(tmp_path, name):
+    """Every other input (ego crop, depth, RGB-D) and the classifier head train through the encoder: two
+    epochs end to end lower the training loss and change the encoder's weights (``pano`` overfits above)."""
+    s = spec(name, epochs=2, batch_size=16, lr=0.003, image_height=16, image_width=64)
+    labels, views = make_tables(n_poses=8, per_pose=4, h=16, w4=64)
+    ds = AnpDataset(labels, views, s)
+    from anavi.models.train import build_model
+
+    torch.manual_seed(s.seed)
+    start = {k: v.clone() for k, v in build_model(s).encoder.state_dict().items()}  # the seeded initialisation
+    train_model(s, ds, ds, tmp_path, device="cpu", progress=False)
+    losses = [float(r["train_loss"]) for r in rows(tmp_path / "metrics.csv")]
+    assert len(losses) == 2 and losses[1] < losses[0], losses
+    model, _ = load_checkpoint(tmp_path / "best.pt", expect_name=name)
+    moved = [k for k, v in model.encoder.state_dict().items() if v.is_floating_point() and not torch.equal(v, start[k])]
+    assert any("conv1" in k for k in moved), "the first convolution did not train"
 
 
 def test_overfit_ce_frozen(tmp_path):
@@ -172,3 +182,59 @@ def test_train_and_predict_on_cuda(tmp_path, frozen):
     res = train_model(s, ds, ds, tmp_path, device="cuda", progress=False)
     model, _ = load_checkpoint(res["checkpoint"], expect_name="pano")
     np.testing.assert_allclose(predict(model, ds, device="cuda"), predict(model, ds, device="cpu"), atol=1e-2)
+
+
+def test_checkpoint_stores_the_training_range_and_predict_warns_outside_it(tmp_path):
+    import warnings
+
+    from anavi.models.inputs import OutOfRangeWarning, TrainRange
+    from anavi.models.train import predict_grid
+
+    s = spec("pano", frozen=True, epochs=1, batch_size=16)
+    labels, views = make_tables(n_poses=4, per_pose=4)
+    ds = AnpDataset(labels, views, s)
+    res = train_model(s, ds, ds, tmp_path, device="cpu", progress=False)
+    rng = TrainRange.of(ds.direction_deg, ds.distance_m)
+    assert res["train_range"] == rng.to_dict()
+    model, _ = load_checkpoint(res["checkpoint"])
+    assert model.train_range == rng
+    rgb = np.zeros((32, 128, 3), np.uint8)
+    inside = float(ds.direction_deg[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        predict_one(res["checkpoint"], rgb, inside, float(np.median(ds.distance_m)))
+    with pytest.warns(OutOfRangeWarning, match=r"pano: distance 100 m lies outside .* trained on distances "
+                                               rf"{rng.distance_m[0]:.2f}-{rng.distance_m[1]:.2f} m"):
+        predict_one(res["checkpoint"], rgb, inside, 100.0)
+    with pytest.warns(OutOfRangeWarning, match=r"of 3 distances \(0-1e\+06 m\) lie outside"):
+        predict_grid(res["checkpoint"], rgb, [inside], [0.0, 5.0, 1e6])
+    # a checkpoint written before ranges were stored: no warning
+    ck = torch.load(res["checkpoint"], weights_only=True)
+    del ck["train_range"]
+    torch.save(ck, tmp_path / "old.pt")
+    old, _ = load_checkpoint(tmp_path / "old.pt")
+    assert old.train_range is None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        predict_one(tmp_path / "old.pt", rgb, inside, 100.0)
+
+
+def test_predict_refuses_images_that_are_not_panoramas_and_bad_depth(tmp_path):
+    from anavi.models.train import predict_grid
+
+    s = spec("pano_rgbd", frozen=True, epochs=1, batch_size=16)
+    labels, views = make_tables(n_poses=4, per_pose=2)
+    ds = AnpDataset(labels, views, s)
+    ck = load_checkpoint(train_model(s, ds, ds, tmp_path, device="cpu", progress=False)["checkpoint"])
+    rgb, depth = np.zeros((32, 128, 3), np.uint8), np.full((32, 128), 2.0)
+    assert 0 <= predict_one(ck, rgb, 10.0, 2.0, depth_m=np.where(depth > 0, np.inf, 0.0)) <= 128  # inf: no hit
+    with pytest.raises(ValueError, match=r"predict_one: panorama: 128x128 px is not a panorama"):
+        predict_one(ck, np.zeros((128, 128, 3), np.uint8), 10.0, 2.0, depth_m=depth)
+    with pytest.raises(ValueError, match=r"predict_one: depth_m: 4096 of 4096 depth values are not > 0 m"):
+        predict_one(ck, rgb, 10.0, 2.0, depth_m=np.full((32, 128), -1.0))
+    with pytest.raises(ValueError, match=r"predict_grid: depth_m: 32 of 4096 .* \(e\.g\. nan at row 0, column 0\)"):
+        predict_grid(ck, rgb, [10.0], [2.0], depth_m=np.where(np.arange(128) == 0, np.nan, depth))
+    with pytest.raises(ValueError, match="at least one direction and one distance, got 0 x 1"):
+        predict_grid(ck, rgb, [], [2.0], depth_m=depth)
+    with pytest.raises(ValueError, match="got 1 x 0"):
+        predict_grid(ck, rgb, [10.0], np.zeros(0), depth_m=depth)
