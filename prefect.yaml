@@ -7,6 +7,8 @@
 #   prefect deploy --all                                   # the three deployments below
 #   prefect deployment run pipeline/anavi                  # or: anavi run-deployment pipeline/anavi
 #
+# pipeline/anavi runs every stage of dvc.yaml in its order (scenes, poses, rir, labels, views, maps, pretrain,
+# train@<model>, recordings, plan, evaluate, report), or those named: -p stages='["pretrain", "train"]'.
 # No pull step is given: `prefect deploy` records this folder (its absolute path) as the working directory
 # of every run, so the worker runs the code and data of this clone.  The stages' Dask workers report to
 # the same API.  On a Dask cluster, give rir (and views) the scheduler's address as an override:

@@ -32,6 +32,9 @@ def test_the_table_is_read():
 def test_every_documented_path_exists(e2e_project):
     missing = []
     for folder, paths in data_table():
+        if not folder.endswith("/"):  # a row of files beside the folders (the run records)
+            missing += [] if any(p.is_file() for p in e2e_project.glob(folder)) else [folder]
+            continue
         dirs = sorted(p for p in e2e_project.glob(folder.rstrip("/")) if p.is_dir())
         if not dirs:
             missing.append(folder)
@@ -45,7 +48,7 @@ def test_every_written_file_is_documented(e2e_project):
     undocumented = []
     for folder, paths in rows:
         tops = {p.split("/")[0] for p in paths}
-        for d in e2e_project.glob(folder.rstrip("/")):
+        for d in (p for p in e2e_project.glob(folder.rstrip("/")) if p.is_dir()):
             undocumented += [str(e.relative_to(e2e_project)) for e in d.iterdir()
                              if not e.name.startswith(".") and not any(fnmatch.fnmatch(e.name, t) for t in tops)]
     folders = [f.rstrip("/") for f, _ in rows]
