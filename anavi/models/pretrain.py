@@ -176,7 +176,8 @@ def pretrain(train: tuple[torch.Tensor, torch.Tensor, torch.Tensor], val: tuple[
     ck = {"format": FORMAT, "encoder": "resnet18", "inputs": list(INPUTS), "in_channels": 4,
           "image_size": [int(x.shape[2]), int(x.shape[3])], "state_dict": net.encoder.net.state_dict(),
           "decoder": {k: v for k, v in net.state_dict().items() if not k.startswith("encoder.")},
-          "config": cfg.model_dump(), "metrics": rows[-1] if rows else {}}
+          # the last epoch's metrics without its timing: the checkpoint's bytes depend on the data and params alone
+          "config": cfg.model_dump(), "metrics": {k: v for k, v in (rows[-1] if rows else {}).items() if k != "seconds"}}
     return ck, rows
 
 

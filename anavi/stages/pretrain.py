@@ -117,7 +117,8 @@ def pretrain_run(cfg: PretrainParams, views_dir: str | Path, out_dir: str | Path
     summary = {"n_train_panoramas": len(splits["train"][0]), "n_val_panoramas": len(vx), "image_size": list(size),
                "inputs": ck["inputs"], "metrics": ck["metrics"], "pretrain": block_dict(cfg)}
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())
-    return summary
+    # the training time is a fact of this run (its run record), not written into out_dir
+    return {**summary, "seconds": round(rows[-1]["seconds"], 2) if rows else 0.0}
 
 
 @serialised

@@ -26,10 +26,11 @@ from tests.conftest import run_cli
 STAGES = {
     "poses": ("scenes/scenes.parquet", ["poses"], ["scenes"]),
     "rir": ("poses/samples/*/*/part-0.parquet", ["rir"], ["scenes", "poses"]),
-    "labels": ("rir/samples/*/*/part-0.parquet", ["labels"], ["rir"]),
+    "labels": ("rir/samples/*/*/part-0.parquet", ["labels"], ["rir", "poses"]),
     "views": ("poses/samples/*/*/part-0.parquet", ["views"], ["scenes", "poses"]),
     "train": ("views/samples/*/*/part-0.parquet", ["train", "pano", "--no-progress"], ["labels", "views"]),
-    "recordings": ("train/pano/best.pt", ["recordings"], ["recordings_demo", "train/pano"]),
+    # the tiny params compare the recordings with look_rgb (tests/data/params-tiny.yaml recordings.compare)
+    "recordings": ("train/look_rgb/best.pt", ["recordings"], ["recordings_demo", "train/look_rgb"]),
     "maps": ("scenes/scenes.parquet", ["maps"], ["scenes", "poses"]),
     "evaluate": ("labels/samples/*/*/part-0.parquet", ["evaluate"], ["labels", "views", "poses", "train", "maps",
                                                                   "scenes"]),
@@ -108,7 +109,7 @@ def test_missing_input_folder_is_one_line_naming_it(smoke, tmp_path, capsys, sta
 
 
 def test_the_run_after_a_fixed_input_writes_the_clean_bytes(smoke, tmp_path, capsys):
-    wd = workdir(smoke, tmp_path, "labels", copy=("rir",))
+    wd = workdir(smoke, tmp_path, "labels", copy=("rir",))  # (poses linked)
     victim = min((wd / "data/rir/samples").rglob("part-0.parquet"))
     good = victim.read_bytes()
     victim.write_bytes(good[:100])
@@ -186,6 +187,7 @@ def test_full_disk_during_the_writes_leaves_nothing_half_written(smoke, tmp_path
     shutil.copy(smoke["a"] / "params.yaml", wd / "params.yaml")
     inputs = ("evaluate", "recordings", "plan")
     need = sum(len(p.read_bytes()) for d in inputs for p in (src / d).rglob("*") if p.is_file())
+    need += (src / "pretrain/predictions.png").stat().st_size
     size_kb = (need + 4096 * 200) // 1024 + 256  # room for the inputs and a few hundred KB, not the report
     data = wd / "data"
     with mounted("-t", "tmpfs", "-o", f"size={size_kb}k", "tmpfs", target=data):
@@ -197,6 +199,10 @@ def test_full_disk_during_the_writes_leaves_nothing_half_written(smoke, tmp_path
                 (data / "train" / run_dir.name).mkdir()
                 for name in ("summary.json", "metrics.csv"):
                     shutil.copy(run_dir / name, data / "train" / run_dir.name / name)
+        for d, names in (("labels", ("summary.json",)), ("pretrain", ("summary.json", "predictions.png"))):
+            (data / d).mkdir()  # and the label checks' and the pretrained encoder's summaries
+            for name in names:
+                shutil.copy(src / d / name, data / d / name)
         before = tree(data)
         rc = run_cli(wd, "report")
         err = one_line_error(capsys)

@@ -16,9 +16,11 @@ from pathlib import Path
 
 import yaml
 
+from anavi.config import parse_params
 from anavi.evaluation.metrics import COMPACT_KEYS, fmt
 from anavi.io import read_dataset, read_table, samples_dir
 from anavi.io.runs import read_run_record
+from anavi.stages import robot_positions
 from tests.code_deps import ROOT, stage_code
 from tests.integration.project import run, tiny_params, tool_env
 
@@ -42,7 +44,7 @@ def _tree(repo: Path, folder: str = "data") -> dict[str, str]:
 def test_every_stage_ran_and_dvc_status_is_clean(smoke):
     a = smoke["a"]
     models = tiny_params()["train"]["models"]
-    want = {"scenes", "poses", "rir", "labels", "views", "recordings", "maps", "evaluate", "plan", "report",
+    want = {"scenes", "poses", "rir", "labels", "views", "recordings", "maps", "pretrain", "evaluate", "plan", "report",
             *(f"train@{m}" for m in models)}
     assert set(_stages(a)) == want
     lock = yaml.safe_load((a / "dvc.lock").read_text())["stages"]
@@ -96,9 +98,15 @@ def test_stage_outputs_are_readable(smoke):
     assert scenes.num_rows == 3 and set(scenes.column("split").to_pylist()) == {"train", "val", "test"}
     assert read_table(d / "poses/navigability.parquet", NAVIGABILITY).num_rows == 3
     poses = read_dataset(samples_dir(d / "poses"), POSES)
-    assert read_dataset(samples_dir(d / "rir"), RIR).num_rows == poses.num_rows == 32
-    assert read_dataset(samples_dir(d / "labels"), labels_schema(PARAMETER_KEYS)).num_rows == poses.num_rows
-    assert read_dataset(samples_dir(d / "views"), VIEWS).num_rows == len(set(poses.column("pose_id").to_pylist()))
+    rir = read_dataset(samples_dir(d / "rir"), RIR)  # one row per sample and engine call of its split's fidelity
+    cfg = parse_params(tiny_params()).rir
+    assert len(set(rir.column("sample_id").to_pylist())) == poses.num_rows == 32
+    assert rir.num_rows == sum(cfg.fidelity(s).calls for s in poses.column("split").to_pylist())
+    swaps = 2 if parse_params(tiny_params()).labels.reciprocity else 1  # every pair also as its swapped sample
+    assert read_dataset(samples_dir(d / "labels"), labels_schema(PARAMETER_KEYS)).num_rows == swaps * poses.num_rows
+    cfg_all = parse_params(tiny_params())  # a panorama per robot position, and per listener place with reciprocity
+    positions = robot_positions(poses, cfg_all.poses.camera_height_m, cfg_all.labels.reciprocity)
+    assert read_dataset(samples_dir(d / "views"), VIEWS).num_rows == len(positions)
     for model in tiny_params()["train"]["models"]:
         load_checkpoint(d / "train" / model / "best.pt", expect_name=model)
     maps = load_maps(d / "maps")
