@@ -23,6 +23,8 @@ stages:
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/scenes/__init__.py
       - anavi/scenes/geometry.py
       - anavi/scenes/importer.py
@@ -51,6 +53,8 @@ stages:
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/scenes/__init__.py
       - anavi/scenes/layout.py
       - anavi/scenes/navigability.py
@@ -78,6 +82,8 @@ stages:
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
       - anavi/acoustics/label_quality.py
@@ -105,6 +111,8 @@ stages:
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/decay.py
       - anavi/acoustics/ir.py
@@ -136,6 +144,8 @@ stages:
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/scenes/__init__.py
       - anavi/scenes/layout.py
       - anavi/vision
@@ -166,6 +176,8 @@ stages:
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/recordings
       - anavi/models
       - anavi/vision
@@ -201,6 +213,8 @@ stages:
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/maps
       - anavi/models
       - anavi/vision
@@ -254,6 +268,9 @@ stages:
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - flows/__init__.py
+      - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
@@ -298,6 +315,9 @@ stages:
         - anavi/stages/__init__.py
         - anavi/stages/train.py
         - flows/__init__.py
+        - flows/runner.py
+        - flows/api.py
+        - flows/cluster.py
         - flows/train.py
       params:
         - train.models.${key}
@@ -322,6 +342,8 @@ stages:
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/planning
       - anavi/maps
       - anavi/models
@@ -371,6 +393,8 @@ stages:
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/evaluation
       - anavi/maps
       - anavi/models
