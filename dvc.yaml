@@ -15,23 +15,23 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
       - anavi/scenes/geometry.py
       - anavi/scenes/importer.py
       - anavi/scenes/layout.py
       - anavi/scenes/mapping.py
-      - anavi/scenes/mesh.py
-      - anavi/scenes/plan_preview.py
-      - anavi/scenes/procedural.py
-      - anavi/acoustics/__init__.py
-      - anavi/acoustics/materials
+      - anavi/scenes/floor_plan_preview.py
+      - anavi/scenes/procedural
       - anavi/stages/scenes.py
       - flows/scenes.py
     params:
@@ -45,21 +45,21 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
-      - anavi/acoustics/__init__.py
-      - anavi/acoustics/materials
       - anavi/stages/poses.py
       - flows/poses.py
     params:
@@ -74,20 +74,20 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
-      - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
-      - anavi/scenes/mesh.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
       - anavi/acoustics/label_quality.py
       - anavi/acoustics/material_assignment.py
-      - anavi/acoustics/materials
       - anavi/acoustics/storage.py
       - anavi/stages/rir.py
       - flows/rir.py
@@ -103,20 +103,25 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
-      - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
-      - anavi/scenes/mesh.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/acoustics/__init__.py
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
+      - anavi/acoustics/label_histogram.py
       - anavi/acoustics/label_quality.py
       - anavi/acoustics/labels.py
-      - anavi/acoustics/materials
+      - anavi/acoustics/levels.py
       - anavi/acoustics/storage.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/labels.py
       - flows/labels.py
     params:
@@ -131,18 +136,18 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
-      - anavi/acoustics/__init__.py
-      - anavi/acoustics/materials
       - anavi/vision
       - anavi/stages/views.py
       - flows/views.py
@@ -163,22 +168,27 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/recordings
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
       - anavi/acoustics/__init__.py
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
       - anavi/acoustics/labels.py
-      - anavi/acoustics/materials
+      - anavi/acoustics/levels.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/recordings.py
       - flows/recordings.py
     params:
@@ -195,31 +205,34 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/maps
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
-      - anavi/acoustics/label_quality.py
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
       - anavi/acoustics/labels.py
+      - anavi/acoustics/levels.py
       - anavi/acoustics/material_assignment.py
-      - anavi/acoustics/materials
       - anavi/acoustics/storage.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/maps.py
-      - anavi/stages/rir.py
       - flows/maps.py
     params:
       - maps
@@ -250,19 +263,24 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - flows/__init__.py
+      - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
       - anavi/acoustics/__init__.py
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
       - anavi/acoustics/labels.py
-      - anavi/acoustics/materials
+      - anavi/acoustics/levels.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/pretrain.py
       - flows/pretrain.py
     params:
@@ -282,19 +300,24 @@ stages:
         - anavi/__init__.py
         - anavi/config.py
         - anavi/schemas.py
+        - anavi/semantics
         - anavi/io
         - anavi/models
         - anavi/vision
         - anavi/scenes/__init__.py
-        - anavi/scenes/categories.py
         - anavi/scenes/layout.py
-        - anavi/scenes/mesh.py
         - anavi/acoustics/__init__.py
+        - anavi/acoustics/decay.py
+        - anavi/acoustics/ir.py
         - anavi/acoustics/labels.py
-        - anavi/acoustics/materials
+        - anavi/acoustics/levels.py
+        - anavi/acoustics/weighting.py
         - anavi/stages/__init__.py
         - anavi/stages/train.py
         - flows/__init__.py
+        - flows/runner.py
+        - flows/api.py
+        - flows/cluster.py
         - flows/train.py
       params:
         - train.models.${key}
@@ -311,28 +334,33 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/planning
       - anavi/maps
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
       - anavi/acoustics/labels.py
-      - anavi/acoustics/materials
+      - anavi/acoustics/levels.py
       - anavi/acoustics/storage.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/plan.py
       - flows/plan.py
     params:
@@ -357,28 +385,34 @@ stages:
       - anavi/__init__.py
       - anavi/config.py
       - anavi/schemas.py
+      - anavi/seeds.py
+      - anavi/semantics
       - anavi/io
       - anavi/plotting.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
+      - flows/api.py
+      - flows/cluster.py
       - anavi/evaluation
       - anavi/maps
       - anavi/models
       - anavi/vision
       - anavi/scenes/__init__.py
-      - anavi/scenes/categories.py
       - anavi/scenes/layout.py
-      - anavi/scenes/mesh.py
       - anavi/scenes/navigability.py
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
       - anavi/acoustics/__init__.py
       - anavi/acoustics/backends
+      - anavi/acoustics/decay.py
+      - anavi/acoustics/ir.py
+      - anavi/acoustics/label_histogram.py
       - anavi/acoustics/labels.py
-      - anavi/acoustics/materials
+      - anavi/acoustics/levels.py
       - anavi/acoustics/storage.py
+      - anavi/acoustics/weighting.py
       - anavi/stages/evaluate.py
       - anavi/stages/train.py
       - flows/evaluate.py

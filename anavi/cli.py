@@ -1,10 +1,12 @@
 """The ``anavi`` command: one subcommand per pipeline stage, plus predictions, plan queries and exports.
 
-Each stage subcommand reads ``params.yaml`` (``--params``), runs its Prefect flow and writes its
-``data/<stage>/`` folder, and the run record ``data/<stage>.run.json`` beside it (timings, host, cache hits:
-what the folder must not hold, so that its bytes depend on the code, params and inputs alone).  Errors in
-the input are printed as one line naming the file, row or field, and the command exits with status 2
-leaving no partial output.
+Each stage subcommand runs its stage's Prefect flow (``flows/<stage>.py``), which reads ``params.yaml``
+(``--params``) and writes the ``data/<stage>/`` folder, and writes the run record ``data/<stage>.run.json``
+beside it (timings, host, cache hits: what the folder must not hold, so that its bytes depend on the code,
+params and inputs alone); ``anavi pipeline`` runs the DVC pipeline as one flow.  The runs report to the
+Prefect API of ``PREFECT_API_URL`` when one is set (``prefect server start``), else to one temporary server
+per command (:mod:`flows.api`).  Errors in the input are printed as one line naming the file, row or field,
+and the command exits with status 2 leaving no partial output.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -19,18 +22,13 @@ from pathlib import Path
 EXIT_BAD_INPUT = 2
 
 
-def _environment() -> None:
-    """Quiet, local defaults for Prefect and DVC (a user's own settings win)."""
-    os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
-    os.environ.setdefault("DO_NOT_TRACK", "1")
+def _environment(verbose: bool = False) -> None:
+    """Quiet, local defaults for Prefect and DVC (a user's own settings win; Prefect's:
+    :func:`flows.api.prefect_defaults`)."""
+    from flows.api import prefect_defaults
+
     os.environ.setdefault("DVC_NO_ANALYTICS", "1")
-    os.environ.setdefault("PREFECT_HOME", str(Path.cwd() / ".prefect"))
-    # Prefect's own logs (task tracebacks) stay quiet: anavi prints one line per error itself.
-    os.environ.setdefault("PREFECT_LOGGING_LEVEL", "CRITICAL")
-    os.environ.setdefault("PREFECT_LOGGING_TO_API_ENABLED", "false")
-    # the temporary Prefect server of a stage takes over 20 s (Prefect's default limit) to start on 2 busy cores
-    os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "180")
-    os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", "warning")
+    prefect_defaults(verbose)
 
 
 def _logging(verbose: bool) -> None:
@@ -39,8 +37,58 @@ def _logging(verbose: bool) -> None:
         format="%(asctime)s %(levelname)-7s %(name)s: %(message)s",
         datefmt="%H:%M:%S",
     )
+    if not verbose:
+        from flows.api import quiet_prefect
+
+        for handler in logging.getLogger().handlers:
+            handler.addFilter(quiet_prefect)
     for noisy in ("distributed", "trimesh", "matplotlib", "PIL", "asyncio", "httpx", "EventsWorker"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
+
+
+#: The Prefect API of this command (:func:`flows.api.start_api`), started in ``main`` before any import of
+#: Prefect so that a temporary server boots while the command imports the library and its flow.
+_API = None
+
+
+def _run(flow, **parameters):
+    """Run a stage's flow against this command's Prefect API; its result (bad input raises)."""
+    from flows.api import run
+
+    if _API is not None:
+        _API.wait()
+    return run(flow, **parameters)
+
+
+def _prestart(args) -> None:
+    """Start the stage's local Dask cluster now, while the API boots, when its params ask for one
+    (:mod:`flows.cluster`; bad params are left to the flow, which reports them)."""
+    from anavi.config import ConfigError, Params
+
+    if args.command not in Params.model_fields:
+        return
+    try:
+        cfg = getattr(getattr(_params(args), args.command), "task_runner", None)
+    except (ConfigError, OSError):
+        return
+    if cfg is not None and cfg.kind == "dask" and not cfg.address:
+        from flows.cluster import prestart
+
+        prestart(cfg.workers, [f"flows.{args.command}", f"anavi.stages.{args.command}"])
+
+
+def _uses_prefect(args) -> bool:
+    """Whether the command runs a Prefect flow (``train`` and ``pretrain`` only with a configured API; see
+    flows/train.py)."""
+    if args.command in ("predict", "materials") or getattr(args, "scenes_command", None) == "import":
+        return False
+    if (args.command == "plan" and args.scene is not None) or getattr(args, "views_command", None) == "export":
+        return False
+    if args.command in ("train", "pretrain"):
+        from flows.api import configured_api_url
+
+        return configured_api_url() is not None
+    return True
 
 
 def _params(args):
@@ -57,9 +105,9 @@ def _facts(summary: dict, *keys: str) -> dict:
 # ------------------------------------------------------------------------------------------ commands
 # A stage command returns (its output folder, the facts of this run): main writes the run record.
 def cmd_scenes(args) -> tuple[str, dict]:
-    from flows.scenes import run_scenes
+    from flows.scenes import scenes
 
-    run_scenes(_params(args).scenes, args.out, root=Path.cwd())
+    _run(scenes, params_path=args.params, out_dir=args.out, root=str(Path.cwd()))
     print(f"anavi scenes: wrote {args.out}/scenes.parquet")
     return args.out, {}
 
@@ -110,26 +158,26 @@ def cmd_materials_fit(args) -> None:
 
 
 def cmd_poses(args) -> tuple[str, dict]:
-    from flows.poses import run_poses
+    from flows.poses import poses
 
-    run_poses(_params(args).poses, args.scenes, args.out)
+    _run(poses, params_path=args.params, scenes_dir=args.scenes, out_dir=args.out)
     print(f"anavi poses: wrote {args.out}")
     return args.out, {}
 
 
 def cmd_rir(args) -> tuple[str, dict]:
-    from flows.rir import run_rir
+    from flows.rir import rir
 
-    summary = run_rir(_params(args).rir, args.poses, args.scenes, args.out)
+    summary = _run(rir, params_path=args.params, poses_dir=args.poses, scenes_dir=args.scenes, out_dir=args.out)
     print(f"anavi rir: wrote {summary['n_rows']} IRs of {summary['n_samples']} samples to {args.out} "
           f"({summary['n_chunks_computed']} chunks computed, {summary['n_chunks_cached']} from cache)")
     return args.out, _facts(summary, "n_chunks_cached", "n_chunks_computed", "seconds")
 
 
 def cmd_labels(args) -> tuple[str, dict]:
-    from flows.labels import run_labels
+    from flows.labels import labels
 
-    summaries = run_labels(_params(args).labels, args.rir, args.poses, args.out)
+    summaries = _run(labels, params_path=args.params, rir_dir=args.rir, poses_dir=args.poses, out_dir=args.out)
     n = sum(s["n_samples"] for s in summaries)
     bad = sum(len(s["rejected"]) for s in summaries)
     print(f"anavi labels: wrote {n} labelled samples to {args.out}" + (f" ({bad} IRs rejected)" if bad else ""))
@@ -137,20 +185,18 @@ def cmd_labels(args) -> tuple[str, dict]:
 
 
 def cmd_views(args) -> tuple[str, dict]:
-    from flows.views import run_views
+    from flows.views import views
 
-    params = _params(args)
-    summary = run_views(params.views, params.poses, params.labels.reciprocity, args.scenes, args.poses, args.out)
+    summary = _run(views, params_path=args.params, scenes_dir=args.scenes, poses_dir=args.poses, out_dir=args.out)
     print(f"anavi views: wrote {summary['n_views']} panoramas to {args.out} "
           f"({summary['n_chunks_computed']} chunks rendered, {summary['n_chunks_cached']} from cache)")
     return args.out, _facts(summary, "n_chunks_cached", "n_chunks_computed", "seconds")
 
 
 def cmd_recordings(args) -> tuple[str, dict]:
-    from flows.recordings import run_recordings
+    from flows.recordings import recordings
 
-    cfg = _params(args).recordings
-    summary = run_recordings(cfg, args.manifest or cfg.manifest, args.out, root=Path.cwd())
+    summary = _run(recordings, params_path=args.params, manifest=args.manifest, out_dir=args.out, root=str(Path.cwd()))
     extra = f", {summary['comparison']['n_rows']} compared" if "comparison" in summary else ""
     print(f"anavi recordings: wrote {summary['n_ok']} of {summary['n_rows']} recordings to {args.out} "
           f"({summary['n_errors']} errors, {len(summary['flagged'])} flagged, "
@@ -159,9 +205,9 @@ def cmd_recordings(args) -> tuple[str, dict]:
 
 
 def cmd_maps(args) -> tuple[str, dict]:
-    from flows.maps import run_maps
+    from flows.maps import maps
 
-    summary = run_maps(_params(args), args.scenes, args.poses, args.out)
+    summary = _run(maps, params_path=args.params, scenes_dir=args.scenes, poses_dir=args.poses, out_dir=args.out)
     print(f"anavi maps: wrote {summary['n_maps']} maps of {summary['n_scenes']} test scenes "
           f"({summary['n_cells']} cells with panoramas) to {args.out} in {summary['seconds']:.0f} s "
           f"({summary['n_units_cached']} of {summary['n_units']} units from cache)")
@@ -169,9 +215,15 @@ def cmd_maps(args) -> tuple[str, dict]:
 
 
 def cmd_pretrain(args) -> tuple[str, dict]:
-    from flows.pretrain import run_pretrain
+    if _API is not None:  # a configured Prefect API: the pretrain flow, seen in the UI
+        from flows.pretrain import pretrain
 
-    s = run_pretrain(_params(args).pretrain, args.views, args.out, progress=not args.no_progress)
+        s = _run(pretrain, params_path=args.params, views_dir=args.views, out_dir=args.out,
+                 progress=not args.no_progress)
+    else:  # the function the flow runs, without starting a temporary server (see flows/pretrain.py)
+        from flows.pretrain import run_pretrain
+
+        s = run_pretrain(_params(args).pretrain, args.views, args.out, progress=not args.no_progress)
     m = s["metrics"]
     print(f"anavi pretrain: {s['n_train_panoramas']} panoramas; validation from RGB alone: depth MAE "
           f"{m['val_depth_mae_m']:.2f} m (trivial {m['val_depth_mae_m_trivial']:.2f} m), category accuracy "
@@ -180,11 +232,17 @@ def cmd_pretrain(args) -> tuple[str, dict]:
 
 
 def cmd_train(args) -> tuple[str, dict]:
-    from flows.train import run_train
-
     out = args.out or f"data/train/{args.model}"
-    s = run_train(args.model, _params(args).train, args.labels, args.views, out, device=args.device,
-                  progress=not args.no_progress)
+    if _API is not None:  # a configured Prefect API: the train flow, seen in the UI
+        from flows.train import train
+
+        s = _run(train, model=args.model, params_path=args.params, labels_dir=args.labels, views_dir=args.views,
+                 out_dir=out, device=args.device, progress=not args.no_progress)
+    else:  # the function the flow runs, without starting a temporary server (see flows/train.py)
+        from anavi.stages.train import train_run
+
+        s = train_run(args.model, _params(args).train, Path(args.labels).resolve(), Path(args.views).resolve(),
+                      Path(out).resolve(), device=args.device, progress=not args.no_progress)
     print(f"anavi train: {args.model} ({s['model']}) best epoch {s['best_epoch']}, val MAE "
           f"{s['best_val_mae_db']:.2f} dB on {s['n_val']} samples; wrote {out}/best.pt")
     return out, _facts(s, "resumed", "epochs_run", "train_samples_per_s", "seconds_data", "seconds_train",
@@ -397,14 +455,14 @@ def _xy_arg(text: str, name: str, extra: int = 0) -> list[float]:
 
 
 def cmd_plan(args) -> tuple[str, dict] | None:
-    params = _params(args)
     if args.scene is None:
         if any(v for v in (args.start, args.goal, args.listener)):
             raise ValueError("--start, --goal and --listener plan one query: give --scene too")
-        from flows.plan import run_plan
+        from flows.plan import plan
 
         out = args.out or "data/plan"
-        s = run_plan(params.plan, params.poses.max_step_m, args.poses, args.maps, args.train, args.recordings, out)
+        s = _run(plan, params_path=args.params, poses_dir=args.poses, maps_dir=args.maps, train_dir=args.train,
+                 recordings_dir=args.recordings, out_dir=out)
         parts = [f"{k} {v['d_exposure_db_mean']:+.1f} dB exposure, {v['time_overhead_pct_mean']:+.0f}% time"
                  for k, v in s["sources"].items()]
         print(f"anavi plan: {s['n_triples']} triples judged by the simulator at lambda {s['noise_lambda']:g}: "
@@ -413,6 +471,7 @@ def cmd_plan(args) -> tuple[str, dict] | None:
     from anavi.planning import Listener
     from anavi.stages.plan import plan_query
 
+    params = _params(args)
     if args.start is None or args.goal is None or not args.listener:
         raise ValueError("a plan query needs --start x,y, --goal x,y and at least one --listener x,y[,weight]")
     listeners = []
@@ -449,28 +508,52 @@ def cmd_plan(args) -> tuple[str, dict] | None:
 
 
 def cmd_evaluate(args) -> tuple[str, dict]:
-    from flows.evaluate import run_evaluate
+    from flows.evaluate import evaluate
 
-    params = _params(args)
-    maps = Path(args.maps) if args.maps and Path(args.maps).is_dir() else None
-    m = run_evaluate(params.evaluate, params.train, args.labels, args.views, args.poses, args.train, maps, args.out,
-                     scenes_dir=args.scenes if Path(args.scenes).is_dir() else None)
+    m = _run(evaluate, params_path=args.params, labels_dir=args.labels, views_dir=args.views, poses_dir=args.poses,
+             train_dir=args.train, maps_dir=args.maps, scenes_dir=args.scenes, out_dir=args.out)
+    split = _params(args).evaluate.split
     best = min(m["models"], key=lambda r: m["models"][r]["mae_db"] if m["models"][r]["mae_db"] is not None
                else float("inf"))
-    print(f"anavi evaluate: {len(m['models'])} models on {m['n_samples']} {params.evaluate.split} samples "
+    print(f"anavi evaluate: {len(m['models'])} models on {m['n_samples']} {split} samples "
           f"({m['n_scenes']} scenes); lowest MAE {best} {m['models'][best]['mae_db']:.2f} dB; "
           f"wrote {args.out}/metrics.json")
     return args.out, m.get("run", {})
 
 
 def cmd_report(args) -> tuple[str, dict]:
-    from flows.report import run_report
+    from flows.report import report
 
-    w = run_report(_params(args), args.evaluate, args.train, args.recordings, args.plan, args.out,
-                   labels_dir=args.labels, pretrain_dir=args.pretrain)
+    w = _run(report, params_path=args.params, evaluate_dir=args.evaluate, train_dir=args.train,
+             recordings_dir=args.recordings, plan_dir=args.plan, labels_dir=args.labels, pretrain_dir=args.pretrain,
+             out_dir=args.out)
     print(f"anavi report: {len(w['sections'])} sections, {len(w['figures'])} figures; "
           f"open {Path(args.out) / w['report_html']} (markdown: {Path(args.out) / w['report_md']})")
     return args.out, _facts(w, "seconds")
+
+
+def cmd_pipeline(args) -> None:
+    from flows.pipeline import pipeline
+
+    if Path(args.params).resolve() != Path("params.yaml").resolve():
+        raise ValueError(f"--params {args.params}: the pipeline runs dvc.yaml, which reads params.yaml")
+    s = _run(pipeline, root=str(Path.cwd()), stages=args.stages or None, force=args.force)
+    ran = [name for r in s["stages"].values() for name in r["ran"]]
+    print(f"anavi pipeline: {len(s['stages'])} stages in {s['seconds']:.0f} s; DVC ran "
+          f"{len(ran)} ({', '.join(ran) or 'all up to date'})")
+
+
+def cmd_run_deployment(args) -> None:
+    from flows.deployments import parse_parameters, run_deployment
+
+    state = run_deployment(args.name, parse_parameters(args.param), timeout_s=args.timeout)
+    print(f"anavi run-deployment: {args.name}: flow run {state['flow_run_name']} {state['state']}"
+          + (f" ({state['message']})" if state["message"] else "") + f"; {state['url']}")
+    if not state["final"]:
+        raise RuntimeError(f"flow run {state['flow_run_name']} is still {state['state']} after {args.timeout:g} s "
+                           "(is a worker of its work pool running?)")
+    if state["state"] != "COMPLETED":
+        raise RuntimeError(f"flow run {state['flow_run_name']} ended {state['state']}: {state['message']}")
 
 
 # ---------------------------------------------------------------------------------------------- main
@@ -484,8 +567,9 @@ TRAIN_HELP = "folder of the trained models, one subfolder per key (default: data
 
 DESCRIPTION = """anavi: robot noise awareness from what the robot sees.
 
-One subcommand per pipeline stage (scenes, poses, rir, labels, views, recordings, maps, train,
-evaluate, plan, report), each writing its folder data/STAGE; dvc repro runs them in order.
+One subcommand per pipeline stage (scenes, poses, rir, labels, views, recordings, maps, pretrain,
+train, evaluate, plan, report), each writing its folder data/STAGE as a Prefect flow; dvc repro runs them
+in order, pipeline runs dvc repro as one Prefect flow, run-deployment starts a Prefect deployment.
 Also: predict (a trained model's max dB at a listener), plan --scene (one noise-aware path),
 scenes import (real meshes) and views export (one stored panorama as files).
 Errors in the input are one line naming the file, row or field (exit status 2)."""
@@ -681,18 +765,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pretrain", default="data/pretrain", help="the pretrain stage's folder (default: data/pretrain)")
     p.add_argument("--out", default="data/report", help="output folder (default: data/report)")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("pipeline", help="the DVC pipeline as one Prefect flow: dvc repro of each stage in turn, "
+                       "the stages' runs inside it (watch it in the UI of prefect server start)")
+    p.add_argument("stages", nargs="*", metavar="STAGE", help="stages to run (default: all of dvc.yaml)")
+    p.add_argument("--force", action="store_true", help="rerun the stages even when DVC finds them up to date")
+    p.set_defaults(func=cmd_pipeline)
+
+    p = sub.add_parser("run-deployment", help="start a run of a Prefect deployment (made by prefect deploy --all) "
+                       "and wait for it; fails at once when its work pool does not exist")
+    p.add_argument("name", metavar="FLOW/DEPLOYMENT", help="e.g. pipeline/anavi or rir/anavi")
+    p.add_argument("-p", "--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="a flow parameter (VALUE as JSON, else a string); repeatable")
+    p.add_argument("--timeout", type=float, default=None, metavar="S", help="stop waiting after S seconds")
+    p.set_defaults(func=cmd_run_deployment)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    _environment()
+    global _API
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.verbose:
-        os.environ["PREFECT_LOGGING_LEVEL"] = "INFO"
-    _logging(args.verbose)
+    _environment(args.verbose)
     t0, started = time.perf_counter(), time.time()
     try:
+        if _uses_prefect(args):
+            from flows.api import start_api
+
+            _API = start_api()
+            _prestart(args)
+        _logging(args.verbose)
         done = args.func(args)
         if isinstance(done, tuple):  # a stage: its run record beside its output folder
             from anavi.io.runs import write_run_record
@@ -710,7 +812,9 @@ def main(argv: list[str] | None = None) -> int:
             raise
         text = str(err.args[0]) if isinstance(err, KeyError) and err.args else str(err)  # KeyError quotes its str
         msg = text.strip().splitlines()[0] if text.strip() else type(err).__name__
-        print(f"anavi {args.command}: error: {msg}", file=sys.stderr)
+        if not re.match(r"anavi [\w-]+: error: ", msg):  # a stage's own line (pipeline) is kept as it is
+            msg = f"anavi {args.command}: error: {msg}"
+        print(msg, file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as err:  # the file system refused a write (disk full, read-only): name the file, no traceback
         if args.traceback:
@@ -726,6 +830,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"anavi {args.command}: failed: {type(err).__name__}: {msg} (re-run with --traceback)",
               file=sys.stderr)
         return 1
+    finally:
+        api, _API = _API, None
+        if api is not None:
+            from flows import cluster
+
+            t1 = time.perf_counter()
+            cluster.shutdown()
+            logging.getLogger("anavi").debug("early Dask clusters stopped in %.1f s", time.perf_counter() - t1)
+            api.close()
     logging.getLogger("anavi").info("anavi %s finished in %.1f s", args.command, time.perf_counter() - t0)
     return 0
 

@@ -10,8 +10,8 @@ to A (acoustic reciprocity), so a whole map needs a single engine context with `
 
 The RLR engine's cost grows with the receivers (about 0.1 s per receiver at 1,000 rays on 3-12k
 triangles, 2-core Xeon), not with the number of maps a source serves.  Reciprocity holds to the
-engine's random error (FACTS.md: mean |difference| ~0.9 dB over 3-call means; at 1,000 rays one call
-has ~1.1 dB sd), checked by :func:`simulate_pairs` on a few cells per scene in the ``maps`` stage.
+engine's random error (mean |difference| ~0.9 dB over 3-call means; at 1,000 rays one call has ~1.1 dB sd:
+docs/acoustics-facts.md, "The engine's randomness and reciprocity"), checked by :func:`simulate_pairs` on a few cells per scene in the ``maps`` stage.
 
 Labels are the ``labels`` stage's exactly: each IR goes through the ``rir`` table's storage codec
 (trim at ``rir.trim_floor_db`` re its peak, 16-bit PCM) and :func:`anavi.acoustics.labels.max_db`
@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from anavi.acoustics.labels import IRError, max_db
+from anavi.acoustics.ir import IRError
+from anavi.acoustics.labels import max_db
 from anavi.acoustics.storage import decode_ir, encode_ir
 from anavi.config import LabelsParams, RirParams
 from anavi.maps.levelmap import KINDS, LevelMap, MapError

@@ -15,10 +15,10 @@ import pytest
 from anavi import stages
 from anavi.config import load_params
 from anavi.io import read_dataset, read_table
-from anavi.scenes.categories import MPCAT40
-from anavi.scenes.mesh import SceneMesh, sha256_file
 from anavi.scenes.navigability import NavGrid
 from anavi.schemas import NAVIGABILITY, POSES, SCENES
+from anavi.semantics.categories import MPCAT40
+from anavi.semantics.mesh import SceneMesh, sha256_file
 
 from .conftest import TINY, run_cli, write_params
 
@@ -33,8 +33,8 @@ def test_scenes_outputs(pipeline):
         assert sha256_file(mesh_path) == s["mesh_sha256"]
         mesh = SceneMesh.load(mesh_path)
         assert len(mesh.faces) == s["n_faces"]
-        assert (pipeline / "data/scenes/plans" / f"{s['scene_id']}.png").stat().st_size > 10_000
-    assert (pipeline / "data/scenes/plans.png").is_file()
+        assert (pipeline / "data/scenes/floor_plans" / f"{s['scene_id']}.png").stat().st_size > 10_000
+    assert (pipeline / "data/scenes/floor_plans.png").is_file()
 
 
 def test_imported_mesh_keeps_its_categories(pipeline):

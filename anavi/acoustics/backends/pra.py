@@ -1,6 +1,6 @@
 """pyroomacoustics (MIT licence) as an anavi backend: image sources + ray tracing on the scene mesh.
 
-The same :class:`~anavi.scenes.mesh.SceneMesh` and materials as the RLR backend are turned into a
+The same :class:`~anavi.semantics.mesh.SceneMesh` and materials as the RLR backend are turned into a
 polygon ``pra.Room``:
 
 * Coplanar neighbouring triangles of one material (trimesh facets) become one polygon wall when
@@ -31,7 +31,7 @@ What it cannot model (documented limitations)
 * Levels follow pyroomacoustics' convention: direct sound amplitude ``1 / r`` (RLR with
   ``global_volume`` 0.25 gives ~``1 / (4 pi r)``, 20 log10(4 pi) = 22 dB less).  Measured label offset
   pyroomacoustics - RLR: +23.6 dB in a 6 x 5 x 3 m room (4 listeners), +22 to +27 dB in the 4-room
-  flat (``the raycount section of benchmarks/RESULTS.md``); FACTS.md's "~+10 dB" was measured with another setup.  Compare
+  flat (``the raycount section of benchmarks/RESULTS.md``); an earlier setup gave ~+10 dB (docs/acoustics-facts.md).  Compare
   backends through differences, never absolute levels.
 
 Reproducibility
@@ -62,7 +62,7 @@ from anavi.acoustics.backends.base import (
     check_positions,
 )
 from anavi.config import PyroomacousticsParams, block_dict
-from anavi.scenes.mesh import SceneMesh
+from anavi.semantics.mesh import SceneMesh
 
 _LOCK = threading.Lock()
 _LIBROOM_EPS = 1e-5  # libroom's planarity tolerance (m), libroom.cpp
