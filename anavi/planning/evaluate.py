@@ -43,6 +43,8 @@ CHANGED_TIME = 1e-3
 CHANGED_DB = 0.01
 #: Time budgets (overhead vs the shortest path, %) at which the summary compares the sources' Pareto fronts.
 BUDGETS_PCT = (10.0, 25.0, 50.0, 100.0, 200.0)
+#: Bootstrap resamples (of the triples) behind the 95 % intervals of the summary's comparisons.
+N_BOOT = 1000
 
 
 @dataclass(frozen=True)
@@ -273,7 +275,95 @@ def at_budget(points: Sequence[Mapping], budgets_pct: Sequence[float] = BUDGETS_
     return out
 
 
-def summarise(rows: Sequence[Mapping]) -> dict:
+def _weighted_means(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Means over triples of ``x`` (L, n), NaN (infeasible) left out, under triple weights ``w`` (B, n) -> (B, L)."""
+    ok = np.isfinite(x)
+    num = w @ np.where(ok, x, 0.0).T
+    den = w @ ok.T.astype(np.float64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, num / np.where(den > 0, den, 1.0), np.nan)
+
+
+def _budget_values(d: np.ndarray, t: np.ndarray, w: np.ndarray, budgets_pct: Sequence[float]) -> np.ndarray:
+    """:func:`at_budget` of one source under triple weights: (B, len(budgets)) best mean exposure change, dB."""
+    md, mt = _weighted_means(d, w), _weighted_means(t, w)
+    fin = np.isfinite(md) & np.isfinite(mt)
+    out = np.empty((w.shape[0], len(budgets_pct)))
+    for k, b in enumerate(budgets_pct):
+        cand = np.where(fin & (mt <= b), md, np.inf)
+        out[:, k] = np.minimum(0.0, cand.min(axis=1, initial=np.inf))
+    return out
+
+
+def _ci(draws: np.ndarray) -> list[float]:
+    """2.5 and 97.5 percentiles of bootstrap draws (NaN when there are none)."""
+    draws = draws[np.isfinite(draws)]
+    return [float(x) for x in np.percentile(draws, [2.5, 97.5])] if draws.size else [math.nan, math.nan]
+
+
+def _verdict(lo: float, hi: float, a: str, b: str) -> str:
+    """``<a>_quieter`` / ``<b>_quieter`` when the interval of a - b (dB) lies below / above 0, else
+    ``not_significant``."""
+    return f"{a}_quieter" if hi < 0 else f"{b}_quieter" if lo > 0 else "not_significant"
+
+
+def budget_comparisons(rows: Sequence[Mapping], budgets_pct: Sequence[float] = BUDGETS_PCT, n_boot: int = N_BOOT,
+                       seed: int = 0) -> dict[str, dict[str, dict]]:
+    """Every pair of cost sources at every time budget: the difference of their :func:`at_budget` values
+    with a 95 % bootstrap interval.
+
+    ``d_exposure_db`` = at_budget(a) - at_budget(b), dB (negative: ``a`` is quieter within that much extra
+    time), exactly the difference of the summary's ``at_time_budget`` numbers.  The interval resamples the
+    triples (``n_boot`` draws with replacement, the same draw for both sources: paired) and chooses each
+    source's best lambda again in every resample, so the choice of lambda is part of the uncertainty.
+    Triples of one scene share its listeners and walls, so with few scenes the interval is optimistic.
+
+    Returns
+    -------
+    ``{"<a>_vs_<b>": {"<budget>%": {"d_exposure_db", "ci95_db": [low, high], "verdict", "n_triples"}}}``;
+    ``verdict`` as :func:`_verdict`.
+    """
+    par = [r for r in rows if not r["main"] and r["source"] != "shortest"]
+    triples = sorted({r["triple"] for r in par})
+    col = {t: i for i, t in enumerate(triples)}
+    sources = list(dict.fromkeys(r["source"] for r in par))
+    n = len(triples)
+    rng = np.random.default_rng([seed, n])
+    w = np.ones((1, n))
+    if n_boot > 0 and n > 1:
+        w = np.vstack([w, np.stack([np.bincount(rng.integers(0, n, n), minlength=n) for _ in range(n_boot)])])
+    values = {}
+    for src in sources:
+        lams = sorted({r["noise_lambda"] for r in par if r["source"] == src})
+        li = {lam: i for i, lam in enumerate(lams)}
+        d, t = np.full((len(lams), n), np.nan), np.full((len(lams), n), np.nan)
+        for r in par:
+            if r["source"] == src and r["feasible"]:
+                d[li[r["noise_lambda"]], col[r["triple"]]] = r["d_exposure_db"]
+                t[li[r["noise_lambda"]], col[r["triple"]]] = r["time_overhead_pct"]
+        values[src] = _budget_values(d, t, w, budgets_pct)
+    out: dict[str, dict[str, dict]] = {}
+    for i, a in enumerate(sources):
+        for b in sources[i + 1:]:
+            diff = values[a] - values[b]
+            pair = {}
+            for k, bud in enumerate(budgets_pct):
+                lo, hi = _ci(diff[1:, k]) if len(diff) > 1 else [math.nan, math.nan]
+                pair[f"{bud:g}%"] = {"d_exposure_db": float(diff[0, k]), "ci95_db": [lo, hi],
+                                     "verdict": _verdict(lo, hi, a, b), "n_triples": n}
+            out[f"{a}_vs_{b}"] = pair
+    return out
+
+
+def _paired_ci(values: Sequence[float], n_boot: int, rng: np.random.Generator) -> list[float]:
+    """95 % bootstrap interval of the mean of paired per-triple differences."""
+    v = np.asarray(values, dtype=np.float64)
+    if n_boot <= 0 or v.size < 2:
+        return [math.nan, math.nan]
+    return _ci(v[rng.integers(0, v.size, (n_boot, v.size))].mean(axis=1))
+
+
+def summarise(rows: Sequence[Mapping], n_boot: int = N_BOOT, seed: int = 0) -> dict:
     """The averages the report shows: per source at the main lambda, and paired comparisons of sources.
 
     Returns
@@ -283,10 +373,13 @@ def summarise(rows: Sequence[Mapping]) -> dict:
     peak and time, the fraction of changed paths, the model error of the predicted exposure, the exposure
     change judged in sample ``insample_d_exposure_db_mean`` and its gap to the judged one,
     ``insample_gap_db_mean`` = in sample - judged, dB: negative where the planning realisation flatters) and
-    ``comparisons`` (``<a>_vs_<b>``: mean per-triple difference of judged exposure and time overhead,
-    fraction of triples where ``a`` is quieter, on triples where both are feasible) and
-    ``at_time_budget`` (:func:`at_budget` of the Pareto points).
+    ``comparisons`` (``<a>_vs_<b>``: mean per-triple difference of judged exposure ``d_exposure_db_mean``
+    with its 95 % paired bootstrap interval over triples ``d_exposure_ci95_db`` and ``verdict``
+    (:func:`_verdict`), the mean difference of time overhead, the fraction of triples where ``a`` is
+    quieter, on triples where both are feasible), ``at_time_budget`` (:func:`at_budget` of the Pareto
+    points) and ``budget_comparisons`` (:func:`budget_comparisons`); ``n_boot`` resamples, ``seed``.
     """
+    rng = np.random.default_rng([seed, 1])
     shortest = [r for r in rows if r["source"] == "shortest"]
     main = [r for r in rows if r["main"]]
     sources = list(dict.fromkeys(r["source"] for r in main))
@@ -317,8 +410,12 @@ def summarise(rows: Sequence[Mapping]) -> dict:
                      "t": ra[t]["time_overhead_pct"] - rb[t]["time_overhead_pct"],
                      "q": float(ra[t]["exposure_db"] < rb[t]["exposure_db"] - 1e-9),
                      "s": float(abs(ra[t]["exposure_db"] - rb[t]["exposure_db"]) <= 1e-9)} for t in both]
+            lo, hi = _paired_ci([x["e"] for x in diff], n_boot, rng)
             out["comparisons"][f"{a}_vs_{b}"] = {
-                "n": len(both), "d_exposure_db_mean": _mean(diff, "e"), "d_time_overhead_pct_mean": _mean(diff, "t"),
+                "n": len(both), "d_exposure_db_mean": _mean(diff, "e"), "d_exposure_ci95_db": [lo, hi],
+                "verdict": _verdict(lo, hi, a, b), "d_time_overhead_pct_mean": _mean(diff, "t"),
                 f"{a}_quieter_fraction": _mean(diff, "q"), "same_exposure_fraction": _mean(diff, "s")}
     out["at_time_budget"] = at_budget(pareto_points(rows))
+    out["budget_comparisons"] = budget_comparisons(rows, n_boot=n_boot, seed=seed)
+    out["n_boot"] = n_boot
     return out

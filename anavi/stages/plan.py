@@ -325,7 +325,7 @@ def finish_plan(results: list[dict], cfg: PlanParams, actions: tuple, origin: di
         "cost_sources": list(cfg.cost_sources),
         "actions": [{"name": a.name, "speed_m_s": a.speed_m_s, "source_db": a.source_db, "level_from": origin[a.name]}
                     for a in actions],
-        **summarise(rows),
+        **summarise(rows, seed=cfg.seed),
         "pareto": points,
         "scenes": [r["scene"] for r in results],
         "pictures": [p for r in results for p in r["pictures"]],
