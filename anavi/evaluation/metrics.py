@@ -447,9 +447,10 @@ def baseline_rows(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 
 def fmt(value: Any, key: str = "") -> str:
-    """A table cell: dB values (a key containing ``_db``) to 2 decimals, seconds (``seconds``, ``*_s``) to 1,
-    other numbers (accuracies, R^2) to 3,
-    integers as they are, None / NaN as ``n/a``.
+    """A table cell: dB values (a key containing ``_db``) to 2 decimals, parameters that step by orders of
+    magnitude or in small steps (a key containing ``lambda``; speeds, ``*_m_s``) to 3 significant digits (so
+    lambda 0.0001 and 0.0003, or 0.25 m/s, print as they are), seconds (``seconds``, ``*_s``) to 1 decimal,
+    other numbers (accuracies, R^2) to 3, integers as they are, None / NaN as ``n/a``.
 
     The report and the tables use this one formatter, so their numbers equal ``evaluation.json`` (and the
     compact ``metrics.json``) rounded.
@@ -462,6 +463,8 @@ def fmt(value: Any, key: str = "") -> str:
         return str(int(value))
     if "_db" in key:  # mae_db, d_exposure_db_mean, ...
         return f"{float(value):.2f}"
+    if "lambda" in key or key.endswith("_m_s"):
+        return f"{float(value):.3g}"
     if key == "seconds" or key.endswith("_s"):
         return f"{float(value):.1f}"
     return f"{float(value):.3f}"

@@ -128,6 +128,7 @@ def _summary_section(inp: ReportInputs) -> list[Block]:
     best = min(models, key=lambda r: math.inf if models[r]["mae_db"] is None else models[r]["mae_db"])
     out.append(Para(f"Lowest MAE: `{best}` with {fmt(models[best]['mae_db'], '_db')} dB; accuracy within 1 dB "
                     f"{fmt(models[best]['acc_1db'])}, within 5 dB {fmt(models[best]['acc_5db'])}."))
+    out += _reading_notes(inp)
     strongest = _strongest_baseline(m)
     if strongest is None:
         out.append(Para("Distance baselines (heuristic, dislinreg): not run, so no model is compared with them."))
@@ -158,6 +159,17 @@ def _summary_section(inp: ReportInputs) -> list[Block]:
                         f"{len(won)} of {len(cmp)} models are better{rng}; the section "
                         "'Against the distance baselines' gives every pair."))
     return out
+
+
+def _reading_notes(inp: ReportInputs) -> list[Block]:
+    """What a reader could misread in the numbers below, in plain sentences: each image model's encoder
+    (weights, frozen or not), each distance baseline's bias and its cause, and the split difference."""
+    from anavi.report import science
+
+    notes = [science.encoders_paragraph(inp.metrics, inp.train), *science.bias_sentences(inp.metrics),
+             science.split_sentence(inp.metrics)]
+    notes = [n for n in notes if n]
+    return [Heading(3, "How to read these numbers"), Bullets(tuple(notes))] if notes else []
 
 
 def _noise_sentence(m: Mapping[str, Any]) -> tuple[str, dict[str, float]]:
@@ -231,9 +243,10 @@ def _baselines_section(inp: ReportInputs) -> list[Block]:
                          "ci95_high_db": hi, "acc_1db_gain": c["acc_1db_gain"], "acc_3db_gain": c["acc_3db_gain"],
                          "acc_5db_gain": c["acc_5db_gain"], "scenes": f"{c['scenes_better']} / {c['n_scenes']}",
                          "verdict": c["verdict"].replace("_", " ")})
-    out.append(Para("MAE gain = MAE(baseline) − MAE(model): positive means the model is better. The 95 % interval "
-                    "is a paired bootstrap over samples; samples of one scene are correlated, so with few test "
-                    "scenes the interval is optimistic. Δacc: accuracy(model) − accuracy(baseline)."))
+    out.append(Para(f"MAE gain = MAE(baseline) − MAE(model): positive means the model is better. The 95 % interval "
+                    f"is a paired bootstrap over the {m['n_scenes']} test scenes (all samples of a drawn scene "
+                    "together: samples of one scene are correlated); with few test scenes it is coarse. \"no clear "
+                    "difference\" (not significant) when it holds 0. Δacc: accuracy(model) − accuracy(baseline)."))
     out.append(table(rows, BASE_COLUMNS, BASE_HEADERS, caption="vs_baselines"))
     return out
 
@@ -316,13 +329,23 @@ def _maps_section(inp: ReportInputs) -> list[Block]:
                     "with its own panorama; fixed robot: one panorama, the listener at every cell) beside the maps "
                     f"of {', '.join(f'`{m}`' for m in inp.maps.get('models', [])) or 'no model'} on the same cells. "
                     f"Error = model − simulator (dB) over the cells where both have a value; loud cells: ≥ {mark} dB; "
-                    "agreement: share of cells where model and simulator agree on being loud."))
-    by_model = [{"model": k, **v} for k, v in inp.maps.get("by_model", {}).items()]
+                    "agreement: share of cells where model and simulator agree on being loud (n/a where neither "
+                    "has a loud cell: there is nothing to agree on)."))
+    rows = [_loud_na(r) for r in inp.maps.get("maps", [])]
+    by_model = []
+    for k, v in inp.maps.get("by_model", {}).items():
+        mine = [r for r in rows if r.get("model") == k]
+        loud = {c: v.get(c, sum(r.get(c) or 0 for r in mine)) for c in ("loud_cells_true", "loud_cells_pred")}
+        by_model.append(_loud_na({"model": k, **v, **loud}))
     if by_model:
-        out.append(table(by_model, ("model", "n_maps", "n_cells", "mae_db", "rmse_db", "bias_db", "loud_agreement"),
-                         ("model", "maps", "cells", "MAE (dB)", "RMSE (dB)", "bias (dB)", "loud agreement"),
-                         caption="maps_by_model"))
-    rows = inp.maps.get("maps", [])
+        out.append(table(by_model, ("model", "n_maps", "n_cells", "mae_db", "rmse_db", "bias_db", "loud_cells_true",
+                                    "loud_cells_pred", "loud_agreement"),
+                         ("model", "maps", "cells", "MAE (dB)", "RMSE (dB)", "bias (dB)", "loud (sim)", "loud (model)",
+                          "loud agreement"), caption="maps_by_model"))
+        none = [r["model"] for r in by_model if r["loud_agreement"] is None]
+        if none:
+            out.append(Para(f"Loud agreement of {', '.join(f'`{x}`' for x in none)}: n/a, because neither the "
+                            f"simulator nor the model has any cell ≥ {mark} dB on these maps."))
     if rows:
         out.append(table(rows, ("map_id", "kind", "model", "n_cells", "mae_db", "rmse_db", "bias_db",
                                 "loud_cells_true", "loud_cells_pred", "loud_agreement"),
@@ -332,6 +355,18 @@ def _maps_section(inp: ReportInputs) -> list[Block]:
         out.append(Figure(f"maps_{name}", f"Acoustic map `{name.removesuffix('.png')}`: simulator and models "
                           f"(cells ≥ {mark} dB outlined), error maps below.", png))
     return out
+
+
+def _loud_na(row: Mapping[str, Any]) -> dict[str, Any]:
+    """``row`` with its loud agreement None (n/a) when neither simulator nor model has a loud cell."""
+    r = dict(row)
+    if not (r.get("loud_cells_true") or r.get("loud_cells_pred")) or not _finite(r.get("loud_agreement")):
+        r["loud_agreement"] = None
+    return r
+
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, (int, float)) and math.isfinite(v)
 
 
 def _records_table(rows: Sequence[Mapping[str, Any]], prefer: Sequence[str], caption: str) -> Table:
@@ -384,6 +419,9 @@ def _recordings_section(inp: ReportInputs) -> list[Block]:
                                 "source_db", "predicted_max_db", "predicted_normalised", "paper_linear_db",
                                 "error_linear_db", "physical_db", "error_physical_db", "error"),
                                f"recordings_comparison{tag}")]
+        sentence = comparison_sentence(inp.recordings_comparison, inp.recordings)
+        if sentence:
+            out.append(Para(sentence))
     if inp.reference_table:
         out += [Heading(3, "The paper's real-world table, recomputed"),
                 Para("The paper's apartment table (predicted dB = printed normalised value × the origin's real dB) "
@@ -394,6 +432,41 @@ def _recordings_section(inp: ReportInputs) -> list[Block]:
                                 "go2_real_db", "go2_pred_db_printed", "go2_pred_db", "go2_error_db",
                                 "stretch_physical_db", "go2_physical_db"), "reference_table")]
     return out
+
+
+def comparison_errors(rows: Sequence[Mapping[str, Any]], key: str) -> dict[str, Any] | None:
+    """The finite measured − predicted errors ``key`` (dB) of the comparison rows: n, min, max, mean, mean |e|."""
+    e = [float(r[key]) for r in rows if _finite(r.get(key))]
+    if not e:
+        return None
+    return {"n": len(e), "min": min(e), "max": max(e), "mean": sum(e) / len(e), "mae": sum(map(abs, e)) / len(e)}
+
+
+def comparison_sentence(rows: Sequence[Mapping[str, Any]], recordings: Sequence[Mapping[str, Any]] | None) -> str | None:
+    """In words: how large the measured − predicted errors are, which way they go, and what they can mean
+    (synthetic recordings: nothing about a real robot)."""
+    lin, phy = comparison_errors(rows, "error_linear_db"), comparison_errors(rows, "error_physical_db")
+    if lin is None and phy is None:
+        return None
+    parts = []
+    for name, e in (("the paper's linear approximation", lin), ("the physical one", phy)):
+        if e is not None:
+            way = "louder" if e["mean"] > 0 else "quieter"
+            parts.append(f"{name} errs by {e['min']:+.2f} to {e['max']:+.2f} dB (mean {e['mean']:+.2f} dB, mean |error| "
+                         f"{fmt(e['mae'], '_db')} dB over {e['n']} recordings: measured {way} than predicted)")
+    syn = {r.get("recording_id") for r in recordings or () if r.get("synthetic")}
+    ids = {r.get("recording_id") for r in rows if _finite(r.get("error_linear_db")) or _finite(r.get("error_physical_db"))}
+    n_syn = len(ids & syn)
+    text = "**Measured − predicted.** " + "; ".join(parts) + ". "
+    if n_syn == len(ids):
+        text += ("All of these recordings are synthetic (the manifest's `synthetic` column: the demo session is made "
+                 "up): the errors only show the stage's arithmetic at work and say nothing about how well the model "
+                 "predicts a real robot.")
+    else:
+        text += ((f"{n_syn} of the {len(ids)} recordings are synthetic (the manifest's `synthetic` column). " if n_syn
+                  else "") + "Errors of this size mean the predicted level at the listener misses the measured one by "
+                 "that much; errors of one sign point to an offset (the source level or the room) more than to scatter.")
+    return text
 
 
 def _flatten(d: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
@@ -410,6 +483,7 @@ def _flatten(d: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
 
 
 PLAN_SKIP = ("params",)  # shown under Provenance
+PLAN_OWN_TABLES = ("budget_comparisons",)  # shown by _plan_budget_table
 
 
 def _is_table(v: Any) -> bool:
@@ -427,6 +501,7 @@ def _plan_verdict(plan: Mapping[str, Any]) -> list[Block]:
         out.append(Para(f"At lambda {plan.get('noise_lambda', float('nan')):g}, against the shortest path (judged by "
                         "the simulator): " + "; ".join(parts) + "."))
     budget = plan.get("at_time_budget") or {}
+    comps = plan.get("budget_comparisons") or {}
     if budget and "distance" in budget:
         lines = []
         for level in next(iter(budget.values())):
@@ -434,20 +509,63 @@ def _plan_verdict(plan: Mapping[str, Any]) -> list[Block]:
             if len(vals) < 2:
                 continue
             best = min(vals, key=vals.get)
-            lines.append(f"within {level} extra time, the quietest is `{best}` (" +
-                         ", ".join(f"`{n}` {v:+.2f} dB" for n, v in vals.items()) + ")")
+            runner = min((n for n in vals if n != best), key=vals.get)
+            c = _pair(comps, best, runner, level)
+            sig = ""
+            if c is not None:
+                lo, hi = c["ci95_db"]
+                sig = (f"; `{best}` − `{runner}` {c['d_exposure_db']:+.2f} dB, 95 % interval {_signed(lo)} to "
+                       f"{_signed(hi)} dB: " + ("not significant" if c["verdict"] == "not_significant" else "significant"))
+            lines.append(f"within {level} extra time, the quietest is `{best}` ("
+                         + ", ".join(f"`{n}` {v:+.2f} dB" for n, v in vals.items()) + sig + ")")
         anp = [k for k in budget if k not in ("distance", "simulator")]
         if lines:
-            verdict = ""
-            if anp:
-                wins = sum(1 for level in budget[anp[0]]
-                           if budget[anp[0]].get(level) is not None and budget["distance"].get(level) is not None
-                           and budget[anp[0]][level] < budget["distance"][level])
-                verdict = (f" The vision-informed (`{anp[0]}`) cost beats the distance cost at {wins} of "
-                           f"{len(budget[anp[0]])} time budgets.")
+            verdict = " " + beats_sentence(budget, comps, anp[0], "distance") if anp else ""
             out.append(Para("Best exposure change over lambda at a given time budget: " + "; ".join(lines) + "."
                             + verdict))
     return out
+
+
+def _signed(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:+.2f}"
+
+
+def _pair(comps: Mapping[str, Any], a: str, b: str, level: str) -> dict[str, Any] | None:
+    """The ``budget_comparisons`` entry of ``a`` − ``b`` at ``level`` (negated when stored as ``b_vs_a``)."""
+    if f"{a}_vs_{b}" in comps:
+        return (comps[f"{a}_vs_{b}"] or {}).get(level)
+    c = (comps.get(f"{b}_vs_{a}") or {}).get(level)
+    if c is None:
+        return None
+    lo, hi = c["ci95_db"]
+    flip = {f"{a}_quieter": f"{b}_quieter", f"{b}_quieter": f"{a}_quieter"}
+    return {**c, "d_exposure_db": -c["d_exposure_db"],
+            "ci95_db": [None if hi is None else -hi, None if lo is None else -lo],
+            "verdict": flip.get(c["verdict"], c["verdict"])}
+
+
+def beats_sentence(budget: Mapping[str, Any], comps: Mapping[str, Any], a: str, b: str) -> str:
+    """"``a`` beats ``b`` at k of n time budgets", each budget's difference with its 95 % interval and
+    whether it is significant (the interval excludes 0)."""
+    levels = [lv for lv in budget[a] if budget[a].get(lv) is not None and budget[b].get(lv) is not None]
+    wins = [lv for lv in levels if budget[a][lv] < budget[b][lv]]
+    text = f"The vision-informed (`{a}`) cost beats the distance cost at {len(wins)} of {len(budget[a])} time budgets"
+    per, n = [], None
+    for lv in levels:
+        c = _pair(comps, a, b, lv)
+        if c is None:
+            continue
+        n = c.get("n_triples")
+        lo, hi = c["ci95_db"]
+        word = ("not significant" if c["verdict"] == "not_significant"
+                else "significant" if c["verdict"] == f"{a}_quieter" else f"significant, `{b}` quieter")
+        per.append(f"{lv}: {c['d_exposure_db']:+.2f} dB [{_signed(lo)}, {_signed(hi)}] {word}")
+    if not per:
+        return text + " (no interval: the plan stage wrote no per-budget comparisons)."
+    n_sig = sum(1 for lv in wins if (_pair(comps, a, b, lv) or {}).get("verdict") == f"{a}_quieter")
+    return (text + f", significantly (95 % interval below 0) at {n_sig}. Exposure difference `{a}` − `{b}` with its "
+            f"95 % bootstrap interval over the {n} triples (best lambda chosen again in every resample): "
+            + "; ".join(per) + ".")
 
 
 def _plan_gap(plan: Mapping[str, Any]) -> list[Block]:
@@ -483,8 +601,11 @@ def _plan_section(inp: ReportInputs) -> list[Block]:
     if scalars:
         out.append(Table(("quantity", "value"), tuple((k, _cell(k, v)) for k, v in scalars), (False, True),
                          caption="plan"))
+    out += _plan_budget_table(plan)
     for k, v in plan.items():
         rows = None
+        if k in PLAN_OWN_TABLES:
+            continue
         if _is_table(v):
             rows = [{k: name, **dict(_flatten(d))} for name, d in v.items()]
         elif isinstance(v, list) and v and all(isinstance(x, Mapping) for x in v):
@@ -495,6 +616,24 @@ def _plan_section(inp: ReportInputs) -> list[Block]:
     for name, png in inp.plan_figures.items():
         out.append(Figure(f"plan_{name.replace('/', '_')}", f"Planning: `{name.removesuffix('.png')}`.", png))
     return out
+
+
+def _plan_budget_table(plan: Mapping[str, Any]) -> list[Block]:
+    """Every pair of cost sources at every time budget: exposure difference with its 95 % interval."""
+    comps = plan.get("budget_comparisons") or {}
+    rows = [{"pair": pair.replace("_vs_", " − "), "budget": level, "d_exposure_db": c["d_exposure_db"],
+             "lo_db": c["ci95_db"][0], "hi_db": c["ci95_db"][1], "n": c["n_triples"],
+             "verdict": c["verdict"].replace("_", " ")}
+            for pair, levels in comps.items() for level, c in levels.items()]
+    if not rows:
+        return []
+    return [Heading(3, "cost sources compared at equal time"),
+            Para("Difference of the best exposure change within each time budget (first source − second, dB; "
+                 "negative: the first is quieter), with the 95 % bootstrap interval over the triples; \"not "
+                 "significant\" when it holds 0."),
+            table(rows, ("pair", "budget", "d_exposure_db", "lo_db", "hi_db", "n", "verdict"),
+                  ("sources", "time budget", "difference (dB)", "95 % low (dB)", "95 % high (dB)", "triples",
+                   "verdict"), caption="plan: budget_comparisons")]
 
 
 def _cell(key: str, v: Any) -> str:

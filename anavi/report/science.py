@@ -15,7 +15,8 @@ from typing import Any
 from anavi.evaluation.metrics import fmt
 from anavi.report.blocks import Block, Figure, Heading, Para, table
 
-__all__ = ["TARGETS", "encoder_sentence", "labels_section", "pretrain_section", "vision_section"]
+__all__ = ["TARGETS", "bias_sentences", "encoder_sentence", "encoders_paragraph", "labels_section", "pretrain_section",
+           "split_difference", "vision_section"]
 
 #: what "vision beats distance" must show (MAE as a fraction of DisLinReg's, on the held-out scenes)
 TARGETS = {"rgb_mae": 0.9, "depth_mae": 0.8, "depth_nlos_mae": 0.75}
@@ -121,6 +122,108 @@ def encoder_sentence(spec: Mapping[str, Any] | None) -> str:
                "none": "random initialisation"}.get(spec.get("weights", "none"), spec.get("weights"))
     mode = "frozen" if spec.get("frozen") else "trained end to end"
     return f"{weights}, {mode}"
+
+
+def _names(runs: list[str]) -> str:
+    return ", ".join(f"`{r}`" for r in runs)
+
+
+def _image_model(network: str) -> bool:
+    return network.startswith(("pano", "look")) or network == "ego"
+
+
+def encoders_paragraph(metrics: Mapping[str, Any], train: Mapping[str, Mapping[str, Any]]) -> str | None:
+    """One plain sentence per encoder setup of the evaluated image models (weights and training mode, read
+    from each run's train summary ``spec``); None when no image model was evaluated."""
+    groups: dict[str, list[str]] = {}
+    for run, m in metrics["models"].items():
+        if _image_model(m.get("network", "")):
+            spec = (train.get(run) or {}).get("spec")
+            groups.setdefault(encoder_sentence(spec) if spec else "unknown (no train summary)", []).append(run)
+    if not groups:
+        return None
+    parts = [f"{_names(runs)}: {how}" for how, runs in groups.items()]
+    text = ("**Image encoders** (each model's ResNet-18, from its train summary): " + "; ".join(parts) + ". Frozen: "
+            "the encoder's weights stay as loaded and only the layers after it are trained; trained end to end: "
+            "the encoder is fine-tuned with them.")
+    random_frozen = groups.get("random initialisation, frozen", [])
+    if random_frozen:
+        text += (f" {_names(random_frozen)} see the images through fixed random features, so how they compare "
+                 "with the distance baselines says nothing about what vision is worth.")
+    return text
+
+
+#: what each distance baseline is, and so why it is biased where it is (by network name)
+BASELINE_CAUSES = {
+    "heuristic": ("it is the free-field 1/r law 120 − 20 log10(r) dB with a fixed source level (120 dB at 1 m): it "
+                  "ignores the room's reverberant field and walls and knows nothing of the simulated source's level, "
+                  "so its error is mostly a constant offset"),
+    "dislinreg": ("it is a straight line in distance fitted to the training labels, so it is unbiased on the "
+                  "training scenes and its test bias is the difference between the training and test scenes' "
+                  "levels at equal distance"),
+    "dirdismlp": ("it is a small network on direction and distance fitted to the training labels, so its test bias "
+                  "is mostly the difference between the training and test scenes' levels"),
+}
+
+
+def bias_sentences(metrics: Mapping[str, Any]) -> list[str]:
+    """The test bias (mean prediction − label, dB) of each distance baseline, its sign in words and its cause."""
+    out = []
+    split = metrics.get("split", "test")
+    for run, m in metrics["models"].items():
+        cause = BASELINE_CAUSES.get(m.get("network", ""))
+        b = m.get("bias_db")
+        if cause is None or b is None:
+            continue
+        way = "too loud" if b > 0 else "too quiet" if b < 0 else "neither too loud nor too quiet"
+        out.append(f"`{run}` predicts {way} on the `{split}` split: bias {b:+.2f} dB (mean prediction − label over "
+                   f"{m['n']} samples), MAE {fmt(m['mae_db'], '_db')} dB; {cause}.")
+    return out
+
+
+def split_difference(metrics: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The test bias of every fitted model (all but the heuristic) and the mean labels per split.
+
+    Returns
+    -------
+    ``{"runs", "sign" (+1, -1 or 0: mixed), "low_db", "high_db", "mean_db": {split: mean label}, "test_minus_val_db"}``,
+    or None without fitted models or label means.
+    """
+    split = metrics.get("split", "test")
+    bias = {r: m["bias_db"] for r, m in metrics["models"].items()
+            if m.get("network") != "heuristic" and m.get("bias_db") is not None}
+    means = {k: v.get("mean_db") for k, v in (metrics.get("labels") or {}).items() if k != "all"}
+    if not bias or means.get(split) is None or means.get("val") is None:
+        return None
+    signs = {math.copysign(1, b) if b else 0 for b in bias.values()}
+    return {"runs": list(bias), "sign": int(signs.pop()) if len(signs) == 1 else 0, "low_db": min(bias.values()),
+            "high_db": max(bias.values()), "mean_db": means, "test_minus_val_db": means[split] - means["val"],
+            "split": split}
+
+
+def split_sentence(metrics: Mapping[str, Any]) -> str | None:
+    """In words: whether every fitted model is biased the same way on test, and the val / test label means."""
+    d = split_difference(metrics)
+    if d is None:
+        return None
+    split, mean = d["split"], d["mean_db"]
+    diff = d["test_minus_val_db"]
+    quieter = "quieter" if diff < 0 else "louder"
+    means = (f"the `{split}` labels average {fmt(mean[split], '_db')} dB against {fmt(mean['val'], '_db')} dB on "
+             f"`val` ({split} − val {diff:+.2f} dB"
+             + (f"; `train` {fmt(mean['train'], '_db')} dB" if mean.get("train") is not None else "") + ")")
+    if d["sign"]:
+        way = "too loud" if d["sign"] > 0 else "too quiet"
+        if diff * d["sign"] < 0:  # quieter test scenes and too loud predictions, or the reverse
+            why = (f"in line with the split: the `{split}` scenes are {quieter} than the ones the models were fitted "
+                   f"and selected on ({means}). A shared bias is a property of the split, not of one model.")
+        else:
+            why = f"which the split's mean labels do not explain ({means})."
+        return (f"**Every fitted model is biased the same way on `{split}`:** all {len(d['runs'])} predict {way} "
+                f"(bias {d['low_db']:+.2f} to {d['high_db']:+.2f} dB), {why}")
+    n_up = sum(1 for r in d["runs"] if metrics["models"][r]["bias_db"] > 0)
+    return (f"**Bias on `{split}`.** The fitted models' biases range from {d['low_db']:+.2f} to {d['high_db']:+.2f} dB "
+            f"({n_up} of {len(d['runs'])} too loud): not one shared direction. For scale, {means}.")
 
 
 def _nlos_mae(model: Mapping[str, Any]) -> float | None:

@@ -413,7 +413,7 @@ def map_scene(scene_id: str, cfg: EvaluateParams, checkpoints: dict[str, str], m
     -------
     one row (:data:`MAP_COLUMNS`) per (map, model): MAE / RMSE / bias (model - simulator) over the cells
     where both have a value, dB; cells at or above ``mark_db`` in the simulator's and in the model's map,
-    and the fraction of cells where both agree on it.
+    and the fraction of cells where both agree on it (NaN when neither map has a loud cell: nothing to agree on).
     """
     from anavi.maps import difference, load_grid, load_maps, map_png, model_map
     from anavi.models.train import load_checkpoint
@@ -437,7 +437,7 @@ def map_scene(scene_id: str, cfg: EvaluateParams, checkpoints: dict[str, str], m
                          "rmse_db": float(np.sqrt(np.mean(err**2))) if err.size else math.nan,
                          "bias_db": float(err.mean()) if err.size else math.nan,
                          "loud_cells_true": int(t_loud.sum()), "loud_cells_pred": int(p_loud.sum()),
-                         "loud_agreement": float(np.mean(t_loud == p_loud)) if both.any() else math.nan})
+                         "loud_agreement": float(np.mean(t_loud == p_loud)) if (t_loud | p_loud).any() else math.nan})
         titles = ["simulator", *models]
         png = map_png(grid, [sim, *predicted], titles, reference=sim, mesh=mesh, mark_db=cfg.mark_db,
                       suptitle=f"{sim.map_id}: {sim.kind.replace('_', ' ')} map, scene {scene_id}")
@@ -459,9 +459,20 @@ def _scene_mesh(scenes_dir: str | Path | None, scene_id: str):
     return None
 
 
+def _finite(v: Any) -> bool:
+    return v is not None and math.isfinite(v)
+
+
+def _cell_weighted(rows: list[dict[str, Any]], key: str) -> float:
+    """The mean of ``key`` over the maps of ``rows`` weighted by their cells (NaN without rows)."""
+    n = sum(r["n_cells"] for r in rows)
+    return sum(r["n_cells"] * r[key] for r in rows) / n if n else math.nan
+
+
 def maps_metrics(cfg: EvaluateParams, rows: list[dict[str, Any]]) -> dict[str, Any]:
     """The ``maps`` entry of ``metrics.json``: per map and model rows, and per model the errors over all
-    cells of all maps (``by_model``: n_cells, mae_db, rmse_db, bias_db, loud_agreement)."""
+    cells of all maps (``by_model``: n_cells, mae_db, rmse_db, bias_db, the loud cells of simulator and model,
+    and loud_agreement over the cells of the maps that have a loud cell: NaN when none has)."""
     from anavi.evaluation.metrics import jsonable
 
     by_model = {}
@@ -474,5 +485,6 @@ def maps_metrics(cfg: EvaluateParams, rows: list[dict[str, Any]]) -> dict[str, A
             "mae_db": sum(x * r["mae_db"] for x, r in zip(w, rs)) if n else math.nan,
             "rmse_db": math.sqrt(sum(x * r["rmse_db"] ** 2 for x, r in zip(w, rs))) if n else math.nan,
             "bias_db": sum(x * r["bias_db"] for x, r in zip(w, rs)) if n else math.nan,
-            "loud_agreement": sum(x * r["loud_agreement"] for x, r in zip(w, rs)) if n else math.nan}
+            "loud_cells_true": sum(r["loud_cells_true"] for r in rs), "loud_cells_pred": sum(r["loud_cells_pred"] for r in rs),
+            "loud_agreement": _cell_weighted([r for r in rs if _finite(r["loud_agreement"])], "loud_agreement")}
     return jsonable({"mark_db": cfg.mark_db, "models": list(cfg.map_models), "by_model": by_model, "maps": rows})
