@@ -340,7 +340,7 @@ def _maps_section(inp: ReportInputs) -> list[Block]:
     if by_model:
         out.append(table(by_model, ("model", "n_maps", "n_cells", "mae_db", "rmse_db", "bias_db", "loud_cells_true",
                                     "loud_cells_pred", "loud_agreement"),
-                         ("model", "maps", "cells", "MAE (dB)", "RMSE (dB)", "bias (dB)", "loud (sim)", "loud (model)",
+                         ("model", "maps", "cells", "MAE (dB)", "RMSE (dB)", "bias (dB)", "loud cells (sim)", "loud cells (model)",
                           "loud agreement"), caption="maps_by_model"))
         none = [r["model"] for r in by_model if r["loud_agreement"] is None]
         if none:
@@ -477,6 +477,8 @@ def _flatten(d: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
             out += _flatten(v, key + ".")
         elif isinstance(v, (list, tuple)) and v and all(isinstance(x, Mapping) for x in v):
             continue  # tables are shown separately
+        elif "ci95" in key and isinstance(v, (list, tuple)) and len(v) == 2:  # an interval: its two ends
+            out += [(f"{key}.low", v[0]), (f"{key}.high", v[1])]
         else:
             out.append((key, v))
     return out
