@@ -52,6 +52,8 @@ class ReportInputs:
     plan_figures : file name -> PNG bytes of ``data/plan/*.png``
     labels : ``data/labels/summary.json`` (fidelity per split, calibration, measured noise; None: absent)
     pretrain : ``data/pretrain/summary.json`` (None: absent); pretrain_picture: its ``predictions.png``
+    specs : run name -> the model's spec as the evaluate stage read it from the checkpoint
+        (``data/evaluate/summary.json``; the train summary's ``spec`` wins where both exist)
     params : block name -> the block as plain data (what produced the outputs)
     code : ``{"anavi", "source_sha256"}``: the version and a digest of the package's source files
     """
@@ -71,8 +73,13 @@ class ReportInputs:
     labels: dict[str, Any] | None = None
     pretrain: dict[str, Any] | None = None
     pretrain_picture: bytes | None = None
+    specs: dict[str, dict[str, Any]] = field(default_factory=dict)
     params: dict[str, Any] = field(default_factory=dict)
     code: dict[str, Any] = field(default_factory=dict)
+
+    def spec(self, run: str) -> dict[str, Any] | None:
+        """The spec of ``run``: its train summary's, else the evaluate stage's; None when neither has it."""
+        return (self.train.get(run) or {}).get("spec") or self.specs.get(run)
 
 
 # ------------------------------------------------------------------------------------------ content
@@ -166,7 +173,8 @@ def _reading_notes(inp: ReportInputs) -> list[Block]:
     (weights, frozen or not), each distance baseline's bias and its cause, and the split difference."""
     from anavi.report import science
 
-    notes = [science.encoders_paragraph(inp.metrics, inp.train), *science.bias_sentences(inp.metrics),
+    specs = {r: inp.spec(r) for r in inp.metrics["models"]}
+    notes = [science.encoders_paragraph(inp.metrics, specs), *science.bias_sentences(inp.metrics),
              science.split_sentence(inp.metrics)]
     notes = [n for n in notes if n]
     return [Heading(3, "How to read these numbers"), Bullets(tuple(notes))] if notes else []
@@ -684,7 +692,8 @@ def build_report(inp: ReportInputs, title: str) -> list[Block]:
     from anavi.report import science
 
     blocks: list[Block] = [Heading(1, title)]
-    for section in (_summary_section, lambda i: science.vision_section(i.metrics, i.train), _models_section,
+    for section in (_summary_section, lambda i: science.vision_section(
+                        i.metrics, {r: {**i.train.get(r, {}), "spec": i.spec(r)} for r in i.metrics["models"]}), _models_section,
                     _baselines_section, _breakdown_section, _ablations_section,
                     lambda i: science.labels_section(i.labels, i.params.get("rir")), _labels_section,
                     lambda i: science.pretrain_section(i.pretrain, i.pretrain_picture), _maps_section,

@@ -132,18 +132,18 @@ def _image_model(network: str) -> bool:
     return network.startswith(("pano", "look")) or network == "ego"
 
 
-def encoders_paragraph(metrics: Mapping[str, Any], train: Mapping[str, Mapping[str, Any]]) -> str | None:
+def encoders_paragraph(metrics: Mapping[str, Any], specs: Mapping[str, Mapping[str, Any] | None]) -> str | None:
     """One plain sentence per encoder setup of the evaluated image models (weights and training mode, read
-    from each run's train summary ``spec``); None when no image model was evaluated."""
+    from each run's spec: ``specs`` run -> the train summary's ``spec``); None when no image model was evaluated."""
     groups: dict[str, list[str]] = {}
     for run, m in metrics["models"].items():
         if _image_model(m.get("network", "")):
-            spec = (train.get(run) or {}).get("spec")
+            spec = specs.get(run)
             groups.setdefault(encoder_sentence(spec) if spec else "unknown (no train summary)", []).append(run)
     if not groups:
         return None
     parts = [f"{_names(runs)}: {how}" for how, runs in groups.items()]
-    text = ("**Image encoders** (each model's ResNet-18, from its train summary): " + "; ".join(parts) + ". Frozen: "
+    text = ("**Image encoders** (each model's ResNet-18, from its spec): " + "; ".join(parts) + ". Frozen: "
             "the encoder's weights stay as loaded and only the layers after it are trained; trained end to end: "
             "the encoder is fine-tuned with them.")
     random_frozen = groups.get("random initialisation, frozen", [])

@@ -132,6 +132,8 @@ def read_report_inputs(params: Params, evaluate_dir: str | Path, train_dir: str 
     inp = ReportInputs(metrics=metrics, figures=figures, maps=metrics.get("maps"),
                        params={name: block_dict(getattr(params, name)) for name in type(params).model_fields},
                        code=code_version())
+    if (ev / "summary.json").is_file():
+        inp.specs = _json(ev / "summary.json").get("specs") or {}
     if inp.maps:
         inp.map_figures = {p.name: p.read_bytes() for p in sorted((ev / "maps").glob("*.png"))}
     if train_dir is not None:

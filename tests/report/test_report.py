@@ -17,19 +17,8 @@ from anavi.config import EvaluateParams, Params
 from anavi.evaluation.metrics import fmt
 from anavi.io import write_table
 from anavi.schemas import RECORDINGS
-from tests.evaluation import make_project
 
 CHROMIUM = Path("/usr/bin/chromium")
-
-
-@pytest.fixture(scope="module")
-def project(tmp_path_factory):
-    d = make_project(tmp_path_factory.mktemp("report"))
-    cfg = EvaluateParams(bootstrap=100)
-    results = [stages.predict_run(r, ck, d["labels"], d["views"], "test")
-               for r, ck in stages.plan_evaluate(cfg, None, d["train"])]
-    d["metrics"] = stages.finish_evaluate(cfg, results, d["labels"], d["poses"], d["evaluate"])
-    return d
 
 
 def build(project, out: Path, recordings=None, plan=None) -> dict:
