@@ -156,14 +156,17 @@ def encoders_paragraph(metrics: Mapping[str, Any], specs: Mapping[str, Mapping[s
 #: what each distance baseline is, and so why it is biased where it is (by network name)
 BASELINE_CAUSES = {
     "heuristic": ("it is the free-field 1/r law 120 − 20 log10(r) dB with a fixed source level (120 dB at 1 m): it "
-                  "ignores the room's reverberant field and walls and knows nothing of the simulated source's level, "
-                  "so its error is mostly a constant offset"),
+                  "ignores the room's reverberant field and walls and knows nothing of the simulated source's level"),
     "dislinreg": ("it is a straight line in distance fitted to the training labels, so it is unbiased on the "
                   "training scenes and its test bias is the difference between the training and test scenes' "
                   "levels at equal distance"),
     "dirdismlp": ("it is a small network on direction and distance fitted to the training labels, so its test bias "
                   "is mostly the difference between the training and test scenes' levels"),
 }
+
+
+#: |bias| / MAE from which a baseline's error is called mostly a constant offset
+OFFSET_SHARE = 0.8
 
 
 def bias_sentences(metrics: Mapping[str, Any]) -> list[str]:
@@ -176,8 +179,11 @@ def bias_sentences(metrics: Mapping[str, Any]) -> list[str]:
         if cause is None or b is None:
             continue
         way = "too loud" if b > 0 else "too quiet" if b < 0 else "neither too loud nor too quiet"
+        share = abs(b) / m["mae_db"] if m.get("mae_db") else None
+        offset = (f"; |bias| is {fmt(share)} of its MAE, so its error is mostly this constant offset"
+                  if share is not None and share >= OFFSET_SHARE else "")
         out.append(f"`{run}` predicts {way} on the `{split}` split: bias {b:+.2f} dB (mean prediction − label over "
-                   f"{m['n']} samples), MAE {fmt(m['mae_db'], '_db')} dB; {cause}.")
+                   f"{m['n']} samples), MAE {fmt(m['mae_db'], '_db')} dB; {cause}{offset}.")
     return out
 
 

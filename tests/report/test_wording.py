@@ -70,6 +70,9 @@ def test_baseline_biases_equal_the_predictions_and_name_their_cause(project, bui
         sentence = next(x for x in md.splitlines() if x.startswith(f"- `{run}` predicts"))
         assert f"predicts {way} on the `test` split: bias {bias:+.2f} dB" in sentence
         assert f"over {len(p)} samples" in sentence
+        share = abs(bias) / float((p["pred_db"] - p["true_db"]).abs().mean())
+        assert (f"|bias| is {share:.3f} of its MAE, so its error is mostly this constant offset" in sentence) == (
+            share >= science.OFFSET_SHARE)
         assert science.BASELINE_CAUSES[network] in sentence
     heur = next(x for x in md.splitlines() if x.startswith("- `heuristic` predicts"))
     assert "free-field 1/r law" in heur and "reverberant field" in heur
