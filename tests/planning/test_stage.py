@@ -104,6 +104,20 @@ def test_stage_functions_end_to_end(project, tmp_path):
         (sim["insample_d_exposure_db"] - sim["d_exposure_db"]).mean(), abs=1e-3)
     assert "plan_ms" not in df.columns  # a timing: in the run record, not in the results
     assert "anp_vs_distance" in s["comparisons"] and "simulator_vs_anp" in s["comparisons"]
+    # every "beats" claim has its interval: per pair at the stage's lambda and at every time budget, from results.csv
+    c = s["comparisons"]["anp_vs_distance"]
+    paired = (main[main["source"] == "anp"].set_index("triple")["exposure_db"]
+              - main[main["source"] == "distance"].set_index("triple")["exposure_db"])
+    assert c["d_exposure_db_mean"] == pytest.approx(paired.mean(), abs=1e-3)
+    lo, hi = c["d_exposure_ci95_db"]
+    assert paired.min() - 1e-6 <= lo <= hi <= paired.max() + 1e-6
+    assert c["verdict"] == ("anp_quieter" if hi < 0 else "distance_quieter" if lo > 0 else "not_significant")
+    budget = s["budget_comparisons"]["anp_vs_distance"]
+    assert set(budget) == set(s["at_time_budget"]["anp"])
+    for level, b in budget.items():
+        assert b["d_exposure_db"] == pytest.approx(
+            s["at_time_budget"]["anp"][level] - s["at_time_budget"]["distance"][level], abs=1e-9)
+        assert b["n_triples"] == 8 and len(b["ci95_db"]) == 2
     assert {p["noise_lambda"] for p in s["pareto"]} == {0.1, 1.0, 10.0}
     assert set(s["presets"]) == {"video_call", "sleeping", "headphones", "empty_home"}
 
