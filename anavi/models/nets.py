@@ -108,6 +108,17 @@ class ImageEncoder(nn.Module):
         return m3, F.normalize(g, dim=1)
 
 
+def load_weights_file(path: Path, missing: str):
+    """``torch.load(path, weights_only=True)`` on the CPU; :class:`WeightsError` with ``missing`` when the file
+    does not exist, or naming the file when torch cannot read it."""
+    if not path.is_file():
+        raise WeightsError(missing)
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001 -- torch raises many types on corrupt files
+        raise WeightsError(f"{path}: not a readable torch checkpoint ({type(err).__name__})") from None
+
+
 def load_imagenet_weights(encoder: ImageEncoder, path: str | Path) -> ImageEncoder:
     """Load a local torchvision ResNet-18 state dict (e.g. ``resnet18-f37072fd.pth``) into an encoder.
 
@@ -122,12 +133,7 @@ def load_imagenet_weights(encoder: ImageEncoder, path: str | Path) -> ImageEncod
         When the file is missing, unreadable, or not a ResNet-18 state dict.
     """
     path = Path(path)
-    if not path.is_file():
-        raise WeightsError(f"{path}: no such ImageNet weights file")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # noqa: BLE001 -- torch raises many types on corrupt files
-        raise WeightsError(f"{path}: not a readable torch state dict ({type(err).__name__})") from None
+    state = load_weights_file(path, f"{path}: no such ImageNet weights file")
     if isinstance(state, dict) and "state_dict" in state and isinstance(state["state_dict"], dict):
         state = state["state_dict"]
     if not isinstance(state, dict) or "conv1.weight" not in state:

@@ -31,7 +31,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from anavi.models.nets import ImageEncoder, WeightsError
+from anavi.models.nets import ImageEncoder, WeightsError, load_weights_file
 
 __all__ = ["FORMAT", "INPUTS", "N_CATEGORIES", "PretrainNet", "load_sim_weights", "pretrain", "pretrain_targets",
            "read_checkpoint"]
@@ -190,12 +190,7 @@ def read_checkpoint(path: str | Path) -> dict:
         Missing, unreadable, or not an anavi pretrain checkpoint.
     """
     path = Path(path)
-    if not path.is_file():
-        raise WeightsError(f"{path}: no pretrained encoder (weights: sim needs the pretrain stage: anavi pretrain)")
-    try:
-        ck = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # noqa: BLE001 -- torch raises many types on corrupt files
-        raise WeightsError(f"{path}: not a readable torch checkpoint ({type(err).__name__})") from None
+    ck = load_weights_file(path, f"{path}: no pretrained encoder (weights: sim needs the pretrain stage: anavi pretrain)")
     if not isinstance(ck, dict) or ck.get("format") != FORMAT or "state_dict" not in ck:
         raise WeightsError(f"{path}: not an anavi pretrain checkpoint (format {FORMAT})")
     return ck
