@@ -27,9 +27,11 @@ stages:
       - flows/cluster.py
       - anavi/scenes/__init__.py
       - anavi/scenes/geometry.py
+      - anavi/scenes/import_report.py
       - anavi/scenes/importer.py
       - anavi/scenes/layout.py
       - anavi/scenes/mapping.py
+      - anavi/scenes/orientation.py
       - anavi/scenes/floor_plan_preview.py
       - anavi/scenes/procedural
       - anavi/stages/scenes.py

@@ -9,8 +9,9 @@ the others get the default category and are reported.  The default ``auto`` clas
 an unmapped group by its normal and height (floor, ceiling or wall, see :func:`classify_auto`).
 
 The geometry is scaled to metres, rotated so that the file's up axis becomes +Z, re-oriented so that
-every face normal points into the air volume (anavi's convention, see :func:`orient_faces`) and
-translated so that the lowest floor lies at z = 0 and the xy bounding box starts at (0, 0).
+every face normal points into the air volume (anavi's convention, see
+:func:`anavi.scenes.orientation.orient_faces`) and translated so that the lowest floor lies at z = 0 and
+the xy bounding box starts at (0, 0).  The report dataclasses are in :mod:`anavi.scenes.import_report`.
 
 Each face's material, first rule that applies: the mapping entry of its group or label when it names
 a material or coefficients (a *surface material* of the scene, stored with its mesh); the mapping's
@@ -24,14 +25,14 @@ Everything here is pure: file bytes are read with trimesh from the path given, n
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import trimesh
-from trimesh.ray.ray_pyembree import RayMeshIntersector
 
+from anavi.scenes.import_report import GroupReport, ImportReport, MaterialRule
 from anavi.scenes.layout import FurnitureItem, SceneLayout
 from anavi.scenes.mapping import (
     AUTO,
@@ -41,6 +42,15 @@ from anavi.scenes.mapping import (
     MeshImportError,
     category_from_name,
     load_mapping,
+)
+from anavi.scenes.orientation import (
+    _HORIZONTAL_NZ,
+    _face_normals,
+    _is_watertight,
+    _lowest_level,
+    _merge_ids,
+    orient_faces,
+    up_axis_rotation,
 )
 from anavi.semantics.categories import MPCAT40, category_id
 from anavi.semantics.materials import (
@@ -62,16 +72,11 @@ __all__ = [
     "DEFAULT_KEY",
     "SUPPORTED_EXTENSIONS",
     "UNIT_SCALES",
-    "GroupReport",
     "ImportMapping",
-    "ImportReport",
-    "MaterialRule",
     "MeshImportError",
     "classify_auto",
     "import_mesh",
     "load_mapping",
-    "orient_faces",
-    "up_axis_rotation",
 ]
 
 #: File extensions the importer reads (lower case, without the dot).
@@ -79,194 +84,16 @@ SUPPORTED_EXTENSIONS: tuple[str, ...] = ("obj", "ply", "glb", "gltf", "stl")
 #: Metres per file unit.
 UNIT_SCALES: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
 
-# Geometry thresholds of the auto classification and the floor search (m, or |cos| for normals).
-_HORIZONTAL_NZ = 0.7  # |nz| above this: a horizontal face (within ~45 deg)
+# Geometry thresholds of the auto classification (m); the horizontal-face threshold and the floor search are
+# in anavi.scenes.orientation.
 _FLOOR_STEP_M = 1.2  # upward faces up to this far above the floor level are floor (steps, platforms)
 _CEILING_MIN_M = 1.5  # downward faces must be at least this far above the floor to be ceiling
-_LEVEL_WINDOW_M = 0.05  # faces within this height of each other form one level
-_LEVEL_AREA_FRACTION = 0.05  # a level is significant when it holds this share of the candidate area
-_SEED_HEIGHT_M = 1.0  # air seed points are lifted this far above the floor (or half-way to what is above)
-_N_SEEDS = 64
-_N_DIRECTIONS = 128
 _STRUCTURAL = frozenset({"void", "unlabeled", "misc", "wall", "floor", "ceiling", "door", "window",
                          "stairs", "column", "beam", "railing"})
 
 
 #: Bump when the same file and options would give a different mesh.
 IMPORTER_VERSION = "2"
-
-
-# ----------------------------------------------------------------------------------------- reports
-@dataclass(frozen=True)
-class GroupReport:
-    """One group of the source file (an OBJ group, a glTF node, a whole STL/PLY).
-
-    Attributes
-    ----------
-    name : the group's display name (OBJ group name, glTF node name, or the file's geometry name)
-    names : every name tried against the mapping, in order (node, mesh, OBJ group, material)
-    n_faces : triangles in the group
-    category : the mapped category, the default category, or ``"auto"``
-    matched_key : the mapping key that matched (``ids.7`` for a label's ``ids`` entry), ``None`` otherwise
-    face_categories : faces per final category (several only for ``auto``)
-    category_from : ``mapping`` (a names key), ``ids``, ``labels`` (a semantic PLY's label table),
-        ``name`` (the group's name spells a category) or ``default``
-    materials : ``{category: material}`` of its faces, e.g. ``{"wall": "plaster (default)"}``
-    """
-
-    name: str
-    names: tuple[str, ...]
-    n_faces: int
-    category: str
-    matched_key: str | None
-    face_categories: dict[str, int]
-    category_from: str = "default"
-    materials: dict[str, str] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class MaterialRule:
-    """Where the material of some faces came from (one per distinct rule that applied).
-
-    Attributes
-    ----------
-    key : where it is (or would be) stated in a mapping file: ``names.<key>``, ``ids.<value>``,
-        ``categories.<category>``
-    category : the faces' category
-    material : the database material (for a surface material: its base)
-    how : ``mapping`` (the names/ids entry), ``categories`` (the categories entry), ``name hint``,
-        ``default`` (the import default), ``drawn`` (a seeded draw among the candidates)
-    surface : index into ``SceneMesh.surfaces`` for ``mapping``/``categories`` rules, else ``None``
-    acoustic_id : the faces' acoustic material id (``SceneMesh.acoustic_ids``)
-    n_faces : faces it covers
-    """
-
-    key: str
-    category: str
-    material: str
-    how: str
-    surface: int | None
-    acoustic_id: int
-    n_faces: int
-
-    def describe(self, surfaces: tuple[SurfaceMaterial, ...]) -> str:
-        """``plaster (default)`` or ``inline (absorption; base plaster) [names.Panel]``."""
-        if self.surface is not None:
-            return f"{surfaces[self.surface].describe()} [{self.key}]"
-        return f"{self.material} ({self.how})"
-
-
-@dataclass(frozen=True)
-class ImportReport:
-    """What :func:`import_mesh` did to a file.
-
-    The vertex transform is ``v_scene = rotation @ (scale * v_file) + translation`` (m).
-
-    Attributes
-    ----------
-    source : path of the imported file
-    scene_id : id given to the scene
-    n_faces, n_vertices : triangles and vertices of the imported mesh
-    groups : one :class:`GroupReport` per group, in file order
-    unmapped_names : display names of the groups that matched no mapping key (sorted)
-    unused_mapping_keys : mapping keys that matched no group (typos show up here; sorted)
-    default_category : the category (or ``auto``) used for unmapped groups
-    watertight : whether the whole mesh (vertices merged) is watertight
-    inverted : whether more than half of the surface area had its normals flipped
-    n_faces_flipped : faces whose winding was reversed to face the air
-    orientation : ``"signed_volume"`` (one closed room) or ``"components_and_rays"``
-    n_enclosures : closed components found to enclose the air (rooms modelled as one closed surface)
-    n_air_seeds : air points whose rays voted on the orientation of open surfaces
-    scale : metres per file unit
-    rotation : (3, 3) rotation taking the file's up axis to +Z
-    translation : (3,) m, applied last
-    floor_z_m : the lowest floor level before the translation, m
-    bounds_m : (2, 3) min and max corner of the imported mesh, m
-    category_faces : faces per category over the whole mesh
-    n_degenerate_faces : zero-area faces (kept, classified as the group says)
-    materials : one :class:`MaterialRule` per rule that gave faces their material
-    surfaces : the scene's surface materials (as ``SceneMesh.surfaces``)
-    face_properties : a PLY's per-face properties (what a mapping's ``face_property`` can name)
-    """
-
-    source: str
-    scene_id: str
-    n_faces: int
-    n_vertices: int
-    groups: tuple[GroupReport, ...]
-    unmapped_names: tuple[str, ...]
-    unused_mapping_keys: tuple[str, ...]
-    default_category: str
-    watertight: bool
-    inverted: bool
-    n_faces_flipped: int
-    orientation: str
-    n_enclosures: int
-    n_air_seeds: int
-    scale: float
-    rotation: tuple[tuple[float, float, float], ...]
-    translation: tuple[float, float, float]
-    floor_z_m: float
-    bounds_m: tuple[tuple[float, float, float], tuple[float, float, float]]
-    category_faces: dict[str, int]
-    n_degenerate_faces: int
-    materials: tuple[MaterialRule, ...] = ()
-    surfaces: tuple[SurfaceMaterial, ...] = ()
-    face_properties: tuple[str, ...] = ()
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-serialisable dict of the report."""
-        out = asdict(self)
-        out["surfaces"] = [s.to_dict() for s in self.surfaces]
-        return out
-
-
-# -------------------------------------------------------------------------------------- transforms
-def up_axis_rotation(up_axis: str) -> np.ndarray:
-    """(3, 3) proper rotation that takes the file's ``up_axis`` to +Z.
-
-    ``y`` is the glTF convention: ``(x, y, z) -> (x, -z, y)`` (a +90 deg turn about X), as Blender
-    imports glTF.  Raises :class:`ValueError` for an unknown axis.
-    """
-    table = {
-        "z": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
-        "-z": [[1, 0, 0], [0, -1, 0], [0, 0, -1]],
-        "y": [[1, 0, 0], [0, 0, -1], [0, 1, 0]],
-        "-y": [[1, 0, 0], [0, 0, 1], [0, -1, 0]],
-        "x": [[0, 0, -1], [0, 1, 0], [1, 0, 0]],
-        "-x": [[0, 0, 1], [0, 1, 0], [-1, 0, 0]],
-    }
-    if up_axis not in table:
-        raise ValueError(f"unknown up_axis {up_axis!r}; expected one of {', '.join(table)}")
-    return np.asarray(table[up_axis], dtype=np.float64)
-
-
-def _face_normals(v: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(F, 3) unit normals (zero when degenerate) and (F,) areas, m^2."""
-    tri = v[f]
-    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    norm = np.linalg.norm(n, axis=1)
-    unit = np.divide(n, norm[:, None], out=np.zeros_like(n), where=norm[:, None] > 0)
-    return unit, 0.5 * norm
-
-
-def _lowest_level(z: np.ndarray, area: np.ndarray) -> float | None:
-    """Lowest height (m) holding a significant share of the area, ``None`` for no faces.
-
-    A level at face height ``z_i`` is significant when the faces within ``_LEVEL_WINDOW_M`` above it
-    hold at least ``_LEVEL_AREA_FRACTION`` of ``area.sum()``; this ignores slivers and small ledges
-    below the real floor.  Falls back to the lowest height.
-    """
-    if len(z) == 0:
-        return None
-    order = np.argsort(z, kind="stable")
-    zs, cum = z[order], np.concatenate([[0.0], np.cumsum(area[order])])
-    total = cum[-1]
-    if total <= 0:
-        return float(zs[0])
-    end = np.searchsorted(zs, zs + _LEVEL_WINDOW_M, side="right")
-    ok = (cum[end] - cum[np.arange(len(zs))]) >= _LEVEL_AREA_FRACTION * total
-    return float(zs[np.argmax(ok)] if ok.any() else zs[0])
 
 
 # ------------------------------------------------------------------------------- classification
@@ -307,194 +134,6 @@ def classify_auto(normals: np.ndarray, centroids: np.ndarray, areas: np.ndarray,
         z_top = float(z[down].max())
         out[down & (z >= z0 + max(_CEILING_MIN_M, 0.5 * (z_top - z0)))] = "ceiling"
     return out
-
-
-# ----------------------------------------------------------------------------------- orientation
-def _fibonacci_sphere(n: int) -> np.ndarray:
-    """(n, 3) unit vectors spread evenly over the sphere."""
-    i = np.arange(n) + 0.5
-    phi = np.arccos(1 - 2 * i / n)
-    theta = math.pi * (1 + 5**0.5) * i
-    return np.stack([np.cos(theta) * np.sin(phi), np.sin(theta) * np.sin(phi), np.cos(phi)], axis=1)
-
-
-def _merge_ids(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Merged vertices (1 um grid) and the (V,) map from the original vertex ids."""
-    key = np.round(v / 1e-6).astype(np.int64)
-    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    return v[first], inverse.ravel()
-
-
-def _components(fm: np.ndarray, groups: np.ndarray) -> np.ndarray:
-    """(F,) connected-component label of each face; components never cross groups."""
-    labels = np.empty(len(fm), dtype=np.int64)
-    base = 0
-    for g in np.unique(groups):
-        idx = np.flatnonzero(groups == g)
-        adj = trimesh.graph.face_adjacency(faces=fm[idx])
-        lab = trimesh.graph.connected_component_labels(adj, node_count=len(idx))
-        labels[idx] = lab + base
-        base += int(lab.max()) + 1
-    return labels
-
-
-def _is_watertight(faces: np.ndarray) -> bool:
-    """Every undirected edge shared by exactly two faces."""
-    edges = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    _, counts = np.unique(edges, axis=0, return_counts=True)
-    return bool(len(counts)) and bool((counts == 2).all())
-
-
-def orient_faces(vertices: np.ndarray, faces: np.ndarray, groups: np.ndarray,
-                 locked_up: np.ndarray, locked_down: np.ndarray) -> tuple[np.ndarray, dict[str, Any]]:
-    """Decide, per face, whether its winding must be reversed so that its normal faces the air.
-
-    Method (vertices merged on a 1 um grid; components are face-connected parts of one group):
-
-    1. The whole mesh is one closed component (a room as a closed surface, e.g. the STL): make the
-       winding consistent and flip everything if the signed volume is positive, so that the normals
-       face the enclosed air (the signed volume is then negative).
-    2. Otherwise each closed (watertight) component is made consistent and given positive volume
-       (outward normals: a solid wall slab, floor slab or piece of furniture), unless it *encloses*
-       the rest (at least half of the other faces' centroids lie inside it): then it is a room
-       shell and gets inward normals.
-    3. Open components: faces marked ``locked_up``/``locked_down`` (horizontal faces of mapped floor /
-       ceiling groups) are turned to face +Z / -Z.  Every other face is oriented by a vote of
-       Embree rays cast in 128 directions from up to 64 air points (floor points lifted by 1 m, or
-       half-way to what is above them; points inside closed solids or outside every enclosure are
-       dropped): a face hit first by a ray must face the ray's origin.  Faces no ray reaches follow
-       their component's summed vote, or keep the file's winding when no face of the component is
-       reached.
-
-    Limits: surfaces seen from the air on both sides (single-sheet partitions, open boxes) follow
-    the majority of the rays; a scene whose floor cannot be found (no floor group and no horizontal
-    faces) gets no air points and keeps the file's winding for open parts.
-
-    Parameters
-    ----------
-    vertices : (V, 3) float64, m, Z up
-    faces : (F, 3) int vertex ids
-    groups : (F,) int group id of each face
-    locked_up, locked_down : (F,) bool, faces that must face +Z / -Z
-
-    Returns
-    -------
-    flip : (F,) bool, faces whose winding must be reversed
-    info : dict with ``orientation``, ``n_enclosures``, ``n_air_seeds``
-    """
-    n_faces = len(faces)
-    vm, vid = _merge_ids(vertices)
-    fm = vid[faces]
-    labels = _components(fm, groups)
-    n_comp = int(labels.max()) + 1
-    normals, areas = _face_normals(vertices, faces)
-    centroids = vertices[faces].mean(axis=1)
-    flip = np.zeros(n_faces, dtype=bool)
-
-    comp_faces = [np.flatnonzero(labels == c) for c in range(n_comp)]
-    closed = np.array([_is_watertight(fm[idx]) for idx in comp_faces])
-
-    def consistent_flip(idx: np.ndarray, outward: bool) -> np.ndarray:
-        mesh = trimesh.Trimesh(vm, fm[idx], process=False, validate=False)
-        trimesh.repair.fix_winding(mesh)
-        new_n, _ = _face_normals(vm, np.asarray(mesh.faces))
-        f = np.einsum("ij,ij->i", new_n, normals[idx]) < 0
-        if (mesh.volume > 0) != outward:
-            f = ~f
-        return f
-
-    if n_comp == 1 and closed[0]:
-        flip[:] = consistent_flip(comp_faces[0], outward=False)
-        return flip, {"orientation": "signed_volume", "n_enclosures": 1, "n_air_seeds": 0}
-
-    # 2. closed components: solids (outward) or enclosures (inward)
-    solids: list[trimesh.Trimesh] = []
-    enclosures: list[trimesh.Trimesh] = []
-    stride = max(1, n_faces // 2000)
-    for c in np.flatnonzero(closed):
-        idx = comp_faces[c]
-        flip[idx] = consistent_flip(idx, outward=True)
-        f_out = faces[idx].copy()
-        f_out[flip[idx]] = f_out[flip[idx]][:, ::-1]
-        body = trimesh.Trimesh(vertices, f_out, process=False, validate=False)
-        others = centroids[labels != c][::stride]
-        lo, hi = vertices[faces[idx]].reshape(-1, 3).min(0), vertices[faces[idx]].reshape(-1, 3).max(0)
-        in_box = np.all((others >= lo) & (others <= hi), axis=1)
-        encloses = len(others) > 0 and in_box.mean() >= 0.5 and \
-            RayMeshIntersector(body).contains_points(others[in_box]).sum() >= 0.5 * len(others)
-        if encloses:
-            flip[idx] = ~flip[idx]
-            enclosures.append(body)
-        else:
-            solids.append(body)
-
-    # 3a. locked horizontal faces of open components
-    open_face = ~closed[labels]
-    lock = open_face & (locked_up | locked_down)
-    flip[open_face & locked_up] = normals[open_face & locked_up, 2] < 0
-    flip[open_face & locked_down] = normals[open_face & locked_down, 2] > 0
-    cur_n = np.where(flip[:, None], -normals, normals)
-
-    free = open_face & ~lock
-    n_seeds = 0
-    if free.any():
-        seeds = _air_seeds(vertices, faces, cur_n, centroids, areas, locked_up, closed[labels],
-                           solids, enclosures)
-        n_seeds = len(seeds)
-        vote = np.zeros(n_faces)
-        if n_seeds:
-            dirs = _fibonacci_sphere(_N_DIRECTIONS)
-            origins = np.repeat(seeds, len(dirs), axis=0)
-            dir_all = np.tile(dirs, (len(seeds), 1))
-            hit = RayMeshIntersector(trimesh.Trimesh(vertices, faces, process=False, validate=False)) \
-                .intersects_first(origins, dir_all)
-            ok = hit >= 0
-            np.add.at(vote, hit[ok], -np.einsum("ij,ij->i", cur_n[hit[ok]], dir_all[ok]))
-        comp_vote = np.bincount(labels, weights=vote, minlength=n_comp)
-        decided = np.where(np.abs(vote) > 1e-9, vote, comp_vote[labels])
-        flip[free] = decided[free] < 0
-    info = {"orientation": "components_and_rays", "n_enclosures": len(enclosures), "n_air_seeds": n_seeds}
-    return flip, info
-
-
-def _air_seeds(vertices, faces, cur_n, centroids, areas, floor_up, face_closed, solids, enclosures):
-    """(S, 3) points in the air: above floor faces, out of solids, inside an enclosure if any."""
-    up = cur_n[:, 2] > _HORIZONTAL_NZ
-    cand = floor_up & up
-    if not cand.any():
-        # no mapped floor: the lowest significant level of the horizontal faces (open parts either way up)
-        horiz = np.where(face_closed, up, np.abs(cur_n[:, 2]) > _HORIZONTAL_NZ)
-        level = _lowest_level(centroids[horiz, 2], areas[horiz])
-        if level is None:
-            return np.empty((0, 3))
-        cand = horiz & (np.abs(centroids[:, 2] - level) <= _LEVEL_WINDOW_M)
-    idx = np.flatnonzero(cand & (areas > 0))
-    if len(idx) == 0:
-        return np.empty((0, 3))
-    rng = np.random.default_rng(0)  # geometry must not depend on the material seed
-    pick = rng.choice(idx, size=4 * _N_SEEDS, p=areas[idx] / areas[idx].sum())
-    r1, r2 = np.sqrt(rng.random(len(pick))), rng.random(len(pick))
-    tri = vertices[faces[pick]]
-    pts = (1 - r1)[:, None] * tri[:, 0] + (r1 * (1 - r2))[:, None] * tri[:, 1] + (r1 * r2)[:, None] * tri[:, 2]
-    base = pts + np.array([0.0, 0.0, 1e-3])
-    ray = RayMeshIntersector(trimesh.Trimesh(vertices, faces, process=False, validate=False))
-    loc, index_ray, _ = ray.intersects_location(base, np.tile([0.0, 0.0, 1.0], (len(base), 1)),
-                                                multiple_hits=False)
-    dist = np.full(len(base), np.inf)
-    dist[index_ray] = loc[:, 2] - base[index_ray, 2]
-    keep = dist > 0.02
-    seeds = base + np.minimum(_SEED_HEIGHT_M, 0.5 * dist)[:, None] * np.array([0.0, 0.0, 1.0])
-    seeds = seeds[keep]
-    for body in solids:
-        if len(seeds):
-            seeds = seeds[~RayMeshIntersector(body).contains_points(seeds)]
-    if enclosures and len(seeds):
-        inside = np.zeros(len(seeds), dtype=bool)
-        for body in enclosures:  # enclosures face inward: test against an outward copy
-            inside |= RayMeshIntersector(trimesh.Trimesh(body.vertices, body.faces[:, ::-1], process=False,
-                                                         validate=False)).contains_points(seeds)
-        seeds = seeds[inside]
-    return seeds[:_N_SEEDS]
 
 
 # ------------------------------------------------------------------------------------------ import

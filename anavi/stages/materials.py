@@ -54,7 +54,7 @@ def fitted_mapping(mapping_text: str | None, report, result, where: str) -> str:
     Parameters
     ----------
     mapping_text : the scene's mapping file as text (comments are kept), ``None`` for none
-    report : the :class:`~anavi.scenes.importer.ImportReport` of the import the fit used
+    report : the :class:`~anavi.scenes.import_report.ImportReport` of the import the fit used
     result : the :class:`~anavi.acoustics.fit.FitResult`
     where : names the scene in messages
 

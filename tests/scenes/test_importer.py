@@ -18,9 +18,9 @@ from anavi.scenes.importer import (
     classify_auto,
     import_mesh,
     load_mapping,
-    up_axis_rotation,
 )
 from anavi.scenes.mapping import MappingEntry
+from anavi.scenes.orientation import up_axis_rotation
 from anavi.semantics.categories import MPCAT40, category_id
 from anavi.semantics.materials import MATERIAL_NAMES, candidates, import_default
 from anavi.semantics.mesh import SceneMesh
