@@ -37,7 +37,9 @@ from _results import machine, update_section
 from anavi.config import ScenesParams, ViewsParams
 from anavi.scenes.procedural import generate_scene
 from anavi.vision.camera import panorama_rays
-from anavi.vision.render import Renderer, ceiling_lights, encode_panorama
+from anavi.vision.lights import ceiling_lights
+from anavi.vision.panorama import encode_panorama
+from anavi.vision.render import Renderer
 
 
 def _median_time(fn, repeats: int) -> float:

@@ -1,6 +1,6 @@
 """One stored panorama as ordinary files (``anavi views export``): what a user opens outside anavi.
 
-:func:`view_files` turns a :class:`~anavi.vision.render.Panorama` into named file contents:
+:func:`view_files` turns a :class:`~anavi.vision.panorama.Panorama` into named file contents:
 
 * ``<pose_id>.rgb.png`` -- the (H, 4W) RGB panorama (left edge looks at 45 degrees, clockwise);
 * ``<pose_id>.depth.npy`` -- (H, 4W) float32 metric depth, m, ``inf`` where the ray hits nothing
@@ -60,7 +60,7 @@ def view_files(pano, pose_id: str, meta: dict) -> dict[str, bytes]:
 
     Parameters
     ----------
-    pano : :class:`~anavi.vision.render.Panorama` (rgb, depth_m, material_id, category_id)
+    pano : :class:`~anavi.vision.panorama.Panorama` (rgb, depth_m, material_id, category_id)
     pose_id : the robot position's id: the files' common prefix
     meta : extra fields of ``<pose_id>.view.json`` (scene_id, split, camera position, ...)
 

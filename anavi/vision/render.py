@@ -17,6 +17,9 @@ capped at 1.  Windows show the outdoors (sky above the horizon, ground below), T
 lamps emissive, mirrors pale.  Shadow rays towards the nearest light are optional (``shadows=True``);
 there is no fog.  Costs are measured in ``benchmarks/bench_views.py``.
 
+The light positions come from :mod:`anavi.vision.lights`; the :class:`Panorama` and its byte encoding (the
+``views`` row) are in :mod:`anavi.vision.panorama`.
+
 Rays that hit nothing get a pale sky colour, ``inf`` depth and id ``-1``.  A camera outside the mesh's
 bounding box, inside a solid (most first hits are back faces) or outside the building (most rays miss)
 raises :class:`RenderError`.
@@ -24,25 +27,19 @@ raises :class:`RenderError`.
 
 from __future__ import annotations
 
-import io
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from PIL import Image
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from trimesh.ray.ray_pyembree import RayMeshIntersector
 
 from anavi.config import ViewsParams
-from anavi.scenes.layout import SceneLayout
 from anavi.semantics.categories import MPCAT40
 from anavi.semantics.mesh import MeshError, SceneMesh
 from anavi.vision.camera import N_VIEWS, panorama_rays
+from anavi.vision.lights import lights_from_mesh
+from anavi.vision.panorama import Panorama, RenderError
 from anavi.vision.textures import dominant_axis, surface_albedo
 
-LIGHT_BELOW_CEILING_M = 0.2
-LIGHT_SPACING_M = math.sqrt(20.0)  # one light per ~20 m^2 of ceiling
 _K_M2 = 6.0  # light strength: direct term = I * K * cos / (d^2 + d0^2)
 _D0_M2 = 1.0
 _HIDDEN_LIGHT_WEIGHT = 0.15  # lights the camera cannot see (other rooms), as a constant fill
@@ -62,49 +59,6 @@ _MAX_BACKFACE_FRACTION = 0.5
 _MAX_MISS_FRACTION = 0.5
 
 
-class RenderError(ValueError):
-    """A render that cannot be made: bad camera position, bad mesh, bad image size or bad bytes."""
-
-
-@dataclass
-class Panorama:
-    """One rendered panorama.
-
-    Attributes
-    ----------
-    rgb : (H, 4W, 3) uint8 sRGB image
-    depth_m : (H, 4W) float32 distance along the ray to the first hit, m (``inf``: no hit)
-    material_id : (H, 4W) int16 index into ``MATERIAL_NAMES`` of the face hit (-1: no hit)
-    category_id : (H, 4W) int16 index into ``MPCAT40`` of the face hit (-1: no hit)
-    camera_xyz : (3,) float64 camera position, m (after any randomised height jitter)
-    pitch_deg : float camera pitch, degrees (0 unless randomised)
-    """
-
-    rgb: np.ndarray
-    depth_m: np.ndarray
-    material_id: np.ndarray
-    category_id: np.ndarray
-    camera_xyz: np.ndarray
-    pitch_deg: float = 0.0
-
-    _FIELDS = ("rgb", "depth_m", "material_id", "category_id", "camera_xyz", "pitch_deg")
-
-    def __getitem__(self, key: str):
-        """Mapping-style access to the fields (``p["rgb"]`` is ``p.rgb``)."""
-        if key not in self._FIELDS:
-            raise KeyError(key)
-        return getattr(self, key)
-
-    @property
-    def height_px(self) -> int:
-        return int(self.rgb.shape[0])
-
-    @property
-    def width_px(self) -> int:
-        """Panorama width (4 x view width), px."""
-        return int(self.rgb.shape[1])
-
-
 @dataclass(frozen=True)
 class _Draw:
     """The randomised quantities of one panorama."""
@@ -113,116 +67,6 @@ class _Draw:
     pitch_deg: float = 0.0
     intensity: float = 1.0
     colour: tuple[float, float, float] = (1.0, 1.0, 1.0)
-
-
-def ceiling_lights(mesh: SceneMesh | None, layout: SceneLayout | None,
-                   spacing_m: float = LIGHT_SPACING_M) -> np.ndarray:
-    """Ceiling light positions of a scene: a grid of about one light per 20 m^2 in each room.
-
-    Parameters
-    ----------
-    mesh : SceneMesh or None
-        Used (:func:`lights_from_mesh`) when the layout has no rooms (imported scenes).
-    layout : SceneLayout or None
-        Rooms with interiors ``x0..x1`` x ``y0..y1`` and ``ceiling_z`` (m).
-    spacing_m : float
-        Target distance between lights, m.
-
-    Returns
-    -------
-    (L, 3) float64 light positions, m, ``LIGHT_BELOW_CEILING_M`` below each room's ceiling.
-
-    Raises
-    ------
-    RenderError
-        When neither a layout with rooms nor a mesh is given.
-    """
-    rooms = list(layout.rooms) if layout is not None else []
-    if not rooms:
-        if mesh is None:
-            raise RenderError("ceiling_lights: need a layout with rooms or a mesh")
-        return lights_from_mesh(mesh, spacing_m)
-    out = []
-    for room in rooms:
-        w, h = room.x1 - room.x0, room.y1 - room.y0
-        nx, ny = max(1, round(w / spacing_m)), max(1, round(h / spacing_m))
-        xs = room.x0 + (np.arange(nx) + 0.5) * w / nx
-        ys = room.y0 + (np.arange(ny) + 0.5) * h / ny
-        z = room.ceiling_z - LIGHT_BELOW_CEILING_M
-        out += [(x, y, z) for x in xs for y in ys]
-    return np.asarray(out, dtype=np.float64).reshape(-1, 3)
-
-
-def lights_from_mesh(mesh: SceneMesh, spacing_m: float = LIGHT_SPACING_M) -> np.ndarray:
-    """Derive ceiling lights from the mesh: about one per ``spacing_m^2`` of each ceiling.
-
-    Downward-facing faces of category ``ceiling`` (or, when there are none, every downward face in the
-    top quarter of the bounding box) are split into connected pieces (by shared vertices; for triangle
-    soups by vertices merged at 1 mm), so that each room's ceiling slab of a procedural scene gets its
-    own light(s).  Each piece of at least 1 m^2 (the
-    largest piece when none is) is sampled at about 1 point per m^2, its points are binned on a
-    ``spacing_m`` grid, and each bin gets one light at its sample point nearest to the bin's
-    area-weighted mean, ``LIGHT_BELOW_CEILING_M`` below the ceiling.
-
-    Returns
-    -------
-    (L, 3) float64, m.  When the mesh has no downward faces at all, one light 0.2 m below the top of
-    the bounding box at its centre.
-    """
-    lo, hi = mesh.bounds
-    tri = mesh.vertices[mesh.faces]
-    normals = mesh.face_normals()
-    area = mesh.face_areas()
-    down = (normals[:, 2] < -0.7) & (area > 1e-9)
-    ceil = down & (mesh.category_id == MPCAT40.index("ceiling"))
-    if not ceil.any():
-        ceil = down & (tri[:, :, 2].mean(axis=1) > lo[2] + 0.75 * (hi[2] - lo[2]))
-    if not ceil.any():
-        return np.array([[(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] - LIGHT_BELOW_CEILING_M]])
-    faces = np.flatnonzero(ceil)
-
-    def pieces(vid: np.ndarray) -> np.ndarray:
-        _, vid = np.unique(vid.reshape(-1, 3 if vid.ndim == 3 else 1), axis=0, return_inverse=True)
-        vid = vid.reshape(-1, 3)
-        edges = np.concatenate([vid[:, [0, 1]], vid[:, [1, 2]]])
-        n_v = int(vid.max()) + 1
-        graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n_v, n_v))
-        return connected_components(graph, directed=False)[1][vid[:, 0]]
-
-    # connected pieces of the ceiling: by shared vertices (procedural scenes: one slab per room) or, for
-    # triangle soups, by vertices merged at 1 mm
-    piece = pieces(mesh.faces[faces])
-    piece_area = np.bincount(piece, weights=area[faces])
-    if piece_area[piece_area >= 1.0].sum() < 0.5 * piece_area.sum():
-        piece = pieces(np.round(mesh.vertices[mesh.faces[faces]] * 1000).astype(np.int64))
-        piece_area = np.bincount(piece, weights=area[faces])
-    keep = piece_area >= 1.0
-    if not keep.any():
-        keep[np.argmax(piece_area)] = True
-    lights = []
-    for pc in np.flatnonzero(keep):
-        pts, wts = [], []
-        for f in faces[piece == pc]:
-            t, a = tri[f], area[f]
-            k = int(min(30, max(1, math.ceil(math.sqrt(a)))))
-            i, j = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
-            lower, upper = (i + j) < k, (i + j) < k - 1
-            bary = np.concatenate([np.stack([(i[lower] + 1 / 3) / k, (j[lower] + 1 / 3) / k], 1),
-                                   np.stack([(i[upper] + 2 / 3) / k, (j[upper] + 2 / 3) / k], 1)])
-            pts.append(t[0] + bary[:, :1] * (t[1] - t[0]) + bary[:, 1:] * (t[2] - t[0]))
-            wts.append(np.full(len(bary), a / (k * k)))
-        p, w = np.concatenate(pts), np.concatenate(wts)
-        span = p[:, :2].max(axis=0) - p[:, :2].min(axis=0)
-        n_cells = np.maximum(1, np.round(span / spacing_m)).astype(np.int64)
-        cell = np.minimum((n_cells * (p[:, :2] - p[:, :2].min(axis=0)) / np.maximum(span, 1e-9)).astype(np.int64),
-                          n_cells - 1)
-        key = cell[:, 0] * n_cells[1] + cell[:, 1]
-        for c in np.unique(key):
-            sel = key == c
-            mean = np.average(p[sel], axis=0, weights=w[sel])
-            best = p[sel][np.argmin(np.linalg.norm(p[sel] - mean, axis=1))]
-            lights.append(best - [0.0, 0.0, LIGHT_BELOW_CEILING_M])
-    return np.asarray(lights, dtype=np.float64)
 
 
 class Renderer:
@@ -236,8 +80,8 @@ class Renderer:
         Image size (``width_px`` per view, ``height_px``), ``ambient``, ``light_intensity``,
         ``textures`` and ``randomisation``.
     lights_xyz : (L, 3) float array or None
-        Ceiling light positions, m (e.g. :func:`ceiling_lights` of the layout).  None derives them from
-        the mesh (:func:`lights_from_mesh`).
+        Ceiling light positions, m (e.g. :func:`anavi.vision.lights.ceiling_lights` of the layout).  None
+        derives them from the mesh (:func:`anavi.vision.lights.lights_from_mesh`).
     shadows : bool
         Cast one shadow ray per lit pixel towards the light nearest the camera (one more Embree call:
         about +50% render time for soft shadows that barely show, see ``benchmarks/bench_views.py``;
@@ -575,97 +419,3 @@ class Renderer:
 
 def _fmt(v: np.ndarray) -> str:
     return "(" + ", ".join(f"{float(x):.3f}" for x in np.asarray(v).ravel()) + ")"
-
-
-# ---------------------------------------------------------------------- bytes
-def encode_panorama(p: Panorama, png_compress_level: int) -> dict:
-    """The byte columns of a ``views`` row (see ``anavi.schemas.VIEWS``).
-
-    Parameters
-    ----------
-    p : Panorama
-    png_compress_level : int, 0..9 (zlib level of the PNG)
-
-    Returns
-    -------
-    dict with ``rgb_png`` (PNG bytes of the (H, 4W, 3) image), ``depth_f16`` ((H, 4W) float16
-    little-endian, m; inf: no hit), ``material_ids_i16`` and ``category_ids_i16`` ((H, 4W) int16
-    little-endian; -1: no hit), ``height_px`` (H), ``width_px`` (4W), and the camera pose
-    ``camera_x``, ``camera_y``, ``camera_z`` (m) and ``pitch_deg``.
-    """
-    if not 0 <= int(png_compress_level) <= 9:
-        raise RenderError(f"encode_panorama: png_compress_level must be 0..9, got {png_compress_level}")
-    rgb = np.ascontiguousarray(p.rgb, dtype=np.uint8)
-    if rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise RenderError(f"encode_panorama: rgb must be (H, W, 3) uint8, got shape {rgb.shape}")
-    H, W = rgb.shape[:2]
-    for name in ("depth_m", "material_id", "category_id"):
-        if np.shape(getattr(p, name)) != (H, W):
-            raise RenderError(f"encode_panorama: {name} shape {np.shape(getattr(p, name))} != {(H, W)}")
-    buf = io.BytesIO()
-    Image.fromarray(rgb, mode="RGB").save(buf, format="PNG", compress_level=int(png_compress_level))
-    cam = np.asarray(p.camera_xyz, dtype=np.float64).reshape(3)
-    return {
-        "camera_x": float(cam[0]),
-        "camera_y": float(cam[1]),
-        "camera_z": float(cam[2]),
-        "pitch_deg": float(p.pitch_deg),
-        "height_px": int(H),
-        "width_px": int(W),
-        "rgb_png": buf.getvalue(),
-        "depth_f16": np.asarray(p.depth_m).astype("<f2").tobytes(),
-        "material_ids_i16": np.asarray(p.material_id).astype("<i2").tobytes(),
-        "category_ids_i16": np.asarray(p.category_id).astype("<i2").tobytes(),
-    }
-
-
-def decode_panorama(row: dict) -> Panorama:
-    """Inverse of :func:`encode_panorama`: arrays from a ``views`` row.
-
-    Parameters
-    ----------
-    row : mapping with ``height_px``, ``width_px`` (panorama width, 4W), ``rgb_png``, ``depth_f16``,
-        ``material_ids_i16``, ``category_ids_i16`` and optionally ``camera_x/y/z`` and ``pitch_deg``.
-
-    Returns
-    -------
-    Panorama with rgb (H, 4W, 3) uint8, depth_m float32 (m), material_id and category_id int16
-    (camera NaN when the row has no camera columns).
-
-    Raises
-    ------
-    RenderError
-        Naming the field that is missing, undecodable or of the wrong size.
-    """
-    for key in ("height_px", "width_px", "rgb_png", "depth_f16", "material_ids_i16", "category_ids_i16"):
-        if key not in row:
-            raise RenderError(f"decode_panorama: field {key!r} missing")
-    try:
-        H, W = int(row["height_px"]), int(row["width_px"])
-    except (TypeError, ValueError):
-        raise RenderError("decode_panorama: fields 'height_px'/'width_px' must be integers") from None
-    if H <= 0 or W <= 0:
-        raise RenderError(f"decode_panorama: fields 'height_px'/'width_px' must be positive, got {H}x{W}")
-    try:
-        with Image.open(io.BytesIO(bytes(row["rgb_png"]))) as img:
-            img.load()
-            rgb = np.asarray(img.convert("RGB") if img.mode != "RGB" else img, dtype=np.uint8)
-    except Exception as err:  # noqa: BLE001 -- Pillow raises many types on corrupt data
-        raise RenderError(f"decode_panorama: field 'rgb_png' is not a readable PNG ({type(err).__name__})") from None
-    if rgb.shape != (H, W, 3):
-        raise RenderError(f"decode_panorama: field 'rgb_png' is {rgb.shape[1]}x{rgb.shape[0]}, expected {W}x{H}")
-
-    def arr(key: str, dtype: str) -> np.ndarray:
-        raw = bytes(row[key])
-        if len(raw) != H * W * 2:
-            raise RenderError(f"decode_panorama: field {key!r} has {len(raw)} bytes, expected {H * W * 2} "
-                              f"for {H}x{W}")
-        return np.frombuffer(raw, dtype=dtype).reshape(H, W)
-
-    depth = arr("depth_f16", "<f2").astype(np.float32)
-    mat = arr("material_ids_i16", "<i2").astype(np.int16)
-    cat = arr("category_ids_i16", "<i2").astype(np.int16)
-    cam = np.array([row.get("camera_x", np.nan), row.get("camera_y", np.nan), row.get("camera_z", np.nan)],
-                   dtype=np.float64)
-    return Panorama(rgb=rgb, depth_m=depth, material_id=mat, category_id=cat, camera_xyz=cam,
-                    pitch_deg=float(row.get("pitch_deg", 0.0)))

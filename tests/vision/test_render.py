@@ -15,15 +15,9 @@ from anavi.semantics.materials import MATERIAL_NAMES, material_id
 from anavi.semantics.mesh import SceneMesh
 from anavi.vision.camera import azimuth_to_column, panorama_rays
 from anavi.vision.contact_sheet import contact_sheet
-from anavi.vision.render import (
-    Panorama,
-    Renderer,
-    RenderError,
-    ceiling_lights,
-    decode_panorama,
-    encode_panorama,
-    lights_from_mesh,
-)
+from anavi.vision.lights import ceiling_lights, lights_from_mesh
+from anavi.vision.panorama import Panorama, RenderError, decode_panorama, encode_panorama
+from anavi.vision.render import Renderer
 
 LX, LY, LZ = 4.0, 3.0, 2.5  # interior of the box room, m
 T = 0.2  # slab thickness, m
