@@ -13,7 +13,7 @@ stages:
     deps:
       - data/imports
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -43,7 +43,7 @@ stages:
     deps:
       - data/scenes
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -72,7 +72,7 @@ stages:
       - data/poses
       - data/scenes
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -101,7 +101,7 @@ stages:
       - data/rir
       - data/poses
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -134,7 +134,7 @@ stages:
       - data/poses
       - data/scenes
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -166,7 +166,7 @@ stages:
       - data/recordings_demo
       - data/train/look_rgb
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -203,7 +203,7 @@ stages:
       - data/scenes
       - data/poses
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -261,7 +261,7 @@ stages:
     deps:
       - data/views
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/semantics
       - anavi/io
@@ -298,7 +298,7 @@ stages:
         - data/views
         - data/pretrain
         - anavi/__init__.py
-        - anavi/config.py
+        - anavi/config
         - anavi/schemas.py
         - anavi/semantics
         - anavi/io
@@ -332,7 +332,7 @@ stages:
       - data/train/${plan.model}
       - data/recordings
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -383,7 +383,7 @@ stages:
       - data/maps
       - data/scenes
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics

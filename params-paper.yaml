@@ -1,5 +1,5 @@
 # anavi pipeline parameters: one block per DVC stage (same names as the stages and data/ folders).
-# Validated by anavi/config.py (unknown keys and wrong types are errors naming the key).
+# Validated by anavi/config/ (unknown keys and wrong types are errors naming the key).
 # PAPER SCALE: the sizes of the ANAVI paper (85 scenes split 59/11/15, 5000 train / 500 val and
 # test samples per scene, source at floor height, pairs stored twice by reciprocity).
 # Use it with:  cp params-paper.yaml params.yaml && dvc repro   (about 308k RIRs: ~35 core-hours

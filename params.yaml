@@ -1,5 +1,5 @@
 # anavi pipeline parameters: one block per DVC stage (same names as the stages and data/ folders).
-# Validated by anavi/config.py (unknown keys and wrong types are errors naming the key).
+# Validated by anavi/config/ (unknown keys and wrong types are errors naming the key).
 # This is the embedded default: small enough to run end to end on a 2-core laptop in minutes.
 # params-paper.yaml holds the paper's sizes.
 
@@ -195,7 +195,7 @@ pretrain:
 
 train:
   # One entry per trained model (a DVC `train` stage each: data/train/<key>/).  Keys name the run; `name`
-  # (the network) defaults to the key.  Unset fields take the paper's settings (anavi/config.py ModelSpec):
+  # (the network) defaults to the key.  Unset fields take the paper's settings (anavi/config/learning.py ModelSpec):
   # Huber delta 0.1, AdamW lr 0.01 (weight decay 0.01), x0.95 every 10 epochs, batch 64, seed 42.
   # Learned models train with 3 seeds (n_seeds); the one with the lowest validation loss is the model.
   # Image encoders: `weights: sim` (pretrained on our renders by the pretrain stage), frozen, features

@@ -50,7 +50,8 @@ def test_the_closure_follows_lazy_imports_and_package_reexports():
     not every module a package's ``__init__`` imports."""
     labels = {str(f.relative_to(ROOT)) for f in stage_code("anavi labels")}
     assert {"flows/labels.py", "anavi/stages/labels.py", "anavi/acoustics/labels.py",  # lazy, inside functions
-            "anavi/stages/__init__.py", "anavi/schemas.py", "anavi/config.py"} <= labels
+            "anavi/stages/__init__.py", "anavi/schemas.py",
+            "anavi/config/__init__.py", "anavi/config/params.py"} <= labels  # load_params, through the re-export
     assert "anavi/stages/maps.py" not in labels and "anavi/vision/render.py" not in labels  # other stages' code
     assert "anavi/cli.py" not in labels
     rir = {str(f.relative_to(ROOT)) for f in stage_code("anavi --params params.yaml rir")}

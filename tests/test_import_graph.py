@@ -1,7 +1,8 @@
 """The import rule of ``docs/ARCHITECTURE.md``, read from the source (``ast``, also imports inside functions):
 
-* the top-level packages of ``anavi/`` (``anavi.scenes``, ``anavi.acoustics``, ``anavi.semantics``, ...; the
-  single modules ``anavi.config``, ``anavi.schemas``, ...) import each other without a cycle;
+* the top-level packages of ``anavi/`` (``anavi.scenes``, ``anavi.acoustics``, ``anavi.semantics``,
+  ``anavi.config``, ...; the single modules ``anavi.schemas``, ``anavi.seeds``, ...) import each other without
+  a cycle;
 * the library (everything of ``anavi/`` but ``anavi/stages/`` and ``anavi/cli.py``) never imports
   ``anavi.stages``, ``anavi.cli`` or ``flows``.
 """
