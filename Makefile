@@ -9,7 +9,7 @@ export PREFECT_SERVER_ANALYTICS_ENABLED := false
 export DO_NOT_TRACK := 1
 export DVC_NO_ANALYTICS := 1
 # Prefect: result cache and run history in the project (.prefect/); a run reports to PREFECT_API_URL when
-# set (`prefect server start`), else to one temporary server per command.  Console logging: anavi/cli.py.
+# set (`prefect server start`), else to one temporary server per command.  Console logging: anavi/cli/__init__.py.
 export PREFECT_HOME := $(CURDIR)/.prefect
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 

@@ -1,7 +1,7 @@
 """The code a DVC stage runs: the modules of ``anavi/`` and ``flows/`` its command imports, transitively (AST).
 
-A stage's ``cmd`` is ``anavi <command> ...``; its entry points are the names ``anavi/cli.py``'s
-``cmd_<command>`` imports (the stage's flow, or the library functions it calls) plus ``anavi.config`` (every
+A stage's ``cmd`` is ``anavi <command> ...``; its entry points are the names the ``cmd_<command>`` function of the
+``anavi/cli/`` package imports (the stage's flow, or the library functions it calls) plus ``anavi.config`` (every
 command reads the params through it).  From there every ``import`` and ``from ... import`` of a module is
 followed (also those inside functions: anavi imports lazily), with one refinement that keeps the set to what
 a stage runs: a name taken from a package (``from anavi.maps import load_maps``, or ``stages.plan_labels``
@@ -12,8 +12,8 @@ counts (it runs), and a name defined in it follows all of its imports.
 Data files of the package (``.json``, ``.yaml``, ``.csv``: the material database, the paper's tables) count
 with every module of their folder, including non-package subfolders (``anavi/recordings/reference/``).
 
-``anavi/cli.py`` (argument parsing only) and the run-record writer are not counted: neither changes what a
-stage writes into its output folder.
+The ``anavi/cli/`` package (argument parsing only) and the run-record writer are not counted: neither changes
+what a stage writes into its output folder.
 """
 
 from __future__ import annotations
@@ -24,9 +24,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("anavi", "flows")
-#: Modules a stage runs that do not change its outputs (see the module docstring).
+#: Modules (with their submodules) a stage runs that do not change its outputs (see the module docstring).
 NOT_COUNTED = ("anavi.cli", "anavi.io.runs")
 DATA_SUFFIXES = (".json", ".yaml", ".csv")
+#: The package whose ``cmd_<command>`` functions (in any of its modules) are the entry points of the stages.
+CLI = "anavi.cli"
 
 
 def module_file(name: str) -> Path | None:
@@ -38,6 +40,11 @@ def module_file(name: str) -> Path | None:
         if f.is_file():
             return f
     return None
+
+
+def not_counted(name: str) -> bool:
+    """Whether module ``name`` is one of :data:`NOT_COUNTED` or inside one of them."""
+    return any(name == m or name.startswith(f"{m}.") for m in NOT_COUNTED)
 
 
 def is_package(name: str) -> bool:
@@ -115,12 +122,12 @@ class Closure:
         parts = name.split(".")
         for k in range(1, len(parts) + 1):
             f = module_file(".".join(parts[:k]))
-            if f is not None and ".".join(parts[:k]) not in NOT_COUNTED:
+            if f is not None and not not_counted(".".join(parts[:k])):
                 self.files.add(f)
 
     def whole(self, name: str) -> None:
         """Everything module ``name`` runs: its file and every import in it, followed."""
-        if name in self._whole or module_file(name) is None or name in NOT_COUNTED:
+        if name in self._whole or module_file(name) is None or not_counted(name):
             return
         self._whole.add(name)
         self._touch(name)
@@ -153,7 +160,7 @@ class Closure:
 
     def name(self, module: str, attr: str) -> None:
         """What using ``module.attr`` runs: the module defining it (through a package's re-exports)."""
-        if (module, attr) in self._names or module_file(module) is None or module in NOT_COUNTED:
+        if (module, attr) in self._names or module_file(module) is None or not_counted(module):
             return
         self._names.add((module, attr))
         sub = f"{module}.{attr}"
@@ -167,21 +174,28 @@ class Closure:
         self.whole(module)
 
 
+def cli_modules() -> list[str]:
+    """The modules of the :data:`CLI` package: the package itself and every ``.py`` file in its folder."""
+    folder = module_file(CLI).parent
+    return [CLI, *(f"{CLI}.{f.stem}" for f in sorted(folder.glob("*.py")) if f.stem not in ("__init__", "__main__"))]
+
+
 def command_entry(command: str) -> list[tuple[str, str]]:
-    """(module, name) pairs imported inside ``anavi/cli.py``'s ``cmd_<command>`` (its stage's code)."""
-    tree = _tree("anavi.cli")
-    fn = next((n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == f"cmd_{command}"), None)
-    if fn is None:
-        raise KeyError(f"anavi/cli.py has no cmd_{command} for the stage command `anavi {command}`")
-    return [(_absolute("anavi.cli", node), a.name) for node in ast.walk(fn) if isinstance(node, ast.ImportFrom)
-            for a in node.names]
+    """(module, name) pairs imported inside ``cmd_<command>`` of the ``anavi/cli/`` package (its stage's code)."""
+    for module in cli_modules():
+        fn = next((n for n in _tree(module).body if isinstance(n, ast.FunctionDef) and n.name == f"cmd_{command}"),
+                  None)
+        if fn is not None:
+            return [(_absolute(module, node), a.name) for node in ast.walk(fn) if isinstance(node, ast.ImportFrom)
+                    for a in node.names]
+    raise KeyError(f"anavi/cli/ has no cmd_{command} for the stage command `anavi {command}`")
 
 
 def stage_code(cmd: str) -> set[Path]:
     """The code files (absolute paths) a stage whose ``cmd`` is ``anavi <command> ...`` runs."""
     import shlex
 
-    from anavi.cli import build_parser
+    from anavi.cli.parser import build_parser
 
     words = shlex.split(cmd)
     if len(words) < 2 or words[0] != "anavi":

@@ -4,7 +4,8 @@ import argparse
 
 import pytest
 
-from anavi.cli import build_parser, main
+from anavi.cli import main
+from anavi.cli.parser import build_parser
 
 
 def parsers(p: argparse.ArgumentParser, name: str = "anavi"):
@@ -51,7 +52,7 @@ def test_depth_files_png_millimetres_zero_is_no_hit(tmp_path):
     import numpy as np
     from PIL import Image
 
-    from anavi.cli import _read_depth
+    from anavi.cli.predict import _read_depth
 
     mm = np.full((16, 64), 2500, np.uint16)
     mm[0, :4] = 0

@@ -53,6 +53,6 @@ def test_the_closure_follows_lazy_imports_and_package_reexports():
             "anavi/stages/__init__.py", "anavi/schemas.py",
             "anavi/config/__init__.py", "anavi/config/params.py"} <= labels  # load_params, through the re-export
     assert "anavi/stages/maps.py" not in labels and "anavi/vision/render.py" not in labels  # other stages' code
-    assert "anavi/cli.py" not in labels
+    assert not any(f.startswith("anavi/cli/") for f in labels)  # the cli package: argument parsing only
     rir = {str(f.relative_to(ROOT)) for f in stage_code("anavi --params params.yaml rir")}
     assert "anavi/semantics/materials/materials.json" in rir  # package data beside a module

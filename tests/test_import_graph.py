@@ -3,7 +3,7 @@
 * the top-level packages of ``anavi/`` (``anavi.scenes``, ``anavi.acoustics``, ``anavi.semantics``,
   ``anavi.config``, ...; the single modules ``anavi.schemas``, ``anavi.seeds``, ...) import each other without
   a cycle;
-* the library (everything of ``anavi/`` but ``anavi/stages/`` and ``anavi/cli.py``) never imports
+* the library (everything of ``anavi/`` but ``anavi/stages/`` and ``anavi/cli/``) never imports
   ``anavi.stages``, ``anavi.cli`` or ``flows``.
 """
 

@@ -1,0 +1,283 @@
+"""The ``cmd_<command>`` functions of ``anavi``: one per pipeline stage (its Prefect flow), and ``scenes import``,
+``materials fit``, ``views export``, ``plan`` (the stage or one ``--scene`` query), ``pipeline`` and
+``run-deployment`` (``predict`` is :mod:`anavi.cli.predict`).
+
+Each imports its stage's code inside the function (a fast ``anavi --help``; ``tests/code_deps.py`` reads a stage's
+code from these imports).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from anavi.cli import runtime
+from anavi.cli.runtime import _facts, _params, _run
+
+
+# A stage command returns (its output folder, the facts of this run): main writes the run record.
+def cmd_scenes(args) -> tuple[str, dict]:
+    from flows.scenes import scenes
+
+    _run(scenes, params_path=args.params, out_dir=args.out, root=str(Path.cwd()))
+    print(f"anavi scenes: wrote {args.out}/scenes.parquet")
+    return args.out, {}
+
+
+def cmd_scenes_import(args) -> None:
+    from anavi.config import ImportSpec
+    from anavi.stages import import_meshes
+
+    if args.scene_id and len(args.paths) > 1:
+        raise ValueError("--scene-id names one scene: give a single PATH with it")
+    specs = [
+        ImportSpec(path=p, scene_id=args.scene_id, split=args.split, units=args.units,
+                   unit_scale=args.unit_scale, up_axis=args.up_axis, mapping=args.mapping,
+                   default_category=args.default_category)
+        for p in args.paths
+    ]
+    import_meshes(specs, params_path=args.params, copy_to=args.copy_to, register=not args.dry_run)
+
+
+def cmd_materials_fit(args) -> None:
+    import math
+
+    from anavi.stages.materials import fit_scene_materials
+
+    params = _params(args)
+    r = fit_scene_materials(args.scene, args.source, args.receiver, args.measured, args.out, params.scenes.imports,
+                            params.rir, metric=args.metric, table_out=args.table, calls=args.calls, rays=args.rays,
+                            max_iter=args.max_iter, tolerance=args.tolerance, frame=args.frame, root=Path.cwd())
+
+    def fmt(v: float, err: float) -> str:
+        return f"{v:8.2f}  ({err:+6.1f})" if math.isfinite(v) else "    > IR  (   n/a)"
+
+    print(f"anavi materials fit: {args.scene} ({r['volume_m3']:.1f} m3, {r['area_m2']:.1f} m2 seen from the "
+          f"source), {r['checks']} engine checks, {'converged' if r['converged'] else 'NOT converged'}")
+    print("  band_hz  measured_s  before_s  (err %)   after_s  (err %)  factor   (> IR: the decay outlasts the "
+          "simulated IR)")
+    for row in r["rows"]:
+        print(f"  {row['band_hz']:7g}  {row['measured_s']:10.2f}  {fmt(row['before_s'], row['before_error_pct'])}  "
+              f"{fmt(row['after_s'], row['after_error_pct'])}  {row['factor']:6.3f}")
+    if not r["converged"]:
+        print(f"  not within --tolerance in every band; the best of the checks is written. The engine's "
+              f"rir.rlr.frequency_bands ({params.rir.rlr.frequency_bands}) mix neighbouring octaves (8 resolves "
+              "them better); more --calls or --rays lower the noise")
+    if r["unreachable"]:
+        print(f"  bands {', '.join(f'{b:g}' for b in r['unreachable'])} Hz: the materials cannot absorb enough "
+              "(the factor hit its bound)")
+    print(f"  wrote {r['out']} (the mapping with fitted coefficients) and {r['table']}")
+
+
+def cmd_poses(args) -> tuple[str, dict]:
+    from flows.poses import poses
+
+    _run(poses, params_path=args.params, scenes_dir=args.scenes, out_dir=args.out)
+    print(f"anavi poses: wrote {args.out}")
+    return args.out, {}
+
+
+def cmd_rir(args) -> tuple[str, dict]:
+    from flows.rir import rir
+
+    summary = _run(rir, params_path=args.params, poses_dir=args.poses, scenes_dir=args.scenes, out_dir=args.out)
+    print(f"anavi rir: wrote {summary['n_rows']} IRs of {summary['n_samples']} samples to {args.out} "
+          f"({summary['n_chunks_computed']} chunks computed, {summary['n_chunks_cached']} from cache)")
+    return args.out, _facts(summary, "n_chunks_cached", "n_chunks_computed", "seconds")
+
+
+def cmd_labels(args) -> tuple[str, dict]:
+    from flows.labels import labels
+
+    summaries = _run(labels, params_path=args.params, rir_dir=args.rir, poses_dir=args.poses, out_dir=args.out)
+    n = sum(s["n_samples"] for s in summaries)
+    bad = sum(len(s["rejected"]) for s in summaries)
+    print(f"anavi labels: wrote {n} labelled samples to {args.out}" + (f" ({bad} IRs rejected)" if bad else ""))
+    return args.out, {}
+
+
+def cmd_views(args) -> tuple[str, dict]:
+    from flows.views import views
+
+    summary = _run(views, params_path=args.params, scenes_dir=args.scenes, poses_dir=args.poses, out_dir=args.out)
+    print(f"anavi views: wrote {summary['n_views']} panoramas to {args.out} "
+          f"({summary['n_chunks_computed']} chunks rendered, {summary['n_chunks_cached']} from cache)")
+    return args.out, _facts(summary, "n_chunks_cached", "n_chunks_computed", "seconds")
+
+
+def cmd_recordings(args) -> tuple[str, dict]:
+    from flows.recordings import recordings
+
+    summary = _run(recordings, params_path=args.params, manifest=args.manifest, out_dir=args.out, root=str(Path.cwd()))
+    extra = f", {summary['comparison']['n_rows']} compared" if "comparison" in summary else ""
+    print(f"anavi recordings: wrote {summary['n_ok']} of {summary['n_rows']} recordings to {args.out} "
+          f"({summary['n_errors']} errors, {len(summary['flagged'])} flagged, "
+          f"{summary['n_action_profiles']} action profiles{extra}; see {args.out}/summary.json)")
+    return args.out, _facts(summary, "seconds")
+
+
+def cmd_maps(args) -> tuple[str, dict]:
+    from flows.maps import maps
+
+    summary = _run(maps, params_path=args.params, scenes_dir=args.scenes, poses_dir=args.poses, out_dir=args.out)
+    print(f"anavi maps: wrote {summary['n_maps']} maps of {summary['n_scenes']} test scenes "
+          f"({summary['n_cells']} cells with panoramas) to {args.out} in {summary['seconds']:.0f} s "
+          f"({summary['n_units_cached']} of {summary['n_units']} units from cache)")
+    return args.out, _facts(summary, "n_units_cached", "n_units_computed", "timings", "plan_s", "seconds")
+
+
+def cmd_pretrain(args) -> tuple[str, dict]:
+    if runtime._API is not None:  # a configured Prefect API: the pretrain flow, seen in the UI
+        from flows.pretrain import pretrain
+
+        s = _run(pretrain, params_path=args.params, views_dir=args.views, out_dir=args.out,
+                 progress=not args.no_progress)
+    else:  # the function the flow runs, without starting a temporary server (see flows/pretrain.py)
+        from flows.pretrain import run_pretrain
+
+        s = run_pretrain(_params(args).pretrain, args.views, args.out, progress=not args.no_progress)
+    m = s["metrics"]
+    print(f"anavi pretrain: {s['n_train_panoramas']} panoramas; validation from RGB alone: depth MAE "
+          f"{m['val_depth_mae_m']:.2f} m (trivial {m['val_depth_mae_m_trivial']:.2f} m), category accuracy "
+          f"{m['val_category_acc']:.3f} (trivial {m['val_category_acc_trivial']:.3f}); wrote {args.out}/encoder.pt")
+    return args.out, _facts(s, "seconds")
+
+
+def cmd_train(args) -> tuple[str, dict]:
+    out = args.out or f"data/train/{args.model}"
+    if runtime._API is not None:  # a configured Prefect API: the train flow, seen in the UI
+        from flows.train import train
+
+        s = _run(train, model=args.model, params_path=args.params, labels_dir=args.labels, views_dir=args.views,
+                 out_dir=out, device=args.device, progress=not args.no_progress)
+    else:  # the function the flow runs, without starting a temporary server (see flows/train.py)
+        from anavi.stages.train import train_run
+
+        s = train_run(args.model, _params(args).train, Path(args.labels).resolve(), Path(args.views).resolve(),
+                      Path(out).resolve(), device=args.device, progress=not args.no_progress)
+    print(f"anavi train: {args.model} ({s['model']}) best epoch {s['best_epoch']}, val MAE "
+          f"{s['best_val_mae_db']:.2f} dB on {s['n_val']} samples; wrote {out}/best.pt")
+    return out, _facts(s, "resumed", "epochs_run", "train_samples_per_s", "seconds_data", "seconds_train",
+                       "epoch_seconds")
+
+
+def cmd_views_export(args) -> None:
+    from anavi.stages.views import export_view
+
+    written = export_view(args.views, args.scene_id, args.pose_id, args.out)
+    print(f"anavi views export: wrote {len(written)} files of {args.pose_id} to {args.out}: "
+          + ", ".join(p.name for p in written))
+
+
+def _xy_arg(text: str, name: str, extra: int = 0) -> list[float]:
+    """``x,y`` (plus up to ``extra`` more numbers) of a plan option, as floats; ValueError naming the option."""
+    parts = [t.strip() for t in str(text).split(",")]
+    try:
+        vals = [float(t) for t in parts]
+    except ValueError:
+        vals = []
+    if not 2 <= len(vals) <= 2 + extra:
+        form = "x,y" + ",weight" * extra
+        raise ValueError(f"{name} must be {form} (numbers, m), got {text!r}")
+    return vals
+
+
+def cmd_plan(args) -> tuple[str, dict] | None:
+    if args.scene is None:
+        if any(v for v in (args.start, args.goal, args.listener)):
+            raise ValueError("--start, --goal and --listener plan one query: give --scene too")
+        from flows.plan import plan
+
+        out = args.out or "data/plan"
+        s = _run(plan, params_path=args.params, poses_dir=args.poses, maps_dir=args.maps, train_dir=args.train,
+                 recordings_dir=args.recordings, out_dir=out)
+        parts = [f"{k} {v['d_exposure_db_mean']:+.1f} dB exposure, {v['time_overhead_pct_mean']:+.0f}% time"
+                 for k, v in s["sources"].items()]
+        print(f"anavi plan: {s['n_triples']} triples judged by the simulator at lambda {s['noise_lambda']:g}: "
+              + "; ".join(parts) + f"; wrote {out}")
+        return out, _facts(s, "seconds", "timings")
+    from anavi.planning import Listener
+    from anavi.stages.plan import plan_query
+
+    params = _params(args)
+    if args.start is None or args.goal is None or not args.listener:
+        raise ValueError("a plan query needs --start x,y, --goal x,y and at least one --listener x,y[,weight]")
+    listeners = []
+    for k, text in enumerate(args.listener):
+        v = _xy_arg(text, f"--listener {k}", extra=1)
+        listeners.append(Listener((v[0], v[1]), v[2] if len(v) > 2 else 1.0, None, f"L{k}"))
+    lam = None
+    if args.noise_lambda is not None:
+        try:
+            lam = float(args.noise_lambda)
+        except ValueError:
+            raise ValueError(f"--lambda must be a number, got {args.noise_lambda!r}") from None
+    limit = None
+    if args.limit is not None:
+        try:
+            limit = float(args.limit)
+        except ValueError:
+            raise ValueError(f"--limit must be a number (dB), got {args.limit!r}") from None
+    picture = args.out or f"plan-{args.scene}.png"
+    q = plan_query(args.scene, _xy_arg(args.start, "--start"), _xy_arg(args.goal, "--goal"), listeners, params.plan,
+                   max_step_m=params.poses.max_step_m, listener_height_m=params.poses.listener_height_m,
+                   cost=args.cost, noise_lambda=lam, preset=args.preset, limit_db=limit, poses_dir=args.poses,
+                   maps_dir=args.maps, train_dir=args.train, recordings_dir=args.recordings, picture=picture)
+    what = f"preset {q['preset']}" if q["preset"] else f"lambda {q['noise_lambda']:g}"
+    lim = f", limit {q['limit_db']:g} dB" if q["limit_db"] is not None else ""
+    print(f"anavi plan: {args.scene}, {q['source']} cost, {what}{lim}")
+    for name in ("shortest", "quiet"):
+        p, n = q[name], q["noise"][name]
+        shares = ", ".join(f"{k} {100 * v:.0f}%" for k, v in p.action_shares().items() if v > 0)
+        lv = "; ".join(f"{li.name}: exposure {e:.1f} dB, Leq {lq:.1f} dB, peak {pk:.1f} dB"
+                       for li, e, lq, pk in zip(q["listeners"], n.exposure_db, n.leq_db, n.peak_db))
+        print(f"  {name:8s} {p.time_s:6.1f} s {p.length_m:5.1f} m ({shares}) | {lv}")
+    print(f"  wrote {picture}")
+
+
+def cmd_evaluate(args) -> tuple[str, dict]:
+    from flows.evaluate import evaluate
+
+    m = _run(evaluate, params_path=args.params, labels_dir=args.labels, views_dir=args.views, poses_dir=args.poses,
+             train_dir=args.train, maps_dir=args.maps, scenes_dir=args.scenes, out_dir=args.out)
+    split = _params(args).evaluate.split
+    best = min(m["models"], key=lambda r: m["models"][r]["mae_db"] if m["models"][r]["mae_db"] is not None
+               else float("inf"))
+    print(f"anavi evaluate: {len(m['models'])} models on {m['n_samples']} {split} samples "
+          f"({m['n_scenes']} scenes); lowest MAE {best} {m['models'][best]['mae_db']:.2f} dB; "
+          f"wrote {args.out}/metrics.json")
+    return args.out, m.get("run", {})
+
+
+def cmd_report(args) -> tuple[str, dict]:
+    from flows.report import report
+
+    w = _run(report, params_path=args.params, evaluate_dir=args.evaluate, train_dir=args.train,
+             recordings_dir=args.recordings, plan_dir=args.plan, labels_dir=args.labels, pretrain_dir=args.pretrain,
+             out_dir=args.out)
+    print(f"anavi report: {len(w['sections'])} sections, {len(w['figures'])} figures; "
+          f"open {Path(args.out) / w['report_html']} (markdown: {Path(args.out) / w['report_md']})")
+    return args.out, _facts(w, "seconds")
+
+
+def cmd_pipeline(args) -> None:
+    from flows.pipeline import pipeline
+
+    if Path(args.params).resolve() != Path("params.yaml").resolve():
+        raise ValueError(f"--params {args.params}: the pipeline runs dvc.yaml, which reads params.yaml")
+    s = _run(pipeline, root=str(Path.cwd()), stages=args.stages or None, force=args.force)
+    ran = [name for r in s["stages"].values() for name in r["ran"]]
+    print(f"anavi pipeline: {len(s['stages'])} stages in {s['seconds']:.0f} s; DVC ran "
+          f"{len(ran)} ({', '.join(ran) or 'all up to date'})")
+
+
+def cmd_run_deployment(args) -> None:
+    from flows.deployments import parse_parameters, run_deployment
+
+    state = run_deployment(args.name, parse_parameters(args.param), timeout_s=args.timeout)
+    print(f"anavi run-deployment: {args.name}: flow run {state['flow_run_name']} {state['state']}"
+          + (f" ({state['message']})" if state["message"] else "") + f"; {state['url']}")
+    if not state["final"]:
+        raise RuntimeError(f"flow run {state['flow_run_name']} is still {state['state']} after {args.timeout:g} s "
+                           "(is a worker of its work pool running?)")
+    if state["state"] != "COMPLETED":
+        raise RuntimeError(f"flow run {state['flow_run_name']} ended {state['state']}: {state['message']}")
