@@ -13,7 +13,7 @@ stages:
     deps:
       - data/imports
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -45,7 +45,7 @@ stages:
     deps:
       - data/scenes
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -74,7 +74,7 @@ stages:
       - data/poses
       - data/scenes
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -103,7 +103,7 @@ stages:
       - data/rir
       - data/poses
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -136,7 +136,7 @@ stages:
       - data/poses
       - data/scenes
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -168,7 +168,7 @@ stages:
       - data/recordings_demo
       - data/train/look_rgb
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -205,7 +205,7 @@ stages:
       - data/scenes
       - data/poses
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -263,7 +263,7 @@ stages:
     deps:
       - data/views
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/semantics
       - anavi/io
@@ -300,7 +300,7 @@ stages:
         - data/views
         - data/pretrain
         - anavi/__init__.py
-        - anavi/config.py
+        - anavi/config
         - anavi/schemas.py
         - anavi/semantics
         - anavi/io
@@ -334,7 +334,7 @@ stages:
       - data/train/${plan.model}
       - data/recordings
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
@@ -385,7 +385,7 @@ stages:
       - data/maps
       - data/scenes
       - anavi/__init__.py
-      - anavi/config.py
+      - anavi/config
       - anavi/schemas.py
       - anavi/seeds.py
       - anavi/semantics
