@@ -68,9 +68,15 @@ def quiet_prefect(record: logging.LogRecord) -> bool:
     return ours or record.levelno >= logging.CRITICAL
 
 
+#: URLs of the temporary servers this process started and stopped: Prefect's settings, read when Prefect was
+#: imported while one of them was in ``PREFECT_API_URL``, may still name it; it is not a configured API.
+_STOPPED_URLS: set[str] = set()
+
+
 def configured_api_url() -> str | None:
     """The Prefect API this process is configured for (environment, Prefect profile or Prefect's settings
-    context), or None.  Imports Prefect only when it is imported already or a profiles file exists."""
+    context), or None.  Imports Prefect only when it is imported already or a profiles file exists.  A
+    temporary server this process has stopped (a second command in one process, e.g. a test) is not one."""
     if "prefect" not in sys.modules:
         if os.environ.get("PREFECT_API_URL"):
             return os.environ["PREFECT_API_URL"]
@@ -79,7 +85,8 @@ def configured_api_url() -> str | None:
             return None
     from prefect.settings import PREFECT_API_URL
 
-    return PREFECT_API_URL.value() or None
+    url = PREFECT_API_URL.value() or None
+    return None if url in _STOPPED_URLS else url
 
 
 def _free_port() -> int:
@@ -199,6 +206,7 @@ class LocalApi:
         if self._closed:
             return
         self._closed = True
+        _STOPPED_URLS.add(self.url)
         t0 = time.perf_counter()
         if self._ready and self.process is not None and self.process.poll() is None:  # (Ctrl-C stops it too)
             flush_prefect()
