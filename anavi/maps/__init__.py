@@ -6,6 +6,7 @@
 * :mod:`anavi.maps.simulate` -- the simulator's maps (one engine context per map, by reciprocity).
 * :mod:`anavi.maps.model` -- a model's or the heuristic's map on the cells of a simulator map.
 * :mod:`anavi.maps.pictures` -- maps and error maps over the bird's-eye view (PNG).
+* :mod:`anavi.maps.index` -- ``maps.json``, the index of a ``maps`` folder: :func:`load_index`, :func:`load_maps`.
 
 The ``maps`` stage (``anavi maps``, :mod:`anavi.stages.maps`) writes ``data/maps/``:
 
@@ -19,79 +20,45 @@ The ``maps`` stage (``anavi maps``, :mod:`anavi.stages.maps`) writes ``data/maps
   the timings are in the run record ``data/maps.run.json``).
 """
 
-from __future__ import annotations
+import importlib
 
-import json
-from pathlib import Path
+# model.py pulls in torch and pictures.py matplotlib (seconds): every name is imported on first use from the
+# module that defines it, so that the maps stage's engine workers and the planner pay only for what they use
+#: public name -> the module that defines it
+_EXPORTS: dict[str, str] = {
+    "INDEX_FILE": "anavi.maps.index",
+    "KINDS": "anavi.maps.levelmap",
+    "LevelMap": "anavi.maps.levelmap",
+    "MapCells": "anavi.maps.cells",
+    "MapError": "anavi.maps.levelmap",
+    "cell_points": "anavi.maps.cells",
+    "coarse_cells": "anavi.maps.cells",
+    "difference": "anavi.maps.levelmap",
+    "error_png": "anavi.maps.pictures",
+    "farthest_anchors": "anavi.maps.cells",
+    "fill_nearest": "anavi.maps.levelmap",
+    "heuristic_map": "anavi.maps.model",
+    "ir_label_db": "anavi.maps.simulate",
+    "load_cells": "anavi.maps.cells",
+    "load_grid": "anavi.maps.cells",
+    "load_index": "anavi.maps.index",
+    "load_maps": "anavi.maps.index",
+    "locate_anchor": "anavi.maps.cells",
+    "map_figure": "anavi.maps.pictures",
+    "map_png": "anavi.maps.pictures",
+    "map_rir_params": "anavi.maps.simulate",
+    "model_map": "anavi.maps.model",
+    "polar": "anavi.maps.levelmap",
+    "simulate_map": "anavi.maps.simulate",
+    "simulate_pairs": "anavi.maps.simulate",
+    "solid_free": "anavi.maps.cells",
+    "stack_pngs": "anavi.maps.pictures",
+}
 
-from anavi.maps.cells import (
-    MapCells,
-    cell_points,
-    coarse_cells,
-    farthest_anchors,
-    load_cells,
-    load_grid,
-    locate_anchor,
-    solid_free,
-)
-from anavi.maps.levelmap import KINDS, LevelMap, MapError, difference, fill_nearest, polar
-from anavi.maps.model import heuristic_map, model_map
-from anavi.maps.pictures import error_png, map_figure, map_png, stack_pngs
-from anavi.maps.simulate import ir_label_db, map_rir_params, simulate_map, simulate_pairs
-
-__all__ = [
-    "INDEX_FILE", "KINDS", "LevelMap", "MapCells", "MapError", "cell_points", "coarse_cells", "difference",
-    "error_png", "farthest_anchors", "fill_nearest", "heuristic_map", "ir_label_db", "load_cells", "load_grid",
-    "load_index", "load_maps", "locate_anchor", "map_figure", "map_png", "map_rir_params", "model_map", "polar",
-    "simulate_map", "simulate_pairs", "solid_free", "stack_pngs",
-]
-
-#: The index of a ``maps`` folder.
-INDEX_FILE = "maps.json"
-
-
-def load_index(maps_dir: str | Path) -> dict:
-    """``maps.json`` of a ``maps`` folder: ``{"maps": [...], "scenes": [...], ...}``.
-
-    Raises
-    ------
-    MapError
-        When the file is missing or not JSON (the message names it).
-    """
-    path = Path(maps_dir) / INDEX_FILE
-    if not path.is_file():
-        raise MapError(f"{path}: no maps index (run the maps stage)")
-    try:
-        return json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise MapError(f"{path}: not a readable maps index ({err})") from None
+__all__ = sorted(_EXPORTS)
 
 
-def load_maps(maps_dir: str | Path, scene_id: str | None = None, kind: str | None = None) -> list[LevelMap]:
-    """The simulator's maps of a ``maps`` folder, in index order (scene, then kind, then anchor).
-
-    Parameters
-    ----------
-    maps_dir : the ``maps`` stage folder (``data/maps``)
-    scene_id, kind : keep only the maps of this scene / kind
-
-    Returns
-    -------
-    list of LevelMap (``source="simulator"``, ``map_id`` set, ``anchor_ij`` set)
-
-    Raises
-    ------
-    MapError
-        Missing or unreadable index or map file, or an unknown ``kind``.
-    """
-    if kind is not None and kind not in KINDS:
-        raise MapError(f"load_maps: kind must be one of {', '.join(KINDS)}, got {kind!r}")
-    index = load_index(maps_dir)
-    out = []
-    for entry in index.get("maps", []):
-        if scene_id is not None and entry["scene_id"] != scene_id:
-            continue
-        if kind is not None and entry["kind"] != kind:
-            continue
-        out.append(LevelMap.load_npz(Path(maps_dir) / entry["file"]))
-    return out
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'anavi.maps' has no attribute {name!r}")

@@ -30,8 +30,12 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
+from anavi.acoustics.backends import inside_solid
+from anavi.io import read_dataset
 from anavi.maps.levelmap import MapError
 from anavi.scenes.navigability import NavGrid, NavigabilityError
+from anavi.schemas import MAP_CELLS
+from anavi.vision import decode_panorama
 
 __all__ = ["MapCells", "cell_points", "coarse_cells", "farthest_anchors", "load_cells", "load_grid",
            "locate_anchor", "solid_free"]
@@ -118,8 +122,6 @@ def solid_free(mesh, grid: NavGrid, cells_ij: np.ndarray, heights_m: Sequence[fl
     -------
     (K,) bool
     """
-    from anavi.acoustics.backends import inside_solid
-
     ij = np.asarray(cells_ij, dtype=np.int64).reshape(-1, 2)
     if not len(ij):
         return np.zeros(0, bool)
@@ -236,8 +238,6 @@ class MapCells:
 
     def panorama(self, k: int):
         """The decoded :class:`anavi.vision.Panorama` rendered at cell ``k`` (camera at camera height)."""
-        from anavi.vision import decode_panorama
-
         return decode_panorama(self.panorama_row(k))
 
     def iter_panoramas(self, indices: Sequence[int] | None = None) -> Iterator:
@@ -254,9 +254,6 @@ def load_cells(maps_dir: str | Path, scene_id: str) -> MapCells:
     MapError
         When the folder holds no cells of ``scene_id`` (the message lists the scenes it has).
     """
-    from anavi.io import read_dataset
-    from anavi.schemas import MAP_CELLS
-
     root = Path(maps_dir) / "cells"
     if not root.is_dir():
         raise MapError(f"{root}: no cells table (run the maps stage)")

@@ -26,6 +26,7 @@ import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
 from anavi.io import atomic_write_bytes
+from anavi.io.npz import read_npz
 from anavi.scenes.navigability import NavGrid, nav_graph
 
 __all__ = ["KINDS", "LevelMap", "MapError", "difference", "fill_nearest", "polar"]
@@ -265,8 +266,6 @@ class LevelMap:
         MapError
             When the file is missing, not an NPZ, or lacks one of the map's arrays.
         """
-        from anavi.io.npz import read_npz
-
         d = read_npz(path, _NPZ_KEYS, "map file", MapError, optional=("judge_db",))
         meta = json.loads(str(d["meta_json"]))
         return cls(scene_id=meta["scene_id"], kind=meta["kind"], anchor_xyz=d["anchor_xyz"],

@@ -25,7 +25,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from anavi.maps.cells import load_cells
 from anavi.maps.levelmap import LevelMap, MapError
+from anavi.models.baselines import heuristic_db
+from anavi.models.bins import DB_RANGE
+from anavi.models.data import normalise_images, prepare_image
+from anavi.models.nets import IMAGE_MODELS
+from anavi.models.train import load_checkpoint, outputs_to_db
 
 __all__ = ["heuristic_map", "model_map"]
 
@@ -34,9 +40,6 @@ def heuristic_map(level_map: LevelMap) -> LevelMap:
     """The free-field heuristic ``120 - 20 log10(r)`` on the map's cells (``r``: horizontal distance, m,
     clipped to >= 0.1 m), clamped to the labels' [0, 128] dB as every model's prediction is; same cells
     and anchor, ``source="heuristic"``."""
-    from anavi.models.baselines import heuristic_db
-    from anavi.models.bins import DB_RANGE
-
     db = np.clip(heuristic_db(level_map.distance_m), 0.0, DB_RANGE)
     return level_map.with_values(db, "heuristic")
 
@@ -62,9 +65,6 @@ def _cells_key(maps_dir: str | Path, scene_id: str) -> tuple:
 def _prepared(key: tuple, maps_dir: str, scene_id: str, name: str, size: tuple[int, int]):
     """Stored image tensors of every coarse cell of a scene for a non-ego model: (rgb (K, 3, h, w) uint8 or
     None, depth (K, 1, h, w) float16 or None), decoded and resized once per scene, size and input kind."""
-    from anavi.maps.cells import load_cells
-    from anavi.models.data import prepare_image
-
     cells = load_cells(maps_dir, scene_id)
     rgbs, deps = [], []
     for pano in cells.iter_panoramas():
@@ -75,8 +75,6 @@ def _prepared(key: tuple, maps_dir: str, scene_id: str, name: str, size: tuple[i
 
 
 def _images(cells, indices, spec, directions) -> torch.Tensor:
-    from anavi.models.data import normalise_images, prepare_image
-
     size = (spec.image_height, spec.image_width)
     rgbs, deps = [], []
     for k, d in zip(indices, directions):
@@ -118,9 +116,6 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
     MapError
         An image model without ``maps_dir``, or a cell/anchor without a stored panorama.
     """
-    from anavi.models.nets import IMAGE_MODELS
-    from anavi.models.train import load_checkpoint, outputs_to_db
-
     if isinstance(model, (str, Path)):
         model, spec = load_checkpoint(model)
     if spec is None:

@@ -21,10 +21,12 @@ from matplotlib.collections import LineCollection
 from matplotlib.colors import ListedColormap, Normalize
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
+from PIL import Image
 
 from anavi.maps.levelmap import LevelMap, MapError, difference
 from anavi.plotting import serialised
 from anavi.scenes.navigability import NavGrid
+from anavi.scenes.pose_preview import nice_length, wall_segments
 
 __all__ = ["error_png", "map_figure", "map_png", "stack_pngs"]
 
@@ -36,7 +38,6 @@ _ERROR_CMAP = "RdBu_r"
 def _walls(grid: NavGrid, mesh) -> np.ndarray:
     if mesh is None:
         return np.zeros((0, 2, 2))
-    from anavi.scenes.pose_preview import wall_segments
 
     fz = grid.floor_z[grid.navigable] if grid.navigable.any() else grid.floor_z[grid.has_floor]
     return wall_segments(mesh, float(np.median(fz)) + 0.5 if len(fz) else 0.5)
@@ -52,8 +53,6 @@ def _background(ax, grid: NavGrid) -> None:
 
 
 def _scale_bar(ax, grid: NavGrid) -> None:
-    from anavi.scenes.pose_preview import nice_length
-
     xmin, xmax, ymin, ymax = grid.extent()
     span = xmax - xmin
     bar = nice_length(span)
@@ -260,8 +259,6 @@ def error_png(grid: NavGrid, maps: Sequence[LevelMap], reference: LevelMap, titl
 
 def stack_pngs(pngs: Sequence[bytes], gap_px: int = 12) -> bytes:
     """PNG pictures stacked top to bottom (centred, white background) into one PNG."""
-    from PIL import Image
-
     images = []
     for b in pngs:
         with Image.open(io.BytesIO(b)) as im:

@@ -17,13 +17,19 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.dataset as pads
 import torch
 import torch.nn.functional as F
 from torch.utils.data import Dataset
 
 from anavi import vision
+from anavi.acoustics.labels import PARAMETER_KEYS
+from anavi.io import read_dataset, samples_dir
 from anavi.models.bins import DB_RANGE, db_to_bin
 from anavi.models.nets import DEPTH_MODELS, IMAGE_MODELS, image_channels, n_bins
+from anavi.schemas import VIEWS, labels_schema
 
 if TYPE_CHECKING:  # pyarrow (1 s with its dataset module) is imported where tables are read: not by predict
     import pyarrow as pa
@@ -249,7 +255,6 @@ class AnpDataset(Dataset):
         view_row = {p: i for i, p in enumerate(view_pose)}
         poses = labels.column("pose_id").to_pylist()
         unique = list(dict.fromkeys(poses))
-        import pyarrow as pa
 
         need = views.take(pa.array([view_row[p] for p in unique], type=pa.int64()))
         cols = [c for c in ("height_px", "width_px", "rgb_png", "depth_f16", "material_ids_i16",
@@ -349,13 +354,6 @@ def load_split(labels_dir: str | Path, views_dir: str | Path | None, split: str
         When the split has no labels or views lack a pose_id (``SchemaError`` of ``anavi.io``
         propagates for files of another schema version).
     """
-    import pyarrow.compute as pc
-    import pyarrow.dataset as pads
-
-    from anavi.acoustics.labels import PARAMETER_KEYS
-    from anavi.io import read_dataset, samples_dir
-    from anavi.schemas import VIEWS, labels_schema
-
     where = pads.field("split") == split
     labels = read_dataset(samples_dir(labels_dir), labels_schema(PARAMETER_KEYS), filter=where)
     if labels.num_rows == 0:
@@ -391,12 +389,6 @@ def load_sample(labels_dir: str | Path, views_dir: str | Path | None, sample_id:
     DataError
         When no sample has that id, or its robot position has no panorama.
     """
-    import pyarrow.dataset as pads
-
-    from anavi.acoustics.labels import PARAMETER_KEYS
-    from anavi.io import read_dataset, samples_dir
-    from anavi.schemas import VIEWS, labels_schema
-
     root = samples_dir(labels_dir)
     labels = read_dataset(root, labels_schema(PARAMETER_KEYS), filter=pads.field("sample_id") == sample_id)
     if labels.num_rows == 0:

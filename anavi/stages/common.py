@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 
 import pyarrow as pa
+from PIL import Image
 
 from anavi.io import SAMPLES, atomic_write_bytes, checks_dir, read_table, samples_dir  # noqa: F401 (re-exported)
 from anavi.plotting import png_bytes  # noqa: F401 (re-exported)
@@ -26,8 +27,6 @@ def read_scenes(scenes_dir: str | Path) -> pa.Table:
 
 
 def contact_sheet_png(images: list[Path], out: Path, thumb: int = 640, cols: int = 3) -> None:
-    from PIL import Image
-
     if not images:
         return
     rows = -(-len(images) // cols)

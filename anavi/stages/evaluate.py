@@ -33,10 +33,15 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.dataset as pads
 
+from anavi.acoustics.labels import PARAMETER_KEYS
 from anavi.config import EvaluateParams, TrainParams, block_dict
-from anavi.evaluation.metrics import EVALUATION_FILE, METRICS_FILE
+from anavi.evaluation import metrics as M
+from anavi.evaluation import plots as P
+from anavi.evaluation.metrics import EVALUATION_FILE, METRICS_FILE, EvalSamples, jsonable, to_csv, to_markdown
+from anavi.evaluation.plots import ablation_groups
 from anavi.io import atomic_write_bytes, read_dataset, samples_dir, write_table
-from anavi.schemas import PREDICTIONS
+from anavi.schemas import POSES, PREDICTIONS, labels_schema
+from anavi.stages.train import seed_checkpoints
 
 log = logging.getLogger("anavi")
 
@@ -83,9 +88,7 @@ def read_samples(labels_dir: str | Path, poses_dir: str | Path, split: str):
     anavi.models.data.DataError
         No labels for the split, or a sample without a poses row (names it).
     """
-    from anavi.evaluation.metrics import EvalSamples
     from anavi.models.data import DataError, load_split
-    from anavi.schemas import POSES
 
     labels, _ = load_split(labels_dir, None, split)
     poses = read_dataset(samples_dir(poses_dir), POSES, filter=pads.field("split") == split)
@@ -150,7 +153,6 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
     from anavi.models.data import AnpDataset, load_split
     from anavi.models.nets import IMAGE_MODELS
     from anavi.models.train import load_checkpoint, predict
-    from anavi.stages.train import seed_checkpoints
 
     t0 = time.perf_counter()
     model, spec = load_checkpoint(checkpoint)
@@ -216,9 +218,6 @@ def _align(samples, result: dict) -> np.ndarray:
 
 def label_distributions(labels_dir: str | Path) -> dict[str, np.ndarray]:
     """``max_db`` (dB) of every labelled sample: ``all`` and one entry per split present."""
-    from anavi.acoustics.labels import PARAMETER_KEYS
-    from anavi.schemas import labels_schema
-
     table = read_dataset(samples_dir(labels_dir), labels_schema(PARAMETER_KEYS))
     db = table.column("max_db").to_numpy()
     split = np.asarray(table.column("split").to_pylist(), dtype=object)
@@ -230,8 +229,6 @@ def label_distributions(labels_dir: str | Path) -> dict[str, np.ndarray]:
 
 
 def _write_table(out: Path, name: str, rows: list[dict], columns, md_headers=None, md: bool = True) -> list[str]:
-    from anavi.evaluation.metrics import to_csv, to_markdown
-
     files = [f"tables/{name}.csv"]
     atomic_write_bytes(out / files[0], to_csv(rows, columns))
     if md:
@@ -242,9 +239,6 @@ def _write_table(out: Path, name: str, rows: list[dict], columns, md_headers=Non
 
 def write_tables(metrics: dict, labels: dict, out_dir: str | Path) -> list[str]:
     """Markdown and CSV tables of ``metrics`` (and the label distribution) under ``out_dir/tables``."""
-    from anavi.evaluation import metrics as M
-    from anavi.evaluation.plots import ablation_groups
-
     out = Path(out_dir)
     files = _write_table(out, "models", M.model_rows(metrics), M.MODEL_COLUMNS)
     files += _write_table(out, "vs_baselines", M.baseline_rows(metrics), M.BASELINE_COLUMNS)
@@ -299,9 +293,6 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     -------
     The full metrics (the content of ``evaluation.json``).
     """
-    from anavi.evaluation import metrics as M
-    from anavi.evaluation import plots as P
-
     out = Path(out_dir)
     t0 = time.perf_counter()
     samples, _, _ = read_samples(labels_dir, poses_dir, cfg.split)
@@ -394,7 +385,7 @@ def plan_map_scenes(cfg: EvaluateParams, units: list[tuple[str, str]], maps_dir:
     anavi.maps.MapError
         A missing or unreadable maps index.
     """
-    from anavi.maps import load_index
+    from anavi.maps.index import load_index
 
     runs = [r for r, _ in units]
     for run in cfg.map_models:
@@ -415,7 +406,11 @@ def map_scene(scene_id: str, cfg: EvaluateParams, checkpoints: dict[str, str], m
     where both have a value, dB; cells at or above ``mark_db`` in the simulator's and in the model's map,
     and the fraction of cells where both agree on it (NaN when neither map has a loud cell: nothing to agree on).
     """
-    from anavi.maps import difference, load_grid, load_maps, map_png, model_map
+    from anavi.maps.cells import load_grid
+    from anavi.maps.index import load_maps
+    from anavi.maps.levelmap import difference
+    from anavi.maps.model import model_map
+    from anavi.maps.pictures import map_png
     from anavi.models.train import load_checkpoint
 
     t0 = time.perf_counter()
@@ -473,8 +468,6 @@ def maps_metrics(cfg: EvaluateParams, rows: list[dict[str, Any]]) -> dict[str, A
     """The ``maps`` entry of ``metrics.json``: per map and model rows, and per model the errors over all
     cells of all maps (``by_model``: n_cells, mae_db, rmse_db, bias_db, the loud cells of simulator and model,
     and loud_agreement over the cells of the maps that have a loud cell: NaN when none has)."""
-    from anavi.evaluation.metrics import jsonable
-
     by_model = {}
     for run in dict.fromkeys(r["model"] for r in rows):
         rs = [r for r in rows if r["model"] == run and r["n_cells"]]

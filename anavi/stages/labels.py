@@ -10,14 +10,17 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from anavi.acoustics.labels import normalised_label
+from anavi.acoustics.ir import IRError
+from anavi.acoustics.label_histogram import label_histogram_png
+from anavi.acoustics.label_quality import calibrate, measure_noise, path_type
+from anavi.acoustics.labels import acoustic_parameters, normalised_label, parameter_keys
 from anavi.acoustics.storage import decode_ir
 from anavi.config import (
     LabelsParams,
     block_dict,
 )
-from anavi.io import atomic_write_bytes, write_partition
-from anavi.schemas import PATH_TYPES, POSES, RIR
+from anavi.io import atomic_write_bytes, read_dataset, write_partition
+from anavi.schemas import PATH_TYPES, POSES, RIR, labels_schema
 from anavi.stages.common import (
     checks_dir,
     log,
@@ -38,9 +41,6 @@ def plan_labels(rir_dir: str | Path) -> list[tuple[str, str]]:
 
 def _pose_geometry(poses_dir: str | Path, split: str | None = None, scene_id: str | None = None) -> dict[str, dict]:
     """sample_id -> line_of_sight, same_room, geodesic_m, path_type from the poses table."""
-    from anavi.acoustics.label_quality import path_type
-    from anavi.io import read_dataset
-
     part = {k: v for k, v in (("split", split), ("scene_id", scene_id)) if v is not None}
     poses = read_dataset(samples_dir(poses_dir), POSES, partition=part)
     cols = poses.select(["sample_id", "line_of_sight", "same_room", "geodesic_m"]).to_pylist()
@@ -49,9 +49,6 @@ def _pose_geometry(poses_dir: str | Path, split: str | None = None, scene_id: st
 
 def _ir_labels(table: pa.Table, cfg: LabelsParams, where: str) -> tuple[list[dict], list[dict | None]]:
     """(rows without the IR column, acoustic parameters of each IR or None when it cannot be analysed)."""
-    from anavi.acoustics.ir import IRError
-    from anavi.acoustics.labels import acoustic_parameters
-
     cols = table.drop_columns(["ir_pcm"]).to_pylist()
     pcm_col = table.column("ir_pcm")
     out: list[dict | None] = []
@@ -76,9 +73,6 @@ def label_checks(cfg: LabelsParams, rir_dir: str | Path, poses_dir: str | Path, 
     without calibration rows), ``noise`` (fidelity -> :class:`LabelNoise` dict) and ``corrections``
     (fidelity -> path type -> dB added to that fidelity's labels).
     """
-    from anavi.acoustics.label_quality import calibrate, measure_noise
-    from anavi.io import read_dataset
-
     out: dict[str, Any] = {"calibration": None, "noise": {}, "corrections": {}}
     cdir = checks_dir(rir_dir)
     if not cdir.is_dir():
@@ -137,10 +131,6 @@ def label_partition(split: str, scene_id: str, cfg: LabelsParams, rir_dir: str |
     are rejected and reported in the returned summary (``rejected``: list of {sample_id, call, error});
     such a sample gets no label (nor does its swap).
     """
-    from anavi.acoustics.labels import parameter_keys
-    from anavi.io import read_dataset
-    from anavi.schemas import labels_schema
-
     keys = parameter_keys(cfg)
     schema = labels_schema(keys)
     rir = read_dataset(samples_dir(rir_dir), RIR, partition={"split": split, "scene_id": scene_id})
@@ -208,11 +198,6 @@ def swapped_sample(row: dict) -> dict:
 def finish_labels(summaries: list[dict], cfg: LabelsParams, out_dir: str | Path, checks: dict | None = None) -> Path:
     """Write ``summary.json`` (counts per split and fidelity, rejected IRs, the label-quality ``checks`` of
     :func:`label_checks`: bias calibration and measured noise) and ``histogram.png`` (label distribution)."""
-    from anavi.acoustics.label_histogram import label_histogram_png
-    from anavi.acoustics.labels import parameter_keys
-    from anavi.io import read_dataset
-    from anavi.schemas import labels_schema
-
     out_dir = Path(out_dir)
     rejected = [dict(r, scene_id=s["scene_id"]) for s in summaries for r in s["rejected"]]
     for r in rejected:

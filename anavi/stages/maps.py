@@ -33,9 +33,21 @@ import numpy as np
 import pyarrow as pa
 
 from anavi import __version__
+from anavi.acoustics.backends import make_backend
+from anavi.acoustics.material_assignment import scene_acoustics
 from anavi.config import LabelsParams, MapsParams, Params, PosesParams, RirParams, ViewsParams, block_dict
 from anavi.io import atomic_write_bytes, write_partition
+from anavi.maps.cells import cell_points, coarse_cells, farthest_anchors, load_grid, locate_anchor, solid_free
+from anavi.maps.index import INDEX_FILE
+from anavi.maps.levelmap import MapError
+from anavi.maps.simulate import map_rir_params, simulate_map
+from anavi.scenes.layout import SceneLayout
+from anavi.scenes.navigability import NavGrid
+from anavi.schemas import MAP_CELLS
+from anavi.semantics.materials import database_hash
+from anavi.semantics.mesh import sha256_file
 from anavi.stages.common import load_scene_mesh, log, read_scenes, stable_seed
+from anavi.vision import Renderer, ceiling_lights
 
 #: Rough cost per receiver / panorama / forward pair (s on a 2-core Xeon at 1,000 rays), to order units.
 _COST_S = {"simulate": 0.10, "render": 0.13, "check": 0.12}
@@ -54,8 +66,6 @@ class MapsSettings:
 
     @classmethod
     def from_params(cls, params: Params) -> MapsSettings:
-        from anavi.maps import map_rir_params
-
         return cls(params.maps, map_rir_params(params.rir, params.maps.indirect_ray_count), params.labels,
                    params.views, params.poses)
 
@@ -158,9 +168,6 @@ def plan_maps(params: Params, scenes_dir: str | Path, poses_dir: str | Path) -> 
         A ``maps.scenes`` entry that is unknown or not a test scene, no test scene at all, or a
         ``maps.anchors`` entry of another scene, outside the map or not navigable (naming the entry).
     """
-    from anavi.maps import cell_points, coarse_cells, farthest_anchors, load_grid, locate_anchor, solid_free
-    from anavi.semantics.mesh import sha256_file
-
     cfg, poses = params.maps, params.poses
     scenes_dir, poses_dir = Path(scenes_dir), Path(poses_dir)
     chosen = _select_scenes(cfg, read_scenes(scenes_dir).to_pylist())
@@ -225,8 +232,6 @@ def maps_units(scenes: list[MapsScene], cfg: MapsParams) -> list[MapsUnit]:
 
 def maps_unit_key(unit: MapsUnit, settings: MapsSettings) -> str:
     """Cache key of a unit: mesh and grid hashes + the unit + the settings + materials + package version."""
-    from anavi.semantics.materials import database_hash
-
     sc = unit.scene
     payload = {"mesh": sc.mesh_sha256, "grid": sc.grid_sha256, "task": unit.task, "index": unit.index,
                "cells": list(unit.cells), "scene_cells": [list(c) for c in sc.cells_ij],
@@ -238,24 +243,17 @@ def maps_unit_key(unit: MapsUnit, settings: MapsSettings) -> str:
 
 @lru_cache(maxsize=4)
 def _grid(path: str):
-    from anavi.scenes.navigability import NavGrid
-
     return NavGrid.load_npz(path)
 
 
 @lru_cache(maxsize=2)
 def _renderer(mesh_path: str, mesh_sha256: str, layout_path: str, views_json: str, scene_id: str):
-    from anavi.scenes.layout import SceneLayout
-    from anavi.vision import Renderer, ceiling_lights
-
     mesh = load_scene_mesh(mesh_path, mesh_sha256, scene_id)
     cfg = ViewsParams.model_validate_json(views_json)
     return Renderer(mesh, cfg, lights_xyz=ceiling_lights(mesh, SceneLayout.load(layout_path)))
 
 
 def _acoustics(sc: MapsScene, rir: RirParams):
-    from anavi.acoustics.material_assignment import scene_acoustics  # the rir stage's materials, cached
-
     return scene_acoustics(sc.mesh_path, sc.mesh_sha256, rir.materials.model_dump_json(),
                             rir.allow_default_material, sc.scene_id)
 
@@ -263,8 +261,6 @@ def _acoustics(sc: MapsScene, rir: RirParams):
 def anchor_geometry(sc: MapsScene, k: int, poses: PosesParams, grid=None) -> tuple[str, np.ndarray, np.ndarray]:
     """(kind, anchor (3,) m, cells (K, 3) m) of anchor ``k``: the listener and robot source heights of
     ``poses`` above each cell's floor, as :class:`~anavi.maps.LevelMap` defines them."""
-    from anavi.maps import cell_points
-
     grid = _grid(sc.grid_path) if grid is None else grid
     kind, cell = sc.anchors[k]
     lis_h, src_h = poses.listener_height_m, poses.source_height_m
@@ -275,14 +271,12 @@ def anchor_geometry(sc: MapsScene, k: int, poses: PosesParams, grid=None) -> tup
 def run_maps_unit(unit: MapsUnit, settings: MapsSettings) -> dict:
     """Do one unit; returns ``{"task", "seconds", ...}`` with ``map`` (a LevelMap, simulate), ``table``
     (``MAP_CELLS`` rows, render) or ``forward_db`` (check)."""
-    from anavi.maps import cell_points
-
     t0 = time.perf_counter()
     sc = unit.scene
     grid = _grid(sc.grid_path)
     if unit.task == "simulate":
         from anavi.acoustics.backends import make_backend
-        from anavi.maps import simulate_map
+        from anavi.maps.simulate import simulate_map
 
         mesh, materials = _acoustics(sc, settings.rir)
         kind, anchor, cells_xyz = anchor_geometry(sc, unit.index, settings.poses, grid)
@@ -296,7 +290,7 @@ def run_maps_unit(unit: MapsUnit, settings: MapsSettings) -> dict:
         return {"task": "simulate", "map": lm, "seconds": time.perf_counter() - t0}
     if unit.task == "check":
         from anavi.acoustics.backends import make_backend
-        from anavi.maps import simulate_pairs
+        from anavi.maps.simulate import simulate_pairs
 
         mesh, materials = _acoustics(sc, settings.rir)
         first = next(k for k, (kind, _) in enumerate(sc.anchors) if kind == "fixed_listener")
@@ -336,7 +330,6 @@ def write_maps_unit(result: dict, unit: MapsUnit, settings: MapsSettings, out_di
     without its table (the rest is kept for :func:`finish_maps`)."""
     if result["task"] != "render":
         return result
-    from anavi.schemas import MAP_CELLS
 
     write_partition(result["table"], Path(out_dir) / "cells", MAP_CELLS, part=unit.index,
                     params={"maps": settings.key_data()})
@@ -344,7 +337,7 @@ def write_maps_unit(result: dict, unit: MapsUnit, settings: MapsSettings, out_di
 
 
 def _picture(sc: MapsScene, maps: list, mark_db: float) -> bytes:
-    from anavi.maps import map_png
+    from anavi.maps.pictures import map_png
 
     grid = _grid(sc.grid_path)
     mesh = load_scene_mesh(sc.mesh_path, sc.mesh_sha256, sc.scene_id)
@@ -367,7 +360,7 @@ def finish_maps(scenes: list[MapsScene], results: dict[str, dict], settings: Map
     ``results`` maps :attr:`MapsUnit.name` to what :func:`write_maps_unit` returned; ``t0`` is the
     stage's start (``time.perf_counter``).
     """
-    from anavi.maps import INDEX_FILE, stack_pngs
+    from anavi.maps.pictures import stack_pngs
 
     out_dir = Path(out_dir)
     mark = settings.maps.mark_db
@@ -457,17 +450,6 @@ def simulate_level_map(params: Params, scenes_dir: str | Path, poses_dir: str | 
     MapError
         An anchor outside the map or not navigable, an unknown kind, or no usable cell.
     """
-    from anavi.acoustics.backends import make_backend
-    from anavi.maps import (
-        MapError,
-        cell_points,
-        coarse_cells,
-        load_grid,
-        locate_anchor,
-        simulate_map,
-        solid_free,
-    )
-
     settings = MapsSettings.from_params(params)
     scenes = {s["scene_id"]: s for s in read_scenes(scenes_dir).to_pylist()}
     if scene_id not in scenes:

@@ -17,18 +17,23 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from ruamel.yaml import YAML
+from ruamel.yaml.comments import CommentedMap
 
+from anavi.acoustics.backends import AcousticInputError, check_positions, make_backend
+from anavi.acoustics.fit import fit_absorption, read_measurement
+from anavi.acoustics.material_assignment import MaterialTable
 from anavi.config import ImportSpec, RirParams
 from anavi.io import atomic_write_bytes
+from anavi.scenes.importer import import_mesh, load_mapping
 from anavi.stages.common import log
+from anavi.stages.scenes import import_scene_id
 
 __all__ = ["find_import", "fit_scene_materials", "fit_table_csv", "fitted_mapping", "to_scene_frame"]
 
 
 def find_import(imports: list[ImportSpec], scene_id: str) -> ImportSpec:
     """The ``scenes.imports`` entry of ``scene_id``; ``ValueError`` listing the imported scenes otherwise."""
-    from anavi.stages.scenes import import_scene_id
-
     for spec in imports:
         if import_scene_id(spec) == scene_id:
             return spec
@@ -70,9 +75,6 @@ def fitted_mapping(mapping_text: str | None, report, result, where: str) -> str:
     ValueError
         Two groups share a mapping key but ended up with different materials (the key cannot hold both).
     """
-    from ruamel.yaml import YAML
-    from ruamel.yaml.comments import CommentedMap
-
     yaml = YAML()
     yaml.width = 4096  # one line per entry
     data = yaml.load(mapping_text) if mapping_text else None
@@ -174,11 +176,6 @@ def fit_scene_materials(scene_id: str, source: str, receiver: str, measured: str
         positions (not x,y,z, outside the mesh, inside a solid, outside a closed room), an unusable
         measurement, a bad mapping.
     """
-    from anavi.acoustics.backends import AcousticInputError, check_positions, make_backend
-    from anavi.acoustics.fit import fit_absorption, read_measurement
-    from anavi.acoustics.material_assignment import MaterialTable
-    from anavi.scenes.importer import import_mesh, load_mapping
-
     t0 = time.perf_counter()
     if frame not in ("scene", "file"):
         raise ValueError(f"--frame must be scene or file, got {frame!r}")

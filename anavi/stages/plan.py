@@ -20,6 +20,7 @@ else from ``plan.actions``.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import logging
 import math
@@ -28,9 +29,26 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from anavi.config import PlanParams, block_dict
 from anavi.io import atomic_write_bytes
+from anavi.maps.index import load_maps
+from anavi.planning.actions import actions_from_params, actions_from_profiles
+from anavi.planning.cost import Listener, check_listeners, distance_field, field_from_rasters
+from anavi.planning.evaluate import (
+    RESULT_COLUMNS,
+    CostCache,
+    evaluate_triple,
+    pareto_points,
+    sample_triples,
+    summarise,
+)
+from anavi.planning.graph import PlanningError, build_graph
+from anavi.planning.picture import pareto_png, plan_png
+from anavi.planning.presets import PRESETS, check_lambda, get_preset
+from anavi.planning.search import plan_path
+from anavi.scenes.navigability import NavGrid
 from anavi.stages.common import stable_seed
 
 log = logging.getLogger("anavi")
@@ -49,8 +67,6 @@ def load_actions(cfg: PlanParams, recordings_dir: str | Path | None) -> tuple[tu
     -------
     (actions, origin): ``origin[name]`` is ``recordings`` or ``params``.
     """
-    from anavi.planning.actions import actions_from_params, actions_from_profiles
-
     defaults = actions_from_params(cfg.actions)
     path = Path(recordings_dir) / PROFILES_FILE if recordings_dir is not None else None
     if path is None or not path.is_file():
@@ -69,8 +85,6 @@ def load_scene_grid(poses_dir: str | Path, scene_id: str):
     FileNotFoundError
         When the scene has no grid (the message lists the scenes that have one).
     """
-    from anavi.scenes.navigability import NavGrid
-
     path = Path(poses_dir) / "grids" / f"{scene_id}.npz"
     if not path.is_file():
         known = sorted(p.stem for p in (Path(poses_dir) / "grids").glob("*.npz"))
@@ -81,8 +95,6 @@ def load_scene_grid(poses_dir: str | Path, scene_id: str):
 
 def listener_maps(maps_dir: str | Path, scene_id: str | None = None) -> list:
     """The fixed-listener simulator maps of ``data/maps`` (of one scene when given), by map id."""
-    from anavi.maps import load_maps
-
     maps = [m for m in load_maps(maps_dir, scene_id=scene_id, kind="fixed_listener") if m.source == "simulator"]
     return sorted(maps, key=lambda m: (m.scene_id, m.map_id))
 
@@ -105,8 +117,6 @@ def load_model(cfg: PlanParams, train_dir: str | Path):
 
 
 def _preset(cfg: PlanParams) -> tuple[float, float | None]:
-    from anavi.planning.presets import get_preset
-
     if cfg.preset is None:
         return float(cfg.noise_lambda), None
     p = get_preset(cfg.preset)
@@ -144,8 +154,6 @@ def _memo_encoder(model) -> None:
     panoramas once per listener; an ``AnpNet`` computes ``head(encoder(image), dirdis)``, and in eval mode
     the encoder's output depends on the image alone, so it is memoised by the image's bytes.
     """
-    import hashlib
-
     import torch
     from torch import nn
 
@@ -174,8 +182,6 @@ def _memo_encoder(model) -> None:
 
 def scene_fields(cfg: PlanParams, graph, grid, maps: list, maps_dir: str | Path, model=None) -> list[dict]:
     """Per fixed-listener map: source name -> :class:`~anavi.planning.cost.NoiseField` (one listener, weight 1)."""
-    from anavi.planning.cost import Listener, distance_field, field_from_rasters
-
     if model is not None:
         _memo_encoder(model[0])
     out = []
@@ -186,7 +192,7 @@ def scene_fields(cfg: PlanParams, graph, grid, maps: list, maps_dir: str | Path,
             if src == "simulator":
                 fields[src] = field_from_rasters(graph, li, [m.raster(grid)], "simulator")
             elif src == "anp":
-                from anavi.maps import model_map
+                from anavi.maps.model import model_map
 
                 pred = model_map(model[0], model[1], maps_dir, m)
                 fields[src] = field_from_rasters(graph, li, [pred.raster(grid)], "anp")
@@ -205,9 +211,6 @@ def plan_scene(unit: dict, cfg: PlanParams, max_step_m: float, poses_dir: str | 
     dict with ``rows`` (the results rows), ``scene`` (counts, the judge), ``timing`` (seconds: for the run record
     only) and ``pictures`` (relative paths).
     """
-    from anavi.planning.evaluate import CostCache, evaluate_triple, sample_triples
-    from anavi.planning.graph import build_graph
-
     t0 = time.perf_counter()
     sid = unit["scene_id"]
     grid = load_scene_grid(poses_dir, sid)
@@ -249,8 +252,6 @@ def plan_scene(unit: dict, cfg: PlanParams, max_step_m: float, poses_dir: str | 
 def judge_fields(graph, grid, maps: list, fields: list[dict]) -> list:
     """Per fixed-listener map: the simulator field of its independent realisation (``LevelMap.judge_db``), the
     planning map's own field where the map has none (a map of another maps stage: judged in sample)."""
-    from anavi.planning.cost import field_from_rasters
-
     out = []
     for m, f in zip(maps, fields):
         if m.judge_db is None:
@@ -262,8 +263,6 @@ def judge_fields(graph, grid, maps: list, fields: list[dict]) -> list:
 
 
 def _example_png(graph, grid, level_map, judge, paths: dict, actions, lam: float, limit, triple) -> bytes:
-    from anavi.planning.picture import plan_png
-
     fast = max(actions, key=lambda a: a.speed_m_s)
     raster = fast.source_db + level_map.raster(grid) - 120.0
     labels = {}
@@ -299,12 +298,6 @@ def finish_plan(results: list[dict], cfg: PlanParams, actions: tuple, origin: di
     The judge is the simulator's independent realisation of the maps (``judge``: ``independent``), or the
     planning maps themselves when some map has none (``in-sample``).
     """
-    import pandas as pd
-
-    from anavi.planning.evaluate import RESULT_COLUMNS, pareto_points, summarise
-    from anavi.planning.picture import pareto_png
-    from anavi.planning.presets import PRESETS
-
     out_dir = Path(out_dir)
     rows = [r for res in results for r in res["rows"]]
     df = pd.DataFrame(rows)
@@ -340,9 +333,6 @@ def finish_plan(results: list[dict], cfg: PlanParams, actions: tuple, origin: di
 # ----------------------------------------------------------------------------------------- query
 def _query_fields(cost: str, cfg: PlanParams, graph, grid, listeners: list, scene_id: str, maps_dir, train_dir,
                   listener_height_m: float) -> Any:
-    from anavi.planning.cost import distance_field, field_from_rasters
-    from anavi.planning.graph import PlanningError
-
     if cost == "distance":
         return distance_field(graph, listeners)
     maps = listener_maps(maps_dir, scene_id)
@@ -361,7 +351,7 @@ def _query_fields(cost: str, cfg: PlanParams, graph, grid, listeners: list, scen
                                     "use --cost anp or distance")
             rasters.append(maps[j].raster(grid))
         return field_from_rasters(graph, listeners, rasters, "simulator")
-    from anavi.maps import model_map
+    from anavi.maps.model import model_map
 
     model, spec = load_model(cfg, train_dir)
     rasters = []
@@ -407,11 +397,6 @@ def plan_query(scene_id: str, start_xy, goal_xy, listeners: list, cfg: PlanParam
     FileNotFoundError
         A missing grid, maps folder or checkpoint.
     """
-    from anavi.planning.cost import Listener, check_listeners
-    from anavi.planning.graph import PlanningError, build_graph
-    from anavi.planning.presets import check_lambda, get_preset
-    from anavi.planning.search import plan_path
-
     if cost not in ("simulator", "anp", "distance"):
         raise PlanningError(f"unknown cost source {cost!r}: choose simulator, anp or distance")
     if noise_lambda is not None and preset is not None:

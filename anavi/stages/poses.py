@@ -13,6 +13,9 @@ from anavi.config import (
     block_dict,
 )
 from anavi.io import atomic_write_bytes, write_partition, write_table
+from anavi.scenes.layout import SceneLayout
+from anavi.scenes.navigability import compute_navigability
+from anavi.scenes.sampling import sample_poses
 from anavi.schemas import NAVIGABILITY, POSES
 from anavi.stages.common import (
     contact_sheet_png,
@@ -36,10 +39,7 @@ def build_poses(scene: dict, cfg: PosesParams, scenes_dir: str | Path, out_dir: 
     ``samples/split=<split>/scene_id=<scene_id>/part-0.parquet`` into ``out_dir``; returns the scene's row of
     the ``navigability`` table.
     """
-    from anavi.scenes.layout import SceneLayout
-    from anavi.scenes.navigability import compute_navigability
     from anavi.scenes.pose_preview import render_poses_png
-    from anavi.scenes.sampling import sample_poses
 
     scenes_dir, out_dir = Path(scenes_dir), Path(out_dir)
     sid, split = scene["scene_id"], scene["split"]

@@ -21,10 +21,13 @@ import logging
 from pathlib import Path
 
 import numpy as np
+import pyarrow.dataset as pads
 
 from anavi.config import PretrainParams, block_dict
-from anavi.io import atomic_write_bytes, samples_dir
+from anavi.io import atomic_write_bytes, read_dataset, samples_dir
 from anavi.plotting import png_bytes, serialised
+from anavi.schemas import VIEWS
+from anavi.vision import decode_panorama
 
 log = logging.getLogger("anavi")
 
@@ -46,7 +49,6 @@ def panorama_tensors(views, size: tuple[int, int]):
     import torch
 
     from anavi.models.data import normalise_images, prepare_image
-    from anavi.vision import decode_panorama
 
     h, w = size
     xs, ds, cs, rgbs = [], [], [], []
@@ -76,12 +78,9 @@ def pretrain_run(cfg: PretrainParams, views_dir: str | Path, out_dir: str | Path
     anavi.models.data.DataError, ValueError
         No train or val panoramas, or a panorama that does not decode (the message names the pose).
     """
-    import pyarrow.dataset as pads
     import torch
 
-    from anavi.io import read_dataset
     from anavi.models.pretrain import predict_maps, pretrain
-    from anavi.schemas import VIEWS
 
     torch.set_num_threads(cfg.threads)
     torch.use_deterministic_algorithms(True)

@@ -28,9 +28,13 @@ from anavi.config import RecordingsCompareParams, RecordingsParams, block_dict
 from anavi.io import atomic_write_bytes, write_table
 from anavi.plotting import png_bytes
 from anavi.recordings.audio import RecordingError, encode_flac, peak_dbfs, read_audio
+from anavi.recordings.compare import compare
 from anavi.recordings.levels import levels as compute_levels
 from anavi.recordings.levels import tone_calibration
 from anavi.recordings.manifest import ManifestRow, inside, read_manifest
+from anavi.recordings.profiles import action_profiles
+from anavi.recordings.reference import reproduce_apartment_table, reproduce_house_table
+from anavi.recordings.trim import trim
 from anavi.schemas import ACTION_PROFILES, RECORDING_LEVEL_KEYS, RECORDINGS, RECORDINGS_COMPARISON
 from anavi.stages.common import log
 
@@ -132,8 +136,6 @@ def process_recording(row: ManifestRow, cfg: RecordingsParams, root: str | Path,
     dict with every :data:`anavi.schemas.RECORDINGS` column.  Input errors never raise: they end in
     ``status`` error and a one-line ``error`` naming the manifest line.
     """
-    from anavi.recordings.trim import trim
-
     out = _base(row)
     if row.error:
         out.update(status="error", error=row.error)
@@ -264,10 +266,6 @@ def finish_recordings(plan: RecordingsPlan, rows: list[dict[str, Any]], cfg: Rec
     out_dir : the stage's (staging) folder
     predictor : ``(predictor, model name)`` from :func:`make_predictor`, or None (no comparison)
     """
-    from anavi.recordings.compare import compare
-    from anavi.recordings.profiles import action_profiles
-    from anavi.recordings.reference import reproduce_apartment_table, reproduce_house_table
-
     out_dir = Path(out_dir)
     params = block_dict(cfg)
     table = pa.Table.from_pylist(rows, schema=RECORDINGS)

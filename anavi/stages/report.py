@@ -8,6 +8,8 @@
 from __future__ import annotations
 
 import csv
+import hashlib
+import importlib
 import json
 import logging
 import math
@@ -16,7 +18,11 @@ from typing import Any
 
 from anavi import __version__
 from anavi.config import Params, ReportParams, block_dict
-from anavi.io import atomic_write_bytes
+from anavi.evaluation.metrics import EVALUATION_FILE
+from anavi.evaluation.plots import training_curves_png
+from anavi.io import atomic_write_bytes, read_table, read_table_name
+from anavi.report.build import Figure, Heading, ReportInputs, build_report, render_html, render_markdown
+from anavi.schemas import TABLES
 
 log = logging.getLogger("anavi")
 
@@ -34,9 +40,6 @@ def source_digest(packages: tuple[str, ...] = ("anavi", "flows")) -> str:
     A function of the code alone: the same in every clone and at every commit with the same code, unlike a
     git commit id, which changes with each commit of ``dvc.lock`` itself.
     """
-    import hashlib
-    import importlib
-
     h = hashlib.sha256()
     for name in packages:
         root = Path(importlib.import_module(name).__file__).parent
@@ -73,9 +76,6 @@ def _rows(table) -> list[dict[str, Any]]:
 def _recordings(recordings_dir: Path) -> dict[str, list[dict[str, Any]]] | None:
     """Rows of every anavi table (by its ``anavi.table`` metadata) directly in ``recordings_dir``;
     None when ``recordings.parquet`` is absent (the stage has not run)."""
-    from anavi.io import read_table, read_table_name
-    from anavi.schemas import TABLES
-
     if not (recordings_dir / "recordings.parquet").is_file():
         return None
     out: dict[str, list[dict[str, Any]]] = {}
@@ -96,8 +96,6 @@ def _reference_table() -> list[dict[str, Any]] | None:
 
 
 def _training_curves(train_dir: Path, runs: list[str]) -> bytes | None:
-    from anavi.evaluation.plots import training_curves_png
-
     curves = {}
     for run in runs:
         f = train_dir / run / "metrics.csv"
@@ -119,9 +117,6 @@ def read_report_inputs(params: Params, evaluate_dir: str | Path, train_dir: str 
     FileNotFoundError
         ``evaluate_dir/evaluation.json`` is missing (run the evaluate stage).
     """
-    from anavi.evaluation.metrics import EVALUATION_FILE
-    from anavi.report.build import ReportInputs
-
     ev = Path(evaluate_dir)
     metrics_path = ev / EVALUATION_FILE
     if not metrics_path.is_file():
@@ -171,8 +166,6 @@ def write_report(inp, cfg: ReportParams, out_dir: str | Path) -> dict[str, Any]:
     -------
     ``{"report_md", "report_html", "figures", "sections"}`` (paths relative to ``out_dir``).
     """
-    from anavi.report.build import Figure, Heading, build_report, render_html, render_markdown
-
     out = Path(out_dir)
     blocks = build_report(inp, cfg.title)
     figures = [b for b in blocks if isinstance(b, Figure)]

@@ -12,14 +12,17 @@ import numpy as np
 import pyarrow as pa
 
 from anavi import __version__
+from anavi.acoustics.backends import make_backend
+from anavi.acoustics.label_quality import path_type, select_check_poses
 from anavi.acoustics.material_assignment import scene_acoustics
 from anavi.acoustics.storage import encode_ir
 from anavi.config import (
     RirParams,
     block_dict,
 )
-from anavi.io import atomic_write_bytes, conform, write_partition
+from anavi.io import atomic_write_bytes, conform, read_dataset, write_partition
 from anavi.schemas import POSES, RIR
+from anavi.semantics.materials import database_hash
 from anavi.stages.common import (
     checks_dir,
     read_scenes,
@@ -72,9 +75,6 @@ def rir_unit_key(chunk: RirChunk, cfg: RirParams) -> str:
     """Cache key of a chunk: what its IRs depend on (mesh hash, poses, the engine at the chunk's
     fidelity, calls, materials, codec) + the package version; not how work is spread, nor the
     other splits' settings."""
-    from anavi.acoustics.backends import make_backend
-    from anavi.semantics.materials import database_hash
-
     fid = cfg.fidelities[chunk.fidelity]
     payload = {
         "mesh": chunk.mesh_sha256,
@@ -92,8 +92,6 @@ def rir_unit_key(chunk: RirChunk, cfg: RirParams) -> str:
 def _check_poses(cfg: RirParams, rows_by_scene: dict[str, list[dict]], split: str, n_pairs: int,
                  key: str) -> set[str]:
     """The robot positions of one split's check subset (``rir.checks``), stratified by path type."""
-    from anavi.acoustics.label_quality import path_type, select_check_poses
-
     pairs = [(r["pose_id"], path_type(r["line_of_sight"], r["same_room"]))
              for sid in sorted(rows_by_scene) for r in rows_by_scene[sid] if r["split"] == split]
     if n_pairs > len(pairs):
@@ -112,8 +110,6 @@ def plan_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path) -> l
     ValueError
         A poses scene missing from the scenes table, or a check subset larger than its split.
     """
-    from anavi.io import read_dataset
-
     scenes = {r["scene_id"]: r for r in read_scenes(scenes_dir).to_pylist()}
     poses = read_dataset(samples_dir(poses_dir), POSES).sort_by([("scene_id", "ascending"), ("sample_id", "ascending")])
     by_scene: dict[str, list[dict]] = {}
@@ -155,8 +151,6 @@ def simulate_chunk(chunk: RirChunk, cfg: RirParams) -> pa.Table:
     """Simulate every (robot, listener) pair of a chunk at its fidelity: ``RIR`` rows, one per sample
     and call.  Calls below the fidelity's ``calls`` are the chunk's ``purpose``; the further calls of
     ``extra_poses`` (same context, so distinct draws) are "noise" rows."""
-    from anavi.acoustics.backends import make_backend
-
     fid = cfg.fidelities[chunk.fidelity]
     mesh, materials = scene_acoustics(chunk.mesh_path, chunk.mesh_sha256, cfg.materials.model_dump_json(),
                                        cfg.allow_default_material, chunk.scene_id)
@@ -194,9 +188,6 @@ def simulate_chunk(chunk: RirChunk, cfg: RirParams) -> pa.Table:
 def write_rir_chunk(table: pa.Table, chunk: RirChunk, cfg: RirParams, out_dir: str | Path) -> Path:
     """Write one chunk's rows: label rows as ``samples/split=S/scene_id=ID/part-<index>.parquet``, noise
     and calibration rows as ``checks/...`` (same schema) in ``out_dir``.  Returns the first path written."""
-    from anavi.acoustics.backends import make_backend
-    from anavi.semantics.materials import database_hash
-
     fid = cfg.fidelities[chunk.fidelity]
     meta = {"rir": block_dict(cfg), "fidelity": chunk.fidelity,
             "engine": make_backend(cfg.with_fidelity(fid)).settings(), "material_database": database_hash()}

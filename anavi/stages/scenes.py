@@ -4,21 +4,27 @@ from __future__ import annotations
 
 import io
 import re
+import shutil
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+from ruamel.yaml import YAML
 
 from anavi.config import (
     SPLITS,
     ImportSpec,
     ScenesParams,
     block_dict,
+    load_params,
 )
 from anavi.io import atomic_write_bytes, write_table
+from anavi.scenes.importer import import_mesh, load_mapping
 from anavi.schemas import SCENES
+from anavi.semantics.categories import category_id
+from anavi.semantics.materials import MATERIAL_NAMES
 from anavi.stages.common import (
     SCENE_ID_RE,
     contact_sheet_png,
@@ -92,7 +98,6 @@ def build_scene(spec: SceneSpec, cfg: ScenesParams, out_dir: str | Path, root: s
     Returns the scene's row of the ``scenes`` table.
     """
     from anavi.scenes.floor_plan_preview import floor_plan_png
-    from anavi.semantics.mesh import SceneMesh  # noqa: F401  (import cost only when building)
 
     out_dir = Path(out_dir)
     t0 = time.perf_counter()
@@ -117,8 +122,6 @@ def build_scene(spec: SceneSpec, cfg: ScenesParams, out_dir: str | Path, root: s
     png = floor_plan_png(mesh, layout, title=f"{spec.scene_id} ({spec.split}, {spec.kind})")
     atomic_write_bytes(out_dir / "floor_plans" / f"{spec.scene_id}.png", png)
 
-    from anavi.semantics.categories import category_id
-    from anavi.semantics.materials import MATERIAL_NAMES
 
     lo, hi = mesh.bounds
     floor_mask = (mesh.category_id == category_id("floor")) & (mesh.face_normals()[:, 2] > 0.7)
@@ -159,10 +162,6 @@ def finish_scenes(rows: list[dict], cfg: ScenesParams, out_dir: str | Path) -> P
 
 def _copy_mapping(mapping_path: Path, dest: Path) -> None:
     """Copy a mapping file to ``dest/mapping.yaml`` (comments kept) with its label file beside it."""
-    import shutil
-
-    from ruamel.yaml import YAML
-
     yaml = YAML()
     data = yaml.load(mapping_path.read_text())
     labels = data.get("labels") if isinstance(data, dict) else None
@@ -189,13 +188,6 @@ def import_meshes(specs: list[ImportSpec], params_path: str | Path = "params.yam
     one entry per mesh (replacing an entry of the same scene_id), keeping the file's comments, so that
     the next ``dvc repro`` builds them.  Returns the registered specs (paths relative to ``root``).
     """
-    import shutil
-
-    from ruamel.yaml import YAML
-
-    from anavi.config import load_params
-    from anavi.scenes.importer import import_mesh, load_mapping
-
     root = Path(root)
     checked = []
     for spec in specs:

@@ -25,6 +25,10 @@ import shutil
 import time
 from pathlib import Path
 
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+
 from anavi.config import ModelSpec, TrainParams
 from anavi.io import atomic_write_bytes, samples_dir
 
@@ -70,10 +74,6 @@ def _prepare_run_dir(out: Path, run: dict) -> bool:
 def train_scenes(labels_tr, spec: ModelSpec):
     """The training rows of ``spec``: all of them, or ``train_fraction`` of the train scenes (at least one),
     chosen with ``spec.seed`` (the data-size ablation)."""
-    import numpy as np
-    import pyarrow as pa
-    import pyarrow.compute as pc
-
     if spec.train_fraction >= 1.0:
         return labels_tr
     scenes = sorted(set(labels_tr.column("scene_id").to_pylist()))

@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.dataset as ds
+import pyarrow.dataset as pads
 
 from anavi import __version__
 from anavi.config import (
@@ -17,7 +19,8 @@ from anavi.config import (
     ViewsParams,
     block_dict,
 )
-from anavi.io import atomic_write_bytes, write_partition
+from anavi.io import atomic_write_bytes, read_dataset, write_partition
+from anavi.scenes.layout import SceneLayout
 from anavi.schemas import POSES, VIEWS
 from anavi.stages.common import (
     load_scene_mesh,
@@ -25,6 +28,8 @@ from anavi.stages.common import (
     samples_dir,
     stable_seed,
 )
+from anavi.vision import Renderer, ceiling_lights, contact_sheet, decode_panorama, ego_crop, encode_panorama
+from anavi.vision.export import view_files
 
 
 def robot_positions(poses: pa.Table, camera_height_m: float, reciprocity: bool) -> list[dict]:
@@ -66,7 +71,6 @@ def plan_views(cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool, pose
                scenes_dir: str | Path) -> list[ViewsChunk]:
     """Chunks of ``cfg.chunk_poses`` robot positions per scene, in scene and pose order."""
 
-    from anavi.io import read_dataset
 
     chunks = []
     for scene in read_scenes(scenes_dir).to_pylist():
@@ -95,9 +99,6 @@ def render_chunk(chunk: ViewsChunk, cfg: ViewsParams) -> pa.Table:
     """Render the panorama (RGB, metric depth, material and category ids) at every robot position
     of a chunk: ``VIEWS`` rows.  Randomisation (when enabled) is seeded per ``pose_id``, so a
     panorama does not depend on how the positions were chunked."""
-    from anavi.scenes.layout import SceneLayout
-    from anavi.vision import Renderer, ceiling_lights, encode_panorama
-
     mesh = load_scene_mesh(chunk.mesh_path, chunk.mesh_sha256, chunk.scene_id)
     renderer = Renderer(mesh, cfg, lights_xyz=ceiling_lights(mesh, SceneLayout.load(chunk.layout_path)))
     rows = []
@@ -118,11 +119,6 @@ def write_views_chunk(table: pa.Table, chunk: ViewsChunk, cfg: ViewsParams, out_
 def finish_views(summary: dict, cfg: ViewsParams, poses_dir: str | Path, out_dir: str | Path) -> Path:
     """Write ``summary.json`` and ``contact_sheet.png``: the first panorama of a few scenes with the
     ego view (the 90-degree crop towards the listener) of one of its pairs."""
-    import pyarrow.dataset as ds
-
-    from anavi.io import read_dataset
-    from anavi.vision import contact_sheet, decode_panorama, ego_crop
-
     out_dir = Path(out_dir)
     views = read_dataset(samples_dir(out_dir), VIEWS, filter=ds.field("scene_id").isin(
         sorted(set(summary["scenes"]))[: cfg.preview_scenes]))
@@ -163,12 +159,6 @@ def export_view(views_dir: str | Path, scene_id: str, pose_id: str, out_dir: str
     ValueError
         When the scene has no panoramas or the pose is not one of them (names the known ones).
     """
-    import pyarrow.dataset as pads
-
-    from anavi.io import read_dataset
-    from anavi.vision import decode_panorama
-    from anavi.vision.export import view_files
-
     root = samples_dir(views_dir)
     table = read_dataset(root, VIEWS, partition={"scene_id": scene_id})
     if table.num_rows == 0:
