@@ -340,7 +340,7 @@ def cmd_predict(args) -> None:
     _predict_args(args)
     from anavi.models.inputs import OutOfRangeWarning, check_depth, check_panorama
     from anavi.models.nets import DEPTH_MODELS, IMAGE_MODELS, image_channels
-    from anavi.models.train import load_checkpoint, predict_one
+    from anavi.models.predict import load_checkpoint, predict_one
 
     expect = _params(args).train.spec(args.model).name if args.model else None
     path = args.checkpoint or f"data/train/{args.model}/best.pt"
@@ -411,7 +411,7 @@ def _predict_grid_picture(args, checkpoint, path: str, image, dists, rgb, depth)
     from anavi.io import atomic_write_bytes
     from anavi.models.inputs import OutOfRangeWarning
     from anavi.models.pictures import grid_directions, prediction_grid_png
-    from anavi.models.train import predict_grid
+    from anavi.models.predict import predict_grid
 
     spec = checkpoint[1]
     width = max(1, round(image.shape[1] / 4)) if image is not None else 256

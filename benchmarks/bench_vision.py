@@ -79,7 +79,8 @@ def main() -> None:
     from anavi.evaluation.metrics import baseline_comparison, summary
     from anavi.models.data import AnpDataset, load_split
     from anavi.models.nets import IMAGE_MODELS
-    from anavi.models.train import predict, train_model
+    from anavi.models.predict import predict
+    from anavi.models.train import train_model
     from anavi.stages.train import train_scenes
 
     torch.set_num_threads(2)
@@ -100,7 +101,7 @@ def main() -> None:
         te = AnpDataset(labels["test"][0], labels["test"][1] if vis else None, spec)
         with tempfile.TemporaryDirectory() as d:
             res = train_model(spec, tr, va, d, device="cpu", progress=False)
-            from anavi.models.train import load_checkpoint
+            from anavi.models.predict import load_checkpoint
 
             model, _ = load_checkpoint(Path(d) / "best.pt")
             return predict(model, te, device="cpu"), res["best_val_loss"], time.perf_counter() - t0

@@ -1,6 +1,6 @@
 """Acoustic maps predicted by a trained ANP model or a baseline, on the cells of a simulator map.
 
-:func:`model_map` gives the values ``anavi.models.train.predict_one`` would give cell by cell, in
+:func:`model_map` gives the values ``anavi.models.predict.predict_one`` would give cell by cell, in
 batches: the same inputs (``dirdis = [direction_deg / 360, distance_m / 10]`` of the listener seen
 from the robot; the panorama through ``prepare_image`` and ``normalise_images``), the model in eval
 mode, the same conversion to dB (regression: ``128 * y_hat`` clamped to [0, 128]; ``pano_ceM``: the
@@ -100,7 +100,7 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
 
     Parameters
     ----------
-    model : torch ``nn.Module`` from :func:`anavi.models.train.load_checkpoint` (or built by
+    model : torch ``nn.Module`` from :func:`anavi.models.predict.load_checkpoint` (or built by
         ``build_model``), or the path of a checkpoint (then ``spec`` may be None)
     spec : its :class:`~anavi.models.train.ModelSpec` (name and image size)
     maps_dir : the ``maps`` stage folder holding the cells' panoramas; None for non-visual models
@@ -119,7 +119,8 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
         An image model without ``maps_dir``, or a cell/anchor without a stored panorama.
     """
     from anavi.models.nets import IMAGE_MODELS
-    from anavi.models.train import load_checkpoint, outputs_to_db
+    from anavi.models.predict import load_checkpoint
+    from anavi.models.train import outputs_to_db
 
     if isinstance(model, (str, Path)):
         model, spec = load_checkpoint(model)

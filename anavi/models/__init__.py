@@ -4,8 +4,9 @@
 * :mod:`anavi.models.baselines` -- :func:`heuristic_db`, :class:`DisLinReg`, :class:`DirDisMlp`.
 * :mod:`anavi.models.bins` -- dB <-> class bins of the ``pano_ceM`` ablation.
 * :mod:`anavi.models.data` -- :class:`AnpDataset`, :func:`load_split`.
-* :mod:`anavi.models.train` -- :class:`ModelSpec`, :func:`train_model`, :func:`load_checkpoint`,
-  :func:`predict`, :func:`predict_one`, :func:`predict_grid`.
+* :mod:`anavi.models.train` -- :class:`ModelSpec`, :func:`build_model`, :func:`train_model`.
+* :mod:`anavi.models.predict` -- :func:`load_checkpoint`, :func:`predict`, :func:`predict_one`,
+  :func:`predict_grid`.
 * :mod:`anavi.models.pictures` -- the direction x distance prediction heatmap of ``anavi predict --grid``.
 """
 
@@ -20,16 +21,8 @@ from anavi.models.nets import (
     encode_images,
     load_imagenet_weights,
 )
-from anavi.models.train import (
-    CheckpointError,
-    ModelSpec,
-    build_model,
-    load_checkpoint,
-    predict,
-    predict_grid,
-    predict_one,
-    train_model,
-)
+from anavi.models.predict import load_checkpoint, predict, predict_grid, predict_one
+from anavi.models.train import CheckpointError, ModelSpec, build_model, train_model
 
 __all__ = [
     "MODEL_NAMES", "AnpDataset", "AnpNet", "CheckpointError", "DataError", "DirDisMlp", "DisLinReg", "Heuristic",

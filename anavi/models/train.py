@@ -1,4 +1,4 @@
-"""Training loop, checkpoints and inference of the ANP models and baselines.
+"""Training loop and checkpoints of the ANP models and baselines (inference: :mod:`anavi.models.predict`).
 
 * :class:`ModelSpec` -- one model's configuration (name, weights, image size, optimiser, schedule).
 * :func:`build_model` -- the ``nn.Module`` of a spec (baselines included).
@@ -6,9 +6,9 @@
   StepLR stepped once per epoch, seeded, early stopping on the validation loss, best checkpoint
   ``best.pt`` and resumable ``last.pt``, per-epoch ``metrics.csv``.  Frozen-encoder models train the
   head on encoder features computed once per stored image.
-* :func:`load_checkpoint`, :func:`predict`, :func:`predict_one`, :func:`predict_grid` -- inference in dB.
+* :func:`outputs_to_db` -- model outputs to dB, shared by training's validation and inference.
   Checkpoints store the training samples' distance and direction range
-  (:class:`anavi.models.inputs.TrainRange`); a query outside it gets an ``OutOfRangeWarning``.
+  (:class:`anavi.models.inputs.TrainRange`), which :mod:`anavi.models.predict` checks queries against.
 """
 
 from __future__ import annotations
@@ -29,24 +29,13 @@ from torch.utils.data import DataLoader
 from anavi.config import ModelSpec
 from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic, OracleGeometry
 from anavi.models.bins import DB_RANGE, bin_centroid
-from anavi.models.data import AnpDataset, normalise_images, prepare_image
-from anavi.models.inputs import TrainRange, check_depth, check_panorama, warn_outside
-from anavi.models.nets import (
-    DEPTH_MODELS,
-    IMAGE_MODELS,
-    LOOK_MODELS,
-    AnpNet,
-    LookNet,
-    encode_images,
-    image_channels,
-    load_imagenet_weights,
-    n_bins,
-)
+from anavi.models.data import AnpDataset
+from anavi.models.inputs import TrainRange
+from anavi.models.nets import LOOK_MODELS, AnpNet, LookNet, image_channels, load_imagenet_weights, n_bins
 
 __all__ = [
     "IMAGENET_FILE", "TORCH_THREADS", "CheckpointError", "ModelSpec", "build_model", "default_imagenet_path",
-    "deterministic_torch", "load_checkpoint",
-    "predict", "predict_grid", "predict_one", "train_model",
+    "deterministic_torch", "outputs_to_db", "train_model",
 ]
 
 IMAGENET_FILE = "resnet18-f37072fd.pth"
@@ -401,214 +390,3 @@ def _read(path: Path) -> dict:
     if not isinstance(ck, dict) or not {"state_dict", "spec", "epoch", "val_loss"} <= set(ck):
         raise CheckpointError(f"{path}: not an anavi checkpoint (needs state_dict, spec, epoch, val_loss)")
     return ck
-
-
-def load_checkpoint(path: str | Path, expect_name: str | None = None) -> tuple[nn.Module, ModelSpec]:
-    """Load a ``best.pt``/``last.pt`` checkpoint (``torch.load(weights_only=True)``) into a model in eval mode.
-
-    Parameters
-    ----------
-    path : checkpoint file
-    expect_name : when given, the checkpoint's model name must be this
-
-    Returns
-    -------
-    (model on CPU in eval mode, its ModelSpec).  ``model.train_range`` is the checkpoint's
-    :class:`~anavi.models.inputs.TrainRange` (None for checkpoints written without one).
-
-    Raises
-    ------
-    CheckpointError
-        Corrupt or missing file, another model name, or weights that do not fit the spec's model.
-    """
-    path = Path(path)
-    ck = _read(path)
-    try:
-        spec = ModelSpec(**ck["spec"])
-    except Exception as err:  # noqa: BLE001 -- pydantic ValidationError and TypeError
-        raise CheckpointError(f"{path}: invalid spec ({str(err).splitlines()[0]})") from None
-    if expect_name is not None and spec.name != expect_name:
-        raise CheckpointError(f"{path}: checkpoint of model {spec.name!r}, expected {expect_name!r}")
-    model = build_model(spec, load_weights=False)
-    try:
-        model.load_state_dict(ck["state_dict"])
-    except RuntimeError as err:
-        raise CheckpointError(f"{path}: weights do not fit model {spec.name!r} ({str(err).splitlines()[0]})") from None
-    model.eval()
-    try:
-        model.train_range = TrainRange.from_dict(ck.get("train_range"))
-    except (KeyError, TypeError, ValueError):
-        raise CheckpointError(f"{path}: invalid train_range (needs distance_m, direction_deg, direction_sectors, "
-                              "n_samples)") from None
-    return model, spec
-
-
-def predict(model: nn.Module, ds: AnpDataset, device: str | torch.device | None = None,
-            batch_size: int = 256) -> np.ndarray:
-    """Predicted max dB of every sample of ``ds``, shape (N,) float64.
-
-    Regression: ``128 * y_hat`` clamped to [0, 128]; ``pano_ceM``: the centroid of the argmax bin.
-    Image models run their encoder once per stored image (one panorama serves all its listeners), in
-    eval mode, which gives the same numbers as a forward pass per sample.
-    """
-    dev = _device(device)
-    model = model.to(dev).eval()
-    m = getattr(model, "n_bins", 0)
-    data = _Features(ds, _cache_features(model, ds, dev)) if isinstance(model, (AnpNet, LookNet)) else ds
-    _, pred = _evaluate(model, data, m, 0.1, dev, batch_size)
-    return pred
-
-
-def _check_images(spec: ModelSpec, panorama_rgb: np.ndarray | None, depth_m: np.ndarray | None,
-                  caller: str) -> None:
-    """ValueError for a panorama or depth the model cannot read (shape, aspect, depth values)."""
-    if spec.name not in IMAGE_MODELS:
-        return
-    aspect = spec.image_width / spec.image_height
-    if image_channels(spec.name) != 1 and panorama_rgb is not None:
-        check_panorama(panorama_rgb, aspect, f"{caller}: panorama")
-    if spec.name in DEPTH_MODELS and depth_m is not None:
-        check_depth(depth_m, aspect, f"{caller}: depth_m")
-
-
-def _no_oracle(spec: ModelSpec, caller: str) -> None:
-    if spec.name == "oracle_geometry":
-        raise ValueError(f"{caller}: oracle_geometry needs the pair's map geometry (line of sight, same room, "
-                         "geodesic distance), not a panorama: it is evaluated on the dataset only")
-
-
-def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_rgb: np.ndarray | None,
-                direction_deg: float, distance_m: float, depth_m: np.ndarray | None = None) -> float:
-    """Predicted max dB at a listener for one robot panorama.
-
-    Parameters
-    ----------
-    checkpoint : checkpoint path, or ``(model, spec)`` from :func:`load_checkpoint`
-    panorama_rgb : (H, 4W, 3) uint8 panorama of any size (resized to the model's input); None for
-        non-visual and depth-only models
-    direction_deg : listener direction, degrees CCW from +x; taken modulo 360 (e.g. -90 -> 270)
-    distance_m : horizontal robot -> listener distance, m (>= 0)
-    depth_m : (H, 4W) metric depth, m (> 0; inf: no hit), for ``pano_depth`` / ``pano_rgbd``
-
-    Returns
-    -------
-    float, dB in [0, 128].
-
-    Raises
-    ------
-    ValueError
-        NaN/infinite direction or distance, negative distance, a missing image, an image that is not a
-        panorama (width / height off the model's 4 by more than 5 %), or depth values that are not > 0 m.
-
-    Warns
-    -----
-    OutOfRangeWarning
-        When the distance or direction lies outside the checkpoint's training range.
-    """
-    model, spec = load_checkpoint(checkpoint) if isinstance(checkpoint, (str, Path)) else checkpoint
-    try:
-        d, r = float(direction_deg), float(distance_m)
-    except (TypeError, ValueError):
-        raise ValueError("predict_one: direction_deg and distance_m must be numbers") from None
-    if not math.isfinite(d):
-        raise ValueError(f"predict_one: direction_deg must be finite, got {direction_deg!r}")
-    if not math.isfinite(r) or r < 0:
-        raise ValueError(f"predict_one: distance_m must be finite and >= 0, got {distance_m!r}")
-    d = d % 360.0
-    _no_oracle(spec, "predict_one")
-    _check_images(spec, panorama_rgb, depth_m, "predict_one")
-    warn_outside(getattr(model, "train_range", None), [d], [r], spec.name)
-    dirdis = torch.tensor([[d / 360.0, r / 10.0]], dtype=torch.float32)
-    model.eval()
-    dev = next((p.device for p in model.parameters()), torch.device("cpu"))
-    with torch.no_grad():
-        if spec.name in IMAGE_MODELS:
-            rgb, dep = prepare_image(spec.name, (spec.image_height, spec.image_width), rgb=panorama_rgb,
-                                     depth_m=depth_m, direction_deg=d)
-            img = normalise_images(None if rgb is None else rgb[None], None if dep is None else dep[None])
-            if isinstance(model, LookNet):
-                from anavi.models.features import encode_batches
-
-                out = model.head(_to(encode_batches(model, lambda idx: img, 1, dev), dev), dirdis.to(dev))
-            else:
-                out = model(dirdis.to(dev), img.to(dev))
-        else:
-            out = model(dirdis.to(dev))
-    return float(outputs_to_db(out, getattr(model, "n_bins", 0))[0])
-
-
-def _slice(x: Any, i: int, j: int) -> Any:
-    return {k: v[i:j] for k, v in x.items()} if isinstance(x, dict) else x[i:j]
-
-
-def predict_grid(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_rgb: np.ndarray | None,
-                 directions_deg: np.ndarray, distances_m: np.ndarray, depth_m: np.ndarray | None = None,
-                 batch_size: int = 4096) -> np.ndarray:
-    """Predicted max dB over a grid of listener directions x distances for one robot panorama.
-
-    The panorama is encoded once (once per direction for ``ego``, whose crop follows the direction);
-    the head then runs on every (direction, distance) pair.
-
-    Parameters
-    ----------
-    checkpoint : checkpoint path, or ``(model, spec)`` from :func:`load_checkpoint`
-    panorama_rgb : (H, 4W, 3) uint8 panorama of any size; None for non-visual and depth-only models
-    directions_deg : (D,) listener directions, degrees CCW from +x (taken modulo 360)
-    distances_m : (R,) horizontal distances, m (finite, >= 0)
-    depth_m : (H, 4W) metric depth, m, for ``pano_depth`` / ``pano_rgbd``
-
-    Returns
-    -------
-    (D, R) float64 array of dB in [0, 128].
-
-    Raises
-    ------
-    ValueError
-        No directions or distances, non-finite directions, negative or non-finite distances, a missing
-        image, or an image or depth that :func:`predict_one` refuses.
-
-    Warns
-    -----
-    OutOfRangeWarning
-        When some distances or directions lie outside the checkpoint's training range.
-    """
-    model, spec = load_checkpoint(checkpoint) if isinstance(checkpoint, (str, Path)) else checkpoint
-    dirs = np.asarray(directions_deg, dtype=np.float64).ravel()
-    dists = np.asarray(distances_m, dtype=np.float64).ravel()
-    if dirs.size == 0 or dists.size == 0:
-        raise ValueError(f"predict_grid: needs at least one direction and one distance, got {dirs.size} x {dists.size}")
-    if not np.isfinite(dirs).all():
-        raise ValueError("predict_grid: directions must be finite")
-    if not np.isfinite(dists).all() or (dists < 0).any():
-        raise ValueError("predict_grid: distances must be finite and >= 0 m")
-    dirs = np.mod(dirs, 360.0)
-    _no_oracle(spec, "predict_grid")
-    _check_images(spec, panorama_rgb, depth_m, "predict_grid")
-    warn_outside(getattr(model, "train_range", None), dirs, dists, spec.name)
-    dd, rr = np.meshgrid(dirs, dists, indexing="ij")  # (D, R)
-    dirdis = torch.from_numpy(np.stack([dd.ravel() / 360.0, rr.ravel() / 10.0], 1).astype(np.float32))
-    m = getattr(model, "n_bins", 0)
-    model.eval()
-    dev = next((p.device for p in model.parameters()), torch.device("cpu"))
-    with torch.no_grad():
-        if spec.name in IMAGE_MODELS:
-            size = (spec.image_height, spec.image_width)
-            if spec.name == "ego":
-                imgs = [prepare_image("ego", size, rgb=panorama_rgb, direction_deg=d)[0] for d in dirs]
-                feats = encode_images(model, normalise_images(torch.stack(imgs), None).to(dev))
-                feats = feats.repeat_interleave(len(dists), dim=0)  # row k = direction k // R
-            else:
-                rgb, dep = prepare_image(spec.name, size, rgb=panorama_rgb, depth_m=depth_m)
-                img = normalise_images(None if rgb is None else rgb[None], None if dep is None else dep[None])
-                if isinstance(model, LookNet):
-                    from anavi.models.features import encode_batches
-
-                    one = encode_batches(model, lambda idx: img, 1, dev)  # the stored precision, as in training
-                    feats = {k: v.to(dev).expand(len(dirdis), *v.shape[1:]) for k, v in one.items()}
-                else:
-                    feats = encode_images(model, img.to(dev)).expand(len(dirdis), -1)
-            outs = [model.head(_slice(feats, i, i + batch_size), dirdis[i:i + batch_size].to(dev))
-                    for i in range(0, len(dirdis), batch_size)]
-        else:
-            outs = [model(dirdis[i:i + batch_size].to(dev)) for i in range(0, len(dirdis), batch_size)]
-    return outputs_to_db(torch.cat(outs), m).reshape(len(dirs), len(dists))

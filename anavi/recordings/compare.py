@@ -85,7 +85,7 @@ def compare(recordings: pd.DataFrame, predictor: Predictor, *, root: str | Path 
     ----------
     recordings : DataFrame with the :data:`anavi.schemas.RECORDINGS` columns
     predictor : ``(panorama_rgb (H, W, 3) uint8, direction_deg, distance_m) -> predicted max dB``, e.g.
-        ``functools.partial(anavi.models.train.predict_one, (net, spec))``
+        ``functools.partial(anavi.models.predict.predict_one, (net, spec))``
     root : folder the ``panorama`` paths are relative to (the manifest's folder)
     level : the measured level compared: a level column of RECORDINGS (``lafmax_db``, ``laeq_db``, ...)
     model : the model's name, stored in the ``model`` column

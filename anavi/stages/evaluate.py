@@ -149,7 +149,7 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
     """
     from anavi.models.data import AnpDataset, load_split
     from anavi.models.nets import IMAGE_MODELS
-    from anavi.models.train import load_checkpoint, predict
+    from anavi.models.predict import load_checkpoint, predict
     from anavi.stages.train import seed_checkpoints
 
     t0 = time.perf_counter()
@@ -416,7 +416,7 @@ def map_scene(scene_id: str, cfg: EvaluateParams, checkpoints: dict[str, str], m
     and the fraction of cells where both agree on it (NaN when neither map has a loud cell: nothing to agree on).
     """
     from anavi.maps import difference, load_grid, load_maps, map_png, model_map
-    from anavi.models.train import load_checkpoint
+    from anavi.models.predict import load_checkpoint
 
     t0 = time.perf_counter()
     grid = load_grid(poses_dir, scene_id)

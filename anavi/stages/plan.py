@@ -95,7 +95,7 @@ def load_model(cfg: PlanParams, train_dir: str | Path):
     FileNotFoundError
         When the checkpoint is missing.
     """
-    from anavi.models.train import load_checkpoint
+    from anavi.models.predict import load_checkpoint
 
     path = Path(train_dir) / cfg.model / "best.pt"
     if not path.is_file():

@@ -220,8 +220,8 @@ def make_predictor(cfg: RecordingsCompareParams, root: str | Path = ".") -> tupl
     """The predictor of ``recordings.compare`` as ``(predictor, model name)``, or None for ``model: none``.
 
     ``heuristic`` is :func:`anavi.recordings.compare.heuristic_predictor` (no torch); ``checkpoint`` loads
-    :func:`predictor_checkpoint` with :func:`anavi.models.train.load_checkpoint` and predicts with
-    ``functools.partial(anavi.models.train.predict_one, (net, spec))``.
+    :func:`predictor_checkpoint` with :func:`anavi.models.predict.load_checkpoint` and predicts with
+    ``functools.partial(anavi.models.predict.predict_one, (net, spec))``.
 
     Raises
     ------
@@ -235,7 +235,7 @@ def make_predictor(cfg: RecordingsCompareParams, root: str | Path = ".") -> tupl
         from anavi.recordings.compare import heuristic_predictor
 
         return heuristic_predictor, "heuristic"
-    from anavi.models.train import load_checkpoint, predict_one
+    from anavi.models.predict import load_checkpoint, predict_one
 
     net, spec = load_checkpoint(path)
     return functools.partial(predict_one, (net, spec)), spec.name

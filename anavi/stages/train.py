@@ -4,7 +4,7 @@
 model with :func:`anavi.models.train.train_model` and writes, into ``data/train/<key>/``:
 
 * ``best.pt`` -- state dict + model spec of the epoch with the lowest validation loss
-  (``torch.load(weights_only=True)``; :func:`anavi.models.train.load_checkpoint`);
+  (``torch.load(weights_only=True)``; :func:`anavi.models.predict.load_checkpoint`);
 * ``metrics.csv`` -- one row per epoch (``dvc plots`` reads it);
 * ``summary.json`` -- spec, data fingerprint, best epoch, validation MAE, every seed's result, and the
   training samples' distance and direction range (``train_range``, also in the checkpoint): what the data and

@@ -124,7 +124,7 @@ def test_predict_encodes_once_per_image_and_equals_per_sample_forward(project):
     import torch
 
     from anavi.models.data import AnpDataset, load_split
-    from anavi.models.train import load_checkpoint, predict
+    from anavi.models.predict import load_checkpoint, predict
 
     for run in ("pano", "ego"):
         model, spec = load_checkpoint(project["train"] / run / "best.pt")

@@ -81,7 +81,7 @@ def test_run_records_beside_the_outputs(smoke):
 def test_stage_outputs_are_readable(smoke):
     from anavi.acoustics.labels import PARAMETER_KEYS
     from anavi.maps import load_cells, load_maps
-    from anavi.models.train import load_checkpoint
+    from anavi.models.predict import load_checkpoint
     from anavi.schemas import (
         NAVIGABILITY,
         POSES,

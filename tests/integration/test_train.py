@@ -14,7 +14,7 @@ from anavi.acoustics.labels import PARAMETER_KEYS
 from anavi.config import load_params
 from anavi.io import read_dataset, samples_dir
 from anavi.io.runs import read_run_record
-from anavi.models.train import load_checkpoint, predict_grid, predict_one
+from anavi.models.predict import load_checkpoint, predict_grid, predict_one
 from anavi.schemas import VIEWS, labels_schema
 from anavi.vision import decode_panorama
 from tests.integration.conftest import TINY_MODELS, run_cli

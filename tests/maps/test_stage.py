@@ -22,7 +22,8 @@ from anavi.maps import (
     model_map,
 )
 from anavi.models.baselines import heuristic_db
-from anavi.models.train import ModelSpec, build_model, predict_one
+from anavi.models.predict import predict_one
+from anavi.models.train import ModelSpec, build_model
 from anavi.schemas import SCENES
 from tests.maps.conftest import tiny_params
 

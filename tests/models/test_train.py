@@ -7,7 +7,8 @@ import pytest
 import torch
 
 from anavi.models.data import AnpDataset
-from anavi.models.train import CheckpointError, ModelSpec, load_checkpoint, predict, predict_one, train_model
+from anavi.models.predict import load_checkpoint, predict, predict_one
+from anavi.models.train import CheckpointError, ModelSpec, train_model
 from tests.models import make_tables
 
 
@@ -188,7 +189,7 @@ def test_checkpoint_stores_the_training_range_and_predict_warns_outside_it(tmp_p
     import warnings
 
     from anavi.models.inputs import OutOfRangeWarning, TrainRange
-    from anavi.models.train import predict_grid
+    from anavi.models.predict import predict_grid
 
     s = spec("pano", frozen=True, epochs=1, batch_size=16)
     labels, views = make_tables(n_poses=4, per_pose=4)
@@ -220,7 +221,7 @@ def test_checkpoint_stores_the_training_range_and_predict_warns_outside_it(tmp_p
 
 
 def test_predict_refuses_images_that_are_not_panoramas_and_bad_depth(tmp_path):
-    from anavi.models.train import predict_grid
+    from anavi.models.predict import predict_grid
 
     s = spec("pano_rgbd", frozen=True, epochs=1, batch_size=16)
     labels, views = make_tables(n_poses=4, per_pose=2)
