@@ -120,7 +120,7 @@ def read_report_inputs(params: Params, evaluate_dir: str | Path, train_dir: str 
         ``evaluate_dir/evaluation.json`` is missing (run the evaluate stage).
     """
     from anavi.evaluation.metrics import EVALUATION_FILE
-    from anavi.report.build import ReportInputs
+    from anavi.report.inputs import ReportInputs
 
     ev = Path(evaluate_dir)
     metrics_path = ev / EVALUATION_FILE
@@ -171,7 +171,9 @@ def write_report(inp, cfg: ReportParams, out_dir: str | Path) -> dict[str, Any]:
     -------
     ``{"report_md", "report_html", "figures", "sections"}`` (paths relative to ``out_dir``).
     """
-    from anavi.report.build import Figure, Heading, build_report, render_html, render_markdown
+    from anavi.report.blocks import Figure, Heading
+    from anavi.report.build import build_report
+    from anavi.report.render import render_html, render_markdown
 
     out = Path(out_dir)
     blocks = build_report(inp, cfg.title)

@@ -14,7 +14,10 @@ from anavi.evaluation.metrics import fmt
 from anavi.models.data import load_split
 from anavi.planning.evaluate import at_budget, budget_comparisons, pareto_points, summarise
 from anavi.report import science
-from anavi.report.build import ReportInputs, build_report, comparison_sentence, render_markdown
+from anavi.report.build import build_report
+from anavi.report.inputs import ReportInputs
+from anavi.report.recordings_section import comparison_sentence
+from anavi.report.render import render_markdown
 from tests.report.test_report import md_tables
 
 IMAGE_NETWORKS = ("pano", "ego")
