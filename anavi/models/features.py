@@ -24,6 +24,8 @@ from typing import Any
 
 import torch
 
+from anavi.models.nets import LookNet
+
 __all__ = ["CACHE_ENV", "cache_dir", "dataset_features", "encode_batches", "encoder_digest"]
 
 log = logging.getLogger("anavi")
@@ -57,8 +59,6 @@ def _quantise(out: Any) -> Any:
 def encode_batches(model: torch.nn.Module, images: Any, n: int, device: torch.device, batch: int = 64) -> Any:
     """Per-image features of ``n`` images (``images(index)`` -> normalised (b, C, H, W)), in eval mode,
     batch by batch: a tensor (AnpNet) or a dict of tensors (LookNet), on the CPU, at the stored precision."""
-    from anavi.models.nets import LookNet
-
     enc = model.encoder
     was = enc.training
     enc.eval()
@@ -79,8 +79,6 @@ def encode_batches(model: torch.nn.Module, images: Any, n: int, device: torch.de
 
 
 def _key(model: torch.nn.Module, ds: Any) -> str:
-    from anavi.models.nets import LookNet
-
     h = hashlib.sha256(FORMAT.encode())
     kind = f"look:{model.uses_depth}" if isinstance(model, LookNet) else "global"
     h.update(f"{kind}|{ds.name if ds.name == 'ego' else ''}|{ds.size}|{ds.channels}|".encode())

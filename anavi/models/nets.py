@@ -36,6 +36,15 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from anavi.models.bearing import (
+    PROFILE_BINS,
+    bearing_sincos,
+    depth_profile,
+    log_ratio,
+    profile_at,
+    read_columns,
+)
+
 __all__ = [
     "DEPTH_MODELS", "FEATURE_DIM", "IMAGE_MODELS", "LOOK_MODELS", "MODEL_NAMES", "AnpNet", "ImageEncoder", "LookNet",
     "WeightsError", "encode_images", "image_channels", "load_imagenet_weights", "n_bins",
@@ -236,7 +245,6 @@ class LookNet(nn.Module):
             raise ValueError(f"LookNet: {name!r} is not a direction-aware model ({', '.join(LOOK_MODELS)})")
         if image_height % 16 or image_height < 16:
             raise ValueError(f"LookNet: image_height must be a multiple of 16, got {image_height}")
-        from anavi.models.bearing import PROFILE_BINS
 
         self.name, self.n_bins, self.frozen, self.aux = name, 0, bool(frozen), bool(aux)
         self.uses_depth = name in DEPTH_MODELS
@@ -283,8 +291,6 @@ class LookNet(nn.Module):
     def encode(self, image: torch.Tensor) -> dict[str, torch.Tensor]:
         """Per-panorama features of normalised images (N, C, H, W): ``map`` (N, 256, H/16, W/16),
         ``global`` (N, 512) and, for depth models, ``profile`` (N, 8, W) (depth / 10 m, the last channel)."""
-        from anavi.models.bearing import depth_profile
-
         m3, g = self.encoder.maps(image)
         out = {"map": m3, "global": g}
         if self.uses_depth:
@@ -292,8 +298,6 @@ class LookNet(nn.Module):
         return out
 
     def head(self, features: dict[str, torch.Tensor], dirdis: torch.Tensor) -> torch.Tensor:
-        from anavi.models.bearing import bearing_sincos, log_ratio, profile_at, read_columns
-
         deg = dirdis[:, 0] * 360.0
         r = (dirdis[:, 1] * 10.0).clamp_min(0.05)
         cols = read_columns(features["map"].float(), deg)  # (N, 3 * 256 * rows): [offset, channel, row]

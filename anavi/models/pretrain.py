@@ -30,6 +30,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
+from tqdm.auto import tqdm
 
 from anavi.models.nets import ImageEncoder, WeightsError, load_weights_file
 
@@ -125,8 +126,6 @@ def pretrain(train: tuple[torch.Tensor, torch.Tensor, torch.Tensor], val: tuple[
     (checkpoint dict -- format, encoder ``state_dict``, ``inputs``, ``image_size``, the config, final metrics --,
     per-epoch metric rows).
     """
-    from tqdm.auto import tqdm
-
     torch.manual_seed(cfg.seed)
     gen = torch.Generator().manual_seed(cfg.seed)
     x, depth, cat = train

@@ -152,7 +152,7 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
     """
     from anavi.models.data import AnpDataset, load_split
     from anavi.models.nets import IMAGE_MODELS
-    from anavi.models.train import load_checkpoint, predict
+    from anavi.models.predict import load_checkpoint, predict
 
     t0 = time.perf_counter()
     model, spec = load_checkpoint(checkpoint)
@@ -411,7 +411,7 @@ def map_scene(scene_id: str, cfg: EvaluateParams, checkpoints: dict[str, str], m
     from anavi.maps.levelmap import difference
     from anavi.maps.model import model_map
     from anavi.maps.pictures import map_png
-    from anavi.models.train import load_checkpoint
+    from anavi.models.predict import load_checkpoint
 
     t0 = time.perf_counter()
     grid = load_grid(poses_dir, scene_id)

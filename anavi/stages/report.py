@@ -21,7 +21,10 @@ from anavi.config import Params, ReportParams, block_dict
 from anavi.evaluation.metrics import EVALUATION_FILE
 from anavi.evaluation.plots import training_curves_png
 from anavi.io import atomic_write_bytes, read_table, read_table_name
-from anavi.report.build import Figure, Heading, ReportInputs, build_report, render_html, render_markdown
+from anavi.report.blocks import Figure, Heading
+from anavi.report.build import build_report
+from anavi.report.inputs import ReportInputs
+from anavi.report.render import render_html, render_markdown
 from anavi.schemas import TABLES
 
 log = logging.getLogger("anavi")
