@@ -55,7 +55,7 @@ def plan(params_path: str = "params.yaml", poses_dir: str = "data/poses", maps_d
     poses, maps, train, out = (Path(p).resolve() for p in (poses_dir, maps_dir, train_dir, out_dir))
     t0 = time.perf_counter()
     actions, origin = plan_stage.load_actions(cfg, recordings_dir)
-    units = plan_stage.plan_plan(cfg, maps)
+    units = plan_stage.path_planning_units(cfg, maps)
     with stage_run("plan", ptag, out, cfg.task_runner) as (tmp, runner):
         results = map_with_progress(
             runner, plan_scene_task, units, "plan", "scene", key=lambda u: u["scene_id"],

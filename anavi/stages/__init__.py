@@ -7,7 +7,7 @@ units of work exist), a *unit* function that does one unit (one scene, one chunk
 and writes its own files into the stage's staging folder, and a *finish* function that writes the
 stage's tables.  The Prefect flows in ``flows/`` fan the units out; nothing here imports Prefect.
 
-Only this package and ``cli.py`` read or write files named by params.
+Only this package and ``anavi.cli`` read or write files named by params.
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ _EXPORTS: dict[str, str] = {
     "plan_labels": "anavi.stages.labels",
     "plan_map_scenes": "anavi.stages.evaluate",
     "plan_maps": "anavi.stages.maps",
-    "plan_plan": "anavi.stages.plan",
+    "path_planning_units": "anavi.stages.plan",
     "plan_poses": "anavi.stages.poses",
     "plan_query": "anavi.stages.plan",
     "plan_recordings": "anavi.stages.recordings",

@@ -35,10 +35,37 @@ import pyarrow.dataset as pads
 
 from anavi.acoustics.labels import PARAMETER_KEYS
 from anavi.config import EvaluateParams, TrainParams, block_dict
-from anavi.evaluation import metrics as M
-from anavi.evaluation import plots as P
-from anavi.evaluation.metrics import EVALUATION_FILE, METRICS_FILE, EvalSamples, jsonable, to_csv, to_markdown
-from anavi.evaluation.plots import ablation_groups
+from anavi.evaluation.metrics import (
+    BASELINE_COLUMNS,
+    BREAKDOWN_COLUMNS,
+    DB_NORM,
+    EVALUATION_FILE,
+    LABEL_KEYS,
+    METRICS_FILE,
+    MODEL_COLUMNS,
+    EvalSamples,
+    baseline_rows,
+    breakdown_rows,
+    compact_metrics,
+    eps_rows,
+    evaluate_models,
+    fmt,
+    jsonable,
+    label_distribution_summary,
+    model_rows,
+    seed_spread,
+    to_csv,
+    to_markdown,
+)
+from anavi.evaluation.plots import (
+    ablation_groups,
+    ablations_png,
+    distance_rows,
+    distance_vs_db_png,
+    eps_curves_png,
+    histogram_rows,
+    label_histogram_png,
+)
 from anavi.io import atomic_write_bytes, read_dataset, samples_dir, write_table
 from anavi.schemas import POSES, PREDICTIONS, labels_schema
 from anavi.stages.train import seed_checkpoints
@@ -240,29 +267,29 @@ def _write_table(out: Path, name: str, rows: list[dict], columns, md_headers=Non
 def write_tables(metrics: dict, labels: dict, out_dir: str | Path) -> list[str]:
     """Markdown and CSV tables of ``metrics`` (and the label distribution) under ``out_dir/tables``."""
     out = Path(out_dir)
-    files = _write_table(out, "models", M.model_rows(metrics), M.MODEL_COLUMNS)
-    files += _write_table(out, "vs_baselines", M.baseline_rows(metrics), M.BASELINE_COLUMNS)
+    files = _write_table(out, "models", model_rows(metrics), MODEL_COLUMNS)
+    files += _write_table(out, "vs_baselines", baseline_rows(metrics), BASELINE_COLUMNS)
     for name in BREAKDOWN_TABLES:
-        files += _write_table(out, name, M.breakdown_rows(metrics, name), M.BREAKDOWN_COLUMNS)
-    eps_long = M.eps_rows(metrics)
+        files += _write_table(out, name, breakdown_rows(metrics, name), BREAKDOWN_COLUMNS)
+    eps_long = eps_rows(metrics)
     files += _write_table(out, "eps_accuracy", eps_long, ("series", "eps", "eps_db", "accuracy"), md=False)
     wide = [{"model": run, **{k: m["eps_accuracy"][k] for k in metrics["eps_keys"]}}
             for run, m in metrics["models"].items()]
     if metrics["label_noise"].get("measured"):
         wide += [{"model": f"label noise ceiling ({kind})", **metrics["label_noise"][kind]}
                  for kind in ("perfect", "resimulation")]
-    heads = ["model"] + [f"{e * M.DB_NORM:.3g} dB" for e in metrics["eps_grid"]]
+    heads = ["model"] + [f"{e * DB_NORM:.3g} dB" for e in metrics["eps_grid"]]
     files.append("tables/eps_accuracy.md")
-    atomic_write_bytes(out / files[-1], M.to_markdown(wide, ["model", *metrics["eps_keys"]], heads).encode())
-    rows = M.model_rows(metrics)
+    atomic_write_bytes(out / files[-1], to_markdown(wide, ["model", *metrics["eps_keys"]], heads).encode())
+    rows = model_rows(metrics)
     parts = []
     for title, runs in ablation_groups({r: m["network"] for r, m in metrics["models"].items()}).items():
-        parts.append(f"**{title}**\n\n" + M.to_markdown([r for r in rows if r["model"] in runs], M.MODEL_COLUMNS))
+        parts.append(f"**{title}**\n\n" + to_markdown([r for r in rows if r["model"] in runs], MODEL_COLUMNS))
     files.append("tables/ablations.md")
     atomic_write_bytes(out / files[-1], ("\n".join(parts) if parts else "not run (fewer than two "
                                          "models of any ablation group)\n").encode())
     lab_rows = [{"series": k, **v} for k, v in labels.items()]
-    files += _write_table(out, "labels", lab_rows, ("series", *M.LABEL_KEYS))
+    files += _write_table(out, "labels", lab_rows, ("series", *LABEL_KEYS))
     return files
 
 
@@ -298,20 +325,20 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     samples, _, _ = read_samples(labels_dir, poses_dir, cfg.split)
     preds = {r["model"]: _align(samples, r) for r in results}
     networks = {r["model"]: r["network"] for r in results}
-    metrics = M.evaluate_models(samples, preds, networks, cfg.eps_grid, cfg.distance_bins_m, cfg.baselines,
+    metrics = evaluate_models(samples, preds, networks, cfg.eps_grid, cfg.distance_bins_m, cfg.baselines,
                                 measured_label_noise(labels_dir, cfg.split), cfg.bootstrap, cfg.seed)
-    metrics["seeds"] = M.jsonable({r["model"]: M.seed_spread(samples.true_db, {s: _align_values(samples, r, v)
+    metrics["seeds"] = jsonable({r["model"]: seed_spread(samples.true_db, {s: _align_values(samples, r, v)
                                                                                for s, v in r["seed_pred_db"].items()})
                                    for r in results if len(r.get("seed_pred_db") or {}) > 1})
-    metrics["seam_jump_db"] = M.jsonable({r["model"]: r.get("seam_jump_db") for r in results})
-    metrics["geometry_recovered"] = M.jsonable(geometry_recovered(metrics))
+    metrics["seam_jump_db"] = jsonable({r["model"]: r.get("seam_jump_db") for r in results})
+    metrics["geometry_recovered"] = jsonable(geometry_recovered(metrics))
     dists = label_distributions(labels_dir)
-    metrics["labels"] = M.label_distribution_summary(dists)
+    metrics["labels"] = label_distribution_summary(dists)
     metrics["split"] = cfg.split
     if maps is not None:
         metrics["maps"] = maps
     atomic_write_bytes(out / EVALUATION_FILE, json.dumps(metrics, indent=1, allow_nan=False).encode())
-    atomic_write_bytes(out / METRICS_FILE, json.dumps(M.compact_metrics(metrics), indent=1, allow_nan=False).encode())
+    atomic_write_bytes(out / METRICS_FILE, json.dumps(compact_metrics(metrics), indent=1, allow_nan=False).encode())
     files = [METRICS_FILE, EVALUATION_FILE, *write_tables(metrics, metrics["labels"], out)]
     if maps is not None:
         files += _write_table(out, "maps", maps["maps"], MAP_COLUMNS)
@@ -319,27 +346,27 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
 
     (out / "plots").mkdir(parents=True, exist_ok=True)
     (out / "maps").mkdir(parents=True, exist_ok=True)  # a DVC output of its own: present (maybe empty) every run
-    titles = {r: f"{r} (MAE {M.fmt(m['mae_db'], 'mae_db')} dB)" for r, m in metrics["models"].items()}
+    titles = {r: f"{r} (MAE {fmt(m['mae_db'], 'mae_db')} dB)" for r, m in metrics["models"].items()}
     figs = {
-        "distance_vs_db": P.distance_vs_db_png(samples.distance_m, samples.true_db, preds, titles),
-        "eps_accuracy": P.eps_curves_png(metrics),
-        "ablations": P.ablations_png(metrics, P.ablation_groups(networks)),
-        "label_histogram": P.label_histogram_png({k: v for k, v in dists.items() if k != "all"}),
+        "distance_vs_db": distance_vs_db_png(samples.distance_m, samples.true_db, preds, titles),
+        "eps_accuracy": eps_curves_png(metrics),
+        "ablations": ablations_png(metrics, ablation_groups(networks)),
+        "label_histogram": label_histogram_png({k: v for k, v in dists.items() if k != "all"}),
     }
     for name, png in figs.items():
         if png is not None:
             files.append(f"plots/{name}.png")
             atomic_write_bytes(out / files[-1], png)
     csvs = {
-        "distance_vs_db": (P.distance_rows(list(samples.sample_id), samples.distance_m, samples.true_db, preds),
+        "distance_vs_db": (distance_rows(list(samples.sample_id), samples.distance_m, samples.true_db, preds),
                            ("series", "sample_id", "distance_m", "db")),
-        "eps_accuracy": (M.eps_rows(metrics), ("series", "eps", "eps_db", "accuracy")),
-        "label_histogram": (P.histogram_rows({k: v for k, v in dists.items() if k != "all"}),
+        "eps_accuracy": (eps_rows(metrics), ("series", "eps", "eps_db", "accuracy")),
+        "label_histogram": (histogram_rows({k: v for k, v in dists.items() if k != "all"}),
                             ("series", "db", "count", "density")),
     }
     for name, (rows, cols) in csvs.items():
         files.append(f"plots/{name}.csv")
-        atomic_write_bytes(out / files[-1], M.to_csv(rows, cols))
+        atomic_write_bytes(out / files[-1], to_csv(rows, cols))
 
     n = len(samples)
     table = pa.table({
@@ -365,7 +392,7 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=1).encode())
     best = min(preds, key=lambda r: metrics["models"][r]["mae_db"] or math.inf) if preds else None
     log.info("evaluate: %d models on %d %s samples; best MAE %s (%s dB); wrote %d files in %.1f s", len(preds), n,
-             cfg.split, best, M.fmt(metrics["models"][best]["mae_db"], "mae_db") if best else "n/a", len(files), secs)
+             cfg.split, best, fmt(metrics["models"][best]["mae_db"], "mae_db") if best else "n/a", len(files), secs)
     return metrics
 
 

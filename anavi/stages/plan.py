@@ -1,6 +1,6 @@
 """The ``plan`` stage and the ``anavi plan`` query: noise-aware paths judged by the simulator's maps.
 
-* :func:`plan_plan` -- one unit per test scene that has fixed-listener simulator maps in ``data/maps``
+* :func:`path_planning_units` -- one unit per test scene that has fixed-listener simulator maps in ``data/maps``
   (their anchors are the listeners), with its share of ``plan.n_triples`` and of the example pictures;
 * :func:`plan_scene` -- one unit: the scene's planning graph, a noise field per listener and cost source
   (``simulator``: the map itself; ``anp``: the trained model's prediction on the same cells,
@@ -124,7 +124,7 @@ def _preset(cfg: PlanParams) -> tuple[float, float | None]:
 
 
 # ----------------------------------------------------------------------------------------- stage
-def plan_plan(cfg: PlanParams, maps_dir: str | Path) -> list[dict]:
+def path_planning_units(cfg: PlanParams, maps_dir: str | Path) -> list[dict]:
     """One unit per scene with fixed-listener simulator maps: its triples and example pictures.
 
     Raises

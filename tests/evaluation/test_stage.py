@@ -10,7 +10,7 @@ from PIL import Image
 
 from anavi import stages
 from anavi.config import EvaluateParams, TrainParams
-from anavi.evaluation import metrics as M
+from anavi.evaluation.metrics import compact_metrics, fmt, summary
 from anavi.io import read_table
 from tests.evaluation import RUNS, make_project
 
@@ -52,23 +52,23 @@ def test_read_samples_joins_poses(project):
 
 def test_outputs_exist_and_agree(evaluated):
     _, _, metrics, out = evaluated
-    summary = json.loads((out / "summary.json").read_text())
-    for f in summary["files"]:
+    stage_summary = json.loads((out / "summary.json").read_text())
+    for f in stage_summary["files"]:
         assert (out / f).is_file(), f
     for name in ("metrics.json", "evaluation.json", "predictions.parquet", "tables/models.md", "tables/models.csv",
                  "tables/vs_baselines.md", "tables/by_distance.csv", "tables/by_scene.md", "tables/ablations.md",
                  "plots/distance_vs_db.png", "plots/eps_accuracy.png", "plots/ablations.png",
                  "plots/label_histogram.png", "plots/eps_accuracy.csv", "plots/distance_vs_db.csv",
                  "plots/label_histogram.csv"):
-        assert name in summary["files"], name
+        assert name in stage_summary["files"], name
     on_disk = json.loads((out / "evaluation.json").read_text())
     assert on_disk == metrics and list(on_disk["models"]) == sorted(RUNS)
-    assert json.loads((out / "metrics.json").read_text()) == M.compact_metrics(metrics)
+    assert json.loads((out / "metrics.json").read_text()) == compact_metrics(metrics)
     # evaluation.json recomputed from predictions.parquet
     pred = read_table(out / "predictions.parquet", stages.PREDICTIONS).to_pandas()
     assert len(pred) == len(RUNS) * 48
     for run, g in pred.groupby("model"):
-        s = M.summary(g["true_db"], g["pred_db"])
+        s = summary(g["true_db"], g["pred_db"])
         assert on_disk["models"][run]["mae_db"] == pytest.approx(s["mae_db"], abs=1e-6)
         assert on_disk["models"][run]["acc_3db"] == pytest.approx(s["acc_3db"], abs=1e-6)
     np.testing.assert_allclose(pred["error_db"], pred["pred_db"] - pred["true_db"])
@@ -114,8 +114,8 @@ def test_tables_match_metrics(evaluated):
     for line in lines[2:]:
         cells = dict(zip(header, (c.strip() for c in line.strip("|").split("|"))))
         m = metrics["models"][cells["model"]]
-        assert cells["mae_db"] == M.fmt(m["mae_db"], "mae_db")
-        assert cells["acc_1db"] == M.fmt(m["acc_1db"], "acc_1db")
+        assert cells["mae_db"] == fmt(m["mae_db"], "mae_db")
+        assert cells["acc_1db"] == fmt(m["acc_1db"], "acc_1db")
     rows = list(csv.DictReader(io.StringIO((out / "tables" / "by_scene.csv").read_text())))
     assert {r["group"] for r in rows} == {"home_0003", "office_0004"}
 

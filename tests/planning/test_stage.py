@@ -21,7 +21,7 @@ import yaml
 
 from anavi.config import PlanParams
 from anavi.maps import LevelMap
-from anavi.stages.plan import finish_plan, load_actions, plan_plan, plan_scene
+from anavi.stages.plan import finish_plan, load_actions, path_planning_units, plan_scene
 from tests.planning.conftest import two_route_scene
 
 SCENE = "tworoute_0000"
@@ -74,7 +74,7 @@ def test_stage_functions_end_to_end(project, tmp_path):
     cfg = PlanParams(model="mlp", n_triples=8, min_start_goal_m=4.0, example_pictures=2, lambda_grid=[0.1, 1.0, 10.0])
     actions, origin = load_actions(cfg, project / "recordings")  # absent: params levels
     assert set(origin.values()) == {"params"}
-    units = plan_plan(cfg, project / "maps")
+    units = path_planning_units(cfg, project / "maps")
     assert [u["scene_id"] for u in units] == [SCENE] and units[0]["n_triples"] == 8
     out = tmp_path / "plan"
     res = plan_scene(units[0], cfg, 0.2, project / "poses", project / "maps", project / "train", actions, out)
