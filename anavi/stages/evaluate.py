@@ -4,7 +4,7 @@
   ``train.models``, else every run folder holding a ``best.pt``);
 * :func:`predict_run` -- one unit: load a run's ``best.pt``, predict the split's samples (dB);
 * :func:`map_scene` -- one unit: the acoustic maps of ``evaluate.map_models`` on one scene's simulator
-  maps (``data/maps``), their error maps and pictures, :func:`maps_metrics` of all of them;
+  maps (``data/maps``), their error maps and pictures, :func:`anavi.evaluation.map_metrics.maps_metrics` of all of them;
 * :func:`finish_evaluate` -- metrics (:func:`anavi.evaluation.metrics.evaluate_models`) into
   ``evaluation.json`` (everything: curves, breakdowns, bootstrap comparisons, label noise, maps) and
   the compact ``metrics.json`` that ``dvc metrics`` shows (per model MAE, RMSE, accuracy within 1/3/5 dB,
@@ -35,6 +35,7 @@ import pyarrow.dataset as pads
 
 from anavi.acoustics.labels import PARAMETER_KEYS
 from anavi.config import EvaluateParams, TrainParams, block_dict
+from anavi.evaluation.map_metrics import map_errors
 from anavi.evaluation.metrics import (
     BASELINE_COLUMNS,
     BREAKDOWN_COLUMNS,
@@ -314,7 +315,7 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     results : :func:`predict_run` results, in plan order
     labels_dir, poses_dir : the ``labels`` and ``poses`` stage folders
     out_dir : the (staging) output folder
-    maps : :func:`maps_metrics` of the acoustic maps (their pictures already in ``out_dir/maps``), or None
+    maps : :func:`anavi.evaluation.map_metrics.maps_metrics` of the acoustic maps (their pictures already in ``out_dir/maps``), or None
 
     Returns
     -------
@@ -449,17 +450,9 @@ def map_scene(scene_id: str, cfg: EvaluateParams, checkpoints: dict[str, str], m
     for sim in load_maps(maps_dir, scene_id=scene_id):
         predicted = [model_map(model, spec, maps_dir, sim, name=run) for run, (model, spec) in models.items()]
         for run, pm in zip(models, predicted):
-            d = difference(pm, sim)
-            err = d.max_db[np.isfinite(d.max_db)]
-            both = np.isfinite(sim.max_db) & np.isfinite(pm.max_db)
-            t_loud, p_loud = sim.max_db[both] >= cfg.mark_db, pm.max_db[both] >= cfg.mark_db
+            errors = map_errors(sim.max_db, difference(pm, sim).max_db, pm.max_db, cfg.mark_db)
             rows.append({"map_id": sim.map_id, "scene_id": scene_id, "kind": sim.kind, "model": run,
-                         "network": models[run][1].name, "n_cells": int(err.size),
-                         "mae_db": float(np.abs(err).mean()) if err.size else math.nan,
-                         "rmse_db": float(np.sqrt(np.mean(err**2))) if err.size else math.nan,
-                         "bias_db": float(err.mean()) if err.size else math.nan,
-                         "loud_cells_true": int(t_loud.sum()), "loud_cells_pred": int(p_loud.sum()),
-                         "loud_agreement": float(np.mean(t_loud == p_loud)) if (t_loud | p_loud).any() else math.nan})
+                         "network": models[run][1].name, **errors})
         titles = ["simulator", *models]
         png = map_png(grid, [sim, *predicted], titles, reference=sim, mesh=mesh, mark_db=cfg.mark_db,
                       suptitle=f"{sim.map_id}: {sim.kind.replace('_', ' ')} map, scene {scene_id}")
@@ -479,32 +472,3 @@ def _scene_mesh(scenes_dir: str | Path | None, scene_id: str):
         if s["scene_id"] == scene_id:
             return load_scene_mesh(Path(scenes_dir) / s["mesh_path"], s["mesh_sha256"], scene_id)
     return None
-
-
-def _finite(v: Any) -> bool:
-    return v is not None and math.isfinite(v)
-
-
-def _cell_weighted(rows: list[dict[str, Any]], key: str) -> float:
-    """The mean of ``key`` over the maps of ``rows`` weighted by their cells (NaN without rows)."""
-    n = sum(r["n_cells"] for r in rows)
-    return sum(r["n_cells"] * r[key] for r in rows) / n if n else math.nan
-
-
-def maps_metrics(cfg: EvaluateParams, rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """The ``maps`` entry of ``metrics.json``: per map and model rows, and per model the errors over all
-    cells of all maps (``by_model``: n_cells, mae_db, rmse_db, bias_db, the loud cells of simulator and model,
-    and loud_agreement over the cells of the maps that have a loud cell: NaN when none has)."""
-    by_model = {}
-    for run in dict.fromkeys(r["model"] for r in rows):
-        rs = [r for r in rows if r["model"] == run and r["n_cells"]]
-        n = sum(r["n_cells"] for r in rs)
-        w = [r["n_cells"] / n for r in rs] if n else []
-        by_model[run] = {
-            "n_maps": len(rs), "n_cells": n,
-            "mae_db": sum(x * r["mae_db"] for x, r in zip(w, rs)) if n else math.nan,
-            "rmse_db": math.sqrt(sum(x * r["rmse_db"] ** 2 for x, r in zip(w, rs))) if n else math.nan,
-            "bias_db": sum(x * r["bias_db"] for x, r in zip(w, rs)) if n else math.nan,
-            "loud_cells_true": sum(r["loud_cells_true"] for r in rs), "loud_cells_pred": sum(r["loud_cells_pred"] for r in rs),
-            "loud_agreement": _cell_weighted([r for r in rs if _finite(r["loud_agreement"])], "loud_agreement")}
-    return jsonable({"mark_db": cfg.mark_db, "models": list(cfg.map_models), "by_model": by_model, "maps": rows})

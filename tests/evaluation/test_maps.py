@@ -9,6 +9,7 @@ from PIL import Image
 
 from anavi import stages
 from anavi.config import EvaluateParams
+from anavi.evaluation.map_metrics import map_errors
 from anavi.maps import load_maps
 from anavi.models.baselines import heuristic_db
 from tests.evaluation import make_maps, make_project
@@ -57,3 +58,20 @@ def test_map_scene_rows_pictures_and_metrics(project, tmp_path):
     assert on_disk["maps"] == m == metrics["maps"]
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert "tables/maps.md" in summary["files"] and f"maps/{sims[0].map_id}.png" in summary["files"]
+
+
+def test_map_errors_on_known_cells():
+    """Four cells, one without a model value: errors over the three others, loud cells at >= 80 dB."""
+    sim = np.array([70.0, 82.0, 90.0, 60.0])
+    pred = np.array([72.0, 78.0, 91.0, np.nan])
+    e = map_errors(sim, pred - sim, pred, mark_db=80.0)
+    assert e["n_cells"] == 3
+    assert e["mae_db"] == pytest.approx((2 + 4 + 1) / 3)
+    assert e["rmse_db"] == pytest.approx(np.sqrt((4 + 16 + 1) / 3))
+    assert e["bias_db"] == pytest.approx((2 - 4 + 1) / 3)
+    assert (e["loud_cells_true"], e["loud_cells_pred"]) == (2, 1)
+    assert e["loud_agreement"] == pytest.approx(2 / 3)  # 70/72 quiet both, 90/91 loud both, 82/78 disagree
+    quiet = map_errors(sim[:1], pred[:1] - sim[:1], pred[:1], mark_db=80.0)
+    assert np.isnan(quiet["loud_agreement"]) and quiet["n_cells"] == 1
+    none = map_errors(sim[3:], pred[3:] - sim[3:], pred[3:], mark_db=80.0)
+    assert none["n_cells"] == 0 and np.isnan(none["mae_db"])
