@@ -51,7 +51,7 @@ _EXPORTS: dict[str, str] = {
     "label_partition": "anavi.stages.labels",
     "make_predictor": "anavi.stages.recordings",
     "map_scene": "anavi.stages.evaluate",
-    "maps_metrics": "anavi.evaluation.map_metrics",
+    "maps_metrics": "anavi.stages.evaluate",
     "maps_unit_key": "anavi.stages.maps",
     "maps_units": "anavi.stages.maps",
     "plan_evaluate": "anavi.stages.evaluate",

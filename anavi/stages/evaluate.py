@@ -35,7 +35,7 @@ import pyarrow.dataset as pads
 
 from anavi.acoustics.labels import PARAMETER_KEYS
 from anavi.config import EvaluateParams, TrainParams, block_dict
-from anavi.evaluation.map_metrics import map_errors
+from anavi.evaluation.map_metrics import map_errors, maps_metrics  # noqa: F401 (the flow's: stages.maps_metrics)
 from anavi.evaluation.metrics import (
     BASELINE_COLUMNS,
     BREAKDOWN_COLUMNS,
