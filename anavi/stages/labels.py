@@ -208,10 +208,13 @@ def finish_labels(summaries: list[dict], cfg: LabelsParams, out_dir: str | Path,
                              "n_rejected": len(rejected), "rejected": rejected, **(checks or {})}
     if n:
         table = read_dataset(samples_dir(out_dir), labels_schema(parameter_keys(cfg)))
-        splits = table.group_by(["split", "fidelity"]).aggregate([("sample_id", "count"), ("max_db", "mean")])
-        stats["splits"] = {r["split"]: {"fidelity": r["fidelity"], "n_samples": r["sample_id_count"],
-                                        "max_db_mean": r["max_db_mean"]} for r in splits.to_pylist()}
         db = table.column("max_db").to_numpy()
+        # per split with numpy over the rows in their stored order: Arrow's threaded hash aggregation sums in
+        # the order its threads happen to finish, which changed the last digits of the means between runs
+        split = np.asarray(table.column("split").to_pylist())
+        fidelity = np.asarray(table.column("fidelity").to_pylist())
+        stats["splits"] = {str(s): {"fidelity": str(fidelity[split == s][0]), "n_samples": int((split == s).sum()),
+                                    "max_db_mean": float(db[split == s].mean())} for s in sorted(set(split))}
         aud = table.column("audible_max_db").to_numpy()
         stats.update({"max_db_mean": float(db.mean()), "max_db_sd": float(db.std()),
                       "max_db_min": float(db.min()), "max_db_max": float(db.max()),

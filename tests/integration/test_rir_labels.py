@@ -93,6 +93,9 @@ def test_labels_rows_and_ranges(pipeline):
     assert summary["n_rejected"] == 0 and summary["n_pairs"] == len(poses)
     cfg = load_params(pipeline / "params.yaml").rir
     assert {s: v["fidelity"] for s, v in summary["splits"].items()} == dict(cfg.split_fidelity)
+    for s, v in summary["splits"].items():  # numpy over the stored rows: the same bits on every run
+        assert v["max_db_mean"] == float(labels.max_db[labels.split == s].to_numpy().mean())
+        assert v["n_samples"] == int((labels.split == s).sum())
     assert (labels.groupby("split").n_calls.first().to_dict()
             == {s: cfg.fidelity(s).calls for s in ("train", "val", "test")})
     merged = labels[~labels.swapped].merge(poses, on="sample_id", suffixes=("", "_pose"))
