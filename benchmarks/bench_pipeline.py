@@ -4,10 +4,13 @@ Clones this repository into a temporary folder, runs `make install` there (the s
 (`dvc repro` of every stage, scenes -> report), then a second `dvc repro` (which must do nothing), and
 writes the ``pipeline`` section of RESULTS.md with the setup time, each DVC stage's time (from the
 stages' own "finished in" log lines, named by DVC's "Running stage" lines), the pipeline's wall time
-(`make repro` after the install, setup excluded) and the dataset sizes.
+(`make repro` after the install, setup excluded), the dataset sizes, each stage's fixed overhead (its time
+outside the fan-out of its units, see :func:`stage_times`) and the labelled samples per core-second of
+``rir`` + ``labels``.
 
-Usage: ``python benchmarks/bench_pipeline.py`` (about 15 minutes here), or
-``python benchmarks/bench_pipeline.py --log LOG --total-s S`` to summarise an existing `make repro` log.
+Usage: ``python benchmarks/bench_pipeline.py`` (about 70 minutes on 2 cores at the embedded default), or
+``python benchmarks/bench_pipeline.py --log LOG --total-s S --project DIR [--note TEXT]`` to summarise an
+existing `dvc repro` log of the project in DIR.
 """
 
 from __future__ import annotations
@@ -24,17 +27,44 @@ from _results import machine, update_section
 ROOT = Path(__file__).resolve().parents[1]
 STAGE_LINE = re.compile(r"anavi (\w+) finished in ([0-9.]+) s")
 DVC_STAGE = re.compile(r"Running stage '([^']+)'")
+FAN_OUT_DONE = re.compile(r"\(100%\) after ([0-9.]+) s")
 
 
-def stage_times(log: str) -> list[tuple[str, float]]:
-    """(DVC stage name, seconds) per stage, in the order they ran."""
-    out, current = [], None
+def stage_times(log: str) -> list[tuple[str, float, float | None]]:
+    """(DVC stage name, seconds, seconds of its fan-out or None) per stage, in the order they ran.
+
+    The fan-out time is the stage's progress line at 100 % ("N/N units (100%) after S s": from the first
+    unit submitted to the last one done); the rest of the command's time is its fixed overhead
+    (interpreter and imports, params, the Prefect API and flow run, task runner start and stop, planning
+    and the final writes).  Stages without a fan-out (one unit) have None."""
+    out, current, fan_out = [], None, None
     for line in log.splitlines():
         if m := DVC_STAGE.search(line):
-            current = m.group(1)
+            current, fan_out = m.group(1), None
+        elif m := FAN_OUT_DONE.search(line):
+            fan_out = float(m.group(1))
         elif m := STAGE_LINE.search(line):
-            out.append((current or m.group(1), float(m.group(2))))
+            out.append((current or m.group(1), float(m.group(2)), fan_out))
+            fan_out = None
     return out
+
+
+def labelled_per_core_second(stages: list[tuple[str, float, float | None]], n_samples: int, cores: int = 2) -> str:
+    """Rows of data/labels / ((rir + labels stage seconds) x cores): the end-to-end label rate."""
+    t = {name: s for name, s, _ in stages}
+    if "rir" not in t or "labels" not in t or not n_samples:
+        return ""
+    rate = n_samples / ((t["rir"] + t["labels"]) * cores)
+    return (f"Labelled samples per core-second over all splits: {n_samples:,} rows of `data/labels` / "
+            f"(({t['rir']:.0f} s rir + {t['labels']:.0f} s labels) x {cores} cores) = **{rate:.2f}**.")
+
+
+def n_labelled(clone: Path) -> int:
+    """Rows of ``data/labels`` (its summary.json), 0 when absent."""
+    import json
+
+    f = clone / "data/labels/summary.json"
+    return int(json.loads(f.read_text()).get("n_samples", 0)) if f.is_file() else 0
 
 
 def sizes(clone: Path) -> str:
@@ -52,8 +82,8 @@ def sizes(clone: Path) -> str:
             f"{n_models} models, {maps.get('n_cells', maps.get('cells', '?'))} map cells")
 
 
-def run_fresh() -> tuple[str, float, float, float, str]:
-    """(make repro log, setup s, make repro s, second dvc repro s, dataset sizes) in a fresh clone."""
+def run_fresh() -> tuple[str, float, float, float, str, int]:
+    """(make repro log, setup s, make repro s, second dvc repro s, dataset sizes, labelled rows) in a fresh clone."""
     with tempfile.TemporaryDirectory() as d:
         clone = Path(d) / "anavi"
         subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
@@ -71,7 +101,7 @@ def run_fresh() -> tuple[str, float, float, float, str]:
         second = time.perf_counter() - t0
         if "Data and pipelines are up to date" not in again.stdout:
             raise SystemExit(f"second dvc repro was not a no-op:\n{again.stdout[-2000:]}")
-        return res.stdout + res.stderr, setup, total, second, sizes(clone)
+        return res.stdout + res.stderr, setup, total, second, sizes(clone), n_labelled(clone)
 
 
 def main() -> None:
@@ -80,26 +110,39 @@ def main() -> None:
     ap.add_argument("--setup-s", type=float, help="wall time of the install, s")
     ap.add_argument("--total-s", type=float, help="wall time of that make repro (after the install), s")
     ap.add_argument("--second-s", type=float, help="wall time of the second dvc repro, s")
-    ap.add_argument("--sizes", default="", help="dataset sizes text")
+    ap.add_argument("--project", type=Path, help="with --log: the project the run wrote (dataset sizes, labelled rows)")
+    ap.add_argument("--note", default="", help="with --log: how that run was made (printed above the table)")
     args = ap.parse_args()
     if args.log:
-        log, setup, total, second, made = args.log.read_text(), args.setup_s, args.total_s, args.second_s, args.sizes
+        log, setup, total, second = args.log.read_text(), args.setup_s, args.total_s, args.second_s
+        made = sizes(args.project) if args.project else "?"
+        rows = n_labelled(args.project) if args.project else 0
     else:
-        log, setup, total, second, made = run_fresh()
+        log, setup, total, second, made, rows = run_fresh()
     stages = stage_times(log)
-    pipeline_s = sum(s for _, s in stages)
-    body = [(f"Machine: {machine()}. `make install` then `make repro` in a fresh clone of main (cold Prefect "
-            f"cache), embedded default params: {made}."), "",
-            "| step | seconds |", "|---|---|"]
+    pipeline_s = sum(s for _, s, _ in stages)
+    overhead = [s - f for _, s, f in stages if f is not None]
+    how = args.note or "`make install` then `make repro` in a fresh clone of main (cold Prefect cache)"
+    body = [f"Machine: {machine()}. {how}, embedded default params: {made}.", "",
+            "| step | seconds | fan-out (first unit to last) s | fixed overhead s |", "|---|---:|---:|---:|"]
     if setup:
-        body += [f"| setup: `make install` (venv, pip install, excluded from the pipeline time) | {setup:.0f} |"]
-    body += [f"| `{name}` | {s:.1f} |" for name, s in stages]
-    body += [f"| sum of the stages' own times | {pipeline_s:.0f} ({pipeline_s / 60:.1f} min) |"]
+        body += [f"| setup: `make install` (venv, pip install, excluded from the pipeline time) | {setup:.0f} | | |"]
+    body += [f"| `{name}` | {s:.1f} | " + (f"{f:.0f} | {s - f:.0f} |" if f is not None else "- | - |")
+             for name, s, f in stages]
+    body += [f"| sum of the stages' own times | {pipeline_s:.0f} ({pipeline_s / 60:.1f} min) | | |"]
     if total:
         body += [(f"| **pipeline: `make repro` wall time after the install (scenes -> report, with DVC's own work)** | "
-                 f"**{total:.0f} ({total / 60:.1f} min)** |")]
+                 f"**{total:.0f} ({total / 60:.1f} min)** | | |")]
     if second is not None:
-        body += [f"| second `dvc repro` (no-op: \"Data and pipelines are up to date\") | {second:.1f} |"]
+        body += [f"| second `dvc repro` (no-op: \"Data and pipelines are up to date\") | {second:.1f} | | |"]
+    body += ["", ("fan-out: the stage's progress line at 100 % (first unit submitted to last unit done); fixed overhead: "
+                  "the command's time outside it (interpreter and imports, params, the Prefect API and flow run, task "
+                  "runner start and stop, planning, final writes); '-': a stage of one unit.")]
+    if overhead:
+        body += [(f"Fixed overhead per stage with a fan-out: median {sorted(overhead)[len(overhead) // 2]:.0f} s, "
+                 f"max {max(overhead):.0f} s over {len(overhead)} stages (target: 10 s).")]
+    if line := labelled_per_core_second(stages, rows):
+        body += [line + "  (target: 6)"]
     update_section("pipeline", "Embedded default end to end (`make repro`)", "\n".join(body))
     print("\n".join(body))
 
