@@ -124,7 +124,7 @@ def main() -> None:
     overhead = [s - f for _, s, f in stages if f is not None]
     how = args.note or "`make install` then `make repro` in a fresh clone of main (cold Prefect cache)"
     body = [f"Machine: {machine()}. {how}, embedded default params: {made}.", "",
-            "| step | seconds | fan-out (first unit to last) s | fixed overhead s |", "|---|---:|---:|---:|"]
+            "| step | seconds | fan-out (first unit to last) s | outside the fan-out s |", "|---|---:|---:|---:|"]
     if setup:
         body += [f"| setup: `make install` (venv, pip install, excluded from the pipeline time) | {setup:.0f} | | |"]
     body += [f"| `{name}` | {s:.1f} | " + (f"{f:.0f} | {s - f:.0f} |" if f is not None else "- | - |")
@@ -135,11 +135,12 @@ def main() -> None:
                  f"**{total:.0f} ({total / 60:.1f} min)** | | |")]
     if second is not None:
         body += [f"| second `dvc repro` (no-op: \"Data and pipelines are up to date\") | {second:.1f} | | |"]
-    body += ["", ("fan-out: the stage's progress line at 100 % (first unit submitted to last unit done); fixed overhead: "
-                  "the command's time outside it (interpreter and imports, params, the Prefect API and flow run, task "
-                  "runner start and stop, planning, final writes); '-': a stage of one unit.")]
+    body += ["", ("fan-out: the stage's progress line at 100 % (first unit submitted to last unit done); outside the "
+                  "fan-out: the command's other time, an upper bound on its fixed overhead (interpreter and imports, "
+                  "params, the Prefect API and flow run, task runner start and stop, but also single-process work: "
+                  "planning, reading inputs, final writes and summaries); '-': a stage of one unit.")]
     if overhead:
-        body += [(f"Fixed overhead per stage with a fan-out: median {sorted(overhead)[len(overhead) // 2]:.0f} s, "
+        body += [(f"Time outside the fan-out per stage (upper bound on the fixed overhead): median {sorted(overhead)[len(overhead) // 2]:.0f} s, "
                  f"max {max(overhead):.0f} s over {len(overhead)} stages (target: 10 s).")]
     if line := labelled_per_core_second(stages, rows):
         body += [line + "  (target: 6)"]
