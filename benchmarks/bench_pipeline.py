@@ -16,6 +16,7 @@ existing `dvc repro` log of the project in DIR.
 from __future__ import annotations
 
 import argparse
+import json
 import re
 import subprocess
 import tempfile
@@ -61,24 +62,20 @@ def labelled_per_core_second(stages: list[tuple[str, float, float | None]], n_sa
 
 def n_labelled(clone: Path) -> int:
     """Rows of ``data/labels`` (its summary.json), 0 when absent."""
-    import json
-
     f = clone / "data/labels/summary.json"
     return int(json.loads(f.read_text()).get("n_samples", 0)) if f.is_file() else 0
 
 
 def sizes(clone: Path) -> str:
     """The dataset the run made: scenes, samples, panoramas, models, map cells."""
-    import json
-
     def read(p):
         f = clone / p
         return json.loads(f.read_text()) if f.is_file() else {}
 
-    labels, views, maps = read("data/labels/summary.json"), read("data/views/summary.json"), read("data/maps/summary.json")
+    views, maps = read("data/views/summary.json"), read("data/maps/summary.json")
     n_scenes = len(list((clone / "data/scenes/meshes").glob("*.ply")))
     n_models = len([d for d in (clone / "data/train").iterdir() if d.is_dir()]) if (clone / "data/train").is_dir() else 0
-    return (f"{n_scenes} scenes, {labels.get('n_samples', '?')} labelled samples, {views.get('n_views', '?')} panoramas, "
+    return (f"{n_scenes} scenes, {n_labelled(clone) or '?'} labelled samples, {views.get('n_views', '?')} panoramas, "
             f"{n_models} models, {maps.get('n_cells', maps.get('cells', '?'))} map cells")
 
 
@@ -113,6 +110,10 @@ def main() -> None:
     ap.add_argument("--project", type=Path, help="with --log: the project the run wrote (dataset sizes, labelled rows)")
     ap.add_argument("--note", default="", help="with --log: how that run was made (printed above the table)")
     args = ap.parse_args()
+    if args.log and not args.log.is_file():
+        ap.error(f"--log {args.log}: no such file")
+    if args.project and not (args.project / "dvc.yaml").is_file():
+        ap.error(f"--project {args.project}: not a project folder (no dvc.yaml)")
     if args.log:
         log, setup, total, second = args.log.read_text(), args.setup_s, args.total_s, args.second_s
         made = sizes(args.project) if args.project else "?"

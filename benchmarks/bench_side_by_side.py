@@ -38,6 +38,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUME
     os.environ.setdefault(_var, "1")
 
 import argparse
+import shutil
 import sys
 import tempfile
 import time
@@ -46,6 +47,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 from tqdm import tqdm
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,7 +60,7 @@ from anavi.acoustics.backends import make_backend
 from anavi.acoustics.label_quality import path_type
 from anavi.acoustics.labels import max_db, parameter_keys
 from anavi.acoustics.material_assignment import scene_acoustics
-from anavi.config import FidelityParams, Params, load_params
+from anavi.config import ConfigError, FidelityParams, Params, load_params
 from anavi.io import read_dataset, write_partition
 from anavi.scenes.navigability import compute_navigability
 from anavi.scenes.procedural import generate_scene
@@ -76,20 +78,18 @@ class Method:
 
     name: str
     cpu_s: float = 0.0
-    wall_s: float = 0.0
     n_samples: int = 0  # labelled samples it produced (forward + swapped)
     labels: dict[str, float] = field(default_factory=dict)
 
 
 @contextmanager
 def timed(method: Method):
-    """Add the block's process CPU and wall seconds to ``method``."""
-    c, w = time.process_time(), time.perf_counter()
+    """Add the block's process CPU seconds to ``method``."""
+    c = time.process_time()
     try:
         yield
     finally:
         method.cpu_s += time.process_time() - c
-        method.wall_s += time.perf_counter() - w
 
 
 @dataclass
@@ -101,7 +101,7 @@ class Scene:
 
 
 def make_scenes(params: Params, pairs_per_scene: int, work: Path, split: str) -> list[Scene]:
-    """The benchmark scenes with their pairs, written as a poses dataset under ``work/poses``."""
+    """The benchmark scenes with their ``split`` pairs, written as a poses dataset under ``work/poses``."""
     out = []
     work.mkdir(parents=True, exist_ok=True)
     for kind, seed in SCENES:
@@ -114,6 +114,20 @@ def make_scenes(params: Params, pairs_per_scene: int, work: Path, split: str) ->
         table = sample_poses(grid, mesh, params.poses, pairs_per_scene, np.random.default_rng(seed), scene_id, split)
         write_partition(table, stages.samples_dir(work / "poses"), POSES)
         out.append(Scene(scene_id, mesh_path, sha, table.to_pylist()))
+    return out
+
+
+def as_split(scenes: list[Scene], work: Path, split: str) -> list[Scene]:
+    """The same scenes and pairs (same sample ids) as ``split`` pairs: the meshes copied (so that the stage
+    loads them cold, as for the first split) and the poses rewritten under ``work/poses``."""
+    work.mkdir(parents=True, exist_ok=True)
+    out = []
+    for scene in scenes:
+        mesh_path = work / scene.mesh_path.name
+        shutil.copyfile(scene.mesh_path, mesh_path)
+        rows = [{**r, "split": split} for r in scene.rows]
+        write_partition(pa.Table.from_pylist(rows, schema=POSES), stages.samples_dir(work / "poses"), POSES)
+        out.append(Scene(scene.scene_id, mesh_path, scene.sha, rows))
     return out
 
 
@@ -198,7 +212,6 @@ def ground_truth(params: Params, scenes: list[Scene], rays: int, calls: int) -> 
 @dataclass
 class Errors:
     bias: float
-    sd: float
     mae: float
     rmse: float
     noise_sd: float  # sd with the ground truth's own noise removed
@@ -212,7 +225,7 @@ def errors(m: Method, truth: dict[str, float], truth_se: dict[str, float], types
     sd = float(d.std(ddof=1))
     by_type = {t: float(np.mean([m.labels[i] - truth[i] for i in ids if types[i] == t]))
                for t in PATH_TYPES if any(types[i] == t for i in ids)}
-    return Errors(float(d.mean()), sd, float(np.abs(d).mean()), float(np.sqrt(np.mean(d ** 2))),
+    return Errors(float(d.mean()), float(np.abs(d).mean()), float(np.sqrt(np.mean(d ** 2))),
                   float(np.sqrt(max(sd ** 2 - se2, 0.0))), by_type)
 
 
@@ -263,31 +276,37 @@ def report(methods: list[Method], errs: list[Errors], n_pairs: int, types: dict[
     return "\n".join(lines) + "\n"
 
 
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1 (else a one-line usage error)."""
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return int(text)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--params", default=str(ROOT / "params.yaml"))
-    ap.add_argument("--pairs-per-scene", type=int, default=20)
-    ap.add_argument("--reference-rays", type=int, default=20000)
-    ap.add_argument("--reference-calls", type=int, default=8)
+    ap.add_argument("--pairs-per-scene", type=positive_int, default=20)
+    ap.add_argument("--reference-rays", type=positive_int, default=20000)
+    ap.add_argument("--reference-calls", type=positive_int, default=8)
     ap.add_argument("--quick", action="store_true", help="smoke run: 4 pairs, 2,000-ray x 2-call truth, not written")
     args = ap.parse_args(argv)
-    params = load_params(args.params)
+    try:
+        params = load_params(args.params)
+    except ConfigError as err:
+        ap.error(str(err))  # one line, exit 2
     pairs, rays, calls = (4, 2000, 2) if args.quick else (args.pairs_per_scene, args.reference_rays, args.reference_calls)
 
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="bench_sbs_") as tmp:
         work = Path(tmp)
         scenes_train = make_scenes(params, pairs, work / "train", "train")
-        scenes_test = make_scenes(params, pairs, work / "test", "test")
+        scenes_test = as_split(scenes_train, work / "test", "test")
         types = {r["sample_id"]: path_type(r["line_of_sight"], r["same_room"]) for s in scenes_train for r in s.rows}
         truth, truth_se = ground_truth(params, scenes_train, rays, calls)
         loop = reference_loop(params, scenes_train, 5000)
         train = anavi_stage_path(params, scenes_train, work / "train", "train", params.rir.split_fidelity["train"])
         test = anavi_stage_path(params, scenes_test, work / "test", "test", params.rir.split_fidelity["test"])
-        # the test run's sample ids carry split "test"; map them onto the train ids of the same pairs
-        rename = {t["sample_id"]: r["sample_id"] for s_tr, s_te in zip(scenes_train, scenes_test)
-                  for r, t in zip(s_tr.rows, s_te.rows)}
-        test.labels = {rename[k]: v for k, v in test.labels.items()}
     methods = [loop, train, test]
     errs = [errors(m, truth, truth_se, types) for m in methods]
     text = report(methods, errs, len(truth), types, truth_se, rays, calls, time.perf_counter() - start, args.quick)
