@@ -9,7 +9,8 @@ export PREFECT_SERVER_ANALYTICS_ENABLED := false
 export DO_NOT_TRACK := 1
 export DVC_NO_ANALYTICS := 1
 # Prefect: result cache and run history in the project (.prefect/); a run reports to PREFECT_API_URL when
-# set (`prefect server start`), else to one temporary server per command.  Console logging: anavi/cli/__init__.py.
+# set (`prefect server start`), else to one temporary server per command (`make repro`: one for the whole
+# `dvc repro`, `python -m flows.api`, so that no stage boots its own).  Console logging: anavi/cli/__init__.py.
 export PREFECT_HOME := $(CURDIR)/.prefect
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
@@ -35,7 +36,7 @@ browser:
 repro: install
 	@test -d .dvc || $(BIN)/dvc init --quiet
 	@$(BIN)/dvc config core.analytics false
-	$(BIN)/dvc repro
+	$(BIN)/python -m flows.api $(BIN)/dvc repro
 	@echo "anavi: pipeline outputs are in data/ (plans: data/scenes/plans.png, poses: data/poses/previews.png, labels: data/labels/histogram.png, views: data/views/contact_sheet.png, maps: data/maps/maps.png, plan: data/plan/pareto.png)"
 	@echo "anavi: the report is $(CURDIR)/data/report/report.html (markdown: data/report/report.md)"
 

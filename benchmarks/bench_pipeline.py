@@ -6,7 +6,8 @@ writes the ``pipeline`` section of RESULTS.md with the setup time, each DVC stag
 stages' own "finished in" log lines, named by DVC's "Running stage" lines), the pipeline's wall time
 (`make repro` after the install, setup excluded), the dataset sizes, each stage's fixed overhead (its time
 outside the fan-out of its units, see :func:`stage_times`) and the labelled samples per core-second of
-``rir`` + ``labels``.
+``rir`` + ``labels`` and the ``rir`` stage's wall time against its engine time per worker (from its run
+record, ``data/rir.run.json``).
 
 Usage: ``python benchmarks/bench_pipeline.py`` (about 70 minutes on 2 cores at the embedded default), or
 ``python benchmarks/bench_pipeline.py --log LOG --total-s S --project DIR [--note TEXT]`` to summarise an
@@ -60,6 +61,27 @@ def labelled_per_core_second(stages: list[tuple[str, float, float | None]], n_sa
             f"(({t['rir']:.0f} s rir + {t['labels']:.0f} s labels) x {cores} cores) = **{rate:.2f}**.")
 
 
+def rir_engine(clone: Path) -> dict:
+    """The ``rir`` run record's engine facts (engine seconds of the computed chunks, workers, fan-out
+    seconds), {} when absent or when chunks came from the cache (their engine time is another run's)."""
+    f = clone / "data/rir.run.json"
+    facts = json.loads(f.read_text()).get("facts", {}) if f.is_file() else {}
+    return facts if facts.get("engine_s") and not facts.get("n_chunks_cached") else {}
+
+
+def engine_line(stages: list[tuple[str, float, float | None]], engine: dict) -> str:
+    """The ``rir`` stage's wall time against its engine time per worker (target 1.15)."""
+    t = {name: s for name, s, _ in stages}
+    if not engine or "rir" not in t:
+        return ""
+    per_worker = engine["engine_s"] / engine["workers"]
+    return (f"`rir` against its engine: {engine['engine_s']:.0f} s inside the engine's own calls over "
+            f"{engine['workers']} workers = {per_worker:.0f} s per worker; stage wall time {t['rir']:.0f} s = "
+            f"**{t['rir'] / per_worker:.2f} x** engine time / workers, fan-out {engine['fan_out_s']:.0f} s = "
+            f"{engine['fan_out_s'] / per_worker:.2f} x (target: 1.15; the units' own time, engine + mesh, checks "
+            f"and IR encoding: {engine['unit_s'] / engine['workers']:.0f} s per worker).")
+
+
 def n_labelled(clone: Path) -> int:
     """Rows of ``data/labels`` (its summary.json), 0 when absent."""
     f = clone / "data/labels/summary.json"
@@ -79,8 +101,9 @@ def sizes(clone: Path) -> str:
             f"{n_models} models, {maps.get('n_cells', maps.get('cells', '?'))} map cells")
 
 
-def run_fresh() -> tuple[str, float, float, float, str, int]:
-    """(make repro log, setup s, make repro s, second dvc repro s, dataset sizes, labelled rows) in a fresh clone."""
+def run_fresh() -> tuple[str, float, float, float, str, int, dict]:
+    """(make repro log, setup s, make repro s, second dvc repro s, dataset sizes, labelled rows, rir engine
+    facts) in a fresh clone."""
     with tempfile.TemporaryDirectory() as d:
         clone = Path(d) / "anavi"
         subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
@@ -98,7 +121,7 @@ def run_fresh() -> tuple[str, float, float, float, str, int]:
         second = time.perf_counter() - t0
         if "Data and pipelines are up to date" not in again.stdout:
             raise SystemExit(f"second dvc repro was not a no-op:\n{again.stdout[-2000:]}")
-        return res.stdout + res.stderr, setup, total, second, sizes(clone), n_labelled(clone)
+        return res.stdout + res.stderr, setup, total, second, sizes(clone), n_labelled(clone), rir_engine(clone)
 
 
 def main() -> None:
@@ -118,8 +141,9 @@ def main() -> None:
         log, setup, total, second = args.log.read_text(), args.setup_s, args.total_s, args.second_s
         made = sizes(args.project) if args.project else "?"
         rows = n_labelled(args.project) if args.project else 0
+        engine = rir_engine(args.project) if args.project else {}
     else:
-        log, setup, total, second, made, rows = run_fresh()
+        log, setup, total, second, made, rows, engine = run_fresh()
     stages = stage_times(log)
     pipeline_s = sum(s for _, s, _ in stages)
     overhead = [s - f for _, s, f in stages if f is not None]
@@ -145,6 +169,8 @@ def main() -> None:
                  f"max {max(overhead):.0f} s over {len(overhead)} stages (target: 10 s).")]
     if line := labelled_per_core_second(stages, rows):
         body += [line + "  (target: 6)"]
+    if line := engine_line(stages, engine):
+        body += [line]
     update_section("pipeline", "Embedded default end to end (`make repro`)", "\n".join(body))
     print("\n".join(body))
 

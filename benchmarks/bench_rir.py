@@ -241,7 +241,7 @@ def anavi_chunk(scene_id: str, mesh_path: Path, sha: str, rows: list[dict], cfg:
     assert parameter_keys(lcfg) == PARAMETER_KEYS
     stages._scene_acoustics.cache_clear()  # cold: the chunk loads and hashes its mesh
     with engine_timer(res.inner_engine), res.sim_chunk.time():
-        table = stages.simulate_chunk(chunk, cfg)
+        table = stages.simulate_chunk(chunk, cfg).table
     with res.write_rir.time():
         rir_path = stages.write_rir_chunk(table, chunk, cfg, rir_dir)
     with params_timer(res.params_only), res.labels.time():

@@ -183,7 +183,7 @@ def anavi_stage_path(params: Params, scenes: list[Scene], work: Path, split: str
                                     tuple(tuple(sorted(r.items())) for r in scene.rows if r["pose_id"] in keep),
                                     fidelity, "label")
             with timed(m):
-                table = stages.simulate_chunk(chunk, cfg)
+                table = stages.simulate_chunk(chunk, cfg).table
                 stages.write_rir_chunk(table, chunk, cfg, rir_dir)
         with timed(m):
             summary = stages.label_partition(split, scene.scene_id, params.labels, rir_dir, work / "poses", labels_dir)

@@ -356,3 +356,35 @@ def one_line(err: BaseException) -> str:
     """The first line of an error's message (its type's name when it has none)."""
     text = str(err).strip()
     return text.splitlines()[0] if text else type(err).__name__
+
+
+def with_api(argv: Sequence[str]) -> int:
+    """``python -m flows.api CMD [ARG ...]``: run the command ``CMD`` with one Prefect API for every flow
+    run it starts (``make repro`` runs ``dvc repro`` so: its stages then share one temporary server instead
+    of booting one each).  A configured API (``PREFECT_API_URL``) is used as it is.  Returns the command's
+    exit status (127 when it cannot be started, 2 without a command)."""
+    if not argv:
+        print("usage: python -m flows.api CMD [ARG ...]  (run CMD with one Prefect API for all its stages)",
+              file=sys.stderr)
+        return 2
+    prefect_defaults()
+    api = start_api()
+    try:
+        url = api.wait()
+        log.debug("flows.api: %s reports to %s", argv[0], url)
+        try:
+            return subprocess.call(list(argv))  # PREFECT_API_URL is in this process's environment
+        except OSError as err:
+            print(f"python -m flows.api: error: cannot run {argv[0]!r}: {err.strerror or err}", file=sys.stderr)
+            return 127
+    except RuntimeError as err:  # the temporary server did not start
+        print(f"python -m flows.api: error: {one_line(err)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        api.close()
+
+
+if __name__ == "__main__":
+    sys.exit(with_api(sys.argv[1:]))

@@ -85,21 +85,35 @@ def rir(params_path: str = "params.yaml", poses_dir: str = "data/poses", scenes_
     chunks = stages.plan_rir(cfg, poses, scenes)
     with stage_run("rir", ptag, out, cfg.task_runner) as (tmp, runner):
 
-        def write(table, chunk) -> int:
-            stages.write_rir_chunk(table, chunk, cfg, tmp)
-            return table.num_rows
+        def write(result: stages.SimulatedChunk, chunk) -> int:
+            stages.write_rir_chunk(result.table, chunk, cfg, tmp)
+            return result.table.num_rows
 
         counts = run_cached_chunks(runner, retrying(simulate_chunk_task, cfg.task_runner), chunks, write,
-                                   "rir", "IR", size=lambda c: c.n_irs(cfg), scene=lambda c: c.scene_id, cfg=cfg)
+                                   "rir", "IR", size=lambda c: c.n_irs(cfg), scene=lambda c: c.scene_id,
+                                   computed_facts=lambda r: {"engine_s": r.engine_s, "unit_s": r.unit_s}, cfg=cfg)
         summary = {"n_chunks": counts["n_chunks"], "n_rows": counts["n_rows"], **stages.rir_summary(chunks, cfg),
                    "n_samples": sum(c.n_samples for c in chunks if c.purpose == "label")}
         stages.finish_rir(summary, tmp)
     # cache hits and timings are facts of this run, not of the data: returned, not written into out_dir
     run = {"n_chunks_cached": counts["n_chunks_cached"], "n_chunks_computed": counts["n_chunks_computed"],
-           "seconds": round(time.perf_counter() - t0, 2)}
-    log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s", len(chunks),
-             run["n_chunks_cached"], run["n_chunks_computed"], summary["n_rows"], run["seconds"])
+           "seconds": round(time.perf_counter() - t0, 2), **engine_time(counts, cfg.task_runner.workers)}
+    log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s; engine %.1f s on %d workers, "
+             "fan-out %.1f s (%.2f x engine / workers)", len(chunks), run["n_chunks_cached"],
+             run["n_chunks_computed"], summary["n_rows"], run["seconds"], run["engine_s"], run["workers"],
+             run["fan_out_s"], run["fan_out_vs_engine"])
     return {**summary, **run}
+
+
+def engine_time(counts: dict, workers: int) -> dict:
+    """Where the computed chunks' time went (run facts): engine seconds and unit seconds summed over the
+    computed chunks, the workers, the fan-out's wall seconds and its ratio to engine seconds / workers
+    (1.0: the workers did nothing but simulate; NaN-free: 0 when nothing was computed)."""
+    engine = counts["computed"].get("engine_s", 0.0)
+    fan_out = counts["fan_out_s"]
+    return {"engine_s": round(engine, 2), "unit_s": round(counts["computed"].get("unit_s", 0.0), 2),
+            "workers": workers, "fan_out_s": round(fan_out, 2),
+            "fan_out_vs_engine": round(fan_out / (engine / workers), 3) if engine > 0 else 0.0}
 
 
 if __name__ == "__main__":

@@ -273,18 +273,23 @@ def map_with_progress(runner: Any, task: Task, items: Sequence[Any], desc: str, 
 
 def run_cached_chunks(runner: Any, task: Task, chunks: Sequence[Any], write: Callable[[Any, Any], int], desc: str,
                       unit: str, size: Callable[[Any], int], scene: Callable[[Any], str | None] | None = None,
-                      **kwargs: Any) -> dict[str, int]:
+                      computed_facts: Callable[[Any], dict[str, float]] | None = None, **kwargs: Any) -> dict[str, Any]:
     """Submit ``task(chunk, **kwargs)`` for every chunk to ``runner`` and hand each result to
     ``write(result, chunk)`` as it arrives (in the flow's process), with a progress bar over
     ``size(chunk)`` units.
 
     ``write`` returns the number of rows it wrote.  Returns counts: chunks, chunks served from
-    Prefect's result cache (state ``Cached``), chunks computed, rows.  On a failure the other chunks
-    are waited for before the error propagates (their staging folder is then removed by the caller).
+    Prefect's result cache (state ``Cached``), chunks computed, rows, and ``fan_out_s`` (wall seconds
+    from the first submission to the last result); with ``computed_facts``, also ``computed``: the
+    numbers ``computed_facts(result)`` of the computed chunks (not the cached ones), summed (e.g. their
+    engine seconds).  On a failure the other chunks are waited for before the error propagates (their
+    staging folder is then removed by the caller).
     """
+    t0 = time.perf_counter()
     submitted = [(_submit(runner, task, c, scene, kwargs), c) for c in chunks]
     by_id = {f.task_run_id: c for f, c in submitted}
     n_cached = n_rows = 0
+    computed: dict[str, float] = {}
     with progress(sum(size(c) for c in chunks), desc, unit) as bar:
         for fut in as_completed([f for f, _ in submitted]):
             chunk = by_id[fut.task_run_id]
@@ -293,8 +298,16 @@ def run_cached_chunks(runner: Any, task: Task, chunks: Sequence[Any], write: Cal
             except Exception:
                 wait([f for f, _ in submitted])
                 raise
-            n_cached += fut.state.name == "Cached"
+            cached = fut.state.name == "Cached"
+            n_cached += cached
+            if computed_facts is not None and not cached:
+                for k, v in computed_facts(result).items():
+                    computed[k] = computed.get(k, 0.0) + v
             n_rows += write(result, chunk)
             bar.update(size(chunk))
-    return {"n_chunks": len(chunks), "n_chunks_cached": n_cached, "n_chunks_computed": len(chunks) - n_cached,
-            "n_rows": n_rows}
+    counts: dict[str, Any] = {"n_chunks": len(chunks), "n_chunks_cached": n_cached,
+                              "n_chunks_computed": len(chunks) - n_cached, "n_rows": n_rows,
+                              "fan_out_s": time.perf_counter() - t0}
+    if computed_facts is not None:
+        counts["computed"] = computed
+    return counts

@@ -5,8 +5,10 @@ configured (one temporary server, a clean terminal)."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+import urllib.request
 from pathlib import Path
 
 import pytest
@@ -113,6 +115,24 @@ def test_dask_workers_report_to_the_flows_api_and_start_no_server(prefect_server
     out = _probe_flow(4)
     assert [o["api"].rstrip("/") for o in out] == [prefect_server.rstrip("/")] * 4
     assert all(o["servers"] == 0 for o in out)
+
+
+def test_with_api_runs_a_command_against_one_temporary_api(tmp_path):
+    """``python -m flows.api CMD`` (``make repro``): CMD sees a live API in ``PREFECT_API_URL``, its exit
+    status comes back, and the server is gone afterwards; no command is a usage error."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PREFECT_")}
+    env.update(PREFECT_HOME=str(tmp_path / "home"), PREFECT_SERVER_ANALYTICS_ENABLED="false")
+    probe = ("import os, sys, urllib.request; u = os.environ['PREFECT_API_URL']; print(u); "
+             "sys.exit(3 if urllib.request.urlopen(u + '/health', timeout=10).status == 200 else 1)")
+    done = subprocess.run([sys.executable, "-m", "flows.api", sys.executable, "-c", probe], env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 3, done.stderr
+    url = done.stdout.strip().splitlines()[-1]
+    assert url.startswith("http://127.0.0.1:")
+    with pytest.raises(OSError):
+        urllib.request.urlopen(url + "/health", timeout=5)
+    usage = subprocess.run([sys.executable, "-m", "flows.api"], env=env, capture_output=True, text=True)
+    assert usage.returncode == 2 and usage.stderr.startswith("usage: python -m flows.api CMD")
 
 
 def test_pipeline_orders_the_dvc_stages():

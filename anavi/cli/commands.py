@@ -81,8 +81,11 @@ def cmd_rir(args) -> tuple[str, dict]:
 
     summary = _run(rir, params_path=args.params, poses_dir=args.poses, scenes_dir=args.scenes, out_dir=args.out)
     print(f"anavi rir: wrote {summary['n_rows']} IRs of {summary['n_samples']} samples to {args.out} "
-          f"({summary['n_chunks_computed']} chunks computed, {summary['n_chunks_cached']} from cache)")
-    return args.out, _facts(summary, "n_chunks_cached", "n_chunks_computed", "seconds")
+          f"({summary['n_chunks_computed']} chunks computed, {summary['n_chunks_cached']} from cache; "
+          f"engine {summary['engine_s']:.0f} s on {summary['workers']} workers in a {summary['fan_out_s']:.0f} s "
+          f"fan-out)")
+    return args.out, _facts(summary, "n_chunks_cached", "n_chunks_computed", "seconds", "engine_s", "unit_s",
+                            "workers", "fan_out_s", "fan_out_vs_engine")
 
 
 def cmd_labels(args) -> tuple[str, dict]:

@@ -25,6 +25,7 @@ _EXPORTS: dict[str, str] = {
     "RirChunk": "anavi.stages.rir",
     "SAMPLES": "anavi.stages.common",
     "SceneSpec": "anavi.stages.scenes",
+    "SimulatedChunk": "anavi.stages.rir",
     "ViewsChunk": "anavi.stages.views",
     "build_poses": "anavi.stages.poses",
     "build_scene": "anavi.stages.scenes",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -147,10 +148,25 @@ def plan_rir(cfg: RirParams, poses_dir: str | Path, scenes_dir: str | Path) -> l
     return sorted(chunks + calibration, key=lambda c: -c.cost(cfg))  # stable: ties keep scene and pose order
 
 
-def simulate_chunk(chunk: RirChunk, cfg: RirParams) -> pa.Table:
+@dataclass(frozen=True)
+class SimulatedChunk:
+    """What :func:`simulate_chunk` returns: the chunk's ``RIR`` rows and where its time went.
+
+    ``engine_s``: wall seconds inside the engine's own calls (``AcousticBackend.engine_seconds``);
+    ``unit_s``: wall seconds of the whole unit (mesh and materials, checks, engine, IR encoding).
+    Timings are facts of a run (the run record's), never written into the stage's outputs.
+    """
+
+    table: pa.Table
+    engine_s: float
+    unit_s: float
+
+
+def simulate_chunk(chunk: RirChunk, cfg: RirParams) -> SimulatedChunk:
     """Simulate every (robot, listener) pair of a chunk at its fidelity: ``RIR`` rows, one per sample
     and call.  Calls below the fidelity's ``calls`` are the chunk's ``purpose``; the further calls of
     ``extra_poses`` (same context, so distinct draws) are "noise" rows."""
+    t0 = time.perf_counter()
     fid = cfg.fidelities[chunk.fidelity]
     mesh, materials = scene_acoustics(chunk.mesh_path, chunk.mesh_sha256, cfg.materials.model_dump_json(),
                                        cfg.allow_default_material, chunk.scene_id)
@@ -182,7 +198,8 @@ def simulate_chunk(chunk: RirChunk, cfg: RirParams) -> pa.Table:
                 })
     columns = {f.name: [r[f.name] for r in rows] for f in RIR}
     columns["ir_pcm"] = pa.array(columns["ir_pcm"], type=pa.list_(pa.int16()))
-    return conform(pa.table(columns), RIR, f"rir chunk {chunk.scene_id}/{chunk.purpose}/{chunk.index}")
+    table = conform(pa.table(columns), RIR, f"rir chunk {chunk.scene_id}/{chunk.purpose}/{chunk.index}")
+    return SimulatedChunk(table, backend.engine_seconds, time.perf_counter() - t0)
 
 
 def write_rir_chunk(table: pa.Table, chunk: RirChunk, cfg: RirParams, out_dir: str | Path) -> Path:

@@ -75,6 +75,12 @@ def test_run_records_beside_the_outputs(smoke):
     rir = read_run_record(a / "data" / "rir")["facts"]
     assert rir["n_chunks_cached"] + rir["n_chunks_computed"] == json.loads(
         (a / "data/rir/summary.json").read_text())["n_chunks"]
+    # where the rir time went: engine seconds inside the units, the units inside the fan-out
+    if rir["n_chunks_computed"]:
+        assert 0 < rir["engine_s"] <= rir["unit_s"] and rir["workers"] >= 1
+        assert rir["unit_s"] / rir["workers"] <= rir["fan_out_s"] * 1.05 <= rir["seconds"] * 1.05
+        ratio = rir["fan_out_s"] / (rir["engine_s"] / rir["workers"])  # of the rounded facts
+        assert abs(rir["fan_out_vs_engine"] - ratio) <= 0.01 * ratio
     assert "resumed" in read_run_record(a / "data" / "train" / "pano")["facts"]
 
 

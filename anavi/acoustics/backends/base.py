@@ -60,10 +60,15 @@ class AcousticBackend(ABC):
         ``"rlr"`` or ``"pyroomacoustics"``.
     sample_rate : int
         Sample rate of the returned IRs, Hz.
+    engine_seconds : float
+        Wall-clock seconds this backend object spent inside the engine's own simulation calls (RLR's
+        ``Context.simulate``, pyroomacoustics' ``Room.compute_rir``), summed over its :meth:`simulate`
+        calls: what the ``rir`` stage compares its wall time with.
     """
 
     name: str
     sample_rate: int
+    engine_seconds: float = 0.0
 
     @abstractmethod
     def settings(self) -> dict:

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import hashlib
 import threading
+import time
 from contextlib import contextmanager
 from importlib.metadata import PackageNotFoundError, version
 
@@ -293,7 +294,9 @@ class PyroomacousticsBackend(AcousticBackend):
                     room.simulator_state["rt_done"] = False
                     room.simulator_state["rir_done"] = False
                 try:
+                    t0 = time.perf_counter()
                     room.compute_rir()
+                    self.engine_seconds += time.perf_counter() - t0
                 except Exception as err:
                     raise SimulationError(f"pyroomacoustics: compute_rir call {c} failed "
                                           f"({type(err).__name__}: {err})") from err

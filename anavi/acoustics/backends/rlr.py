@@ -42,6 +42,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import time
 from contextlib import contextmanager
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -264,7 +265,9 @@ class RlrBackend(AcousticBackend):
             out = []
             for c in range(calls):
                 try:
+                    t0 = time.perf_counter()
                     ctx.simulate()
+                    self.engine_seconds += time.perf_counter() - t0
                     irs = [np.asarray(ctx.get_ir_channel(k, 0, 0), dtype=np.float32) for k in range(len(lis))]
                 except Exception as err:
                     raise SimulationError(f"rlr: simulate() call {c} failed ({type(err).__name__}: {err})") from err
