@@ -124,14 +124,14 @@ def test_with_api_runs_a_command_against_one_temporary_api(tmp_path):
     env.update(PREFECT_HOME=str(tmp_path / "home"), PREFECT_SERVER_ANALYTICS_ENABLED="false")
     probe = ("import os, sys, urllib.request; u = os.environ['PREFECT_API_URL']; print(u); "
              "sys.exit(3 if urllib.request.urlopen(u + '/health', timeout=10).status == 200 else 1)")
-    done = subprocess.run([sys.executable, "-m", "flows.api", sys.executable, "-c", probe], env=env,
+    done = subprocess.run([sys.executable, "-m", "flows.api", sys.executable, "-c", probe], check=False, env=env,
                           capture_output=True, text=True, timeout=300)
     assert done.returncode == 3, done.stderr
     url = done.stdout.strip().splitlines()[-1]
     assert url.startswith("http://127.0.0.1:")
     with pytest.raises(OSError):
         urllib.request.urlopen(url + "/health", timeout=5)
-    usage = subprocess.run([sys.executable, "-m", "flows.api"], env=env, capture_output=True, text=True)
+    usage = subprocess.run([sys.executable, "-m", "flows.api"], check=False, env=env, capture_output=True, text=True)
     assert usage.returncode == 2 and usage.stderr.startswith("usage: python -m flows.api CMD")
 
 
