@@ -118,7 +118,7 @@ def beats_sentence(budget: Mapping[str, Any], comps: Mapping[str, Any], a: str, 
     if not per:
         return text + " (no interval: the plan stage wrote no per-budget comparisons)."
     n_sig = sum(1 for lv in wins if (_pair(comps, a, b, lv) or {}).get("verdict") == f"{a}_quieter")
-    return (text + f", significantly (95 % interval below 0) at {n_sig}. Exposure difference `{a}` − `{b}` with its "
+    return (text + f", significantly (95 % interval below 0) at {n_sig} of them. Exposure difference `{a}` − `{b}` with its "
             f"95 % bootstrap interval over the {n} triples (best lambda chosen again in every resample): "
             + "; ".join(per) + ".")
 

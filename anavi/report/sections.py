@@ -61,8 +61,10 @@ def _noise_sentence(m: Mapping[str, Any]) -> tuple[str, dict[str, float]]:
         key = eps_key(e)
         acc[k] = noise["perfect"][key] if key in noise["perfect"] else float(label_noise_ceiling([e], sd)["perfect"][0])
     res1 = noise["resimulation"].get(eps_key(1 / 128))
+    per_pair = float(noise["n_calls_per_pair"])  # a mean over pairs: whole unless pairs differ
+    per_pair_text = f"{per_pair:.0f}" if per_pair.is_integer() else f"{per_pair:.1f} (on average)"
     text = (f"**Label noise (measured).** {noise['n_pairs']} test pairs were simulated with "
-            f"{fmt(noise['n_calls_per_pair'], '_db')} engine calls each at the test fidelity "
+            f"{per_pair_text} engine calls each at the test fidelity "
             f"(`{noise['fidelity']}`): one call's label spreads by sd {fmt(noise['call_sd_db'], '_db')} dB, so these "
             f"labels (the mean of {noise['calls']} calls) carry a random error of sd {fmt(sd, '_db')} dB "
             f"(95 % interval {fmt(lo, '_db')}-{fmt(hi, '_db')} dB). A predictor that knew the noise-free label "

@@ -165,7 +165,7 @@ def test_plan_beats_claim_carries_its_intervals_and_speeds_lambdas_read_from_par
     wins = sum(budget["anp"][lv] < budget["distance"][lv] for lv in budget["anp"])
     sig = sum(budget["anp"][lv] < budget["distance"][lv] and comps[lv]["verdict"] == "anp_quieter" for lv in comps)
     assert (f"The vision-informed (`anp`) cost beats the distance cost at {wins} of {len(budget['anp'])} time budgets, "
-            f"significantly (95 % interval below 0) at {sig}.") in md
+            f"significantly (95 % interval below 0) at {sig} of them.") in md
     for lv, c in comps.items():
         lo, hi = c["ci95_db"]
         word = "not significant" if lo <= 0 <= hi else "significant"
@@ -231,3 +231,10 @@ def test_baselines_interval_is_said_to_be_over_scenes(project, built):
     assert f"The 95 % interval is a paired bootstrap over the {metrics['n_scenes']} test scenes" in md
     assert "bootstrap over samples" not in md
     assert re.search(r"\"no clear difference\" \(not significant\) when it holds 0", md)
+
+
+def test_noise_sentence_counts_calls_as_whole_numbers(built):
+    """The measured-noise sentence names its pairs and calls as counts (``4 engine calls``, not ``4.00``)."""
+    _, md = built
+    assert re.search(r"\*\*Label noise \(measured\)\.\*\* \d+ test pairs were simulated with \d+ engine calls each ", md), \
+        md[md.find("Label noise"):][:300]
