@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import io
 import logging
 import re
@@ -19,6 +21,16 @@ from anavi.semantics.mesh import load_scene_mesh  # noqa: F401 (re-exported)
 log = logging.getLogger("anavi")
 
 SCENE_ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+def result_format(result_type: type | None, schema: pa.Schema) -> str:
+    """What a cached unit result looks like, for its cache key: the result's dataclass fields (``None``
+    for a bare table) and its table's schema, as a short hash.  A result cached by code whose result
+    had other fields or another schema then has another key, so it is never handed to code that would
+    misread it (Prefect's result store outlives upgrades)."""
+    fields = [f.name for f in dataclasses.fields(result_type)] if result_type is not None else None
+    text = f"{getattr(result_type, '__qualname__', 'Table')}{fields}|{schema.to_string(show_schema_metadata=False)}"
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def read_scenes(scenes_dir: str | Path) -> pa.Table:

@@ -27,6 +27,7 @@ from anavi.semantics.materials import database_hash
 from anavi.stages.common import (
     checks_dir,
     read_scenes,
+    result_format,
     samples_dir,
     stable_seed,
 )
@@ -74,8 +75,9 @@ class RirChunk:
 
 def rir_unit_key(chunk: RirChunk, cfg: RirParams) -> str:
     """Cache key of a chunk: what its IRs depend on (mesh hash, poses, the engine at the chunk's
-    fidelity, calls, materials, codec) + the package version; not how work is spread, nor the
-    other splits' settings."""
+    fidelity, calls, materials, codec), the package version and the cached result's format
+    (:func:`anavi.stages.common.result_format` of :class:`SimulatedChunk` and ``RIR``); not how work
+    is spread, nor the other splits' settings."""
     fid = cfg.fidelities[chunk.fidelity]
     payload = {
         "mesh": chunk.mesh_sha256,
@@ -84,7 +86,7 @@ def rir_unit_key(chunk: RirChunk, cfg: RirParams) -> str:
         "engine": make_backend(cfg.with_fidelity(fid)).settings_hash(),
         "materials": block_dict(cfg.materials), "allow_default_material": cfg.allow_default_material,
         "trim_floor_db": cfg.trim_floor_db, "material_database": database_hash(),
-        "anavi": __version__,
+        "anavi": __version__, "result": result_format(SimulatedChunk, RIR),
     }
     canon = json.dumps(payload, sort_keys=True, default=str, separators=(",", ":"))
     return f"rir-{chunk.scene_id}-{chunk.purpose}-{chunk.index}-" + hashlib.sha256(canon.encode()).hexdigest()[:24]

@@ -25,6 +25,7 @@ from anavi.schemas import POSES, VIEWS
 from anavi.stages.common import (
     load_scene_mesh,
     read_scenes,
+    result_format,
     samples_dir,
     stable_seed,
 )
@@ -86,11 +87,12 @@ def plan_views(cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool, pose
 
 
 def views_unit_key(chunk: ViewsChunk, cfg: ViewsParams) -> str:
-    """Cache key of a chunk: mesh hash + cameras + render settings + package version."""
+    """Cache key of a chunk: mesh hash + cameras + render settings + package version + the cached
+    result's format (a ``VIEWS`` table, :func:`anavi.stages.common.result_format`)."""
     settings = block_dict(cfg.model_copy(update={"task_runner": cfg.task_runner.model_copy(
         update={"workers": 1, "address": None}), "preview_scenes": 0}))
     payload = {"mesh": chunk.mesh_sha256, "cameras": [sorted(c) for c in chunk.cameras], "views": settings,
-               "anavi": __version__}
+               "anavi": __version__, "result": result_format(None, VIEWS)}
     canon = json.dumps(payload, sort_keys=True, default=str, separators=(",", ":"))
     return f"views-{chunk.scene_id}-{chunk.index}-" + hashlib.sha256(canon.encode()).hexdigest()[:24]
 
