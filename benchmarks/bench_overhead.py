@@ -14,6 +14,9 @@ times per variant, the variants interleaved, each with a cold Prefect result cac
 * ``after``: this tree, no API configured: one temporary server per stage run (``flows/api.py``),
   booting while the command imports its flow and starts its Dask workers (``flows/cluster.py``).
 * ``after, server``: this tree reporting to a running Prefect server (``PREFECT_API_URL``).
+* ``after, server + cluster``: as ``after, server``, and a warm local Dask cluster shared by the stage
+  runs (``ANAVI_DASK_CLUSTERS``, :func:`flows.cluster.share`): what ``make repro`` gives its stages
+  (``python -m flows.api dvc repro`` starts both once).
 
 Timeline of a run (wall clock): the process starts at t0 and exits at t1; chunk k's Parquet part is
 written (in the stage's process) when its result arrives.  Each chunk's engine time is measured apart
@@ -126,6 +129,7 @@ def main() -> None:
                                          PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS="120")
         variants["after"] = env_for(ROOT, tmp / "home-after")
         sys.path.insert(0, str(ROOT))
+        from flows import cluster
         from flows.api import LocalApi  # a running Prefect server (Prefect's server app on a free port)
 
         server_env = env_for(ROOT, tmp / "home-server")
@@ -134,6 +138,14 @@ def main() -> None:
         api = LocalApi()
         try:
             variants["after, server"] = {**server_env, "PREFECT_API_URL": api.wait()}
+            here = os.getcwd()
+            os.chdir(project)  # the stage runs there: a shared cluster serves its working directory only
+            try:
+                cluster.share([WORKERS], [m for st in cluster.DASK_STAGES for m in cluster.stage_modules(st)])
+            finally:
+                os.chdir(here)
+            variants["after, server + cluster"] = {**variants["after, server"],
+                                                   cluster.SHARED_ENV: os.environ[cluster.SHARED_ENV]}
             run_stage(project, variants["after"], "scenes")
             run_stage(project, variants["after"], "poses")
             engine = engine_times(project)
@@ -151,6 +163,8 @@ def main() -> None:
                     print(name, {k: round(v, 1) for k, v in runs[name][-1].items()}, f"labels {labels[name][-1]:.1f} s",
                           flush=True)
         finally:
+            cluster.shutdown()
+            os.environ.pop(cluster.SHARED_ENV, None)
             api.close()
             if saved_home is None:
                 os.environ.pop("PREFECT_HOME", None)
@@ -167,7 +181,9 @@ def main() -> None:
     body = [head, "", columns, "|---|---|---|---|---|---|"]
     what = {"before": f"before ({args.before}): a temporary API in the stage and in each Dask worker",
             "after": "after: one temporary API per stage run, booting while the imports run and the Dask workers start",
-            "after, server": "after, with a running server (`PREFECT_API_URL`)"}
+            "after, server": "after, with a running server (`PREFECT_API_URL`)",
+            "after, server + cluster": ("after, with a running server and a warm shared Dask cluster "
+                                        "(`python -m flows.api`, what `make repro` runs)")}
     for k, m in med.items():
         body.append(f"| {what[k]} | {m['wall']:.1f} | {m['first']:.1f} | {m['last']:.1f} | {m['fixed']:.1f} | "
                     f"{statistics.median(labels[k]):.1f} |")

@@ -361,15 +361,25 @@ def one_line(err: BaseException) -> str:
 def with_api(argv: Sequence[str]) -> int:
     """``python -m flows.api CMD [ARG ...]``: run the command ``CMD`` with one Prefect API for every flow
     run it starts (``make repro`` runs ``dvc repro`` so: its stages then share one temporary server instead
-    of booting one each).  A configured API (``PREFECT_API_URL``) is used as it is.  Returns the command's
-    exit status (127 when it cannot be started, 2 without a command)."""
+    of booting one each).  A configured API (``PREFECT_API_URL``) is used as it is.  When ``./params.yaml``
+    asks for local Dask clusters, they are started once too, their workers warm with every Dask stage's
+    modules, and shared with the stages (:func:`flows.cluster.share`).  Returns the command's exit status
+    (127 when it cannot be started, 2 without a command)."""
     if not argv:
         print("usage: python -m flows.api CMD [ARG ...]  (run CMD with one Prefect API for all its stages)",
               file=sys.stderr)
         return 2
+    from flows import cluster
+
     prefect_defaults()
     api = start_api()
+    saved = os.environ.get(cluster.SHARED_ENV)
     try:
+        sizes = dask_worker_counts(Path("params.yaml"))
+        if sizes:  # started while the server boots; their workers get PREFECT_API_URL from this environment
+            t0 = time.perf_counter()
+            shared = cluster.share(sizes, [m for s in cluster.DASK_STAGES for m in cluster.stage_modules(s)])
+            log.debug("flows.api: Dask clusters %s up and warm in %.1f s", shared, time.perf_counter() - t0)
         url = api.wait()
         log.debug("flows.api: %s reports to %s", argv[0], url)
         try:
@@ -383,7 +393,28 @@ def with_api(argv: Sequence[str]) -> int:
     except KeyboardInterrupt:
         return 130
     finally:
+        cluster.shutdown()
+        if saved is None:
+            os.environ.pop(cluster.SHARED_ENV, None)
+        else:
+            os.environ[cluster.SHARED_ENV] = saved
         api.close()
+
+
+def dask_worker_counts(params_path: Path) -> list[int]:
+    """The worker counts of the local Dask clusters the stages of a params file ask for (``task_runner``
+    blocks of kind ``dask`` without an ``address``); none when the file is missing or invalid (each stage
+    then reports its own params error)."""
+    if not params_path.is_file():
+        return []
+    from anavi.config import ConfigError, Params, load_params
+
+    try:
+        params = load_params(params_path)
+    except (ConfigError, OSError, ValueError):
+        return []
+    runners = [getattr(getattr(params, name), "task_runner", None) for name in Params.model_fields]
+    return sorted({r.workers for r in runners if r is not None and r.kind == "dask" and not r.address})
 
 
 if __name__ == "__main__":

@@ -6,12 +6,20 @@ answers, and each worker would import Prefect and the stage's libraries only at 
 stage's modules; :func:`take` hands its address to the flow's task runner (``flows.runner``), which
 then connects to it instead of starting another; :func:`shutdown` stops what was started.  No Prefect
 here, so that the cluster starts before Prefect is imported.
+
+A command that starts other commands (``python -m flows.api dvc repro``, what ``make repro`` runs) can
+start the clusters once for all of them: :func:`share` starts them, warms their workers with every Dask
+stage's modules and names them in ``ANAVI_DASK_CLUSTERS`` (``<workers>=<address>@<working directory>``,
+comma separated) for its children.  A stage started there with the same number of workers and the same
+working directory (relative paths in its units resolve alike) connects to that cluster: no workers to
+start and warm per stage.  What a unit computes does not depend on the cluster that runs it.
 """
 
 from __future__ import annotations
 
 import importlib
 import logging
+import os
 import threading
 import time
 from collections.abc import Sequence
@@ -20,6 +28,27 @@ log = logging.getLogger("anavi")
 
 _STARTED: dict[int, _Early] = {}
 _LOCK = threading.Lock()
+
+#: Environment naming the clusters a parent command shares with its children (:func:`share`).
+SHARED_ENV = "ANAVI_DASK_CLUSTERS"
+#: The stages that run on Dask in the embedded default: what a shared cluster's workers import at once.
+DASK_STAGES = ("rir", "views", "maps")
+
+
+def stage_modules(stage: str) -> list[str]:
+    """The modules a stage's Dask tasks need (a worker imports them before its first task)."""
+    return [f"flows.{stage}", f"anavi.stages.{stage}"]
+
+
+def shared(workers: int) -> str | None:
+    """The scheduler address of a cluster of ``workers`` processes that a parent command shares
+    (``ANAVI_DASK_CLUSTERS``) for this working directory, or None."""
+    for entry in filter(None, (e.strip() for e in os.environ.get(SHARED_ENV, "").split(","))):
+        size, _, rest = entry.partition("=")
+        address, _, cwd = rest.rpartition("@")
+        if size.strip() == str(workers) and address and cwd == os.getcwd():
+            return address
+    return None
 
 
 def _warm(modules: Sequence[str]) -> None:
@@ -60,17 +89,36 @@ class _Early:
 
 def prestart(workers: int, warm: Sequence[str] = ()) -> None:
     """Start a local cluster of ``workers`` single-threaded processes in the background, each worker
-    importing the modules ``warm``."""
+    importing the modules ``warm`` (nothing when a parent command shares one of that size)."""
+    if shared(workers):
+        return
     with _LOCK:
         if workers not in _STARTED:
             _STARTED[workers] = _Early(workers, warm)
 
 
 def take(workers: int) -> str | None:
-    """The scheduler address of the early cluster of ``workers`` processes (waiting for it), or None."""
+    """The scheduler address of the shared or early cluster of ``workers`` processes (waiting for it), or
+    None."""
+    if address := shared(workers):
+        return address
     with _LOCK:
         early = _STARTED.get(workers)
     return early.address() if early is not None else None
+
+
+def share(sizes: Sequence[int], warm: Sequence[str] = ()) -> dict[int, str]:
+    """Start a local cluster per worker count in ``sizes`` (in the background, as :func:`prestart`) and
+    name them in ``ANAVI_DASK_CLUSTERS`` of this process, so that the commands it starts use them.
+    Returns {workers: scheduler address} of those that started (a cluster that fails to start is left
+    out: its stages then start their own).  Stop them with :func:`shutdown`."""
+    sizes = sorted(set(sizes) - {n for n in sizes if shared(n)})
+    for n in sizes:
+        prestart(n, warm)
+    addresses = {n: a for n in sizes if (a := take(n))}
+    entries = [e for e in os.environ.get(SHARED_ENV, "").split(",") if e]
+    os.environ[SHARED_ENV] = ",".join([*entries, *(f"{n}={a}@{os.getcwd()}" for n, a in addresses.items())])
+    return addresses
 
 
 def shutdown() -> None:

@@ -124,8 +124,9 @@ def test_with_api_runs_a_command_against_one_temporary_api(tmp_path):
     env.update(PREFECT_HOME=str(tmp_path / "home"), PREFECT_SERVER_ANALYTICS_ENABLED="false")
     probe = ("import os, sys, urllib.request; u = os.environ['PREFECT_API_URL']; print(u); "
              "sys.exit(3 if urllib.request.urlopen(u + '/health', timeout=10).status == 200 else 1)")
+    env["PYTHONPATH"] = str(ROOT)
     done = subprocess.run([sys.executable, "-m", "flows.api", sys.executable, "-c", probe], check=False, env=env,
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)  # no params.yaml: no cluster
     assert done.returncode == 3, done.stderr
     url = done.stdout.strip().splitlines()[-1]
     assert url.startswith("http://127.0.0.1:")
@@ -133,6 +134,51 @@ def test_with_api_runs_a_command_against_one_temporary_api(tmp_path):
         urllib.request.urlopen(url + "/health", timeout=5)
     usage = subprocess.run([sys.executable, "-m", "flows.api"], check=False, env=env, capture_output=True, text=True)
     assert usage.returncode == 2 and usage.stderr.startswith("usage: python -m flows.api CMD")
+
+
+def test_with_api_shares_one_warm_dask_cluster_with_the_stages(tmp_path):
+    """``python -m flows.api CMD`` in a project whose params ask for a local Dask cluster starts it once:
+    CMD finds it in ``ANAVI_DASK_CLUSTERS`` (for its working directory), its workers already hold the Dask
+    stages' modules, and it is stopped when CMD ends."""
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump({"rir": {"task_runner": {"kind": "dask", "workers": 2}}}))
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PREFECT_", "ANAVI_"))}
+    env.update(PREFECT_HOME=str(tmp_path / "home"), PREFECT_SERVER_ANALYTICS_ENABLED="false", PYTHONPATH=str(ROOT))
+    probe = ("import os, sys; from distributed import Client; from flows import cluster; "
+             "a = cluster.shared(2); print(a); c = Client(a, timeout=30); "
+             "w = c.run(lambda: sorted(m for m in ('anavi.stages.rir', 'anavi.stages.views', 'flows.maps') "
+             "if m in sys.modules)); print(len(w), sorted(set(map(tuple, w.values())))); "
+             "print(cluster.take(2) == a, cluster.shared(3)); c.close()")
+    done = subprocess.run([sys.executable, "-m", "flows.api", sys.executable, "-c", probe], check=False, env=env,
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    address, workers, take = done.stdout.strip().splitlines()[-3:]
+    assert address.startswith("tcp://127.0.0.1:")
+    assert workers == "2 [('anavi.stages.rir', 'anavi.stages.views', 'flows.maps')]"
+    assert take == "True None"  # the stage's task runner connects to it; another size is not shared
+    from distributed import Client
+
+    with pytest.raises(OSError):
+        Client(address, timeout=3)
+
+
+def test_a_shared_cluster_serves_only_its_size_and_working_directory(tmp_path, monkeypatch):
+    from flows import cluster
+    from flows.api import dask_worker_counts
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv(cluster.SHARED_ENV, f"2=tcp://127.0.0.1:1@{tmp_path},4=tcp://127.0.0.1:2@/elsewhere")
+    assert cluster.shared(2) == "tcp://127.0.0.1:1" and cluster.take(2) == "tcp://127.0.0.1:1"
+    assert cluster.shared(4) is None  # another working directory: its relative paths would resolve elsewhere
+    assert cluster.shared(3) is None
+    params = tmp_path / "params.yaml"
+    assert dask_worker_counts(params) == []  # no file
+    params.write_text(yaml.safe_dump({"rir": {"task_runner": {"kind": "dask", "workers": 3}},
+                                      "views": {"task_runner": {"kind": "dask", "workers": 2,
+                                                                "address": "tcp://10.0.0.1:8786"}},
+                                      "maps": {"task_runner": {"kind": "threads", "workers": 2}}}))
+    assert dask_worker_counts(params) == [3]  # a cluster at an address is not started
+    params.write_text("rir: {task_runner: {kind: dask, workers: 0}}\n")
+    assert dask_worker_counts(params) == []  # invalid: the stage reports it
 
 
 def test_pipeline_orders_the_dvc_stages():

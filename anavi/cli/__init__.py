@@ -74,9 +74,9 @@ def _prestart(args) -> None:
     except (ConfigError, OSError):
         return
     if cfg is not None and cfg.kind == "dask" and not cfg.address:
-        from flows.cluster import prestart
+        from flows.cluster import prestart, stage_modules
 
-        prestart(cfg.workers, [f"flows.{args.command}", f"anavi.stages.{args.command}"])
+        prestart(cfg.workers, stage_modules(args.command))
 
 
 def _uses_prefect(args) -> bool:
