@@ -36,15 +36,16 @@ def stage_times(log: str) -> list[tuple[str, float, float | None]]:
     """(DVC stage name, seconds, seconds of its fan-out or None) per stage, in the order they ran.
 
     The fan-out time is the stage's progress line at 100 % ("N/N units (100%) after S s": from the first
-    unit submitted to the last one done); the rest of the command's time is its fixed overhead
-    (interpreter and imports, params, the Prefect API and flow run, task runner start and stop, planning
-    and the final writes).  Stages without a fan-out (one unit) have None."""
+    unit submitted to the last one done), summed over the stage's fan-outs (``evaluate`` has two: its
+    models, then its map scenes); the rest of the command's time is its fixed overhead (interpreter and
+    imports, params, the Prefect API and flow run, task runner start and stop, planning and the final
+    writes).  Stages without a fan-out (one unit) have None."""
     out, current, fan_out = [], None, None
     for line in log.splitlines():
         if m := DVC_STAGE.search(line):
             current, fan_out = m.group(1), None
         elif m := FAN_OUT_DONE.search(line):
-            fan_out = float(m.group(1))
+            fan_out = (fan_out or 0.0) + float(m.group(1))
         elif m := STAGE_LINE.search(line):
             out.append((current or m.group(1), float(m.group(2)), fan_out))
             fan_out = None
@@ -160,7 +161,7 @@ def main() -> None:
                  f"**{total:.0f} ({total / 60:.1f} min)** | | |")]
     if second is not None:
         body += [f"| second `dvc repro` (no-op: \"Data and pipelines are up to date\") | {second:.1f} | | |"]
-    body += ["", ("fan-out: the stage's progress line at 100 % (first unit submitted to last unit done); outside the "
+    body += ["", ("fan-out: the stage's progress lines at 100 % (first unit submitted to last unit done; evaluate: its models, then its map scenes); outside the "
                   "fan-out: the command's other time, an upper bound on its fixed overhead (interpreter and imports, "
                   "params, the Prefect API and flow run, task runner start and stop, but also single-process work: "
                   "planning, reading inputs, final writes and summaries); '-': a stage of one unit.")]

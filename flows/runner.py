@@ -198,7 +198,8 @@ def retrying(t: Task, cfg: TaskRunnerParams) -> Task:
 
 # ----------------------------------------------------------------------------------------- progress
 class progress:
-    """A progress bar on a terminal; on a log (CI, ``dvc repro > log``) one line per 10 % instead."""
+    """A progress bar on a terminal; on a log (CI, ``dvc repro > log``) one line per 10 % instead, with
+    the seconds since the bar was made (the fan-outs make it before their first submission)."""
 
     def __init__(self, total: int, desc: str, unit: str):
         self.total, self.desc, self.unit, self.done, self._next = total, desc, unit, 0, 0.1
@@ -249,10 +250,10 @@ def map_with_progress(runner: Any, task: Task, items: Sequence[Any], desc: str, 
 
     A unit that still fails after its retries raises here, naming the unit.
     """
-    futures = [_submit(runner, task, item, scene, kwargs) for item in items]
-    index = {f.task_run_id: i for i, f in enumerate(futures)}
     results: list[Any] = [None] * len(items)
-    with progress(len(items), desc, unit) as bar:
+    with progress(len(items), desc, unit) as bar:  # timed from the first submission: units run meanwhile
+        futures = [_submit(runner, task, item, scene, kwargs) for item in items]
+        index = {f.task_run_id: i for i, f in enumerate(futures)}
         for fut in as_completed(futures):
             i = index[fut.task_run_id]
             try:
@@ -286,11 +287,11 @@ def run_cached_chunks(runner: Any, task: Task, chunks: Sequence[Any], write: Cal
     staging folder is then removed by the caller).
     """
     t0 = time.perf_counter()
-    submitted = [(_submit(runner, task, c, scene, kwargs), c) for c in chunks]
-    by_id = {f.task_run_id: c for f, c in submitted}
     n_cached = n_rows = 0
     computed: dict[str, float] = {}
-    with progress(sum(size(c) for c in chunks), desc, unit) as bar:
+    with progress(sum(size(c) for c in chunks), desc, unit) as bar:  # timed from the first submission
+        submitted = [(_submit(runner, task, c, scene, kwargs), c) for c in chunks]
+        by_id = {f.task_run_id: c for f, c in submitted}
         for fut in as_completed([f for f, _ in submitted]):
             chunk = by_id[fut.task_run_id]
             try:
