@@ -113,6 +113,7 @@ def make_task_runner(cfg: TaskRunnerParams):
         return DaskTaskRunner(address=cfg.address)
     if early := cluster.take(cfg.workers):  # started by the command while its API booted (flows.cluster)
         return DaskTaskRunner(address=early)
+    cluster.quiet_dask()
     return DaskTaskRunner(
         cluster_kwargs={"n_workers": cfg.workers, "threads_per_worker": 1, "processes": True,
                         "dashboard_address": None},

@@ -194,3 +194,21 @@ def test_pipeline_orders_the_dvc_stages():
                           ("plan", "report"), ("evaluate", "report"), ("recordings", "report")]:
         assert pos(before) < pos(after), (before, after)
     assert order[0] == "scenes" and order[-1] == "report"
+
+
+def test_clusters_started_here_are_quiet_unless_the_user_says_otherwise(monkeypatch):
+    """Idle workers of a shared cluster must not slow the stages beside them (no profiler, slow ticks);
+    a ``DASK_*`` setting of the user's own wins."""
+    import dask
+
+    from flows import cluster
+
+    for key in cluster.QUIET_DASK:
+        monkeypatch.delenv("DASK_" + key.upper().replace(".", "__").replace("-", "_"), raising=False)
+    monkeypatch.setenv("DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL", "20ms")
+    with dask.config.set({"distributed.admin.tick.interval": "20ms"}):
+        cluster.quiet_dask()
+        assert os.environ["DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"] == "False"
+        assert dask.config.get("distributed.worker.profile.enabled") is False
+        assert os.environ["DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL"] == "20ms"
+        assert dask.config.get("distributed.admin.tick.interval") == "20ms"
