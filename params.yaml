@@ -5,8 +5,8 @@
 
 scenes:
   seed: 0
-  n_scenes: 43                 # procedural scenes, split by split_ratios (paper: 59/11/15 Matterport3D scans)
-  split_ratios: {train: 30, val: 6, test: 7}   # + the imported living room in test: 30/6/8
+  n_scenes: 61                 # procedural scenes, split by split_ratios (paper: 59/11/15 Matterport3D scans)
+  split_ratios: {train: 30, val: 8, test: 23}  # + the imported living room in test: 30/8/24
   office_fraction: 0.25        # share of offices among procedural scenes (the rest are homes)
   n_spaces: [2, 12]            # rooms, corridors and halls per scene
   home_area_m2: [30, 200]
@@ -45,7 +45,7 @@ poses:
   source_height_m: 0.3         # robot noise source above the floor (paper: 0.0)
   listener_height_m: 1.5
   camera_height_m: 1.5
-  samples_per_scene: {train: 84, val: 50, test: 50}      # pairs (paper: 5000 / 500 / 500); x2 samples by reciprocity
+  samples_per_scene: {train: 84, val: 50, test: 24}      # pairs (paper: 5000 / 500 / 500); x2 samples by reciprocity
   preview_pairs: 12
   task_runner: {kind: threads, workers: 2, retries: 2, retry_delay_s: 1.0}
 
@@ -80,7 +80,7 @@ rir:
   # Label fidelities (benchmarks/RESULTS.md, "Labelled data at scale"): training labels cheap and many,
   # test labels at SoundSpaces' setting and averaged; the checks measure what that costs.
   fidelities:
-    cheap: {rays: 2000, ray_depth: 50, calls: 1}     # ~0.07 core-s per pair; bias per path type calibrated
+    cheap: {rays: 1000, ray_depth: 50, calls: 1}     # ~0.07 core-s per pair; bias per path type calibrated
     reference: {rays: 5000, calls: 3}                # SoundSpaces 2.0's rays and depth, mean of 3 calls (noise sd <= 0.6 dB)
   split_fidelity: {train: cheap, val: cheap, test: reference}
   checks:                      # simulated beside the labels (labels/summary.json, the report)
@@ -201,32 +201,34 @@ train:
   # Image encoders: `weights: sim` (pretrained on our renders by the pretrain stage), frozen, features
   # computed once per panorama and shared by every model on the same encoder (anavi/models/features.py).
   # Paper scale: params-paper.yaml (weights: imagenet, frozen: false, 256 x 1024 panoramas).
-  models:
+  models:                      # the default set; params/ablations.yaml holds the ablations (make ablations)
     heuristic: {}              # 120 - 20 log10(r); no training
-    dislinreg: {}              # least squares on distance
+    dislinreg: {}              # least squares on distance: a + b r
+    distance_law: {}           # least squares a + b r / 10 + c log10 r: the look models' distance law alone
     oracle_geometry: {}        # reference row: least squares on distance + line of sight, same room, geodesic
     dirdismlp: {epochs: 100, patience: 20, n_seeds: 3}
     pano: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
     ego: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
-    pano_depth: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
-    pano_rgbd: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
-    pano_ce16: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
-    pano_ce64: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
-    pano_ce128: {weights: sim, frozen: true, epochs: 60, patience: 15, n_seeds: 3}
     # direction-aware models: read the panorama along the listener's bearing (anavi/models/nets.py LookNet)
     look_rgb: {weights: sim, frozen: true, epochs: 30, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, lr_step_epochs: 6, lr_gamma: 0.5, aux_weight: 0.3}
     look_depth: {weights: sim, frozen: true, epochs: 30, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, lr_step_epochs: 6, lr_gamma: 0.5, aux_weight: 0.3}
     look_rgbd: {weights: sim, frozen: true, epochs: 30, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, lr_step_epochs: 6, lr_gamma: 0.5, aux_weight: 0.3}
-    look_rgbd_noaux: {name: look_rgbd, weights: sim, frozen: true, epochs: 30, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, lr_step_epochs: 6, lr_gamma: 0.5}
 
 evaluate:
   split: test                  # held-out scenes
   models: []                   # run names under data/train; empty: every key of train.models
-  baselines: [heuristic, dislinreg]   # the distance baselines every model is compared with
+  baselines: [heuristic, dislinreg, distance_law, dirdismlp]   # every model's ratio to these (descriptive)
+  # The claims, fixed before the test split is read (anavi/evaluation/claims.py): each primary model
+  # against the reference, the candidate of lowest validation MAE; one Holm family at level alpha, on all
+  # test pairs and on the pairs without line of sight.
+  primary: [look_rgb, look_depth, look_rgbd]
+  reference_candidates: [dislinreg, distance_law, dirdismlp]
+  alpha: 0.05
   # epsilon grid (normalised units, 1/128 = 1 dB): the paper's grid plus 1, 3 and 5 dB
   eps_grid: [0.001, 0.007, 0.0078125, 0.009, 0.01, 0.02, 0.0234375, 0.025, 0.03, 0.0390625, 0.07, 0.1, 0.3, 0.5, 1.0]
   distance_bins_m: [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]   # ascending edges; the last bin is open
-  bootstrap: 1000              # paired bootstrap resamples of the model-vs-baseline MAE gain
+  bootstrap: 4000              # least scene-bootstrap resamples; more until each bound's Monte-Carlo error < mc_tol
+  mc_tol: 0.005
   seed: 0
   device: cpu                  # cpu | cuda | auto
   batch_size: 256

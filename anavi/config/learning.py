@@ -12,7 +12,7 @@ from pydantic import Field, field_validator, model_validator
 
 from anavi.config.base import NonNegFloat, NonNegInt, PositiveFloat, PositiveInt, TaskRunnerParams, _Block
 
-ModelName = Literal["heuristic", "dislinreg", "dirdismlp", "oracle_geometry", "pano", "ego", "pano_depth", "pano_rgbd",
+ModelName = Literal["heuristic", "dislinreg", "distance_law", "dirdismlp", "oracle_geometry", "pano", "ego", "pano_depth", "pano_rgbd",
                     "pano_ce16", "pano_ce64", "pano_ce128", "look_rgb", "look_depth", "look_rgbd"]
 
 
@@ -152,18 +152,25 @@ class EvaluateParams(_Block):
     in normalised units (1/128 = 1 dB): the paper's grid plus 1, 3 and 5 dB.  ``distance_bins_m`` are
     ascending edges, m; the last bin is open.  The labels' noise (the ceiling of every model) is not a
     parameter: the rir stage measures it (``rir.checks``, ``labels/summary.json``).  ``baselines`` are the
-    distance baselines every model is compared
-    with (``bootstrap`` paired resamples for the 95 % interval).  ``map_models`` are the runs whose
+    runs every model is compared with, descriptively (``vs_baselines``: the MAE ratio over pairs with its
+    scene-bootstrap 95 % interval, at least ``bootstrap`` resamples and more until the Monte-Carlo error of
+    each bound is below ``mc_tol``).  The claims (``anavi.evaluation.claims.vision_claims``) are fixed here
+    before the test split is read: ``primary`` are the pre-registered models, one Holm family at level
+    ``alpha``, judged against the run of ``reference_candidates`` with the lowest validation MAE.  ``map_models`` are the runs whose
     acoustic maps are drawn next to the simulator's, with cells at or above ``mark_db`` marked.
     """
 
     split: Literal["train", "val", "test"] = "test"
     models: list[str] = []
-    baselines: list[str] = ["heuristic", "dislinreg"]
+    baselines: list[str] = ["heuristic", "dislinreg", "distance_law", "dirdismlp"]
+    primary: list[str] = ["look_rgb", "look_depth", "look_rgbd"]
+    reference_candidates: list[str] = ["dislinreg", "distance_law", "dirdismlp"]
+    alpha: float = Field(0.05, gt=0, lt=1)
+    mc_tol: float = Field(0.005, gt=0)
     eps_grid: list[Annotated[float, Field(gt=0, le=1)]] = [
         0.001, 0.007, 1 / 128, 0.009, 0.01, 0.02, 3 / 128, 0.025, 0.03, 5 / 128, 0.07, 0.1, 0.3, 0.5, 1.0]
     distance_bins_m: list[NonNegFloat] = [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]
-    bootstrap: NonNegInt = 1000
+    bootstrap: PositiveInt = 4000
     seed: NonNegInt = 0
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     batch_size: PositiveInt = 256

@@ -28,13 +28,45 @@ import numpy as np
 from anavi.acoustics.labels import PAPER_MODES_DB  # re-exported: the paper's modes
 
 __all__ = [
-    "BASELINE_COLUMNS", "BREAKDOWNS", "BREAKDOWN_COLUMNS", "COMPACT_KEYS", "DB_NORM", "DEFAULT_EPS_GRID",
-    "EPS_DB_KEYS", "EPS_EXTRA", "EPS_GRID_PAPER", "EVALUATION_FILE", "EvalSamples", "LABEL_KEYS",
-    "METRICS_FILE", "MIN_BOOTSTRAP_SCENES", "MODEL_COLUMNS", "MODEL_KEYS", "PAPER_MODES_DB", "SUMMARY_KEYS",
-    "TOL_DB", "baseline_comparison", "baseline_rows", "breakdown", "breakdown_rows", "compact_metrics",
-    "distance_bin_keys", "distance_bins", "eps_key", "eps_rows", "epsilon_accuracy", "evaluate_models", "fmt",
-    "jsonable", "label_distribution", "label_distribution_summary", "label_modes", "label_noise_ceiling",
-    "model_rows", "seed_spread", "summary", "to_csv",
+    "BASELINE_COLUMNS",
+    "BREAKDOWNS",
+    "BREAKDOWN_COLUMNS",
+    "COMPACT_KEYS",
+    "DB_NORM",
+    "DEFAULT_EPS_GRID",
+    "EPS_DB_KEYS",
+    "EPS_EXTRA",
+    "EPS_GRID_PAPER",
+    "EVALUATION_FILE",
+    "LABEL_KEYS",
+    "METRICS_FILE",
+    "MODEL_COLUMNS",
+    "MODEL_KEYS",
+    "PAPER_MODES_DB",
+    "SUMMARY_KEYS",
+    "TOL_DB",
+    "EvalSamples",
+    "baseline_comparison",
+    "baseline_rows",
+    "breakdown",
+    "breakdown_rows",
+    "compact_metrics",
+    "distance_bin_keys",
+    "distance_bins",
+    "eps_key",
+    "eps_rows",
+    "epsilon_accuracy",
+    "evaluate_models",
+    "fmt",
+    "jsonable",
+    "label_distribution",
+    "label_distribution_summary",
+    "label_modes",
+    "label_noise_ceiling",
+    "model_rows",
+    "seed_spread",
+    "summary",
+    "to_csv",
     "to_markdown",
 ]
 
@@ -196,43 +228,38 @@ def label_noise_ceiling(eps: Sequence[float], sd_db: float, db_norm: float = DB_
             "resimulation": erf(e_db / (2.0 * sd_db))}
 
 
-def baseline_comparison(true_db: Any, pred_db: Any, base_db: Any, scene_ids: Sequence[str],
-                        n_boot: int, rng: np.random.Generator, db_norm: float = DB_NORM) -> dict[str, Any]:
-    """How much a model beats (or trails) a baseline on the same samples.
+def baseline_comparison(true_db: Any, pred_db: Any, base_db: Any, sample_ids: Sequence[str], scene_ids: Sequence[str],
+                        rng: np.random.Generator, min_boot: int = 4000, mc_tol: float = 0.005,
+                        db_norm: float = DB_NORM) -> dict[str, Any]:
+    """How a model compares with a baseline on the same samples, at the level of pairs and scenes.
 
-    ``mae_gain_db`` = MAE(baseline) - MAE(model) (positive: the model is better), with a 95 % interval
-    from a bootstrap over **scenes** (``n_boot`` resamples of the test scenes with replacement, all samples
-    of a drawn scene together: samples within a scene are correlated, so resampling samples would give a
-    too narrow interval); ``scene_gains_db``: the gain per scene; ``acc_*_gain`` = accuracy(model) -
-    accuracy(baseline) within 1/3/5 dB; ``scenes_better`` = scenes where the model's MAE is lower.
-    ``verdict``: ``better`` when the whole interval is above 0, ``worse`` when below, else
-    ``no_clear_difference``; with fewer than :data:`MIN_BOOTSTRAP_SCENES` scenes the interval is still
-    given but ``too_few_scenes`` is set.
+    A pair's reciprocal copy is the same label seen from the other end, so the copies of a pair are one unit
+    (:func:`anavi.evaluation.claims.pair_errors`); pairs of one scene are correlated, so every interval is
+    over scenes (:func:`anavi.evaluation.claims.compare`): ``ratio`` = MAE(model) / MAE(baseline) over the
+    pairs (< 1: the model is more accurate) with its studentised scene-bootstrap 95 % interval
+    ``ratio_ci95`` (and that interval's Monte-Carlo error), ``p_sign`` (exact sign-flip test over scenes),
+    ``scenes_better`` of ``n_scenes``, ``n_pairs``; ``mae_gain_db`` = MAE(baseline) - MAE(model), dB;
+    ``acc_*_gain`` = accuracy(model) - accuracy(baseline) within 1/3/5 dB; ``scene_gains_db`` per scene.
+    These are descriptive: no verdict (the verdicts are the pre-registered family's, ``claims``).
+
+    Parameters
+    ----------
+    true_db, pred_db, base_db : (N,) dB
+    sample_ids, scene_ids : (N,) the samples' ids (``{pair}`` / ``{pair}-swap``) and scenes
     """
+    from anavi.evaluation.claims import compare, pair_errors
+
     t, p = _clean(true_db, pred_db, db_norm)
     _, b = _clean(true_db, base_db, db_norm)
-    n = t.size
-    if n == 0:
+    if t.size == 0:
         raise ValueError("baseline_comparison: no samples")
-    d = np.abs(b - t) - np.abs(p - t)  # per-sample gain, dB
-    gain = float(d.mean())
-    sc = np.asarray(scene_ids, dtype=object)
-    scenes = sorted(set(sc.tolist()))
-    idx = [np.flatnonzero(sc == s) for s in scenes]
-    sums = np.array([d[i].sum() for i in idx])
-    counts = np.array([len(i) for i in idx], dtype=np.float64)
-    lo = hi = math.nan
-    if n_boot > 0 and len(scenes) > 1:
-        draw = rng.integers(0, len(scenes), (n_boot, len(scenes)))
-        means = sums[draw].sum(axis=1) / counts[draw].sum(axis=1)  # the mean gain of the resampled samples
-        lo, hi = (float(x) for x in np.percentile(means, [2.5, 97.5]))
-    verdict = "better" if lo > 0 else "worse" if hi < 0 else "no_clear_difference"
+    em, eb = (pair_errors(sample_ids, scene_ids, np.abs(x - t)) for x in (p, b))
+    c = compare("model", "baseline", em, eb, rng, mc_tol=mc_tol, min_boot=min_boot)
     sm, sb = summary(t, p, db_norm), summary(t, b, db_norm)
-    per_scene = {s: float(sums[k] / counts[k]) for k, s in enumerate(scenes)}
-    better = sum(1 for s in scenes if per_scene[s] > 0)
-    return {"mae_gain_db": gain, "mae_gain_ci95_db": [lo, hi], "rmse_gain_db": sb["rmse_db"] - sm["rmse_db"],
-            **{f"{k}_gain": sm[k] - sb[k] for k in EPS_DB_KEYS}, "scenes_better": better, "n_scenes": len(scenes),
-            "scene_gains_db": per_scene, "too_few_scenes": len(scenes) < MIN_BOOTSTRAP_SCENES, "verdict": verdict}
+    return {"mae_gain_db": c.ref_mae_db - c.mae_db, "ratio": c.ratio, "ratio_ci95": list(c.ci95),
+            "ratio_ci95_mc_error": c.ci95_mc_error, "p_sign": c.p_sign, "rmse_gain_db": sb["rmse_db"] - sm["rmse_db"],
+            **{f"{k}_gain": sm[k] - sb[k] for k in EPS_DB_KEYS}, "scenes_better": c.scenes_better,
+            "n_scenes": c.n_scenes, "n_pairs": c.n_pairs, "scene_gains_db": c.scene_mae_diff_db}
 
 
 def seed_spread(true_db: Any, seed_preds: Mapping[str, Any], db_norm: float = DB_NORM) -> dict[str, Any]:
@@ -245,10 +272,6 @@ def seed_spread(true_db: Any, seed_preds: Mapping[str, Any], db_norm: float = DB
         out[f"{key}_mean"] = float(vals.mean()) if len(vals) else math.nan
         out[f"{key}_sd"] = float(vals.std(ddof=1)) if len(vals) > 1 else math.nan
     return out
-
-
-#: a scene bootstrap with fewer test scenes than this is flagged (its interval is too coarse to trust)
-MIN_BOOTSTRAP_SCENES = 8
 
 
 @dataclass(frozen=True)
@@ -302,7 +325,7 @@ def jsonable(x: Any) -> Any:
 def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Mapping[str, str],
                     eps_grid: Sequence[float] = DEFAULT_EPS_GRID, distance_edges_m: Sequence[float] = (0, 2, 4, 6, 8, 10),
                     baselines: Sequence[str] = ("heuristic", "dislinreg"), label_noise: Mapping[str, Any] | None = None,
-                    n_boot: int = 1000, seed: int = 0, db_norm: float = DB_NORM) -> dict[str, Any]:
+                    n_boot: int = 4000, seed: int = 0, db_norm: float = DB_NORM, mc_tol: float = 0.005) -> dict[str, Any]:
     """Every metric of every model, as JSON-able data (the content of ``evaluation.json``).
 
     Parameters
@@ -316,7 +339,8 @@ def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Ma
     label_noise : the measured noise of these labels (``anavi.acoustics.label_quality.LabelNoise`` as a
         dict: ``label_sd_db`` with its interval ``label_sd_ci_db``, ``call_sd_db``, ``calls``, ...); None
         when it was not measured (no label-noise ceiling then, see :func:`label_noise_ceiling`)
-    n_boot, seed : bootstrap resamples and seed of :func:`baseline_comparison`
+    n_boot, seed, mc_tol : the least scene-bootstrap resamples (more are drawn until the Monte-Carlo error of
+        each bound is below ``mc_tol``) and the seed of :func:`baseline_comparison`
 
     Returns
     -------
@@ -349,8 +373,8 @@ def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Ma
             entry[name] = breakdown(groups[name], samples.true_db, p, order=list(labels.values()), db_norm=db_norm)
         entry["by_scene"] = breakdown(samples.scene_id, samples.true_db, p, order=scenes, db_norm=db_norm)
         entry["vs_baselines"] = {
-            b: baseline_comparison(samples.true_db, p, preds[b], samples.scene_id, n_boot,
-                                   np.random.default_rng([seed, k, j]), db_norm)
+            b: baseline_comparison(samples.true_db, p, preds[b], samples.sample_id, samples.scene_id,
+                                   np.random.default_rng([seed, k, j]), n_boot, mc_tol, db_norm)
             for j, b in enumerate(base_runs) if b != run}
         out_models[run] = entry
     noise: dict[str, Any] = {"measured": False, "sd_db": None}
@@ -360,8 +384,10 @@ def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Ma
         noise = {**dict(label_noise), "measured": True, "sd_db": sd,
                  "perfect": dict(zip(keys, ceiling["perfect"].tolist())),
                  "resimulation": dict(zip(keys, ceiling["resimulation"].tolist()))}
+    from anavi.evaluation.claims import pair_ids
+
     return jsonable({
-        "n_samples": n, "n_scenes": len(scenes), "scenes": scenes, "eps_grid": eps, "eps_keys": keys,
+        "n_samples": n, "n_pairs": len(set(pair_ids(samples.sample_id).tolist())), "n_scenes": len(scenes), "scenes": scenes, "eps_grid": eps, "eps_keys": keys,
         "distance_bins": bin_keys, "distance_edges_m": [float(e) for e in distance_edges_m],
         "label_noise": noise, "baselines": base_runs, "models": out_models,
     })
@@ -371,7 +397,7 @@ def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Ma
 #: Files of the ``evaluate`` stage: the compact metrics ``dvc metrics`` shows (committed to git) and the
 #: full evaluation (:func:`evaluate_models` plus labels and maps) that the report reads.
 METRICS_FILE, EVALUATION_FILE = "metrics.json", "evaluation.json"
-#: Per model in the compact ``metrics.json`` (``dvc metrics``), besides ``gain_vs_best_baseline_db``.
+#: Per model in the compact ``metrics.json`` (``dvc metrics``), besides ``ratio_vs_reference``.
 COMPACT_KEYS: tuple[str, ...] = ("mae_db", "rmse_db", "acc_1db", "acc_3db", "acc_5db")
 
 
@@ -380,32 +406,33 @@ def compact_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
 
     Returns
     -------
-    ``{"n_samples", "models": {run: {COMPACT_KEYS..., "gain_vs_best_baseline_db"}}, "noise_ceiling":
-    {"acc_1db", "acc_3db", "acc_5db"}}``: ``gain_vs_best_baseline_db`` = MAE(best baseline) - MAE(model), dB
-    (positive: the model beats every baseline; the best baseline is the baseline run of lowest MAE, its own
-    gain 0; None without a baseline); the noise ceiling is the accuracy a predictor of the expected level
-    reaches against the noisy labels (:func:`label_noise_ceiling`, ``perfect``).  Everything else (curves,
-    breakdowns, bootstrap intervals) stays in the full result.
+    ``{"n_pairs", "n_scenes", "reference", "models": {run: {COMPACT_KEYS..., "ratio_vs_reference"}},
+    "noise_ceiling": {"acc_1db", "acc_3db", "acc_5db"}}``: ``ratio_vs_reference`` = MAE(model) / MAE(reference)
+    over the test pairs, the reference being the claims' (chosen on validation, ``metrics["claims"]``; None
+    without claims); the noise ceiling is the accuracy a predictor of the expected level reaches against
+    the noisy labels (:func:`label_noise_ceiling`, ``perfect``).  Everything else (curves, breakdowns,
+    intervals) stays in the full result.
     """
     models = metrics["models"]
-    maes = {b: models[b]["mae_db"] for b in metrics.get("baselines", []) if models[b]["mae_db"] is not None}
-    best = min(maes.values()) if maes else None
+    ref = (metrics.get("claims") or {}).get("reference")
+    ref_mae = models[ref]["mae_db"] if ref in models else None
     out = {}
     for run, m in models.items():
-        gain = best - m["mae_db"] if best is not None and m["mae_db"] is not None else None
-        out[run] = {**{k: m[k] for k in COMPACT_KEYS}, "gain_vs_best_baseline_db": gain}
+        ratio = m["mae_db"] / ref_mae if ref_mae and m["mae_db"] is not None else None
+        out[run] = {**{k: m[k] for k in COMPACT_KEYS}, "ratio_vs_reference": ratio}
     sd = metrics["label_noise"].get("sd_db")
     ceiling = (dict(zip(EPS_DB_KEYS, label_noise_ceiling(list(EPS_DB_KEYS.values()), sd)["perfect"].tolist()))
                if sd else dict.fromkeys(EPS_DB_KEYS))  # no measured noise: no ceiling
-    return jsonable({"n_samples": metrics["n_samples"], "models": out, "noise_ceiling": ceiling})
+    return jsonable({"n_pairs": metrics.get("n_pairs"), "n_scenes": metrics["n_scenes"], "reference": ref,
+                     "models": out, "noise_ceiling": ceiling})
 
 
 # ------------------------------------------------------------------------------------------------ tables
 MODEL_COLUMNS: tuple[str, ...] = ("model", "network", *SUMMARY_KEYS)
 BREAKDOWN_COLUMNS: tuple[str, ...] = ("model", "breakdown", "group", *SUMMARY_KEYS)
-BASELINE_COLUMNS: tuple[str, ...] = ("model", "baseline", "mae_gain_db", "ci95_low_db", "ci95_high_db",
-                                     "rmse_gain_db", "acc_1db_gain", "acc_3db_gain", "acc_5db_gain",
-                                     "scenes_better", "n_scenes", "verdict")
+BASELINE_COLUMNS: tuple[str, ...] = ("model", "baseline", "ratio", "ratio_ci95_low", "ratio_ci95_high",
+                                     "mae_gain_db", "p_sign", "acc_1db_gain", "acc_3db_gain", "acc_5db_gain",
+                                     "scenes_better", "n_scenes", "n_pairs")
 
 
 def model_rows(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
@@ -438,11 +465,11 @@ def baseline_rows(metrics: Mapping[str, Any]) -> list[dict[str, Any]]:
     rows = []
     for run, m in metrics["models"].items():
         for b, c in m["vs_baselines"].items():
-            lo, hi = c["mae_gain_ci95_db"]
-            rows.append({"model": run, "baseline": b, "mae_gain_db": c["mae_gain_db"], "ci95_low_db": lo,
-                         "ci95_high_db": hi, "rmse_gain_db": c["rmse_gain_db"],
+            lo, hi = c["ratio_ci95"]
+            rows.append({"model": run, "baseline": b, "ratio": c["ratio"], "ratio_ci95_low": lo, "ratio_ci95_high": hi,
+                         "mae_gain_db": c["mae_gain_db"], "p_sign": c["p_sign"],
                          **{f"{k}_gain": c[f"{k}_gain"] for k in EPS_DB_KEYS},
-                         "scenes_better": c["scenes_better"], "n_scenes": c["n_scenes"], "verdict": c["verdict"]})
+                         "scenes_better": c["scenes_better"], "n_scenes": c["n_scenes"], "n_pairs": c["n_pairs"]})
     return rows
 
 

@@ -1,4 +1,5 @@
-"""The paper's non-visual baselines (Heuristic, DisLinReg, DirDisMLP) and a reference row, OracleGeometry.
+"""The paper's non-visual baselines (Heuristic, DisLinReg, DirDisMLP), the look models' distance law alone
+(DistanceLaw) and a reference row, OracleGeometry.
 
 All take the normalised direction-distance input ``dirdis`` (N, 2) = [direction_deg / 360,
 distance_m / 10] and return the normalised label ``y_hat`` = max dB / 128, shape (N, 1).
@@ -15,7 +16,7 @@ from torch import nn
 
 from anavi.models.bins import DB_RANGE
 
-__all__ = ["GEOMETRY_KEYS", "MIN_DISTANCE_M", "DirDisMlp", "DisLinReg", "Heuristic", "OracleGeometry", "heuristic_db"]
+__all__ = ["GEOMETRY_KEYS", "MIN_DISTANCE_M", "DirDisMlp", "DisLinReg", "DistanceLaw", "Heuristic", "OracleGeometry", "heuristic_db"]
 
 #: columns of the geometry input ``geo`` (and of the auxiliary targets of the direction-aware models)
 GEOMETRY_KEYS = ("line_of_sight", "same_room", "log10_geodesic_m")
@@ -68,6 +69,34 @@ class DisLinReg(nn.Module):
 
     def forward(self, dirdis: torch.Tensor, image: torch.Tensor | None = None) -> torch.Tensor:
         return self.coef[0] + self.coef[1] * dirdis[:, 1:2]
+
+
+class DistanceLaw(nn.Module):
+    """The direction-aware models' distance law alone: ``y_hat = a + b r / 10 + c log10 r`` (r in m, clamped to
+    >= 0.05 m), fitted in closed form by :meth:`fit` on the training labels exactly as
+    :meth:`anavi.models.nets.LookNet.fit_base` fits the law those models correct -- so the vision claims'
+    comparison with it isolates what the images add."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.register_buffer("coef", torch.zeros(3))  # (a, b, c)
+
+    @staticmethod
+    def features(dirdis: torch.Tensor) -> torch.Tensor:
+        """(N, 2) [direction / 360, distance / 10 m] -> (N, 3) float64 [1, r / 10, log10 r]."""
+        r = (dirdis[:, 1].double() * 10.0).clamp_min(0.05)
+        return torch.stack([torch.ones_like(r), r / 10.0, torch.log10(r)], dim=1)
+
+    def fit(self, dirdis: torch.Tensor, y: torch.Tensor) -> DistanceLaw:
+        """Least squares (``torch.linalg.lstsq``) of ``y`` (N,) (dB / 128) on :meth:`features`."""
+        if dirdis.shape[0] < 3:
+            raise ValueError("DistanceLaw.fit: needs at least 3 samples")
+        sol = torch.linalg.lstsq(self.features(dirdis), y.double().reshape(-1, 1), driver="gelsd").solution
+        self.coef.copy_(sol.reshape(3).to(self.coef.dtype))
+        return self
+
+    def forward(self, dirdis: torch.Tensor, image: torch.Tensor | None = None) -> torch.Tensor:
+        return (self.features(dirdis) @ self.coef.double()).to(dirdis.dtype).reshape(-1, 1)
 
 
 class DirDisMlp(nn.Module):

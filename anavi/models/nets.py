@@ -46,13 +46,17 @@ from anavi.models.bearing import (
 )
 
 __all__ = [
-    "DEPTH_MODELS", "FEATURE_DIM", "IMAGE_MODELS", "LOOK_MODELS", "MODEL_NAMES", "AnpNet", "ImageEncoder", "LookNet",
+    "CLOSED_FORM_MODELS", "DEPTH_MODELS", "DISTANCE_ONLY_MODELS", "FEATURE_DIM", "IMAGE_MODELS", "LOOK_MODELS", "MODEL_NAMES", "AnpNet", "ImageEncoder", "LookNet",
     "WeightsError", "encode_images", "image_channels", "load_imagenet_weights", "n_bins",
 ]
 
-MODEL_NAMES = ("heuristic", "dislinreg", "dirdismlp", "oracle_geometry", "pano", "ego", "pano_depth", "pano_rgbd",
+MODEL_NAMES = ("heuristic", "dislinreg", "distance_law", "dirdismlp", "oracle_geometry", "pano", "ego", "pano_depth", "pano_rgbd",
                "pano_ce16", "pano_ce64", "pano_ce128", "look_rgb", "look_depth", "look_rgbd")
 LOOK_MODELS = ("look_rgb", "look_depth", "look_rgbd")
+#: models fitted in closed form (least squares or none): no epochs, no seeds
+CLOSED_FORM_MODELS = ("heuristic", "dislinreg", "distance_law", "oracle_geometry")
+#: models that read nothing but the pair's bearing and distance: the candidates of the vision claims' reference
+DISTANCE_ONLY_MODELS = ("dislinreg", "distance_law", "dirdismlp")
 IMAGE_MODELS = ("pano", "ego", "pano_depth", "pano_rgbd", "pano_ce16", "pano_ce64", "pano_ce128", *LOOK_MODELS)
 #: models whose image input includes depth
 DEPTH_MODELS = ("pano_depth", "pano_rgbd", "look_depth", "look_rgbd")

@@ -30,12 +30,20 @@ from tqdm.auto import tqdm
 
 from anavi.config import ModelSpec
 from anavi.io import atomic_write_bytes, write_error
-from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic, OracleGeometry
+from anavi.models.baselines import DirDisMlp, DisLinReg, DistanceLaw, Heuristic, OracleGeometry
 from anavi.models.bins import DB_RANGE, bin_centroid
 from anavi.models.data import AnpDataset
 from anavi.models.features import dataset_features
 from anavi.models.inputs import TrainRange
-from anavi.models.nets import LOOK_MODELS, AnpNet, LookNet, image_channels, load_imagenet_weights, n_bins
+from anavi.models.nets import (
+    CLOSED_FORM_MODELS,
+    LOOK_MODELS,
+    AnpNet,
+    LookNet,
+    image_channels,
+    load_imagenet_weights,
+    n_bins,
+)
 
 __all__ = [
     "IMAGENET_FILE", "TORCH_THREADS", "CheckpointError", "ModelSpec", "build_model", "default_imagenet_path",
@@ -94,6 +102,8 @@ def build_model(spec: ModelSpec, load_weights: bool = True) -> nn.Module:
         return Heuristic()
     if spec.name == "dislinreg":
         return DisLinReg()
+    if spec.name == "distance_law":
+        return DistanceLaw()
     if spec.name == "dirdismlp":
         return DirDisMlp()
     if spec.name == "oracle_geometry":
@@ -265,9 +275,9 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
     base = {"spec": spec.model_dump(), **({"train_range": train_range.to_dict()} if train_range else {})}
     ranged = {"train_range": train_range.to_dict() if train_range else None}
 
-    if spec.name in ("heuristic", "dislinreg", "oracle_geometry"):  # closed form: no epochs
+    if spec.name in CLOSED_FORM_MODELS:  # closed form: no epochs
         t0 = time.perf_counter()
-        if spec.name == "dislinreg":
+        if spec.name in ("dislinreg", "distance_law"):
             model.fit(train_ds.dirdis.to(dev), train_ds.y.to(dev))
         if spec.name == "oracle_geometry":
             if not torch.isfinite(train_ds.geo).all():

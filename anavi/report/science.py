@@ -1,6 +1,6 @@
 """The report's sections on what the data and the models are worth: the labels' fidelity, bias and
-noise; the pretrained encoder; vision against distance (scene bootstrap, seeds, the map's geometry,
-the 0/360-degree seam) with the issue's targets stated as met or missed in words.
+noise; the pretrained encoder; how to read the models' numbers (their encoders, the baselines' biases, the
+split's difference).  The claim itself is :mod:`anavi.report.claims_section`.
 
 Pure functions of the pipeline's outputs (``labels/summary.json``, ``pretrain/summary.json``, the
 evaluate stage's metrics and the train runs' summaries) -> report blocks.
@@ -15,11 +15,8 @@ from typing import Any
 from anavi.evaluation.metrics import fmt
 from anavi.report.blocks import Block, Figure, Heading, Para, table
 
-__all__ = ["TARGETS", "bias_sentences", "encoder_sentence", "encoders_paragraph", "labels_section", "pretrain_section",
-           "split_difference", "vision_section"]
-
-#: what "vision beats distance" must show (MAE as a fraction of DisLinReg's, on the held-out scenes)
-TARGETS = {"rgb_mae": 0.9, "depth_mae": 0.8, "depth_nlos_mae": 0.75}
+__all__ = ["bias_sentences", "encoder_sentence", "encoders_paragraph", "labels_section", "pretrain_section",
+           "split_difference"]
 
 _TYPES = {"line_of_sight": "line of sight", "same_room": "same room, no line of sight", "other_room": "other room"}
 
@@ -230,82 +227,3 @@ def split_sentence(metrics: Mapping[str, Any]) -> str | None:
     n_up = sum(1 for r in d["runs"] if metrics["models"][r]["bias_db"] > 0)
     return (f"**Bias on `{split}`.** The fitted models' biases range from {d['low_db']:+.2f} to {d['high_db']:+.2f} dB "
             f"({n_up} of {len(d['runs'])} too loud): not one shared direction. For scale, {means}.")
-
-
-def _nlos_mae(model: Mapping[str, Any]) -> float | None:
-    b = (model.get("by_line_of_sight") or {}).get("no_line_of_sight") or {}
-    return b.get("mae_db")
-
-
-def _best(rows: list[dict], kinds: tuple[str, ...]) -> dict | None:
-    cand = [r for r in rows if r["network"] in kinds and r["mae_db"] is not None]
-    return min(cand, key=lambda r: r["mae_db"]) if cand else None
-
-
-def vision_section(metrics: Mapping[str, Any], train: Mapping[str, Mapping[str, Any]]) -> list[Block]:
-    """Every model against DisLinReg and the map's geometry, the targets met or missed, in words."""
-    models = metrics["models"]
-    out: list[Block] = [Heading(2, "Vision against distance")]
-    ref = next((r for r, m in models.items() if m["network"] == "dislinreg"), None)
-    if ref is None:
-        return [*out, Para("DisLinReg was not evaluated: no comparison.")]
-    ref_m = models[ref]
-    seeds = metrics.get("seeds") or {}
-    seam = metrics.get("seam_jump_db") or {}
-    geo = metrics.get("geometry_recovered") or {}
-    rows = []
-    for run, m in models.items():
-        c = (m.get("vs_baselines") or {}).get(ref) or {}
-        lo, hi = c.get("mae_gain_ci95_db") or (None, None)
-        s = seeds.get(run) or {}
-        verdict = {"better": "better", "worse": "worse", "no_clear_difference": "not significant"}.get(
-            c.get("verdict"), "")
-        rows.append({"model": run, "network": m["network"], "encoder": encoder_sentence((train.get(run) or {}).get("spec")),
-                     "mae_db": m["mae_db"], "seeds_db": (f"{fmt(s.get('mae_db_mean'), '_db')} ± {fmt(s.get('mae_db_sd'), '_db')}"
-                                                         if s else "1 seed"),
-                     "x_ref": m["mae_db"] / ref_m["mae_db"] if ref_m["mae_db"] else None,
-                     "nlos_db": _nlos_mae(m), "gain_db": c.get("mae_gain_db"), "lo_db": lo, "hi_db": hi,
-                     "verdict": verdict if run != ref else "(the reference)", "geo": geo.get(run), "seam_db": seam.get(run),
-                     "acc_3db": m.get("acc_3db")})
-    out.append(table(rows, ("model", "encoder", "mae_db", "seeds_db", "x_ref", "nlos_db", "gain_db", "lo_db", "hi_db",
-                            "verdict", "geo", "acc_3db", "seam_db"),
-                     ("model", "image encoder", "MAE (dB)", "MAE over seeds (dB)", "x DisLinReg",
-                      "MAE, no line of sight (dB)", "gain vs DisLinReg (dB)", "95 % low", "95 % high", "verdict",
-                      "share of the geometry recovered", "acc ≤3 dB", "seam jump (dB)"), caption="vision"))
-    n_scenes = metrics.get("n_scenes")
-    out.append(Para(
-        f"MAE of the model chosen by validation loss among its seeds; the spread is mean ± sd of the seeds' test MAE. "
-        f"The gain's 95 % interval comes from a bootstrap over the {n_scenes} test **scenes** (samples within a scene "
-        "are correlated); \"not significant\" when it holds 0. The share of the geometry recovered is (MAE of "
-        "DisLinReg - MAE of the model) / (MAE of DisLinReg - MAE of `oracle_geometry`): 0 is the distance fit, 1 "
-        "what a robot with a map of the building (line of sight, same room, geodesic distance) would know. The seam "
-        "jump is the mean |prediction at 359.9° - at 0.1°| over the test samples: the paper's `direction / 360` input "
-        "jumps there, the direction-aware models read the bearing as an angle."))
-    out += _targets(rows, ref_m, models, ref)
-    return out
-
-
-def _targets(rows: list[dict], ref_m: Mapping[str, Any], models: Mapping[str, Any], ref: str) -> list[Block]:
-    rgb = _best(rows, ("pano", "ego", "look_rgb", "pano_ce16", "pano_ce64", "pano_ce128"))
-    depth = _best(rows, ("pano_depth", "pano_rgbd", "look_depth", "look_rgbd"))
-    best = _best([r for r in rows if r["network"] not in ("oracle_geometry", "heuristic", "dislinreg", "dirdismlp")],
-                 tuple(r["network"] for r in rows))
-    ref_nlos = _nlos_mae(ref_m)
-    lines = []
-    if rgb:
-        ok = rgb["x_ref"] is not None and rgb["x_ref"] <= TARGETS["rgb_mae"] and (rgb["lo_db"] or -math.inf) > 0
-        lines.append(f"Best RGB-only model `{rgb['model']}`: MAE {fmt(rgb['mae_db'], '_db')} dB = {fmt(rgb['x_ref'])} x "
-                     f"DisLinReg's (target ≤ {TARGETS['rgb_mae']}), gain interval [{fmt(rgb['lo_db'], '_db')}, "
-                     f"{fmt(rgb['hi_db'], '_db')}] dB (target: above 0): **{'met' if ok else 'missed'}**.")
-    if depth:
-        nl = depth["nlos_db"] / ref_nlos if depth["nlos_db"] is not None and ref_nlos else None
-        ok = (depth["x_ref"] is not None and depth["x_ref"] <= TARGETS["depth_mae"] and nl is not None
-              and nl <= TARGETS["depth_nlos_mae"])
-        lines.append(f"Best depth or RGB-D model `{depth['model']}`: MAE {fmt(depth['x_ref'])} x DisLinReg's (target ≤ "
-                     f"{TARGETS['depth_mae']}), on pairs without line of sight {fmt(nl)} x (target ≤ "
-                     f"{TARGETS['depth_nlos_mae']}): **{'met' if ok else 'missed'}**.")
-    if best:
-        ok = (best["acc_3db"] or 0) > (ref_m.get("acc_3db") or 0)
-        lines.append(f"Accuracy within 3 dB of the best model `{best['model']}`: {fmt(best['acc_3db'])} against "
-                     f"DisLinReg's {fmt(ref_m.get('acc_3db'))}: **{'met' if ok else 'missed'}**.")
-    return [Heading(3, "The targets"), Para(" ".join(lines))] if lines else []

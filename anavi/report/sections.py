@@ -105,11 +105,11 @@ def _models_section(inp: ReportInputs) -> list[Block]:
 
 
 
-BASE_COLUMNS = ("model", "baseline", "mae_gain_db", "ci95_low_db", "ci95_high_db", "acc_1db_gain", "acc_3db_gain",
-                "acc_5db_gain", "scenes", "verdict")
+BASE_COLUMNS = ("model", "baseline", "ratio", "ci95", "mae_gain_db", "p_sign", "acc_1db_gain", "acc_3db_gain",
+                "acc_5db_gain", "scenes")
 
-BASE_HEADERS = ("model", "baseline", "MAE gain (dB)", "95 % low", "95 % high", "Δacc ≤1 dB", "Δacc ≤3 dB",
-                "Δacc ≤5 dB", "scenes better", "verdict")
+BASE_HEADERS = ("model", "baseline", "MAE ratio", "95 % interval", "MAE difference (dB)", "sign-flip p",
+                "Δacc ≤1 dB", "Δacc ≤3 dB", "Δacc ≤5 dB", "scenes better")
 
 
 
@@ -121,15 +121,16 @@ def _baselines_section(inp: ReportInputs) -> list[Block]:
     rows = []
     for r, e in m["models"].items():
         for b, c in e["vs_baselines"].items():
-            lo, hi = c["mae_gain_ci95_db"]
-            rows.append({"model": r, "baseline": b, "mae_gain_db": c["mae_gain_db"], "ci95_low_db": lo,
-                         "ci95_high_db": hi, "acc_1db_gain": c["acc_1db_gain"], "acc_3db_gain": c["acc_3db_gain"],
-                         "acc_5db_gain": c["acc_5db_gain"], "scenes": f"{c['scenes_better']} / {c['n_scenes']}",
-                         "verdict": c["verdict"].replace("_", " ")})
-    out.append(Para(f"MAE gain = MAE(baseline) − MAE(model): positive means the model is better. The 95 % interval "
-                    f"is a paired bootstrap over the {m['n_scenes']} test scenes (all samples of a drawn scene "
-                    "together: samples of one scene are correlated); with few test scenes it is coarse. \"no clear "
-                    "difference\" (not significant) when it holds 0. Δacc: accuracy(model) − accuracy(baseline)."))
+            lo, hi = c["ratio_ci95"]
+            rows.append({"model": r, "baseline": b, "ratio": c["ratio"],
+                         "ci95": "n/a" if lo is None else f"{fmt(lo)}–{fmt(hi)}", "mae_gain_db": c["mae_gain_db"],
+                         "p_sign": c["p_sign"], "acc_1db_gain": c["acc_1db_gain"], "acc_3db_gain": c["acc_3db_gain"],
+                         "acc_5db_gain": c["acc_5db_gain"], "scenes": f"{c['scenes_better']} of {c['n_scenes']}"})
+    out.append(Para(f"Descriptive, no verdicts (those are the pre-registered claims'): MAE ratio = MAE(model) / "
+                    f"MAE(baseline) over the {m.get('n_pairs', 'n/a')} independent test pairs (below 1: the model is "
+                    f"more accurate), its 95 % interval a studentised bootstrap over the {m['n_scenes']} test scenes "
+                    "(pairs of one scene are correlated); MAE difference = MAE(baseline) − MAE(model), dB; sign-flip p: "
+                    "the exact randomisation test over scenes; Δacc: accuracy(model) − accuracy(baseline)."))
     out.append(table(rows, BASE_COLUMNS, BASE_HEADERS, caption="vs_baselines"))
     return out
 

@@ -35,6 +35,7 @@ import pyarrow.dataset as pads
 
 from anavi.acoustics.labels import PARAMETER_KEYS
 from anavi.config import EvaluateParams, TrainParams, block_dict
+from anavi.evaluation.claims import vision_claims
 from anavi.evaluation.map_metrics import map_errors, maps_metrics  # noqa: F401 (the flow's: stages.maps_metrics)
 from anavi.evaluation.metrics import (
     BASELINE_COLUMNS,
@@ -83,6 +84,8 @@ def plan_evaluate(cfg: EvaluateParams, train: TrainParams | None, train_dir: str
     ------
     FileNotFoundError
         A listed run has no ``best.pt`` (names the file), or no run exists at all.
+    KeyError
+        A pre-registered model (``primary``) or a reference candidate is not among the runs (names it).
     """
     train_dir = Path(train_dir)
     if cfg.models:
@@ -99,6 +102,10 @@ def plan_evaluate(cfg: EvaluateParams, train: TrainParams | None, train_dir: str
         if not ck.is_file():
             raise FileNotFoundError(f"{ck}: no checkpoint of model {run!r} (run the train stage)")
         out.append((run, str(ck)))
+    for key, names in (("primary", cfg.primary), ("reference_candidates", cfg.reference_candidates)):
+        for run in names:
+            if run not in runs:
+                raise KeyError(f"evaluate.{key}: {run!r} is not an evaluated model (evaluated: {', '.join(runs)})")
     return out
 
 
@@ -179,7 +186,7 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
         Unreadable checkpoint, or views missing for a sample (names the file or pose).
     """
     from anavi.models.data import AnpDataset, load_split
-    from anavi.models.nets import IMAGE_MODELS
+    from anavi.models.nets import CLOSED_FORM_MODELS, IMAGE_MODELS
     from anavi.models.predict import load_checkpoint, predict
 
     t0 = time.perf_counter()
@@ -194,7 +201,7 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
         seed_model, seed_spec = load_checkpoint(ck)
         seeds[str(seed_spec.seed)] = [float(x) for x in predict(seed_model, ds, device=dev, batch_size=batch_size)]
     seam = None
-    if spec.name not in ("heuristic", "dislinreg", "oracle_geometry"):
+    if spec.name not in CLOSED_FORM_MODELS:
         sides = []
         for deg in SEAM_DEG:
             ds.dirdis[:, 0] = deg / 360.0
@@ -205,8 +212,19 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
     log.info("evaluate %s (%s): %d samples, %d images, %d seed(s), %.1f s", run, spec.name, len(ds), ds.n_images,
              len(seeds), secs)
     return {"model": run, "network": spec.name, "spec": json.loads(spec.model_dump_json()),
+            "val_mae_db": validation_mae(checkpoint),
             "sample_ids": list(ds.sample_ids), "pred_db": [float(x) for x in pred], "seed_pred_db": seeds,
             "seam_jump_db": seam, "n_images": ds.n_images, "seconds": secs}
+
+
+def validation_mae(checkpoint: str | Path) -> float | None:
+    """The run's validation MAE, dB, from the train stage's ``summary.json`` beside ``checkpoint``
+    (``best_val_mae_db``: the chosen seed's, on the val split); None when the file or the value is missing."""
+    path = Path(checkpoint).parent / "summary.json"
+    if not path.is_file():
+        return None
+    v = json.loads(path.read_text()).get("best_val_mae_db")
+    return float(v) if isinstance(v, (int, float)) and math.isfinite(v) else None
 
 
 def torch_from(x: np.ndarray):
@@ -327,7 +345,14 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     preds = {r["model"]: _align(samples, r) for r in results}
     networks = {r["model"]: r["network"] for r in results}
     metrics = evaluate_models(samples, preds, networks, cfg.eps_grid, cfg.distance_bins_m, cfg.baselines,
-                                measured_label_noise(labels_dir, cfg.split), cfg.bootstrap, cfg.seed)
+                              measured_label_noise(labels_dir, cfg.split), cfg.bootstrap, cfg.seed, mc_tol=cfg.mc_tol)
+    val_mae = {r["model"]: r.get("val_mae_db") for r in results}
+    metrics["val_mae_db"] = jsonable(val_mae)
+    if cfg.primary:
+        metrics["claims"] = jsonable(vision_claims(
+            samples.sample_id, samples.scene_id, samples.true_db, preds, samples.line_of_sight, cfg.primary,
+            cfg.reference_candidates, val_mae, cfg.seed, cfg.alpha, cfg.mc_tol,
+            cfg.bootstrap))
     metrics["seeds"] = jsonable({r["model"]: seed_spread(samples.true_db, {s: _align_values(samples, r, v)
                                                                                for s, v in r["seed_pred_db"].items()})
                                    for r in results if len(r.get("seed_pred_db") or {}) > 1})

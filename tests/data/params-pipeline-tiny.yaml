@@ -55,6 +55,8 @@ train:
     pano_ce128: {frozen: true, epochs: 2, image_height: 16, image_width: 64}
 evaluate:
   bootstrap: 50
+  primary: [pano, pano_depth]
+  reference_candidates: [dirdismlp]
   map_models: [heuristic]
 plan:
   n_triples: 4

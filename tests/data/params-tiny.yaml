@@ -62,6 +62,8 @@ pretrain: {image_height: 32, image_width: 128, epochs: 1, batch_size: 8, max_pan
 
 evaluate:
   bootstrap: 50
+  primary: [look_rgb, pano]
+  reference_candidates: [dislinreg, dirdismlp]
   map_models: [pano, heuristic]
 
 plan:

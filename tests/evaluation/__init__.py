@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import json
+
 from pathlib import Path
 
 import numpy as np
@@ -81,7 +83,10 @@ def make_project(root: Path, n_poses: int = 6, per_pose: int = 4, runs: tuple[st
         vis = run in IMAGE_MODELS
         tr = AnpDataset(*load_split(d["labels"], d["views"] if vis else None, "train"), spec)
         va = AnpDataset(*load_split(d["labels"], d["views"] if vis else None, "val"), spec)
-        train_model(spec, tr, va, d["train"] / run, device="cpu", progress=False)
+        result = train_model(spec, tr, va, d["train"] / run, device="cpu", progress=False)
+        # the train stage's summary: what evaluate reads the validation MAE from (the claims' reference)
+        (d["train"] / run / "summary.json").write_text(json.dumps({"key": run, "model": run,
+                                                                    "best_val_mae_db": result["best_val_mae_db"]}))
     return d
 
 

@@ -22,14 +22,16 @@ def project(tmp_path_factory):
 
 
 def test_map_models_must_be_evaluated(project):
-    units = stages.plan_evaluate(EvaluateParams(), None, project["train"])
-    assert stages.plan_map_scenes(EvaluateParams(), units, project["maps"]) == ["rooms_test"]
+    free = EvaluateParams(primary=[], reference_candidates=[])
+    units = stages.plan_evaluate(free, None, project["train"])
+    assert stages.plan_map_scenes(free, units, project["maps"]) == ["rooms_test"]
     with pytest.raises(KeyError, match="evaluate.map_models: 'pano_ce16' is not an evaluated model"):
         stages.plan_map_scenes(EvaluateParams(map_models=["pano_ce16"]), units, project["maps"])
 
 
 def test_map_scene_rows_pictures_and_metrics(project, tmp_path):
-    cfg = EvaluateParams(map_models=["pano", "heuristic"], mark_db=60.0, bootstrap=0)
+    cfg = EvaluateParams(map_models=["pano", "heuristic"], mark_db=60.0, bootstrap=50, primary=[],
+                         reference_candidates=[])
     units = stages.plan_evaluate(cfg, None, project["train"])
     rows = stages.map_scene("rooms_test", cfg, dict(units), project["maps"], project["map_poses"],
                             project["map_scenes"], tmp_path)

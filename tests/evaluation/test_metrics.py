@@ -86,39 +86,44 @@ def test_label_noise_ceiling():
     assert np.mean(np.abs(noise) <= 1.0) == pytest.approx(c["perfect"][0], abs=0.005)
 
 
-def test_baseline_comparison_verdicts():
+def test_baseline_comparison_counts_pairs_and_scenes():
+    """A pair's reciprocal copy (``-swap``) is one unit with its pair; the ratio is MAE over pairs."""
     rng = np.random.default_rng(1)
-    true = rng.uniform(40, 90, 400)
-    good = true + rng.normal(0, 1, 400)
-    bad = true + rng.normal(0, 6, 400)
-    scenes = np.array(["s1", "s2"] * 200)
-    c = metrics.baseline_comparison(true, good, bad, scenes, 500, np.random.default_rng(0))
-    assert c["verdict"] == "better" and c["mae_gain_db"] > 3 and c["mae_gain_ci95_db"][0] > 0
-    assert c["scenes_better"] == 2 and c["n_scenes"] == 2
-    assert metrics.baseline_comparison(true, bad, good, scenes, 500, np.random.default_rng(0))["verdict"] == "worse"
-    same = metrics.baseline_comparison(true, good, good + rng.normal(0, 0.01, 400), scenes, 500, np.random.default_rng(0))
-    assert same["verdict"] == "no_clear_difference"
+    n_pairs = 300
+    scenes = np.repeat([f"s{k}" for k in range(10)], n_pairs // 10)
+    sids = [f"p{i}" for i in range(n_pairs)]
+    true = rng.uniform(40, 90, n_pairs)
+    good = true + rng.normal(0, 1, n_pairs)
+    bad = true + rng.normal(0, 6, n_pairs)
+    twice = lambda x: np.concatenate([x, x])
+    c = metrics.baseline_comparison(twice(true), twice(good), twice(bad), sids + [f"{s}-swap" for s in sids],
+                                    twice(scenes), np.random.default_rng(0))
+    assert c["n_pairs"] == n_pairs and c["n_scenes"] == 10 and c["scenes_better"] == 10
+    want = np.abs(good - true).sum() / np.abs(bad - true).sum()
+    assert c["ratio"] == pytest.approx(want) and c["ratio_ci95"][0] < want < c["ratio_ci95"][1] < 1
+    assert c["p_sign"] == pytest.approx(2 / 1024) and c["ratio_ci95_mc_error"] < 0.005
+    assert c["mae_gain_db"] == pytest.approx(np.abs(bad - true).mean() - np.abs(good - true).mean())
+    assert "verdict" not in c  # descriptive: verdicts belong to the pre-registered family
 
 
 def test_scene_bootstrap_on_hand_made_scenes():
     """Ten scenes: the model is 2 dB better in nine and 6 dB worse in one.  Samples within a scene are
     alike, so the interval must come from resampling scenes: wide enough to hold the scene-level
-    spread (a per-sample bootstrap of 1,000 samples would be ~0.1 dB wide)."""
+    spread (a per-sample bootstrap of 1,000 samples would be very narrow)."""
     scenes = np.repeat([f"s{k}" for k in range(10)], 100)
+    sids = [f"p{i}" for i in range(1000)]
     true = np.full(1000, 70.0)
     base = true + 4.0
     gain = np.where(scenes == "s9", -6.0, 2.0)
     model = true + 4.0 - gain
-    c = metrics.baseline_comparison(true, model, base, scenes, 2000, np.random.default_rng(0))
-    assert c["mae_gain_db"] == pytest.approx(1.2)
+    c = metrics.baseline_comparison(true, model, base, sids, scenes, np.random.default_rng(0))
+    assert c["mae_gain_db"] == pytest.approx(1.2) and c["ratio"] == pytest.approx(2.8 / 4.0)
     assert c["scene_gains_db"] == {**{f"s{k}": pytest.approx(2.0) for k in range(9)}, "s9": pytest.approx(-6.0)}
-    lo, hi = c["mae_gain_ci95_db"]
-    assert -0.7 < lo < 0.5 and hi == pytest.approx(2.0)  # at best every drawn scene is a good one
-    assert c["verdict"] == "no_clear_difference" and c["scenes_better"] == 9 and not c["too_few_scenes"]
-    few = metrics.baseline_comparison(true[:300], model[:300], base[:300], scenes[:300], 200, np.random.default_rng(0))
-    assert few["too_few_scenes"] and few["verdict"] == "better"
-    one = metrics.baseline_comparison(true[:100], model[:100], base[:100], scenes[:100], 200, np.random.default_rng(0))
-    assert np.isnan(one["mae_gain_ci95_db"][0]) and one["verdict"] == "no_clear_difference"
+    lo, hi = c["ratio_ci95"]
+    assert lo < 0.6 and hi > 0.95 and c["scenes_better"] == 9  # one bad scene in ten: no firm conclusion
+    one = metrics.baseline_comparison(true[:100], model[:100], base[:100], sids[:100], scenes[:100],
+                                      np.random.default_rng(0))
+    assert np.isnan(one["ratio_ci95"][0]) and one["n_scenes"] == 1
 
 
 def test_seed_spread():
@@ -147,7 +152,7 @@ def test_metrics_json_keys_are_stable():
     noise = {"fidelity": "reference", "calls": 2, "call_sd_db": 0.9, "label_sd_db": 0.64, "label_sd_ci_db": [0.5, 0.9]}
     m = metrics.evaluate_models(s, preds, nets, label_noise=noise, n_boot=50)
     json.dumps(m, allow_nan=False)  # strict JSON: NaN written as null
-    assert list(m) == ["n_samples", "n_scenes", "scenes", "eps_grid", "eps_keys", "distance_bins", "distance_edges_m",
+    assert list(m) == ["n_samples", "n_pairs", "n_scenes", "scenes", "eps_grid", "eps_keys", "distance_bins", "distance_edges_m",
                        "label_noise", "baselines", "models"]
     assert m["eps_keys"] == [metrics.eps_key(e) for e in metrics.DEFAULT_EPS_GRID]
     assert m["distance_bins"] == ["0_2m", "2_4m", "4_6m", "6_8m", "8_10m", "10m_up"]
@@ -165,11 +170,11 @@ def test_metrics_json_keys_are_stable():
     assert list(m["models"]["pano"]["vs_baselines"]) == ["heuristic", "dislinreg"]
     assert list(m["models"]["heuristic"]["vs_baselines"]) == ["dislinreg"]  # never against itself
     assert list(m["models"]["pano"]["vs_baselines"]["dislinreg"]) == [
-        "mae_gain_db", "mae_gain_ci95_db", "rmse_gain_db", "acc_1db_gain", "acc_3db_gain", "acc_5db_gain",
-        "scenes_better", "n_scenes", "scene_gains_db", "too_few_scenes", "verdict"]
+        "mae_gain_db", "ratio", "ratio_ci95", "ratio_ci95_mc_error", "p_sign", "rmse_gain_db", "acc_1db_gain",
+        "acc_3db_gain", "acc_5db_gain", "scenes_better", "n_scenes", "n_pairs", "scene_gains_db"]
     # the numbers are the summary of the same arrays
     assert m["models"]["pano"]["mae_db"] == pytest.approx(1.0) and m["models"]["pano"]["acc_1db"] == 1.0
-    assert m["models"]["pano"]["vs_baselines"]["dislinreg"]["verdict"] == "better"
+    assert m["models"]["pano"]["vs_baselines"]["dislinreg"]["ratio"] < 1
     # a second run gives the same JSON (seeded bootstrap)
     assert json.dumps(metrics.evaluate_models(s, preds, nets, label_noise=noise, n_boot=50)) == json.dumps(m)
 
@@ -177,11 +182,11 @@ def test_metrics_json_keys_are_stable():
 def test_evaluate_models_measured_label_noise_and_errors():
     s = _samples()
     noise = {"fidelity": "reference", "calls": 4, "call_sd_db": 0.8, "label_sd_db": 0.4, "label_sd_ci_db": [0.35, 0.47]}
-    m = metrics.evaluate_models(s, {"pano": s.true_db}, {"pano": "pano"}, label_noise=noise, n_boot=0)
+    m = metrics.evaluate_models(s, {"pano": s.true_db}, {"pano": "pano"}, label_noise=noise, n_boot=1)
     assert m["label_noise"]["measured"] and m["label_noise"]["sd_db"] == pytest.approx(0.4)
     assert m["label_noise"]["calls"] == 4 and m["label_noise"]["label_sd_ci_db"] == [0.35, 0.47]
     assert m["label_noise"]["perfect"][metrics.eps_key(1 / 128)] == pytest.approx(0.9876, abs=1e-3)  # erf(1/(0.4 sqrt 2))
-    unmeasured = metrics.evaluate_models(s, {"pano": s.true_db}, {"pano": "pano"}, n_boot=0)
+    unmeasured = metrics.evaluate_models(s, {"pano": s.true_db}, {"pano": "pano"}, n_boot=1)
     assert unmeasured["label_noise"] == {"measured": False, "sd_db": None}
     assert not any(r["series"].startswith("label_noise") for r in metrics.eps_rows(unmeasured))
     assert m["baselines"] == [] and m["models"]["pano"]["vs_baselines"] == {}
@@ -212,18 +217,19 @@ def test_compact_metrics_keep_a_few_numbers_per_model():
     preds = {"heuristic": 120 - 20 * np.log10(s.distance_m), "dislinreg": np.full(len(s), 90.0),
              "pano": s.true_db + 1.0}
     m = metrics.evaluate_models(s, preds, {k: k for k in preds}, n_boot=20,
-                           label_noise={"label_sd_db": 0.4, "n_pairs": 30})
+                                label_noise={"label_sd_db": 0.4, "n_pairs": 30})
+    m["claims"] = {"reference": "dislinreg"}  # chosen on validation by the evaluate stage
     c = metrics.compact_metrics(m)
-    assert list(c) == ["n_samples", "models", "noise_ceiling"] and list(c["models"]) == list(preds)
-    best = min(m["models"][b]["mae_db"] for b in ("heuristic", "dislinreg"))
+    assert list(c) == ["n_pairs", "n_scenes", "reference", "models", "noise_ceiling"]
+    assert list(c["models"]) == list(preds) and c["reference"] == "dislinreg"
     for run, row in c["models"].items():
-        assert list(row) == [*metrics.COMPACT_KEYS, "gain_vs_best_baseline_db"]
+        assert list(row) == [*metrics.COMPACT_KEYS, "ratio_vs_reference"]
         assert row["mae_db"] == m["models"][run]["mae_db"] and row["acc_3db"] == m["models"][run]["acc_3db"]
-        assert row["gain_vs_best_baseline_db"] == pytest.approx(best - m["models"][run]["mae_db"], abs=2e-6)
-    assert max(c["models"][b]["gain_vs_best_baseline_db"] for b in ("heuristic", "dislinreg")) == 0.0
-    assert c["models"]["pano"]["gain_vs_best_baseline_db"] > 0  # 1 dB off beats both baselines
+        assert row["ratio_vs_reference"] == pytest.approx(m["models"][run]["mae_db"] / m["models"]["dislinreg"]["mae_db"],
+                                                          abs=2e-6)
+    assert c["models"]["dislinreg"]["ratio_vs_reference"] == 1.0
     want = metrics.label_noise_ceiling([1 / 128, 3 / 128, 5 / 128], 0.4)["perfect"]  # the measured labels' sd
     np.testing.assert_allclose(list(c["noise_ceiling"].values()), want, atol=1e-6)
     assert list(c["noise_ceiling"]) == ["acc_1db", "acc_3db", "acc_5db"]
-    no_base = metrics.compact_metrics(metrics.evaluate_models(s, {"pano": preds["pano"]}, {"pano": "pano"}, n_boot=0))
-    assert no_base["models"]["pano"]["gain_vs_best_baseline_db"] is None
+    no_ref = metrics.compact_metrics(metrics.evaluate_models(s, {"pano": preds["pano"]}, {"pano": "pano"}, n_boot=1))
+    assert no_ref["models"]["pano"]["ratio_vs_reference"] is None and no_ref["reference"] is None

@@ -22,7 +22,7 @@ def project(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def evaluated(project):
-    cfg = EvaluateParams(bootstrap=100)
+    cfg = EvaluateParams(bootstrap=100, primary=["pano", "ego"], reference_candidates=["dislinreg", "dirdismlp"])
     units = stages.plan_evaluate(cfg, None, project["train"])
     results = [stages.predict_run(r, ck, project["labels"], project["views"], "test") for r, ck in units]
     out = project["evaluate"]
@@ -32,14 +32,20 @@ def evaluated(project):
 
 def test_plan_evaluate_order_and_errors(project):
     train = project["train"]
-    assert [r for r, _ in stages.plan_evaluate(EvaluateParams(), None, train)] == sorted(RUNS)
+    free = {"primary": [], "reference_candidates": []}  # nothing pre-registered
+    assert [r for r, _ in stages.plan_evaluate(EvaluateParams(**free), None, train)] == sorted(RUNS)
     tp = TrainParams(models={"pano": {}, "heuristic": {}})
-    assert [r for r, _ in stages.plan_evaluate(EvaluateParams(), tp, train)] == ["pano", "heuristic"]
-    assert [r for r, _ in stages.plan_evaluate(EvaluateParams(models=["ego"]), tp, train)] == ["ego"]
+    assert [r for r, _ in stages.plan_evaluate(EvaluateParams(**free), tp, train)] == ["pano", "heuristic"]
+    assert [r for r, _ in stages.plan_evaluate(EvaluateParams(models=["ego"], **free), tp, train)] == ["ego"]
     with pytest.raises(FileNotFoundError, match=r"pano_ce16/best.pt: no checkpoint of model 'pano_ce16'"):
-        stages.plan_evaluate(EvaluateParams(models=["pano_ce16"]), None, train)
+        stages.plan_evaluate(EvaluateParams(models=["pano_ce16"], **free), None, train)
     with pytest.raises(FileNotFoundError, match="no trained model"):
-        stages.plan_evaluate(EvaluateParams(), None, project["train"] / "nothing")
+        stages.plan_evaluate(EvaluateParams(**free), None, project["train"] / "nothing")
+    # the pre-registered models and the reference's candidates must be evaluated: a claim cannot go missing
+    with pytest.raises(KeyError, match="evaluate.primary: 'look_rgb' is not an evaluated model"):
+        stages.plan_evaluate(EvaluateParams(), None, train)
+    with pytest.raises(KeyError, match="evaluate.reference_candidates: 'distance_law'"):
+        stages.plan_evaluate(EvaluateParams(primary=["pano"]), None, train)
 
 
 def test_read_samples_joins_poses(project):
@@ -76,7 +82,7 @@ def test_outputs_exist_and_agree(evaluated):
     h = pred[pred["model"] == "heuristic"]
     np.testing.assert_allclose(h["pred_db"], np.clip(120 - 20 * np.log10(h["distance_m"]), 0, 128), atol=1e-4)
     # the vision models are compared with both distance baselines
-    assert set(on_disk["models"]["pano"]["vs_baselines"]) == {"heuristic", "dislinreg"}
+    assert set(on_disk["models"]["pano"]["vs_baselines"]) == {"heuristic", "dislinreg", "dirdismlp"}
     assert on_disk["labels"]["all"]["n"] == 4 * 6 * 4
 
 

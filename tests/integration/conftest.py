@@ -40,7 +40,7 @@ TINY = {
     "pretrain": {"image_height": 32, "image_width": 128, "epochs": 1, "batch_size": 8, "max_panoramas": 16,
                  "val_panoramas": 4},
     "train": {"models": {
-        "heuristic": {}, "dislinreg": {}, "oracle_geometry": {}, "dirdismlp": {"epochs": 5, "n_seeds": 2},
+        "heuristic": {}, "dislinreg": {}, "distance_law": {}, "oracle_geometry": {}, "dirdismlp": {"epochs": 5, "n_seeds": 2},
         **{m: {"frozen": True, "epochs": 3, "image_height": 32, "image_width": 128}
            for m in ("ego", "pano_depth", "pano_rgbd", "pano_ce16", "pano_ce64", "pano_ce128")},
         "pano": {"frozen": True, "epochs": 3, "image_height": 32, "image_width": 128, "weights": "sim"},

@@ -11,7 +11,7 @@ from tests.evaluation import make_project
 def project(tmp_path_factory):
     """``tests.evaluation.make_project`` with the evaluate stage run on its test split."""
     d = make_project(tmp_path_factory.mktemp("report"))
-    cfg = EvaluateParams(bootstrap=100)
+    cfg = EvaluateParams(bootstrap=100, primary=["pano", "ego"], reference_candidates=["dislinreg", "dirdismlp"])
     results = [stages.predict_run(r, ck, d["labels"], d["views"], "test")
                for r, ck in stages.plan_evaluate(cfg, None, d["train"])]
     d["metrics"] = stages.finish_evaluate(cfg, results, d["labels"], d["poses"], d["evaluate"])

@@ -15,6 +15,7 @@ from PIL import Image
 from anavi import stages
 from anavi.config import EvaluateParams, Params
 from anavi.evaluation.metrics import fmt
+from anavi.report.claims_section import VERDICT_WORDS
 from anavi.io import write_table
 from anavi.schemas import RECORDINGS
 
@@ -64,40 +65,52 @@ def test_model_numbers_equal_metrics_json(project, report):
             assert row[head] == fmt(m[key], key), (row["model"], head)
             if key != "n" and m[key] is not None:  # the printed number is the JSON value rounded
                 assert float(row[head]) == pytest.approx(m[key], abs=0.006)
-    base = next(t for t in md_tables(md) if t and "MAE gain (dB)" in t[0])
+    base = next(t for t in md_tables(md) if t and "MAE ratio" in t[0])
     for row in base:
         c = metrics["models"][row["model"]]["vs_baselines"][row["baseline"]]
-        assert row["MAE gain (dB)"] == fmt(c["mae_gain_db"], "mae_gain_db")
-        assert row["verdict"] == c["verdict"].replace("_", " ")
-    # the summary states the comparison with the stronger distance baseline plainly
-    strongest = min(metrics["baselines"], key=lambda b: metrics["models"][b]["mae_db"])
-    assert f"The stronger distance baseline here is `{strongest}`" in md
-    assert re.search(r"\*\*\d+ beat it\*\*", md)
+        assert row["MAE ratio"] == fmt(c["ratio"], "ratio")
+        assert row["MAE difference (dB)"] == fmt(c["mae_gain_db"], "mae_gain_db")
+        assert row["scenes better"] == f"{c['scenes_better']} of {c['n_scenes']}"
+    # the summary states the claim against the reference chosen on validation, in counts of pairs
+    claims = metrics["claims"]
+    assert f"is `{claims['reference']}`" in md and f"{claims['all_pairs']['n_pairs']} independent test pairs" in md
     noise = metrics["label_noise"]
     assert f"sd {fmt(noise['sd_db'], 'sd_db')} dB" in md
     assert f"**{fmt(noise['perfect']['eps_0_0078125'])} within 1 dB**" in md
 
 
-def test_vision_table_equals_the_metrics_and_states_the_targets(project, report):
+def test_claims_tables_equal_the_metrics(project, report):
     out, _ = report
     metrics = json.loads((project["evaluate"] / "evaluation.json").read_text())
     md = (out / "report.md").read_text()
-    vision = next(t for t in md_tables(md) if t and "gain vs DisLinReg (dB)" in t[0])
+    claims, ref = metrics["claims"], metrics["claims"]["reference"]
+    assert claims["primary"] == ["pano", "ego"]
+    # the reference is the candidate of lowest validation MAE (the train stage's), not of lowest test MAE
+    val = claims["candidates_val_mae_db"]
+    assert ref == min(val, key=val.get)
+    tables = [t for t in md_tables(md) if t and "R = MAE / MAE(reference)" in t[0]]
+    assert len(tables) == 3  # all pairs, no line of sight, the other models
+    for tab, part in zip(tables, (claims["all_pairs"]["comparisons"], claims["no_line_of_sight"]["comparisons"],
+                                  claims["others"])):
+        assert [r["model"] for r in tab] == list(part)
+        for row in tab:
+            c = part[row["model"]]
+            assert row["R = MAE / MAE(reference)"] == fmt(c["ratio"], "ratio")
+            want = "n/a" if c["ci95"][0] is None else f"{fmt(c['ci95'][0], 'ratio')}–{fmt(c['ci95'][1], 'ratio')}"
+            assert row["95 % interval"] == want  # n/a: fewer than 3 scenes (the tiny project has 2)
+            assert row["scenes better"] == f"{c['scenes_better']} of {c['n_scenes']}"
+            if "verdict" in row:
+                assert row["verdict"] == VERDICT_WORDS[c["verdict"]].format(ref=ref)
+    vision = next(t for t in md_tables(md) if t and "share of the geometry recovered" in t[0])
     assert [r["model"] for r in vision] == list(metrics["models"])
     for row in vision:
         m = metrics["models"][row["model"]]
-        assert row["MAE (dB)"] == fmt(m["mae_db"], "mae_db")
-        if row["model"] != "dislinreg":
-            c = m["vs_baselines"]["dislinreg"]
-            assert row["gain vs DisLinReg (dB)"] == fmt(c["mae_gain_db"], "_db")
-            assert row["95 % low"] == fmt(c["mae_gain_ci95_db"][0], "_db")
-            want = {"better": "better", "worse": "worse", "no_clear_difference": "not significant"}[c["verdict"]]
-            assert row["verdict"] == want
+        assert row["test MAE (dB)"] == fmt(m["mae_db"], "mae_db")
+        assert row["validation MAE (dB)"] == fmt(metrics["val_mae_db"][row["model"]], "_db")
         if row["model"] in metrics.get("seeds", {}):
             s = metrics["seeds"][row["model"]]
-            assert row["MAE over seeds (dB)"] == f"{fmt(s['mae_db_mean'], '_db')} ± {fmt(s['mae_db_sd'], '_db')}"
-    assert "bootstrap over the" in md and "test **scenes**" in md
-    assert re.search(r"\*\*(met|missed)\*\*", md)
+            assert row["test MAE over seeds (dB)"] == f"{fmt(s['mae_db_mean'], '_db')} ± {fmt(s['mae_db_sd'], '_db')}"
+    assert "met**" not in md and "missed**" not in md and "target" not in md.lower()
 
 
 def test_every_figure_named_exists_and_html_is_self_contained(report):

@@ -228,9 +228,9 @@ def test_measured_vs_predicted_errors_are_stated(synthetic):
 def test_baselines_interval_is_said_to_be_over_scenes(project, built):
     _, md = built
     metrics = json.loads((project["evaluate"] / "evaluation.json").read_text())
-    assert f"The 95 % interval is a paired bootstrap over the {metrics['n_scenes']} test scenes" in md
+    assert f"its 95 % interval a studentised bootstrap over the {metrics['n_scenes']} test scenes" in md
+    assert f"over the {metrics['n_pairs']} independent test pairs" in md
     assert "bootstrap over samples" not in md
-    assert re.search(r"\"no clear difference\" \(not significant\) when it holds 0", md)
 
 
 def test_noise_sentence_counts_calls_as_whole_numbers(built):
