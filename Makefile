@@ -14,7 +14,7 @@ export DVC_NO_ANALYTICS := 1
 export PREFECT_HOME := $(CURDIR)/.prefect
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
-.PHONY: install browser repro test test-all bench clean-data
+.PHONY: install browser repro ablations test test-all bench clean-data
 
 install: $(STAMP)
 
@@ -37,8 +37,14 @@ repro: install
 	@test -d .dvc || $(BIN)/dvc init --quiet
 	@$(BIN)/dvc config core.analytics false
 	$(BIN)/python -m flows.api $(BIN)/dvc repro
-	@echo "anavi: pipeline outputs are in data/ (plans: data/scenes/plans.png, poses: data/poses/previews.png, labels: data/labels/histogram.png, views: data/views/contact_sheet.png, maps: data/maps/maps.png, plan: data/plan/pareto.png)"
+	@echo "anavi: pipeline outputs are in data/ (plans: data/scenes/floor_plans.png, poses: data/poses/previews.png, labels: data/labels/histogram.png, views: data/views/contact_sheet.png, maps: data/maps/maps.png, plan: data/plan/pareto.png)"
 	@echo "anavi: the report is $(CURDIR)/data/report/report.html (markdown: data/report/report.md)"
+
+# The ablations of params/ablations.yaml (not part of `make repro`): trained and evaluated against the claims'
+# reference into data/ablations/, then the report is rebuilt with them (data/report/report.html, "Ablations").
+ablations: install
+	$(BIN)/python -m flows.api $(BIN)/anavi ablations --no-progress
+	$(BIN)/anavi report
 
 test: install browser
 	$(BIN)/python -m pytest -q -m "not slow and not gpu"

@@ -1,9 +1,11 @@
-# anavi pipeline parameters: one block per DVC stage (same names as the stages and data/ folders).
-# Validated by anavi/config/ (unknown keys and wrong types are errors naming the key).
-# PAPER SCALE: the sizes of the ANAVI paper (85 scenes split 59/11/15, 5000 train / 500 val and
-# test samples per scene, source at floor height, pairs stored twice by reciprocity).
-# Use it with:  cp params-paper.yaml params.yaml && dvc repro   (about 308k RIRs: ~35 core-hours
-# with the rlr backend at 5000 rays; spread rir over a Dask cluster with rir.task_runner.address).
+# anavi pipeline parameters at PAPER SCALE: the sizes of the ANAVI paper (85 scenes split 59/11/15, 5000
+# train / 500 val and test pairs per scene, every label one engine call at SoundSpaces' 5,000 rays, source
+# at floor height, 256 x 1024 panoramas, ImageNet ResNet-18 fine-tuned end to end).  A complete file, one
+# block per DVC stage like params.yaml (validated by anavi/config/; tests/test_params_files.py checks that
+# `dvc repro --dry` plans every stage with it).
+# Use it with:  cp params-paper.yaml params.yaml && dvc repro   (about 308k RIRs: see the README's paper
+# scale section for the measured cost per scene and the projection; spread rir and views over a Dask
+# cluster with rir.task_runner.address / views.task_runner.address).
 
 scenes:
   seed: 0
@@ -120,18 +122,134 @@ views:
   chunk_poses: 16              # robot positions per task (results cached by Prefect, like rir)
   task_runner: {kind: dask, workers: 2, retries: 2, retry_delay_s: 1.0}
 
+recordings:
+  # Real recordings (anavi/recordings): one manifest row per recording (columns: anavi/schemas.py
+  # RECORDINGS_MANIFEST); audio, calibration tones and panoramas are paths inside the manifest's folder.
+  # The embedded default is the synthetic demo session of scripts/make_demo_recordings.py.
+  manifest: data/recordings_demo/manifest.csv
+  channel: mean                # multichannel files: mean | channel index (a manifest row may name its own)
+  silence_dbfs: -80.0          # peak below this: a silent file (error)
+  clip_level: 0.999            # clipped (flagged) when clip_min_run samples in a row reach this (full scale)
+  clip_min_run: 3
+  tone_tolerance: 0.05         # a calibration tone peaks within 5 % of calibration_hz ...
+  tone_purity: 0.9             # ... with 90 % of its power there, or it is refused as "not a tone"
+  trimmed_subtype: PCM_24      # trimmed/<recording_id>.flac
+  pictures: true               # pictures/<recording_id>.png: waveform + spectrogram with the segment shaded
+  trim:                        # "Action" ... "Cut" markers, else energy detection (anavi/recordings/trim.py)
+    frame_s: 0.02
+    hop_s: 0.005
+    noise_percentile: 10.0     # noise floor: this percentile of the frame levels
+    on_db: 12.0                # active from this far above the floor ...
+    off_db: 6.0                # ... until below this (hysteresis)
+    merge_gap_s: 0.1
+    marker_band_hz: [300.0, 3400.0]
+    marker_min_s: 0.08         # a spoken marker lasts 0.08-1.2 s with >= 55 % of its energy in the band
+    marker_max_s: 1.2
+    marker_band_fraction: 0.55
+    min_sound_s: 0.5           # the robot sound lasts at least this
+    energy_merge_gap_s: 0.3
+  compare:                     # measured vs predicted listener level (recordings with a panorama)
+    model: checkpoint          # none | heuristic | checkpoint (then checkpoint: data/train/<model>/best.pt)
+    checkpoint: data/train/look_rgb/best.pt
+    level: lafmax_db           # lafmax_db | lzfmax_db | laeq_db | lzeq_db
+  task_runner: {kind: threads, workers: 2, retries: 1, retry_delay_s: 1.0}
+
+maps:
+  # Acoustic maps of test scenes (anavi/maps): the simulator's max-dB label at every coarse cell for a fixed
+  # listener (robot at every cell) or a fixed robot (listener at every cell), with a panorama per cell.
+  scenes: []                   # test scene ids; empty: the first n_scenes test scenes by id
+  n_scenes: 3
+  spacing_m: 0.5               # coarse-cell lattice over the largest navigable component ...
+  max_cells_per_scene: 40      # ... grown until at most this many cells remain (the stage's time budget)
+  listeners_per_scene: 3       # fixed-listener maps per scene (anchors drawn farthest-point, seeded)
+  robots_per_scene: 1          # fixed-robot maps per scene
+  anchors: []                  # by hand: [{scene_id, kind: fixed_listener|fixed_robot, x, y}] replace drawn ones
+  seed: 0
+  indirect_ray_count: 1000     # rlr rays for the maps (rir.rlr otherwise); ~0.1 s per cell and map
+  calls: 1                     # engine calls averaged per cell
+  reciprocity_checks: 3        # cells per scene also simulated forward (summary.json: reciprocity)
+  mark_db: 96.0                # pictures outline cells at or above this level (the paper's mark)
+  chunk_cells: 20              # panoramas per render task
+  task_runner: {kind: dask, workers: 2, retries: 2, retry_delay_s: 1.0}
+
+pretrain:
+  # The image encoder trained on the train split's renders to predict per-pixel depth and category (free
+  # targets of the renderer), RGB-D with modality dropout so one checkpoint serves RGB, depth and RGB-D models
+  # (anavi/models/pretrain.py).  Models with `weights: sim` start from it (no ImageNet file is needed).
+  image_height: 64             # the models' input size
+  image_width: 256
+  epochs: 2
+  batch_size: 32
+  lr: 0.002
+  weight_decay: 1.0e-4
+  max_panoramas: 1000          # of the train split, evenly spaced by pose id (the make repro budget)
+  val_panoramas: 48
+  modality_dropout: {rgbd: 0.2, rgb: 0.5, depth: 0.3}
+  category_weight: 0.5
+  seed: 0
+  threads: 2
+
 train:
   # The paper's models: ResNet-18 from ImageNet weights (a local torchvision file, never downloaded:
   # place resnet18-f37072fd.pth in ~/.cache/torch/hub/checkpoints or set weights_path), trained end to
   # end on 256 x 1024 panoramas; Huber 0.1, AdamW 0.01, x0.95 every 10 epochs, batch 64 (ModelSpec defaults).
+  # The ablations (classifiers, depth and RGB-D variants of the paper's model) are params/ablations.yaml's.
   models:
     heuristic: {}
     dislinreg: {}
+    distance_law: {}
+    oracle_geometry: {}
     dirdismlp: {epochs: 200, patience: 20}
     pano: &paper_image {weights: imagenet, frozen: false, image_height: 256, image_width: 1024, epochs: 100, patience: 10}
     ego: *paper_image
-    pano_depth: *paper_image
-    pano_rgbd: *paper_image
-    pano_ce16: *paper_image
-    pano_ce64: *paper_image
-    pano_ce128: *paper_image
+    # direction-aware models, as in params.yaml (the pretrain stage's encoder, frozen)
+    look_rgb: &look {weights: sim, frozen: true, epochs: 30, patience: 10, n_seeds: 3, batch_size: 128, lr: 0.003, lr_step_epochs: 6, lr_gamma: 0.5, aux_weight: 0.3}
+    look_depth: *look
+    look_rgbd: *look
+
+evaluate:
+  split: test                  # held-out scenes
+  models: []                   # run names under data/train; empty: every key of train.models
+  baselines: [heuristic, dislinreg, distance_law, dirdismlp]   # every model's ratio to these (descriptive)
+  # The claims, fixed before the test split is read (anavi/evaluation/claims.py): each primary model
+  # against the reference, the candidate of lowest validation MAE; one Holm family at level alpha, on all
+  # test pairs and on the pairs without line of sight.
+  primary: [look_rgb, look_depth, look_rgbd]
+  reference_candidates: [dislinreg, distance_law, dirdismlp]
+  alpha: 0.05
+  # epsilon grid (normalised units, 1/128 = 1 dB): the paper's grid plus 1, 3 and 5 dB
+  eps_grid: [0.001, 0.007, 0.0078125, 0.009, 0.01, 0.02, 0.0234375, 0.025, 0.03, 0.0390625, 0.07, 0.1, 0.3, 0.5, 1.0]
+  distance_bins_m: [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]   # ascending edges; the last bin is open
+  bootstrap: 4000              # least scene-bootstrap resamples; more until each bound's Monte-Carlo error < mc_tol
+  mc_tol: 0.005
+  seed: 0
+  device: cpu                  # cpu | cuda | auto
+  batch_size: 256
+  map_models: [look_rgbd, heuristic]   # runs whose acoustic maps are drawn beside the simulator's
+  mark_db: 96.0                # cells at or above this level are marked on the maps (the paper's mark)
+  task_runner: {kind: threads, workers: 2, retries: 1, retry_delay_s: 1.0}
+
+report:
+  title: "anavi: robot noise awareness from what the robot sees"
+
+plan:
+  # Noise-aware planning (anavi/planning), evaluated on the fixed-listener maps of the maps stage and judged
+  # by the simulator.  Cost = time + noise_lambda x exposure (anavi/planning/cost.py): exposure in seconds at
+  # exposure_ref_db, energy-summed over the path; lambda is seconds of travel per second at that level.
+  seed: 0
+  lattice_m: 0.2               # planning graph: blocks of 2 x 2 grid cells (a multiple of poses.cell_size_m)
+  actions:                     # speeds and their source levels (LAeq at the robot, dB SPL); levels are
+    - {name: slow, speed_m_s: 0.25, source_db: 62.0}    # replaced by data/recordings/action_profiles.csv
+    - {name: normal, speed_m_s: 0.5, source_db: 70.0}   # rows of `robot` when that file has them
+    - {name: fast, speed_m_s: 1.0, source_db: 76.0}     # (paper: Stretch fast forward 76 dB)
+  robot: stretch
+  exposure_ref_db: 30.0
+  noise_lambda: 1.0
+  preset: null                 # video_call | sleeping | headphones | empty_home: lambda + hard limit instead
+  lambda_grid: [0.0001, 0.0003, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0]   # the Pareto curve
+  cost_sources: [simulator, anp, distance]   # simulator: ground truth (and the judge); anp: `model`
+  model: look_rgbd             # data/train/<model>/best.pt
+  n_triples: 60                # random start/goal/listener triples over the test scenes of data/maps
+  min_start_goal_m: 3.0
+  example_pictures: 3
+  task_runner: {kind: sequential, workers: 1, retries: 0, retry_delay_s: 1.0}

@@ -20,7 +20,7 @@ from flows.runner import stage_flow, stage_params
 def report(params_path: str = "params.yaml", evaluate_dir: str = "data/evaluate", train_dir: str | None = "data/train",
            recordings_dir: str | None = "data/recordings", plan_dir: str | None = "data/plan",
            labels_dir: str | None = "data/labels", pretrain_dir: str | None = "data/pretrain",
-           out_dir: str = "data/report", overrides: dict[str, Any] | None = None) -> dict:
+           ablations_dir: str | None = "data/ablations/evaluate", out_dir: str = "data/report", overrides: dict[str, Any] | None = None) -> dict:
     """``report.md``, a self-contained ``report.html`` and ``figures/`` from the pipeline's outputs.
 
     Parameters
@@ -46,7 +46,7 @@ def report(params_path: str = "params.yaml", evaluate_dir: str = "data/evaluate"
     evaluate_path, out = Path(evaluate_dir).resolve(), Path(out_dir).resolve()
     t0 = time.perf_counter()
     inp = stages.read_report_inputs(params, evaluate_path, train_dir, recordings_dir, plan_dir,
-                                    labels_dir=labels_dir, pretrain_dir=pretrain_dir)
+                                    labels_dir=labels_dir, pretrain_dir=pretrain_dir, ablations_dir=ablations_dir)
     with staged_dir(out) as tmp:
         written = stages.write_report(inp, params.report, tmp)
     return {**written, "out_dir": str(out), "seconds": round(time.perf_counter() - t0, 2)}

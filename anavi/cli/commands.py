@@ -242,13 +242,32 @@ def cmd_evaluate(args) -> tuple[str, dict]:
 
     m = _run(evaluate, params_path=args.params, labels_dir=args.labels, views_dir=args.views, poses_dir=args.poses,
              train_dir=args.train, maps_dir=args.maps, scenes_dir=args.scenes, out_dir=args.out)
-    split = _params(args).evaluate.split
-    best = min(m["models"], key=lambda r: m["models"][r]["mae_db"] if m["models"][r]["mae_db"] is not None
-               else float("inf"))
-    print(f"anavi evaluate: {len(m['models'])} models on {m['n_samples']} {split} samples "
-          f"({m['n_scenes']} scenes); lowest MAE {best} {m['models'][best]['mae_db']:.2f} dB; "
-          f"wrote {args.out}/metrics.json")
+    print(f"anavi evaluate: {len(m['models'])} models on {m.get('n_pairs')} {_params(args).evaluate.split} pairs "
+          f"({m['n_scenes']} scenes){_claims_line(m)}; wrote {args.out}/metrics.json")
     return args.out, m.get("run", {})
+
+
+def _claims_line(m: dict) -> str:
+    """``; reference R: model R [low, high] verdict, ...`` of the pre-registered claims (empty without them)."""
+    cl = m.get("claims")
+    if not cl:
+        return ""
+    parts = [f"{r} R {c['ratio']:.3f} [{c['ci95'][0]:.3f}, {c['ci95'][1]:.3f}] {c['verdict'].replace('_', ' ')}"
+             for r, c in cl["all_pairs"]["comparisons"].items() if c["ci95"][0] is not None]
+    return f"; reference {cl['reference']} (chosen on val)" + (": " + ", ".join(parts) if parts else "")
+
+
+def cmd_ablations(args) -> None:
+    from flows.ablations import ablations
+
+    r = _run(ablations, params_path=args.params, overlay_path=args.overlay, labels_dir=args.labels,
+             views_dir=args.views, poses_dir=args.poses, train_dir=args.train, out_dir=args.out,
+             progress=not args.no_progress)
+    others = (r["metrics"].get("claims") or {}).get("others") or {}
+    ref = (r["metrics"].get("claims") or {}).get("reference")
+    print(f"anavi ablations: {len(r['models'])} models trained and evaluated against {ref}: "
+          + ", ".join(f"{k} R {others[k]['ratio']:.3f}" for k in r["models"] if k in others)
+          + f"; wrote {args.out}/evaluate (run `anavi report` to add them to the report)")
 
 
 def cmd_report(args) -> tuple[str, dict]:
@@ -256,7 +275,7 @@ def cmd_report(args) -> tuple[str, dict]:
 
     w = _run(report, params_path=args.params, evaluate_dir=args.evaluate, train_dir=args.train,
              recordings_dir=args.recordings, plan_dir=args.plan, labels_dir=args.labels, pretrain_dir=args.pretrain,
-             out_dir=args.out)
+             ablations_dir=args.ablations, out_dir=args.out)
     print(f"anavi report: {len(w['sections'])} sections, {len(w['figures'])} figures; "
           f"open {Path(args.out) / w['report_html']} (markdown: {Path(args.out) / w['report_md']})")
     return args.out, _facts(w, "seconds")

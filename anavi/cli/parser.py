@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 
 from anavi.cli.commands import (
+    cmd_ablations,
     cmd_evaluate,
     cmd_labels,
     cmd_maps,
@@ -224,6 +225,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="data/evaluate", help="output folder (default: data/evaluate)")
     p.set_defaults(func=cmd_evaluate)
 
+    p = sub.add_parser("ablations", help="train the models of params/ablations.yaml and evaluate them against the "
+                       "claims' reference into data/ablations (make ablations; the report shows them)")
+    p.add_argument("--overlay", default="params/ablations.yaml", help="the ablations overlay of the params file "
+                   "(default: params/ablations.yaml)")
+    p.add_argument("--labels", default="data/labels", help=LABELS_HELP)
+    p.add_argument("--views", default="data/views", help=VIEWS_HELP)
+    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
+    p.add_argument("--train", default="data/train", help="the default pipeline's trained models (the reference)")
+    p.add_argument("--out", default="data/ablations", help="output folder (default: data/ablations)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_ablations)
+
     p = sub.add_parser("report", help="data/report/report.md and a self-contained report.html from the outputs")
     p.add_argument("--evaluate", default="data/evaluate", help="the evaluate stage's folder (default: data/evaluate)")
     p.add_argument("--train", default="data/train", help=TRAIN_HELP)
@@ -233,6 +246,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--labels", default="data/labels", help="the labels stage's folder: label fidelity, calibration "
                    "and measured noise (default: data/labels)")
     p.add_argument("--pretrain", default="data/pretrain", help="the pretrain stage's folder (default: data/pretrain)")
+    p.add_argument("--ablations", default="data/ablations/evaluate", help="the ablations' evaluation "
+                   "(make ablations; shown when present; default: data/ablations/evaluate)")
     p.add_argument("--out", default="data/report", help="output folder (default: data/report)")
     p.set_defaults(func=cmd_report)
 

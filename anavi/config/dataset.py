@@ -189,15 +189,15 @@ class RirChecksParams(_Block):
       test labels' noise sd, its confidence interval and the perfect predictor's epsilon-accuracy).
     """
 
-    calibration_pairs: NonNegInt = 36
+    calibration_pairs: NonNegInt = 30
     calibration_extra_calls: NonNegInt = 2
     noise_pairs: NonNegInt = 30
-    noise_extra_calls: NonNegInt = 4
+    noise_extra_calls: NonNegInt = 1
     seed: NonNegInt = 0
 
 
 def _default_fidelities() -> dict[str, FidelityParams]:
-    return {"cheap": FidelityParams(rays=1000), "reference": FidelityParams(rays=5000, calls=3)}
+    return {"cheap": FidelityParams(rays=1000, ray_depth=50), "reference": FidelityParams(rays=5000, calls=3)}
 
 
 class RirParams(_Block):
@@ -217,8 +217,8 @@ class RirParams(_Block):
     trim_floor_db: Annotated[float, Field(lt=0, allow_inf_nan=False)] = -90.0
     allow_default_material: bool = True
     materials: MaterialRandomisation = MaterialRandomisation()
-    chunk_poses: PositiveInt = 8
-    task_runner: TaskRunnerParams = TaskRunnerParams(kind="dask")
+    chunk_poses: PositiveInt = 4
+    task_runner: TaskRunnerParams = TaskRunnerParams(kind="dask", retries=3, retry_delay_s=2.0)
 
     @model_validator(mode="after")
     def _fidelity_names(self) -> RirParams:

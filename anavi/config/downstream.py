@@ -100,7 +100,7 @@ class RecordingsParams(_Block):
     pictures: bool = True
     trim: RecordingsTrimParams = RecordingsTrimParams()
     compare: RecordingsCompareParams = RecordingsCompareParams()
-    task_runner: TaskRunnerParams = TaskRunnerParams(kind="threads")
+    task_runner: TaskRunnerParams = TaskRunnerParams(kind="threads", retries=1)
 
 
 class ReportParams(_Block):
@@ -187,7 +187,7 @@ class PlanParams(_Block):
     n_triples: PositiveInt = 60
     min_start_goal_m: NonNegFloat = 3.0
     example_pictures: NonNegInt = 3
-    task_runner: TaskRunnerParams = TaskRunnerParams(kind="sequential")
+    task_runner: TaskRunnerParams = TaskRunnerParams(kind="sequential", workers=1, retries=0)
 
     @model_validator(mode="after")
     def _lists(self) -> PlanParams:

@@ -83,12 +83,12 @@ class PretrainParams(_Block):
 
     image_height: PositiveInt = 64
     image_width: PositiveInt = 256
-    epochs: PositiveInt = 3
+    epochs: PositiveInt = 2
     batch_size: PositiveInt = 32
     lr: PositiveFloat = 0.002
     weight_decay: NonNegFloat = 1e-4
-    max_panoramas: PositiveInt = 1200
-    val_panoramas: PositiveInt = 64
+    max_panoramas: PositiveInt = 1000
+    val_panoramas: PositiveInt = 48
     modality_dropout: dict[Literal["rgbd", "rgb", "depth"], NonNegFloat] = {"rgbd": 0.2, "rgb": 0.5, "depth": 0.3}
     category_weight: NonNegFloat = 0.5
     seed: NonNegInt = 0
@@ -176,7 +176,7 @@ class EvaluateParams(_Block):
     batch_size: PositiveInt = 256
     map_models: list[str] = ["pano", "heuristic"]
     mark_db: float = Field(96.0, ge=0, le=128)
-    task_runner: TaskRunnerParams = TaskRunnerParams(kind="threads", workers=2)
+    task_runner: TaskRunnerParams = TaskRunnerParams(kind="threads", workers=2, retries=1)
 
     @field_validator("distance_bins_m")
     @classmethod

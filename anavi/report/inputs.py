@@ -32,6 +32,7 @@ class ReportInputs:
     pretrain : ``data/pretrain/summary.json`` (None: absent); pretrain_picture: its ``predictions.png``
     specs : run name -> the model's spec as the evaluate stage read it from the checkpoint
         (``data/evaluate/summary.json``; the train summary's ``spec`` wins where both exist)
+    ablations : ``data/ablations/evaluate/evaluation.json`` of ``make ablations`` (None: not run)
     params : block name -> the block as plain data (what produced the outputs)
     code : ``{"anavi", "source_sha256"}``: the version and a digest of the package's source files
     """
@@ -52,6 +53,7 @@ class ReportInputs:
     pretrain: dict[str, Any] | None = None
     pretrain_picture: bytes | None = None
     specs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    ablations: dict[str, Any] | None = None
     params: dict[str, Any] = field(default_factory=dict)
     code: dict[str, Any] = field(default_factory=dict)
 

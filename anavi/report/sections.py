@@ -160,17 +160,35 @@ def _breakdown_section(inp: ReportInputs) -> list[Block]:
 
 
 def _ablations_section(inp: ReportInputs) -> list[Block]:
-    m = inp.metrics
-    groups = ablation_groups({r: e["network"] for r, e in m["models"].items()})
+    """The ablations of ``make ablations`` (``params/ablations.yaml``) against the claims' reference, and any
+    ablation group among the default's own models."""
     out: list[Block] = [Heading(2, "Ablations")]
-    if not groups:
-        return out + [Para(f"Ablations: {NOT_RUN} (fewer than two models of any ablation group were evaluated).")]
-    for title, runs in groups.items():
+    ab = inp.ablations
+    if ab and (ab.get("claims") or {}).get("others"):
+        cl = ab["claims"]
+        ref, others = cl["reference"], cl["others"]
+        rows = [{"model": r, "network": ab["models"][r]["network"], "val_mae_db": (ab.get("val_mae_db") or {}).get(r),
+                 "mae_db": c["mae_db"], "ratio": c["ratio"],
+                 "ci95": "n/a" if c["ci95"][0] is None else f"{fmt(c['ci95'][0])}–{fmt(c['ci95'][1])}",
+                 "p_sign": c["p_sign"], "scenes": f"{c['scenes_better']} of {c['n_scenes']}"} for r, c in others.items()]
+        out.append(Para(f"`make ablations` (`params/ablations.yaml`): each model trained like the default's (same "
+                        f"data, encoder and seeds) and judged against the claims' reference `{ref}` on the same "
+                        f"{cl['all_pairs']['n_pairs']} test pairs in {cl['all_pairs']['n_scenes']} scenes, with the "
+                        "same statistics. Not pre-registered: intervals, no verdicts."))
+        out.append(table(rows, ("model", "network", "val_mae_db", "mae_db", "ratio", "ci95", "p_sign", "scenes"),
+                         ("model", "network", "validation MAE (dB)", "test MAE (dB)", f"R vs {ref}", "95 % interval",
+                          "sign-flip p", "scenes better"), caption="ablations"))
+    else:
+        out.append(Para(f"The ablations of `params/ablations.yaml` (16/64/128-bin classifiers, depth and RGB-D "
+                        f"variants of the paper's model, the direction-aware model without its auxiliary targets): "
+                        f"{NOT_RUN} (`make ablations` runs them and adds them here)."))
+    m = inp.metrics
+    for title, runs in ablation_groups({r: e["network"] for r, e in m["models"].items()}).items():
         rows = [{"model": r, **m["models"][r]} for r in runs]
         out += [Heading(3, title), table(rows, MODEL_TABLE, MODEL_HEADERS, caption=f"ablation: {title}")]
     if "ablations" in inp.figures:
-        out.append(Figure("ablations.png", "ε-accuracy of the ablations: bins 16/64/128 vs regression, ego view vs "
-                          "panorama, RGB vs depth vs RGB-D.", inp.figures["ablations"]))
+        out.append(Figure("ablations.png", "ε-accuracy of the ablation groups among the default's models.",
+                          inp.figures["ablations"]))
     return out
 
 

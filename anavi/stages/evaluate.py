@@ -348,7 +348,7 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
                               measured_label_noise(labels_dir, cfg.split), cfg.bootstrap, cfg.seed, mc_tol=cfg.mc_tol)
     val_mae = {r["model"]: r.get("val_mae_db") for r in results}
     metrics["val_mae_db"] = jsonable(val_mae)
-    if cfg.primary:
+    if cfg.primary or cfg.reference_candidates:
         metrics["claims"] = jsonable(vision_claims(
             samples.sample_id, samples.scene_id, samples.true_db, preds, samples.line_of_sight, cfg.primary,
             cfg.reference_candidates, val_mae, cfg.seed, cfg.alpha, cfg.mc_tol,

@@ -112,7 +112,8 @@ def _training_curves(train_dir: Path, runs: list[str]) -> bytes | None:
 
 def read_report_inputs(params: Params, evaluate_dir: str | Path, train_dir: str | Path | None = None,
                        recordings_dir: str | Path | None = None, plan_dir: str | Path | None = None,
-                       labels_dir: str | Path | None = None, pretrain_dir: str | Path | None = None):
+                       labels_dir: str | Path | None = None, pretrain_dir: str | Path | None = None,
+                       ablations_dir: str | Path | None = None):
     """Everything the report shows, read from the stage folders.
 
     Raises
@@ -148,6 +149,8 @@ def read_report_inputs(params: Params, evaluate_dir: str | Path, train_dir: str 
             inp.reference_table = _reference_table()
     if labels_dir is not None and (Path(labels_dir) / "summary.json").is_file():
         inp.labels = _json(Path(labels_dir) / "summary.json")
+    if ablations_dir is not None and (Path(ablations_dir) / EVALUATION_FILE).is_file():
+        inp.ablations = _json(Path(ablations_dir) / EVALUATION_FILE)  # make ablations (not a DVC dep: optional)
     if pretrain_dir is not None and (Path(pretrain_dir) / "summary.json").is_file():
         inp.pretrain = _json(Path(pretrain_dir) / "summary.json")
         pic = Path(pretrain_dir) / "predictions.png"

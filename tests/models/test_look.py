@@ -85,19 +85,28 @@ def test_an_untrained_look_model_is_the_fitted_distance_law():
 
 
 def test_bearing_is_an_angle_no_seam_for_look_models_but_for_the_paper_encoding():
+    """Both heads get non-zero weights (an untrained LookNet's correction is identically 0, which would pass
+    any seam test): the look model's prediction depends on the bearing (it differs between 90 and 270
+    degrees) and is continuous across 0/360; the paper's ``direction / 360`` input jumps there."""
     img = torch.randn(4, 4, 32, 128)
     r = torch.full((4,), 0.3)
     look = _look()
     paper = AnpNet("pano_rgbd", frozen=True).eval()
     torch.manual_seed(1)
-    for m in paper.modules():  # a trained-like head: the dirdis input matters
-        if isinstance(m, torch.nn.Linear):
-            torch.nn.init.normal_(m.weight, std=0.5)
-    with torch.no_grad():
-        near = [look(torch.stack([torch.full((4,), d / 360), r], 1), img)[:, 0] for d in (359.99, 0.01)]
-        jump = [paper(torch.stack([torch.full((4,), d / 360), r], 1), img)[:, 0] for d in (359.99, 0.01)]
-    assert (near[0] - near[1]).abs().max() < 1e-3
-    assert (jump[0] - jump[1]).abs().max() > 1e-2
+    for net in (look, paper):
+        for name, m in net.named_modules():  # a trained-like head: the bearing and the images matter
+            if isinstance(m, (torch.nn.Linear, torch.nn.Conv1d, torch.nn.Conv2d)) and not name.startswith("encoder"):
+                torch.nn.init.normal_(m.weight, std=0.5 if net is paper else 0.05)
+
+    def at(net, deg):
+        with torch.no_grad():
+            return net(torch.stack([torch.full((4,), deg / 360), r], 1), img)[:, 0]
+
+    swing = (at(look, 90.0) - at(look, 270.0)).abs()
+    assert swing.min() > 1e-3  # the bearing matters (an untrained LookNet gives exactly 0) ...
+    # ... and has no seam: 0.02 degrees apart across 0/360 move the output by < 1 % of a half-turn's swing
+    assert ((at(look, 359.99) - at(look, 0.01)).abs() / swing).max() < 1e-2
+    assert (at(paper, 359.99) - at(paper, 0.01)).abs().max() > 1e-2
 
 
 def test_auxiliary_heads_add_their_loss_and_learn():

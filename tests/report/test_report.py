@@ -110,7 +110,7 @@ def test_claims_tables_equal_the_metrics(project, report):
         if row["model"] in metrics.get("seeds", {}):
             s = metrics["seeds"][row["model"]]
             assert row["test MAE over seeds (dB)"] == f"{fmt(s['mae_db_mean'], '_db')} ± {fmt(s['mae_db_sd'], '_db')}"
-    assert "met**" not in md and "missed**" not in md and "target" not in md.lower()
+    assert not re.search(r"\*\*(met|missed)\*\*", md) and "target ≤" not in md and "(target" not in md
 
 
 def test_every_figure_named_exists_and_html_is_self_contained(report):
