@@ -11,7 +11,9 @@ and the exact images (their stored bytes), never of file names or times.
 
 Per-panorama features: the paper's :class:`~anavi.models.nets.AnpNet` -> (n, 512) float32;
 :class:`~anavi.models.nets.LookNet` -> ``map`` (n, 256, h/16, w/16) float16, ``global`` (n, 512) float32
-and, for depth models, ``profile`` (n, 8, w) float16.
+and, for depth models, ``profile`` (n, 8, w) float16.  AnpNet's feature is LookNet's ``global`` (the same
+pooled, normalised layer-4 output of the same encoder on the same images, bit for bit): whichever of the two
+computes first stores both entries (``pano`` pays for ``look_rgb``'s features and the other way round).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from typing import Any
 
 import torch
 
-from anavi.models.nets import LookNet
+from anavi.models.nets import LookNet, look_encode
 
 __all__ = ["CACHE_ENV", "cache_dir", "dataset_features", "encode_batches", "encoder_digest"]
 
@@ -56,9 +58,11 @@ def _quantise(out: Any) -> Any:
     return out.float()
 
 
-def encode_batches(model: torch.nn.Module, images: Any, n: int, device: torch.device, batch: int = 64) -> Any:
+def encode_batches(model: torch.nn.Module, images: Any, n: int, device: torch.device, batch: int = 64,
+                   encode: Any = None) -> Any:
     """Per-image features of ``n`` images (``images(index)`` -> normalised (b, C, H, W)), in eval mode,
-    batch by batch: a tensor (AnpNet) or a dict of tensors (LookNet), on the CPU, at the stored precision."""
+    batch by batch: a tensor (AnpNet) or a dict of tensors (LookNet; or whatever ``encode(x)`` returns),
+    on the CPU, at the stored precision."""
     enc = model.encoder
     was = enc.training
     enc.eval()
@@ -67,7 +71,7 @@ def encode_batches(model: torch.nn.Module, images: Any, n: int, device: torch.de
         with torch.no_grad():
             for i in range(0, n, batch):
                 x = images(torch.arange(i, min(i + batch, n))).to(device)
-                out = model.encode(x) if isinstance(model, LookNet) else enc(x)
+                out = encode(x) if encode else model.encode(x) if isinstance(model, LookNet) else enc(x)
                 parts.append(_quantise({k: v.cpu() for k, v in out.items()} if isinstance(out, dict) else out.cpu()))
     finally:
         enc.train(was and not getattr(model, "frozen", False))
@@ -78,35 +82,73 @@ def encode_batches(model: torch.nn.Module, images: Any, n: int, device: torch.de
     return torch.cat(parts)
 
 
-def _key(model: torch.nn.Module, ds: Any) -> str:
+def _key(kind: str, ds: Any, digest: str) -> str:
+    """Cache key of one kind of features (``global`` or ``look:<uses depth>``) of an encoder (its
+    :func:`encoder_digest`) on a dataset's images."""
     h = hashlib.sha256(FORMAT.encode())
-    kind = f"look:{model.uses_depth}" if isinstance(model, LookNet) else "global"
     h.update(f"{kind}|{ds.name if ds.name == 'ego' else ''}|{ds.size}|{ds.channels}|".encode())
-    h.update(encoder_digest(model.encoder).encode())
+    h.update(digest.encode())
     h.update(ds.content_digest().encode())
     return h.hexdigest()[:32]
+
+
+def _look_kind(ds: Any) -> str:
+    """The LookNet feature kind of a dataset's input: depth profiles where the input has a depth channel
+    (LookNet's ``uses_depth``: depth and RGB-D models)."""
+    return f"look:{ds.channels in (1, 4)}"
+
+
+def _encode_both(model: torch.nn.Module, ds: Any, device: torch.device) -> dict[str, torch.Tensor]:
+    """LookNet's features of every image of ``ds`` with an AnpNet's encoder (their pooled ``global`` entry
+    is what the AnpNet reads)."""
+    depth = ds.channels in (1, 4)
+    return encode_batches(model, ds.images, ds.n_images, device,
+                          encode=lambda x: look_encode(model.encoder, x, depth))
+
+
+def _load(path: Path) -> Any:
+    """A cached features file, or None when it is missing or unreadable (then it is recomputed)."""
+    if not path.is_file():
+        return None
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001 -- a broken cache file is recomputed, never trusted
+        log.warning("features: unreadable cache file %s (%s): recomputing", path, type(err).__name__)
+        return None
+
+
+def _store(path: Path, value: Any) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    torch.save(value, tmp)
+    tmp.replace(path)
 
 
 def dataset_features(model: torch.nn.Module, ds: Any, device: torch.device, use_cache: bool = True) -> Any:
     """The frozen encoder's features of every stored image of an :class:`~anavi.models.data.AnpDataset`,
     from the on-disk cache when another model or stage computed them already.
 
-    Returns a (n_images, 512) tensor or a dict of per-image tensors (see the module docstring).
+    Returns a (n_images, 512) tensor (AnpNet) or a dict of per-image tensors (LookNet, see the module
+    docstring).
     """
-    if not ds.n_images:
-        return encode_batches(model, ds.images, 0, device)
-    path = cache_dir() / "features" / f"{_key(model, ds)}.pt" if use_cache else None
-    if path is not None and path.is_file():
-        try:
-            out = torch.load(path, map_location="cpu", weights_only=True)
+    is_look = isinstance(model, LookNet)
+    if not ds.n_images or not use_cache:
+        return encode_batches(model, ds.images, ds.n_images, device)
+    folder = cache_dir() / "features"
+    digest = encoder_digest(model.encoder)
+    look_path = folder / f"{_key(_look_kind(ds), ds, digest)}.pt"
+    global_path = folder / f"{_key('global', ds, digest)}.pt"
+    for path in (look_path,) if is_look else (global_path, look_path):
+        out = _load(path)
+        if out is not None:
             log.info("features: %d images from the cache (%s)", ds.n_images, path.name)
-            return out
-        except Exception as err:  # noqa: BLE001 -- a broken cache file is recomputed, never trusted
-            log.warning("features: unreadable cache file %s (%s): recomputing", path, type(err).__name__)
-    out = encode_batches(model, ds.images, ds.n_images, device)
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        torch.save(out, tmp)
-        tmp.replace(path)
-    return out
+            return out if is_look or path == global_path else out["global"]
+    shared = hasattr(model.encoder, "maps") and (is_look or ds.name != "ego")
+    if not shared:  # an encoder without LookNet's maps, or ego views (no LookNet reads them)
+        out = encode_batches(model, ds.images, ds.n_images, device)
+        _store(global_path, out)
+        return out
+    both = encode_batches(model, ds.images, ds.n_images, device) if is_look else _encode_both(model, ds, device)
+    _store(look_path, both)
+    _store(global_path, both["global"])
+    return both if is_look else both["global"]

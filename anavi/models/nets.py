@@ -295,11 +295,7 @@ class LookNet(nn.Module):
     def encode(self, image: torch.Tensor) -> dict[str, torch.Tensor]:
         """Per-panorama features of normalised images (N, C, H, W): ``map`` (N, 256, H/16, W/16),
         ``global`` (N, 512) and, for depth models, ``profile`` (N, 8, W) (depth / 10 m, the last channel)."""
-        m3, g = self.encoder.maps(image)
-        out = {"map": m3, "global": g}
-        if self.uses_depth:
-            out["profile"] = depth_profile(image[:, -1:])
-        return out
+        return look_encode(self.encoder, image, self.uses_depth)
 
     def head(self, features: dict[str, torch.Tensor], dirdis: torch.Tensor) -> torch.Tensor:
         deg = dirdis[:, 0] * 360.0
@@ -320,6 +316,17 @@ class LookNet(nn.Module):
         if image is None:
             raise ValueError(f"LookNet {self.name}: an image batch is required")
         return self.head(self.encode(image), dirdis)
+
+
+def look_encode(encoder: ImageEncoder, image: torch.Tensor, uses_depth: bool) -> dict[str, torch.Tensor]:
+    """LookNet's per-panorama features of normalised images (N, C, H, W) by ``encoder``: ``map`` (N, 256,
+    H/16, W/16), ``global`` (N, 512, AnpNet's feature with the same encoder) and, with ``uses_depth``,
+    ``profile`` (N, 8, W) (depth / 10 m, the last channel)."""
+    m3, g = encoder.maps(image)
+    out = {"map": m3, "global": g}
+    if uses_depth:
+        out["profile"] = depth_profile(image[:, -1:])
+    return out
 
 
 def encode_images(model: AnpNet | ImageEncoder, images: torch.Tensor, batch_size: int = 64) -> torch.Tensor:

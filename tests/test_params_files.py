@@ -1,0 +1,124 @@
+"""Every params file the repository ships runs: ``dvc repro --dry`` resolves ``dvc.yaml`` against it and plans
+every stage; and the embedded ``params.yaml`` equals the code's defaults wherever it does not override them on
+purpose (one place holds each default).
+
+The dry run happens in a scratch DVC project (``dvc init --no-scm``) holding ``dvc.yaml``, the params file under
+test, links to the code and the committed inputs, and an empty placeholder for every stage output: DVC refuses
+to plan a stage whose deps do not exist yet, even with ``--dry`` (treeverse/dvc#9021).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from anavi.config import Params
+from anavi.stages.ablations import ABLATIONS_FILE, overlay
+from tests.integration.project import merge
+from tests.pipeline_project import tiny_params as pipeline_tiny_params
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load(path: str) -> dict[str, Any]:
+    return yaml.safe_load((ROOT / path).read_text())
+
+
+def _tiny() -> dict[str, Any]:
+    return merge(_load("params.yaml"), _load("tests/data/params-tiny.yaml"))
+
+
+#: name -> the params a user (or a test) runs dvc.yaml with
+PARAMS_FILES = {
+    "params.yaml": lambda: _load("params.yaml"),
+    "params-paper.yaml": lambda: _load("params-paper.yaml"),
+    "params.yaml + params/ablations.yaml": lambda: overlay(_load("params.yaml"), _load(ABLATIONS_FILE)),
+    "tests/data/params-tiny.yaml": _tiny,  # merged as tests/integration/project.py does
+    "tests/data/params-pipeline-tiny.yaml": pipeline_tiny_params,  # as tests/pipeline_project.py does
+}
+
+
+def _env() -> dict[str, str]:
+    return {**os.environ, "DVC_NO_ANALYTICS": "1", "DVC_SITE_CACHE_DIR": os.environ.get("TMPDIR", "/tmp")}
+
+
+def _dvc(cwd: Path, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "dvc", *args], cwd=cwd, env=_env(), capture_output=True,
+                          text=True, timeout=300, check=False)
+
+
+def _scratch_project(tmp: Path, params: dict[str, Any]) -> list[tuple[str, list[str]]]:
+    """A DVC project in ``tmp`` ready for ``dvc repro --dry``; returns (stage, outs) as DVC resolves them."""
+    from dvc.repo import Repo
+
+    assert _dvc(tmp, "init", "--no-scm", "-q").returncode == 0
+    (tmp / "dvc.yaml").write_text((ROOT / "dvc.yaml").read_text())
+    (tmp / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    with Repo(str(tmp)) as repo:
+        stages = [(st.name, [o.def_path for o in st.outs], [d.def_path for d in st.deps])
+                  for st in repo.index.stages]
+    outs = {o for _, so, _ in stages for o in so}
+    for out in sorted(outs):
+        p = tmp / out
+        if p.suffix:
+            p.parent.mkdir(parents=True, exist_ok=True)
+            p.write_text("{}")
+        else:
+            p.mkdir(parents=True, exist_ok=True)
+    for _, _, deps in stages:  # committed inputs and code: linked from the checkout
+        for dep in deps:
+            if dep in outs or any(Path(o) in Path(dep).parents for o in outs) or (tmp / dep).exists():
+                continue
+            src = ROOT / dep
+            assert src.exists(), f"dvc.yaml dep {dep} is neither a stage output nor in the repository"
+            (tmp / dep).parent.mkdir(parents=True, exist_ok=True)
+            (tmp / dep).symlink_to(src, target_is_directory=src.is_dir())
+    return [(name, so) for name, so, _ in stages]
+
+
+@pytest.mark.parametrize("name", sorted(PARAMS_FILES))
+def test_dvc_repro_dry_plans_every_stage(name, tmp_path):
+    stages = _scratch_project(tmp_path, PARAMS_FILES[name]())
+    names = [s for s, _ in stages]
+    assert {"scenes", "rir", "labels", "train@dislinreg", "evaluate", "plan", "report"} <= set(names), names
+    run = _dvc(tmp_path, "repro", "--dry")
+    assert run.returncode == 0, f"{name}: dvc repro --dry failed:\n{run.stdout}\n{run.stderr}"
+    planned = [s for s in names if f"Running stage '{s}'" not in run.stdout]
+    assert not planned, f"{name}: dvc repro --dry did not plan {planned}:\n{run.stdout}"
+
+
+#: params.yaml's deliberate departures from the code defaults (the embedded default is smaller or names its
+#: files; everything else must equal the default, so that one place holds each value)
+ON_PURPOSE = {
+    ("scenes", "imports"), ("scenes", "n_scenes"), ("scenes", "split_ratios"),
+    ("poses", "samples_per_scene"),
+    ("views", "height_px"), ("views", "width_px"),
+    ("train", "models"),
+    ("recordings", "compare", "model"), ("recordings", "compare", "checkpoint"),
+    ("evaluate", "map_models"),
+    ("plan", "model"),
+}
+
+
+def _differences(a: Any, b: Any, path: tuple[str, ...] = ()) -> list[tuple[tuple[str, ...], Any, Any]]:
+    if path in ON_PURPOSE:
+        return []
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [d for k in sorted(set(a) | set(b)) for d in _differences(a.get(k), b.get(k), (*path, k))]
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        a, b = list(a), list(b)
+    return [] if a == b else [(path, a, b)]
+
+
+def test_params_yaml_equals_the_code_defaults_except_on_purpose():
+    embedded = Params.model_validate(_load("params.yaml")).model_dump(mode="json")
+    defaults = Params().model_dump(mode="json")
+    diff = _differences(embedded, defaults)
+    assert not diff, "params.yaml differs from the pydantic defaults (change one of them):\n" + "\n".join(
+        f"  {'.'.join(p)}: params.yaml {a!r}, default {b!r}" for p, a, b in diff)
