@@ -63,6 +63,9 @@ def slice_params(fraction: float) -> tuple[dict, dict]:
     p["poses"]["samples_per_scene"] = {s: max(1, round(per_scene[s] * fraction)) if s != "val" else 0
                                        for s in ("train", "val", "test")}
     p["views"]["preview_scenes"] = 1
+    share = p["poses"]["samples_per_scene"]["test"] / sizes["pairs"]["test"]  # noise pairs in proportion
+    checks = p["rir"]["checks"]
+    checks["noise_pairs"] = max(1, round(checks["noise_pairs"] * share)) if checks["noise_pairs"] else 0
     return p, sizes
 
 
@@ -78,7 +81,7 @@ def main() -> None:
         (folder / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
         for stage in STAGES:
             _log(f"anavi {stage} ...")
-            rows.append((stage, *run([*ANAVI, stage, "--no-progress"], folder)))
+            rows.append((stage, *run([*ANAVI, stage], folder)))
         labels = json.loads((folder / "data/labels/summary.json").read_text())
     pairs_slice = sum(params["poses"]["samples_per_scene"][s] for s in ("train", "test"))
     pairs_paper = sum(sizes["pairs"].values())
@@ -106,7 +109,9 @@ def main() -> None:
         f"**{total_core / 3600:.1f}** |",
         "",
         f"Projected wall time at paper scale on {', '.join(map(str, WORKERS))} Dask workers (one core each, "
-        f"perfect fan-out): {walls} for these stages; training comes on top (a GPU's job).",
+        f"perfect fan-out): {walls} for these stages; training comes on top (a GPU's job).  Each stage's fixed "
+        f"cost (imports, worker start: ~10 s) is counted as cost per pair here, and views render per robot "
+        f"position, of which the paper's density has fewer per pair: the projection is an upper bound.",
     ])
     print(body)
     if args.write:
