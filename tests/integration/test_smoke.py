@@ -136,8 +136,11 @@ def test_report_numbers_equal_metrics_json(smoke):
     """The models table of the report shows exactly the compact metrics.json, rounded by the one formatter."""
     d = smoke["a"] / "data"
     metrics = json.loads((d / "evaluate/metrics.json").read_text())
-    assert set(metrics) == {"n_samples", "models", "noise_ceiling"}
-    assert all(set(m) == {*COMPACT_KEYS, "gain_vs_best_baseline_db"} for m in metrics["models"].values())
+    assert set(metrics) == {"n_pairs", "n_scenes", "reference", "models", "noise_ceiling"}
+    assert all(set(m) == {*COMPACT_KEYS, "ratio_vs_reference"} for m in metrics["models"].values())
+    ref = metrics["reference"]
+    assert ref in tiny_params()["evaluate"]["reference_candidates"]
+    assert metrics["models"][ref]["ratio_vs_reference"] == 1
     md = (d / "report/report.md").read_text()
     heads = {"MAE (dB)": "mae_db", "RMSE (dB)": "rmse_db", "acc ≤1 dB": "acc_1db", "acc ≤3 dB": "acc_3db",
              "acc ≤5 dB": "acc_5db"}
