@@ -81,13 +81,13 @@ rir:
   # test labels at SoundSpaces' setting and averaged; the checks measure what that costs.
   fidelities:
     cheap: {rays: 1000, ray_depth: 50, calls: 1}     # ~0.07 core-s per pair; bias per path type calibrated
-    reference: {rays: 5000, calls: 3}                # SoundSpaces 2.0's rays and depth, mean of 3 calls (noise sd <= 0.6 dB)
+    reference: {rays: 5000, calls: 2}                # SoundSpaces 2.0's rays and depth, mean of 2 calls (RESULTS.md label_calls)
   split_fidelity: {train: cheap, val: cheap, test: reference}
   checks:                      # simulated beside the labels (labels/summary.json, the report)
     calibration_pairs: 30      # train pairs also at the test fidelity: the cheap labels' bias per path type
     calibration_extra_calls: 2 # ... and 2 more cheap calls: the training labels' noise
     noise_pairs: 30            # test pairs with more calls: the test labels' measured noise
-    noise_extra_calls: 1       # ... 4 calls each with the 3 label calls
+    noise_extra_calls: 1       # ... 3 calls each with the 2 label calls
     seed: 0
   trim_floor_db: -90.0         # IRs are cut after their last sample above this level re their peak
   allow_default_material: true

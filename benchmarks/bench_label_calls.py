@@ -12,8 +12,8 @@ only through ``|e + n|``; with calls averaging independent noise of variance ``s
 ``w(K)^2 = w_inf^2 + c / K`` and the least-squares fit over K = 1, 2, 3 extrapolates the width that infinitely
 clean labels would give (``w_inf``).  The width used is ``2 * 1.96 * se(log R)`` (the cluster-robust delta-method
 standard error that the studentised bootstrap scales, free of Monte-Carlo error); the bootstrap interval's own
-width is shown beside it.  The chosen K is the smallest whose width is within 5 % of ``w_inf`` for every
-primary comparison, on all pairs and on the pairs without line of sight.
+width is shown beside it.  The chosen K is the smallest whose width is within 5 % of ``w_inf`` (either way: noise
+common to both models' errors can narrow it) for every primary comparison, on all pairs and on the pairs without line of sight.
 
 Run from the repository root after ``make repro`` with 3 reference calls:
 ``.venv/bin/python benchmarks/bench_label_calls.py [--project DIR]`` (about 2 minutes: it decodes every test IR).
@@ -65,8 +65,8 @@ def per_call_max_db(project: Path, labels_cfg) -> pd.DataFrame:
 
 
 def widths(claims: dict, preds: dict[str, np.ndarray], labels: np.ndarray, samples: pd.DataFrame,
-           subset: str) -> dict[str, tuple[float, float]]:
-    """primary run -> (2 * 1.96 * se(log R), bootstrap interval width) of one claims family."""
+           subset: str) -> dict[str, tuple[float, float, float]]:
+    """primary run -> (2 * 1.96 * se(log R), bootstrap interval width, R) of one claims family."""
     mask = np.ones(len(samples), dtype=bool) if subset == "all_pairs" else ~samples.line_of_sight.to_numpy()
     ref = claims["reference"]
     sid, sc = samples.sample_id.to_numpy()[mask], samples.scene_id.to_numpy()[mask]
@@ -77,7 +77,7 @@ def widths(claims: dict, preds: dict[str, np.ndarray], labels: np.ndarray, sampl
     for run, comp in claims[subset]["comparisons"].items():
         _, sa, _ = scene_sums(err[run].scene_id, err[run].abs_err_db)
         lo, hi = comp["ci95"]
-        out[run] = (float(2 * 1.96 * _log_ratio_se(sa, sb)), float(hi - lo))
+        out[run] = (float(2 * 1.96 * _log_ratio_se(sa, sb)), float(hi - lo), float(comp["ratio"]))
     return out
 
 
@@ -106,7 +106,7 @@ def main() -> None:
     # per-call noise: the pooled within-pair sd of one call's max_db
     wide = calls.pivot(index="sample_id", columns="call", values="max_db").iloc[:, :k_max]
     call_sd = float(np.sqrt(wide.var(axis=1, ddof=1).mean()))
-    rows: dict[str, dict[int, dict[str, tuple[float, float]]]] = {"all_pairs": {}, "no_line_of_sight": {}}
+    rows: dict[str, dict[int, dict[str, tuple[float, float, float]]]] = {"all_pairs": {}, "no_line_of_sight": {}}
     check = None
     for k in range(1, k_max + 1):
         lab_k = wide.iloc[:, :k].mean(axis=1) + labels.bias_correction_db.reindex(wide.index)
@@ -122,7 +122,7 @@ def main() -> None:
         _log(f"K={k}: {json.dumps({s: rows[s][k] for s in rows})}")
     ks = np.arange(1, k_max + 1)
     lines = ["| pairs | model vs " + claims0["reference"] + " | " +
-             " | ".join(f"width K={k} (bootstrap)" for k in ks) + " | width, clean labels (fit) | "
+             " | ".join(f"width K={k} (bootstrap), R" for k in ks) + " | width, clean labels (fit) | "
              + " | ".join(f"excess K={k}" for k in ks) + " |",
              "|---|---|" + "---:|" * (2 * k_max + 1)]
     ok_k = []
@@ -132,9 +132,10 @@ def main() -> None:
             _, w2_inf = np.polyfit(1.0 / ks, w ** 2, 1)
             w_inf = float(np.sqrt(max(w2_inf, 1e-12)))
             excess = w / w_inf - 1
-            ok_k.append(int(ks[np.argmax(excess <= TOLERANCE)]) if (excess <= TOLERANCE).any() else k_max + 1)
+            within = np.abs(excess) <= TOLERANCE
+            ok_k.append(int(ks[np.argmax(within)]) if within.any() else k_max + 1)
             lines.append(f"| {subset.replace('_', ' ')} | {run} | "
-                         + " | ".join(f"{per_k[k][run][0]:.3f} ({per_k[k][run][1]:.3f})" for k in ks)
+                         + " | ".join(f"{per_k[k][run][0]:.3f} ({per_k[k][run][1]:.3f}), {per_k[k][run][2]:.3f}" for k in ks)
                          + f" | {w_inf:.3f} | " + " | ".join(f"{100 * e:+.1f} %" for e in excess) + " |")
     chosen = max(ok_k)
     n_pairs = len(wide)
@@ -149,8 +150,11 @@ def main() -> None:
         "",
         "width: 2 x 1.96 x the cluster-robust standard error of log R over scenes (no Monte-Carlo error), in "
         "parentheses the studentised bootstrap interval's width (upper - lower, ratio units); width, clean labels: "
-        "the fit w(K)^2 = w_inf^2 + c / K over K = 1.." + str(k_max) + " at 1 / K = 0; excess: w(K) / w_inf - 1.",
-        f"**Chosen: K = {chosen}** (the smallest K within {100 * TOLERANCE:.0f} % of clean labels for every "
+        "the fit w(K)^2 = w_inf^2 + c / K over K = 1.." + str(k_max) + " at 1 / K = 0; excess: w(K) / w_inf - 1; "
+        "R: the MAE ratio with K-call labels.  Label noise enters both models' errors alike, so it can narrow the "
+        "interval as well as widen it (and draws R towards 1): the criterion is |excess| <= "
+        f"{100 * TOLERANCE:.0f} %.",
+        f"**Chosen: K = {chosen}** (the smallest K whose width is within {100 * TOLERANCE:.0f} % of clean labels' for every "
         "primary comparison)." if chosen <= k_max else
         f"No K up to {k_max} is within {100 * TOLERANCE:.0f} % of clean labels for every primary comparison.",
     ])

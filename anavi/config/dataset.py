@@ -197,7 +197,7 @@ class RirChecksParams(_Block):
 
 
 def _default_fidelities() -> dict[str, FidelityParams]:
-    return {"cheap": FidelityParams(rays=1000, ray_depth=50), "reference": FidelityParams(rays=5000, calls=3)}
+    return {"cheap": FidelityParams(rays=1000, ray_depth=50), "reference": FidelityParams(rays=5000, calls=2)}
 
 
 class RirParams(_Block):
