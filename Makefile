@@ -14,14 +14,28 @@ export DVC_NO_ANALYTICS := 1
 export PREFECT_HOME := $(CURDIR)/.prefect
 export PATH := $(CURDIR)/$(BIN):$(PATH)
 
-.PHONY: install browser repro ablations test test-all bench clean-data
+.PHONY: install lock browser repro ablations test test-all bench clean-data
 
 install: $(STAMP)
 
-$(STAMP): pyproject.toml
+# The environment is the lock file: every package (dependencies of the dependencies included) at the
+# version and with the hashes of requirements.lock, nothing resolved at install time; then anavi itself,
+# editable, without touching them.  tests/test_environment.py checks that the running versions equal the lock.
+$(STAMP): pyproject.toml requirements.lock
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[test]'
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps -r requirements.lock
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
+
+# Renew requirements.lock from pyproject.toml (the newest versions its ranges allow, CPython 3.11 on Linux
+# x86-64, with the sha256 of every file), with uv in a venv of its own (.venv-lock, not the project's);
+# then `make install` installs the new lock.
+UV_VERSION := 0.13.15
+lock:
+	@test -x .venv-lock/bin/uv || { $(PYTHON) -m venv .venv-lock && .venv-lock/bin/python -m pip install --quiet --disable-pip-version-check uv==$(UV_VERSION); }
+	.venv-lock/bin/uv pip compile pyproject.toml --extra test --generate-hashes --upgrade \
+	  --python-version 3.11 --python-platform x86_64-unknown-linux-gnu \
+	  --custom-compile-command "make lock" --quiet -o requirements.lock
 
 # Headless Chromium for the report's screenshot test (Debian's package; skipped where it cannot be installed).
 browser:

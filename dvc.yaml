@@ -1,5 +1,9 @@
-# One stage per pipeline step; each runs one `anavi <stage>` command, lists the params block it
-# reads, the code it depends on and the folder it writes (data/<stage>).
+# One stage per pipeline step; each runs one `anavi <stage>` command, lists the params keys that change
+# its results, the code it depends on and the folder it writes (data/<stage>).
+#
+# Params are keys, not whole blocks: every key of the stage's block except its `task_runner` (how the work
+# is spread: runner kind, workers, cluster address, retries), which changes no output byte, so changing
+# it reruns nothing.  tests/test_dvc_deps.py checks each list against anavi.config.result_keys.
 #
 # Code deps are every module of anavi/ and flows/ the stage's command runs (its flow, the stage glue, the
 # library and the package __init__ files on the way; a folder where it uses most of a package).
@@ -19,6 +23,8 @@ stages:
       - anavi/semantics
       - anavi/io
       - anavi/plotting.py
+      - anavi/png.py
+      - anavi/quantise.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
@@ -37,7 +43,21 @@ stages:
       - anavi/stages/scenes.py
       - flows/scenes.py
     params:
-      - scenes
+      - scenes.seed
+      - scenes.n_scenes
+      - scenes.split_ratios
+      - scenes.office_fraction
+      - scenes.n_spaces
+      - scenes.home_area_m2
+      - scenes.office_area_m2
+      - scenes.ceiling_height_m
+      - scenes.wall_thickness_m
+      - scenes.door_width_m
+      - scenes.door_height_m
+      - scenes.closed_door_fraction
+      - scenes.window_probability
+      - scenes.furniture
+      - scenes.imports
     outs:
       - data/scenes
   poses:
@@ -51,6 +71,8 @@ stages:
       - anavi/semantics
       - anavi/io
       - anavi/plotting.py
+      - anavi/png.py
+      - anavi/quantise.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
@@ -65,7 +87,24 @@ stages:
       - anavi/stages/poses.py
       - flows/poses.py
     params:
-      - poses
+      - poses.seed
+      - poses.cell_size_m
+      - poses.robot_radius_m
+      - poses.robot_height_m
+      - poses.floor_clearance_m
+      - poses.max_step_m
+      - poses.doors_passable
+      - poses.n_centres
+      - poses.robot_radius_from_centre_m
+      - poses.listener_radius_m
+      - poses.min_distance_m
+      - poses.listeners_per_robot
+      - poses.max_height_diff_m
+      - poses.source_height_m
+      - poses.listener_height_m
+      - poses.camera_height_m
+      - poses.samples_per_scene
+      - poses.preview_pairs
     outs:
       - data/poses
   rir:
@@ -80,6 +119,8 @@ stages:
       - anavi/semantics
       - anavi/io
       - anavi/plotting.py
+      - anavi/png.py
+      - anavi/quantise.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
@@ -94,7 +135,16 @@ stages:
       - anavi/stages/rir.py
       - flows/rir.py
     params:
-      - rir
+      - rir.backend
+      - rir.rlr
+      - rir.pyroomacoustics
+      - rir.fidelities
+      - rir.split_fidelity
+      - rir.checks
+      - rir.trim_floor_db
+      - rir.allow_default_material
+      - rir.materials
+      - rir.chunk_poses
     outs:
       - data/rir
   labels:
@@ -109,6 +159,8 @@ stages:
       - anavi/semantics
       - anavi/io
       - anavi/plotting.py
+      - anavi/png.py
+      - anavi/quantise.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
@@ -127,7 +179,17 @@ stages:
       - anavi/stages/labels.py
       - flows/labels.py
     params:
-      - labels
+      - labels.rho_kg_m3
+      - labels.c_m_s
+      - labels.intensity_clip
+      - labels.db_offset
+      - labels.db_norm
+      - labels.audible_band_hz
+      - labels.octave_bands_hz
+      - labels.c50_ms
+      - labels.direct_window_ms
+      - labels.reciprocity
+      - labels.bias_correction
     outs:
       - data/labels
   views:
@@ -142,6 +204,8 @@ stages:
       - anavi/semantics
       - anavi/io
       - anavi/plotting.py
+      - anavi/png.py
+      - anavi/quantise.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
@@ -154,7 +218,15 @@ stages:
       - anavi/stages/views.py
       - flows/views.py
     params:
-      - views
+      - views.width_px
+      - views.height_px
+      - views.ambient
+      - views.light_intensity
+      - views.textures
+      - views.png_compress_level
+      - views.randomisation
+      - views.preview_scenes
+      - views.chunk_poses
       - poses.camera_height_m
       - labels.reciprocity
     outs:
@@ -174,6 +246,8 @@ stages:
       - anavi/semantics
       - anavi/io
       - anavi/plotting.py
+      - anavi/png.py
+      - anavi/quantise.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
@@ -194,7 +268,17 @@ stages:
       - anavi/stages/recordings.py
       - flows/recordings.py
     params:
-      - recordings
+      - recordings.manifest
+      - recordings.channel
+      - recordings.silence_dbfs
+      - recordings.clip_level
+      - recordings.clip_min_run
+      - recordings.tone_tolerance
+      - recordings.tone_purity
+      - recordings.trimmed_subtype
+      - recordings.pictures
+      - recordings.trim
+      - recordings.compare
     outs:
       - data/recordings
   maps:
@@ -211,6 +295,8 @@ stages:
       - anavi/semantics
       - anavi/io
       - anavi/plotting.py
+      - anavi/png.py
+      - anavi/quantise.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
@@ -237,14 +323,36 @@ stages:
       - anavi/stages/maps.py
       - flows/maps.py
     params:
-      - maps
+      - maps.scenes
+      - maps.n_scenes
+      - maps.spacing_m
+      - maps.max_cells_per_scene
+      - maps.listeners_per_scene
+      - maps.robots_per_scene
+      - maps.anchors
+      - maps.seed
+      - maps.indirect_ray_count
+      - maps.calls
+      - maps.reciprocity_checks
+      - maps.mark_db
+      - maps.chunk_cells
       - rir.backend
       - rir.rlr
       - rir.pyroomacoustics
       - rir.materials
       - rir.allow_default_material
       - rir.trim_floor_db
-      - labels
+      - labels.rho_kg_m3
+      - labels.c_m_s
+      - labels.intensity_clip
+      - labels.db_offset
+      - labels.db_norm
+      - labels.audible_band_hz
+      - labels.octave_bands_hz
+      - labels.c50_ms
+      - labels.direct_window_ms
+      - labels.reciprocity
+      - labels.bias_correction
       - views.width_px
       - views.height_px
       - views.ambient
@@ -268,6 +376,7 @@ stages:
       - anavi/semantics
       - anavi/io
       - anavi/plotting.py
+      - anavi/png.py
       - anavi/stages/__init__.py
       - flows/__init__.py
       - flows/runner.py
@@ -286,7 +395,18 @@ stages:
       - anavi/stages/pretrain.py
       - flows/pretrain.py
     params:
-      - pretrain
+      - pretrain.image_height
+      - pretrain.image_width
+      - pretrain.epochs
+      - pretrain.batch_size
+      - pretrain.lr
+      - pretrain.weight_decay
+      - pretrain.max_panoramas
+      - pretrain.val_panoramas
+      - pretrain.modality_dropout
+      - pretrain.category_weight
+      - pretrain.seed
+      - pretrain.threads
     outs:
       - data/pretrain
   train:
@@ -304,6 +424,7 @@ stages:
         - anavi/schemas.py
         - anavi/semantics
         - anavi/io
+        - anavi/png.py
         - anavi/models
         - anavi/vision
         - anavi/scenes/__init__.py
@@ -340,6 +461,8 @@ stages:
       - anavi/semantics
       - anavi/io
       - anavi/plotting.py
+      - anavi/png.py
+      - anavi/quantise.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
@@ -366,7 +489,19 @@ stages:
       - anavi/stages/plan.py
       - flows/plan.py
     params:
-      - plan
+      - plan.seed
+      - plan.lattice_m
+      - plan.actions
+      - plan.robot
+      - plan.exposure_ref_db
+      - plan.noise_lambda
+      - plan.preset
+      - plan.lambda_grid
+      - plan.cost_sources
+      - plan.model
+      - plan.n_triples
+      - plan.min_start_goal_m
+      - plan.example_pictures
       - poses.max_step_m
     outs:
       - data/plan
@@ -391,6 +526,8 @@ stages:
       - anavi/semantics
       - anavi/io
       - anavi/plotting.py
+      - anavi/png.py
+      - anavi/quantise.py
       - anavi/stages/__init__.py
       - anavi/stages/common.py
       - flows/__init__.py
@@ -419,7 +556,21 @@ stages:
       - anavi/stages/train.py
       - flows/evaluate.py
     params:
-      - evaluate
+      - evaluate.split
+      - evaluate.models
+      - evaluate.baselines
+      - evaluate.primary
+      - evaluate.reference_candidates
+      - evaluate.alpha
+      - evaluate.mc_tol
+      - evaluate.eps_grid
+      - evaluate.distance_bins_m
+      - evaluate.bootstrap
+      - evaluate.seed
+      - evaluate.device
+      - evaluate.batch_size
+      - evaluate.map_models
+      - evaluate.mark_db
     outs:
       - data/evaluate/evaluation.json
       - data/evaluate/summary.json
@@ -443,19 +594,137 @@ stages:
       - data/plan
       - anavi
       - flows
+      - requirements.lock
     params:
-      - scenes
-      - poses
-      - rir
-      - labels
-      - views
-      - recordings
-      - train
-      - maps
-      - pretrain
-      - evaluate
-      - plan
-      - report
+      - scenes.seed
+      - scenes.n_scenes
+      - scenes.split_ratios
+      - scenes.office_fraction
+      - scenes.n_spaces
+      - scenes.home_area_m2
+      - scenes.office_area_m2
+      - scenes.ceiling_height_m
+      - scenes.wall_thickness_m
+      - scenes.door_width_m
+      - scenes.door_height_m
+      - scenes.closed_door_fraction
+      - scenes.window_probability
+      - scenes.furniture
+      - scenes.imports
+      - poses.seed
+      - poses.cell_size_m
+      - poses.robot_radius_m
+      - poses.robot_height_m
+      - poses.floor_clearance_m
+      - poses.max_step_m
+      - poses.doors_passable
+      - poses.n_centres
+      - poses.robot_radius_from_centre_m
+      - poses.listener_radius_m
+      - poses.min_distance_m
+      - poses.listeners_per_robot
+      - poses.max_height_diff_m
+      - poses.source_height_m
+      - poses.listener_height_m
+      - poses.camera_height_m
+      - poses.samples_per_scene
+      - poses.preview_pairs
+      - rir.backend
+      - rir.rlr
+      - rir.pyroomacoustics
+      - rir.fidelities
+      - rir.split_fidelity
+      - rir.checks
+      - rir.trim_floor_db
+      - rir.allow_default_material
+      - rir.materials
+      - rir.chunk_poses
+      - labels.rho_kg_m3
+      - labels.c_m_s
+      - labels.intensity_clip
+      - labels.db_offset
+      - labels.db_norm
+      - labels.audible_band_hz
+      - labels.octave_bands_hz
+      - labels.c50_ms
+      - labels.direct_window_ms
+      - labels.reciprocity
+      - labels.bias_correction
+      - views.width_px
+      - views.height_px
+      - views.ambient
+      - views.light_intensity
+      - views.textures
+      - views.png_compress_level
+      - views.randomisation
+      - views.preview_scenes
+      - views.chunk_poses
+      - recordings.manifest
+      - recordings.channel
+      - recordings.silence_dbfs
+      - recordings.clip_level
+      - recordings.clip_min_run
+      - recordings.tone_tolerance
+      - recordings.tone_purity
+      - recordings.trimmed_subtype
+      - recordings.pictures
+      - recordings.trim
+      - recordings.compare
+      - train.models
+      - maps.scenes
+      - maps.n_scenes
+      - maps.spacing_m
+      - maps.max_cells_per_scene
+      - maps.listeners_per_scene
+      - maps.robots_per_scene
+      - maps.anchors
+      - maps.seed
+      - maps.indirect_ray_count
+      - maps.calls
+      - maps.reciprocity_checks
+      - maps.mark_db
+      - maps.chunk_cells
+      - pretrain.image_height
+      - pretrain.image_width
+      - pretrain.epochs
+      - pretrain.batch_size
+      - pretrain.lr
+      - pretrain.weight_decay
+      - pretrain.max_panoramas
+      - pretrain.val_panoramas
+      - pretrain.modality_dropout
+      - pretrain.category_weight
+      - pretrain.seed
+      - pretrain.threads
+      - evaluate.split
+      - evaluate.models
+      - evaluate.baselines
+      - evaluate.primary
+      - evaluate.reference_candidates
+      - evaluate.alpha
+      - evaluate.mc_tol
+      - evaluate.eps_grid
+      - evaluate.distance_bins_m
+      - evaluate.bootstrap
+      - evaluate.seed
+      - evaluate.device
+      - evaluate.batch_size
+      - evaluate.map_models
+      - evaluate.mark_db
+      - plan.seed
+      - plan.lattice_m
+      - plan.actions
+      - plan.robot
+      - plan.exposure_ref_db
+      - plan.noise_lambda
+      - plan.preset
+      - plan.lambda_grid
+      - plan.cost_sources
+      - plan.model
+      - plan.n_triples
+      - plan.min_start_goal_m
+      - plan.example_pictures
+      - report.title
     outs:
       - data/report
 

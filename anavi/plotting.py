@@ -8,7 +8,6 @@ previews).  Every function that builds or saves a figure is decorated with :func
 from __future__ import annotations
 
 import functools
-import io
 import threading
 from collections.abc import Callable
 from typing import TypeVar
@@ -31,10 +30,12 @@ def serialised(fn: F) -> F:
 
 @serialised
 def png_bytes(fig) -> bytes:
-    """PNG bytes of a Matplotlib figure (110 dpi, tight box, no software tag so the bytes are stable); closes it."""
+    """PNG bytes of a Matplotlib figure (110 dpi, tight box; :func:`anavi.png.figure_png`: the same bytes on
+    every CPU); closes it."""
     import matplotlib.pyplot as plt
 
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})
+    from anavi.png import figure_png
+
+    png = figure_png(fig, dpi=110, bbox_inches="tight")
     plt.close(fig)
-    return buf.getvalue()
+    return png

@@ -56,3 +56,46 @@ def test_the_closure_follows_lazy_imports_and_package_reexports():
     assert not any(f.startswith("anavi/cli/") for f in labels)  # the cli package: argument parsing only
     rir = {str(f.relative_to(ROOT)) for f in stage_code("anavi --params params.yaml rir")}
     assert "anavi/semantics/materials/materials.json" in rir  # package data beside a module
+
+
+def _dvc_params() -> dict[str, list[str]]:
+    """stage name (``train@pano`` for a foreach entry) -> the params keys dvc.yaml lists for it."""
+    import yaml
+
+    out = {}
+    for name, st in yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"].items():
+        out[name] = list((st.get("do") or st).get("params") or [])
+    return out
+
+
+def test_params_deps_are_the_result_keys_of_each_block():
+    """A whole block would make its task runner a dep; a missing key would leave a stage stale when it
+    changes.  Each block a stage lists is there as exactly its result keys (every key but the execution
+    settings), and no execution setting is listed anywhere."""
+    from anavi.config import Params, result_keys
+
+    blocks = {name: f.annotation for name, f in Params.model_fields.items()}
+    for stage, keys in _dvc_params().items():
+        assert not [k for k in keys if k in blocks], f"dvc.yaml stage {stage!r} lists a whole block"
+        assert not [k for k in keys if "task_runner" in k.split(".")], f"dvc.yaml stage {stage!r} lists a runner"
+        for block in {k.split(".")[0] for k in keys}:
+            listed = [k.split(".", 1)[1] for k in keys if k.split(".")[0] == block]
+            if stage == "train":  # one stage per model: the model's own entry
+                assert listed == ["models.${key}"], listed
+            elif block == stage:  # its own block: all of it that changes results
+                assert listed == result_keys(blocks[block]), (
+                    f"dvc.yaml stage {stage!r}: params of block {block!r} are not its result keys "
+                    f"(missing {sorted(set(result_keys(blocks[block])) - set(listed))}, "
+                    f"extra {sorted(set(listed) - set(result_keys(blocks[block])))})")
+            else:
+                for key in listed:
+                    assert key.split(".")[0] in result_keys(blocks[block]), f"dvc.yaml stage {stage!r}: {block}.{key}"
+
+
+def test_report_depends_on_every_result_key():
+    """The report prints the params of every block: each result key is a dep of its stage."""
+    from anavi.config import Params, result_keys
+
+    keys = set(_dvc_params()["report"])
+    for block, f in Params.model_fields.items():
+        assert {f"{block}.{k}" for k in result_keys(f.annotation)} <= keys, block

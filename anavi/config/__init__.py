@@ -12,7 +12,7 @@ Units are in the field names: ``_m`` metres, ``_m2`` square metres, ``_deg`` deg
 * :mod:`anavi.config.learning` -- :class:`ModelSpec` and the ``pretrain``, ``train`` and ``evaluate`` blocks.
 * :mod:`anavi.config.downstream` -- the ``recordings``, ``maps``, ``plan`` and ``report`` blocks.
 * :mod:`anavi.config.params` -- :class:`Params` (the whole file), :func:`parse_params`,
-  :func:`apply_overrides`, :func:`load_params`, :func:`block_dict`, :func:`block_hash`.
+  :func:`apply_overrides`, :func:`load_params`, :func:`block_dict`, :func:`block_hash`, :func:`result_keys`.
 
 Every public name is importable from ``anavi.config`` itself.
 """
@@ -54,7 +54,15 @@ from anavi.config.downstream import (
     ReportParams,
 )
 from anavi.config.learning import EvaluateParams, ModelName, ModelSpec, PretrainParams, TrainParams
-from anavi.config.params import Params, apply_overrides, block_dict, block_hash, load_params, parse_params
+from anavi.config.params import (
+    Params,
+    apply_overrides,
+    block_dict,
+    block_hash,
+    load_params,
+    parse_params,
+    result_keys,
+)
 
 __all__ = [
     "SPLITS",
@@ -96,4 +104,5 @@ __all__ = [
     "block_hash",
     "load_params",
     "parse_params",
+    "result_keys",
 ]

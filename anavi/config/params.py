@@ -1,5 +1,11 @@
 """The whole ``params.yaml`` (``Params``, one block per stage) and its readers: ``parse_params``,
-``apply_overrides``, ``load_params``, and ``block_dict`` / ``block_hash`` (a block as JSON data and as a cache key).
+``apply_overrides``, ``load_params``, and ``block_dict`` / ``block_hash`` (a block's result settings as JSON
+data and as a cache key), ``result_keys`` (the keys DVC lists as a stage's params).
+
+Execution settings (every ``TaskRunnerParams`` field: runner kind, workers, cluster address, retries) say how
+the work is spread, never what it computes.  They stay out of ``block_dict`` and ``block_hash`` and so out of
+every output byte (Parquet metadata, checkpoints, the report) and of DVC's params deps: pointing ``rir`` at a
+cluster or changing its worker count reruns nothing and rewrites nothing.
 """
 
 from __future__ import annotations
@@ -12,7 +18,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from anavi.config.base import ConfigError, _Block
+from anavi.config.base import ConfigError, TaskRunnerParams, _Block
 from anavi.config.dataset import LabelsParams, PosesParams, RirParams, ScenesParams, ViewsParams
 from anavi.config.downstream import MapsParams, PlanParams, RecordingsParams, ReportParams
 from anavi.config.learning import EvaluateParams, PretrainParams, TrainParams
@@ -133,12 +139,42 @@ def load_params(path: str | Path = "params.yaml", block: str | None = None,
     return parse_params(data, str(path))
 
 
+def is_execution_field(block_type: type[BaseModel], name: str) -> bool:
+    """Whether field ``name`` of a block type is an execution setting (a ``TaskRunnerParams``)."""
+    return type_is_runner(block_type.model_fields[name].annotation)
+
+
+def type_is_runner(annotation: Any) -> bool:
+    return isinstance(annotation, type) and issubclass(annotation, TaskRunnerParams)
+
+
+def _drop_execution(model: Any, data: Any) -> Any:
+    """``data`` (the JSON dump of ``model``) without the execution settings of ``model`` or of any block
+    nested in it (blocks, mappings and lists of blocks)."""
+    if isinstance(model, BaseModel):
+        return {name: _drop_execution(getattr(model, name), data[name]) for name in type(model).model_fields
+                if name in data and not isinstance(getattr(model, name), TaskRunnerParams)}
+    if isinstance(model, dict):
+        return {k: _drop_execution(model[k], data[k]) for k in data}
+    if isinstance(model, (list, tuple)):
+        return [_drop_execution(m, d) for m, d in zip(model, data)]
+    return data
+
+
 def block_dict(block: BaseModel) -> dict[str, Any]:
-    """A params block as plain JSON-able data (what goes into Parquet metadata)."""
-    return json.loads(block.model_dump_json())
+    """A params block's result settings as plain JSON-able data (what goes into Parquet metadata, checkpoints
+    and the report): every field but the execution settings (:func:`is_execution_field`), at any depth."""
+    return _drop_execution(block, json.loads(block.model_dump_json()))
+
+
+def result_keys(block_type: type[BaseModel]) -> list[str]:
+    """The top-level keys of a block type that change results (all but its execution settings), in
+    declaration order: what ``dvc.yaml`` lists as the params of the block's stage."""
+    return [name for name in block_type.model_fields if not is_execution_field(block_type, name)]
 
 
 def block_hash(block: BaseModel) -> str:
-    """SHA-256 (hex, 16 chars) of a block's canonical JSON: a cache key for its settings."""
+    """SHA-256 (hex, 16 chars) of a block's canonical JSON without its execution settings: a cache key for
+    the settings that change results."""
     canon = json.dumps(block_dict(block), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canon.encode()).hexdigest()[:16]

@@ -11,6 +11,7 @@ columns live in the paths only and are restored as strings on read.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -21,6 +22,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import filelock
 import pyarrow as pa
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
@@ -57,6 +59,17 @@ class SchemaError(ValueError):
 class WriteError(OSError):
     """A file or folder that could not be written (disk full, read-only file system, no permission); the
     message names it: ``<path>: cannot write (<reason>)``."""
+
+
+class StageBusyError(OSError):
+    """Another run holds the lock of a stage's output folder; the message names the folder and the lock:
+    ``<folder>: another anavi run is writing this folder (lock <file>) ...``."""
+
+
+def lock_path(final: str | Path) -> Path:
+    """The lock file of a stage output folder ``<parent>/<name>``: ``<parent>/.<name>.lock``."""
+    final = Path(final)
+    return final.parent / f".{final.name}.lock"
 
 
 def write_error(path: str | Path, err: OSError) -> WriteError:
@@ -306,10 +319,15 @@ def staged_dir(final: str | Path) -> Iterator[Path]:
 
     Yields the temporary folder; if the body raises, it is removed and ``final`` is left as it was,
     so a failed stage never leaves partial output behind.  Staging folders left by a killed run of
-    the same stage are removed first (one writer per stage folder).
+    the same stage are removed first.  One writer per stage folder: the run holds an exclusive lock
+    (``<parent>/.<name>.lock``, :func:`lock_path`) from before that clean-up to after the swap, and a second
+    run of the same folder refuses at once instead of deleting the first one's staging folder.  The lock
+    is the operating system's (``flock``), so a killed run leaves no stale lock.
 
     Raises
     ------
+    StageBusyError
+        When another run holds the folder's lock (names the folder and the lock file).
     WriteError
         When the staging folder cannot be made or written (read-only file system, disk full), naming
         ``final`` (a file of the staging folder is named by its place in ``final``).
@@ -317,6 +335,25 @@ def staged_dir(final: str | Path) -> Iterator[Path]:
     final = Path(final)
     try:
         final.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise write_error(final, err) from None
+    lock = filelock.FileLock(lock_path(final), timeout=0)
+    try:
+        lock.acquire()
+    except filelock.Timeout:
+        raise StageBusyError(errno.EBUSY, f"another anavi run is writing this folder (lock {lock_path(final)}); "
+                             "wait for it to finish or stop it", str(final)) from None
+    except OSError as err:
+        raise write_error(lock_path(final), err) from None
+    try:
+        yield from _staged(final)
+    finally:
+        lock.release()
+
+
+def _staged(final: Path) -> Iterator[Path]:
+    """The body of :func:`staged_dir`, under its lock."""
+    try:
         for stale in final.parent.glob(f".{final.name}.*.tmp"):  # left by a killed run of this stage
             shutil.rmtree(stale, ignore_errors=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))

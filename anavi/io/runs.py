@@ -2,7 +2,8 @@
 
 A stage's output folder holds only what its code, params and input data determine, so that two runs
 on the same machine type write the same bytes and DVC's hashes (``dvc.lock``) agree between clones.
-Timings, the host, dates, cache hits and resumption go into a *run record* beside the folder instead:
+Timings, the host, dates, cache hits, resumption and the environment (the SHA-256 of ``requirements.lock``,
+:func:`anavi.environment.lock_digest`) go into a *run record* beside the folder instead:
 ``data/<stage>.run.json`` for ``data/<stage>/`` (``data/train/<model>.run.json`` for a model).  Run
 records are ignored by git (``data/.gitignore``) and by DVC (``.dvcignore``), so they never change a
 hash; each run of the stage replaces its record.
@@ -19,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from anavi import __version__
+from anavi.environment import lock_digest
 from anavi.io.parquet import atomic_write_bytes
 
 #: Suffix of a run record: ``<out_dir>.run.json``.
@@ -66,7 +68,8 @@ def write_run_record(out_dir: str | Path, stage: str, facts: dict[str, Any], sta
         "stage": stage, "out": str(out_dir), "argv": list(sys.argv if argv is None else argv),
         "started_utc": _utc(started), "finished_utc": _utc(now), "seconds": round(now - started, 2),
         "host": platform.node(), "platform": platform.platform(), "cpu": _cpu_model(), "cores": os.cpu_count(),
-        "python": platform.python_version(), "anavi": __version__, "facts": facts,
+        "python": platform.python_version(), "anavi": __version__, "environment_lock": lock_digest(),
+        "facts": facts,
     }
     text = json.dumps(record, indent=1, sort_keys=True, default=str, allow_nan=True)
     return atomic_write_bytes(run_record_path(out_dir), text.encode())

@@ -25,6 +25,7 @@ from PIL import Image
 
 from anavi.maps.levelmap import LevelMap, MapError, difference
 from anavi.plotting import serialised
+from anavi.png import figure_png, image_png
 from anavi.scenes.navigability import NavGrid
 from anavi.scenes.pose_preview import nice_length, wall_segments
 
@@ -240,9 +241,7 @@ def map_png(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | Non
     """
     fig = map_figure(grid, maps, titles, reference=reference, mesh=mesh, mark_db=mark_db, vmin=vmin, vmax=vmax,
                      error_limit_db=error_limit_db, suptitle=suptitle, ncols=ncols)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
-    return buf.getvalue()
+    return figure_png(fig)
 
 
 @serialised
@@ -252,9 +251,7 @@ def error_png(grid: NavGrid, maps: Sequence[LevelMap], reference: LevelMap, titl
     """Error maps ``map - reference`` (dB, diverging scale: red too loud, blue too quiet) as PNG bytes."""
     fig = map_figure(grid, maps, titles, reference=reference, mesh=mesh, mark_db=None, error_limit_db=limit_db,
                      suptitle=suptitle, ncols=ncols, errors_only=True)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
-    return buf.getvalue()
+    return figure_png(fig)
 
 
 def stack_pngs(pngs: Sequence[bytes], gap_px: int = 12) -> bytes:
@@ -272,6 +269,4 @@ def stack_pngs(pngs: Sequence[bytes], gap_px: int = 12) -> bytes:
     for im in images:
         sheet.paste(im, ((width - im.width) // 2, y))
         y += im.height + gap_px
-    buf = io.BytesIO()
-    sheet.save(buf, format="PNG")
-    return buf.getvalue()
+    return image_png(sheet)

@@ -34,7 +34,8 @@ class ReportInputs:
         (``data/evaluate/summary.json``; the train summary's ``spec`` wins where both exist)
     ablations : ``data/ablations/evaluate/evaluation.json`` of ``make ablations`` (None: not run)
     params : block name -> the block as plain data (what produced the outputs)
-    code : ``{"anavi", "source_sha256"}``: the version and a digest of the package's source files
+    code : ``{"anavi", "source_sha256", "lock_sha256"}``: the version, a digest of the package's source files
+        and one of the environment's lock file
     """
 
     metrics: dict[str, Any]

@@ -309,6 +309,11 @@ def _provenance_section(inp: ReportInputs) -> list[Block]:
                     "`anavi report` from the outputs of the pipeline's stages only (data/evaluate, data/train, "
                     "data/labels, data/recordings, data/plan); the time and host of each stage's run are in its "
                     "run record (`data/<stage>.run.json`), not here."))
+    lock = c.get("lock_sha256")
+    out.append(Para(f"Environment: `requirements.lock` `{lock}` (SHA-256; `make install` installs exactly its versions "
+                    "and hashes, for CPython 3.11 on Linux x86-64)." if lock else
+                    "Environment: no `requirements.lock` beside the params (an environment not installed by "
+                    "`make install`; its versions are not recorded)."))
     if inp.params:
         out.append(Para("The params that produced them (`params.yaml`, validated):"))
         out.append(Code(yaml.safe_dump(inp.params, sort_keys=False, default_flow_style=None, width=100), "yaml"))

@@ -8,8 +8,6 @@ meshes too; the layout adds room labels, doors (open: swing arc, closed: panel) 
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -19,6 +17,7 @@ from matplotlib.patches import Arc, Patch, Rectangle
 from matplotlib.transforms import offset_copy
 
 from anavi.plotting import serialised
+from anavi.png import figure_png
 from anavi.scenes.layout import SceneLayout
 from anavi.semantics.categories import MPCAT40
 from anavi.semantics.materials import MATERIAL_NAMES, appearance
@@ -179,6 +178,4 @@ def floor_plan_png(mesh: SceneMesh, layout: SceneLayout, title: str | None = Non
     render_floor_plan(mesh, layout, ax=ax)
     if title:
         ax.set_title(title, fontsize=9)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    return buf.getvalue()
+    return figure_png(fig, dpi=dpi, bbox_inches="tight")

@@ -52,6 +52,7 @@ from scipy.sparse.csgraph import connected_components
 
 from anavi.config import PosesParams
 from anavi.io import atomic_write_bytes
+from anavi.quantise import FLOOR_RESOLUTION_M, quantise
 from anavi.scenes.layout import SceneLayout
 from anavi.semantics.categories import category_id
 from anavi.semantics.mesh import SceneMesh
@@ -421,7 +422,8 @@ def compute_navigability(
     _, ray_idx, loc = ray_intersector(floor_tm).intersects_id(
         down, np.tile([0.0, 0.0, -1.0], (n_cells, 1)), multiple_hits=True, max_hits=32, return_locations=True
     )
-    cand_z = loc[:, 2] if len(loc) else np.zeros(0)
+    # Embree's float32 hits differ in their last bits between ISAs: heights on a 1 mm grid (anavi/quantise.py)
+    cand_z = quantise(loc[:, 2], FLOOR_RESOLUTION_M) if len(loc) else np.zeros(0)
     floor_z = np.full(n_cells, np.nan)
     if len(cand_z):
         order = np.lexsort((cand_z, ray_idx))

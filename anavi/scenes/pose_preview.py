@@ -9,8 +9,6 @@ listener pairs as arrows (robot dot, listener ring) coloured by line of sight.
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 import pandas as pd
 import pyarrow as pa
@@ -23,6 +21,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
 from anavi.plotting import serialised
+from anavi.png import figure_png
 from anavi.scenes.layout import SceneLayout
 from anavi.scenes.navigability import NavGrid
 from anavi.scenes.sampling import circle_centres
@@ -196,6 +195,4 @@ def render_poses_png(grid: NavGrid, poses, mesh: SceneMesh | None, layout: Scene
                      n_pairs: int, **kwargs) -> bytes:
     """:func:`render_poses` as PNG bytes; write them with ``atomic_write_bytes``."""
     fig = render_poses(grid, poses, mesh, layout, n_pairs, **kwargs)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    return buf.getvalue()
+    return figure_png(fig)

@@ -40,6 +40,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from anavi.config import PosesParams
 from anavi.io import conform
+from anavi.quantise import ANGLE_RESOLUTION_DEG, LENGTH_RESOLUTION_M, quantise
 from anavi.scenes.navigability import NavGrid, nav_graph, ray_intersector
 from anavi.schemas import POSES
 from anavi.semantics.mesh import SceneMesh
@@ -245,13 +246,16 @@ def sample_poses(
     sxy, lxy = np.concatenate(out_srcxy), np.concatenate(out_lstxy)
     pose_i, l_i = np.concatenate(out_pose), np.concatenate(out_l)
     s_floor, l_floor = fz[src], fz[lst]
-    sz = s_floor + params.source_height_m
-    lz = l_floor + params.listener_height_m
+    # the same bytes on every CPU (anavi/quantise.py): positions and lengths on a 1 um grid, directions on a
+    # 1e-6 degree grid, each derived value computed from the rounded positions and then rounded itself
+    sxy, lxy = quantise(sxy, LENGTH_RESOLUTION_M), quantise(lxy, LENGTH_RESOLUTION_M)
+    sz = quantise(s_floor + params.source_height_m, LENGTH_RESOLUTION_M)
+    lz = quantise(l_floor + params.listener_height_m, LENGTH_RESOLUTION_M)
     dxy = lxy - sxy
-    dist = np.hypot(dxy[:, 0], dxy[:, 1])
-    direction = np.mod(np.degrees(np.arctan2(dxy[:, 1], dxy[:, 0])), 360.0)
+    dist = quantise(np.hypot(dxy[:, 0], dxy[:, 1]), LENGTH_RESOLUTION_M)
+    direction = quantise(np.mod(np.degrees(np.arctan2(dxy[:, 1], dxy[:, 0])), 360.0), ANGLE_RESOLUTION_DEG)
     direction[direction >= 360.0] = 0.0
-    geo = np.maximum(np.concatenate(out_geo), dist)
+    geo = quantise(np.maximum(np.concatenate(out_geo), dist), LENGTH_RESOLUTION_M)
     a = np.column_stack([sxy, sz])
     b = np.column_stack([lxy, lz])
     los = line_of_sight(ray_intersector(mesh.to_trimesh()), a, b)
@@ -273,7 +277,7 @@ def sample_poses(
         "listener_x": lxy[:, 0],
         "listener_y": lxy[:, 1],
         "listener_z": lz,
-        "camera_z": s_floor + params.camera_height_m,
+        "camera_z": quantise(s_floor + params.camera_height_m, LENGTH_RESOLUTION_M),
         "source_floor_z": s_floor,
         "listener_floor_z": l_floor,
         "source_row": rows[src].astype(np.int32),
@@ -283,7 +287,7 @@ def sample_poses(
         "component_id": comp[src].astype(np.int32),
         "distance_m": dist,
         "direction_deg": direction,
-        "height_diff_m": lz - sz,
+        "height_diff_m": quantise(lz - sz, LENGTH_RESOLUTION_M),
         "geodesic_m": geo,
         "line_of_sight": los,
         "source_room_id": s_room.astype(np.int32),

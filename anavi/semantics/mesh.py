@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -144,6 +144,12 @@ class SceneMesh:
         mesh.face_attributes["category_id"] = self.category_id
         mesh.face_attributes["material_id"] = self.material_id
         return mesh
+
+    def quantised(self, resolution_m: float) -> SceneMesh:
+        """The same mesh with its vertices rounded to ``resolution_m`` (m; :func:`anavi.quantise.quantise`)."""
+        from anavi.quantise import quantise
+
+        return replace(self, vertices=quantise(self.vertices, resolution_m))
 
     def select(self, mask: np.ndarray) -> SceneMesh:
         """A new mesh with the faces where ``mask`` (F,) is true (vertices kept as they are)."""

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import io
 import logging
 import re
 from pathlib import Path
@@ -14,6 +13,7 @@ from PIL import Image
 
 from anavi.io import SAMPLES, atomic_write_bytes, checks_dir, read_table, samples_dir  # noqa: F401 (re-exported)
 from anavi.plotting import png_bytes  # noqa: F401 (re-exported)
+from anavi.png import image_png
 from anavi.schemas import SCENES
 from anavi.seeds import stable_seed  # noqa: F401 (re-exported)
 from anavi.semantics.mesh import load_scene_mesh  # noqa: F401 (re-exported)
@@ -48,6 +48,4 @@ def contact_sheet_png(images: list[Path], out: Path, thumb: int = 640, cols: int
             im = im.convert("RGB")
             im.thumbnail((thumb, thumb))
             sheet.paste(im, ((k % cols) * thumb, (k // cols) * thumb))
-    buf = io.BytesIO()
-    sheet.save(buf, format="PNG")
-    atomic_write_bytes(out, buf.getvalue())
+    atomic_write_bytes(out, image_png(sheet))

@@ -71,13 +71,12 @@ class MapsSettings:
 
     def key_data(self) -> dict:
         """JSON-able settings that change results (not how the work is spread)."""
-        maps = block_dict(self.maps)
-        maps.pop("task_runner")
+        maps = block_dict(self.maps)  # block_dict leaves out the task runners
         views = block_dict(self.views)
-        for k in ("task_runner", "preview_scenes", "chunk_poses"):
+        for k in ("preview_scenes", "chunk_poses"):
             views.pop(k, None)
         rir = block_dict(self.rir)
-        for k in ("task_runner", "chunk_poses", "fidelities", "split_fidelity", "checks"):  # not read by the maps
+        for k in ("chunk_poses", "fidelities", "split_fidelity", "checks"):  # not read by the maps
             rir.pop(k)
         poses = {k: getattr(self.poses, k) for k in ("source_height_m", "listener_height_m", "camera_height_m")}
         return {"maps": maps, "rir": rir, "labels": block_dict(self.labels), "views": views, "poses": poses}

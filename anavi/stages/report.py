@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from anavi import __version__
+from anavi.environment import lock_digest
 from anavi.config import Params, ReportParams, block_dict
 from anavi.evaluation.metrics import EVALUATION_FILE
 from anavi.evaluation.plots import training_curves_png
@@ -53,8 +54,9 @@ def source_digest(packages: tuple[str, ...] = ("anavi", "flows")) -> str:
 
 
 def code_version() -> dict[str, Any]:
-    """``{"anavi", "source_sha256"}``: the package version and :func:`source_digest`."""
-    return {"anavi": __version__, "source_sha256": source_digest()}
+    """``{"anavi", "source_sha256", "lock_sha256"}``: the package version, :func:`source_digest` and the
+    digest of the project's ``requirements.lock`` (:func:`anavi.environment.lock_digest`; ``None`` without one)."""
+    return {"anavi": __version__, "source_sha256": source_digest(), "lock_sha256": lock_digest()}
 
 
 def _json(path: Path) -> Any:

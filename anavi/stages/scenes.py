@@ -21,6 +21,7 @@ from anavi.config import (
     load_params,
 )
 from anavi.io import atomic_write_bytes, write_table
+from anavi.quantise import LENGTH_RESOLUTION_M
 from anavi.scenes.importer import import_mesh, load_mapping
 from anavi.schemas import SCENES
 from anavi.semantics.categories import category_id
@@ -113,6 +114,7 @@ def build_scene(spec: SceneSpec, cfg: ScenesParams, out_dir: str | Path, root: s
         mapping = load_mapping(Path(root) / imp.mapping if imp.mapping else None)
         mesh, layout, _report = import_mesh(Path(root) / imp.path, imp, mapping, spec.scene_id)
         origin, source_file, version = "imported", imp.path, f"importer-{IMPORTER_VERSION}"
+    mesh = mesh.quantised(LENGTH_RESOLUTION_M)  # the same bytes on every CPU (anavi/quantise.py)
     mesh.validate(spec.scene_id)
     mesh_rel = f"meshes/{spec.scene_id}.ply"
     layout_rel = f"layouts/{spec.scene_id}.json"

@@ -89,8 +89,7 @@ def plan_views(cfg: ViewsParams, poses_cfg: PosesParams, reciprocity: bool, pose
 def views_unit_key(chunk: ViewsChunk, cfg: ViewsParams) -> str:
     """Cache key of a chunk: mesh hash + cameras + render settings + package version + the cached
     result's format (a ``VIEWS`` table, :func:`anavi.stages.common.result_format`)."""
-    settings = block_dict(cfg.model_copy(update={"task_runner": cfg.task_runner.model_copy(
-        update={"workers": 1, "address": None}), "preview_scenes": 0}))
+    settings = block_dict(cfg.model_copy(update={"preview_scenes": 0}))  # no task runner: block_dict
     payload = {"mesh": chunk.mesh_sha256, "cameras": [sorted(c) for c in chunk.cameras], "views": settings,
                "anavi": __version__, "result": result_format(None, VIEWS)}
     canon = json.dumps(payload, sort_keys=True, default=str, separators=(",", ":"))

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
+from anavi.png import image_png
 from anavi.vision.camera import N_VIEWS, azimuth_to_column
 
 TICKS_DEG: tuple[int, ...] = (45, 0, 270, 180, 90)
@@ -115,6 +114,4 @@ def contact_sheet(panoramas: list[tuple[str, np.ndarray]],
             sheet.paste(Image.fromarray(img), (x, y + _TITLE_H))
             x += img.shape[1] + _PAD
         y += _TITLE_H + row_h + _PAD
-    buf = io.BytesIO()
-    sheet.save(buf, format="PNG", compress_level=6)
-    return buf.getvalue()
+    return image_png(sheet)

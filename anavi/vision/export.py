@@ -20,7 +20,8 @@ import io
 import json
 
 import numpy as np
-from PIL import Image
+
+from anavi.png import encode_png
 
 __all__ = ["NO_HIT_RGB", "id_colours", "id_picture", "view_files"]
 
@@ -44,9 +45,7 @@ def id_picture(ids: np.ndarray, n_ids: int) -> np.ndarray:
 
 
 def _png(img: np.ndarray) -> bytes:
-    buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(img)).save(buf, format="PNG")
-    return buf.getvalue()
+    return encode_png(np.ascontiguousarray(img))
 
 
 def _npy(a: np.ndarray) -> bytes:

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image
 
+from anavi.png import encode_png
+
 __all__ = ["Panorama", "RenderError", "decode_panorama", "encode_panorama"]
 
 
@@ -84,8 +86,7 @@ def encode_panorama(p: Panorama, png_compress_level: int) -> dict:
     for name in ("depth_m", "material_id", "category_id"):
         if np.shape(getattr(p, name)) != (H, W):
             raise RenderError(f"encode_panorama: {name} shape {np.shape(getattr(p, name))} != {(H, W)}")
-    buf = io.BytesIO()
-    Image.fromarray(rgb, mode="RGB").save(buf, format="PNG", compress_level=int(png_compress_level))
+    png = encode_png(rgb, int(png_compress_level))
     cam = np.asarray(p.camera_xyz, dtype=np.float64).reshape(3)
     return {
         "camera_x": float(cam[0]),
@@ -94,7 +95,7 @@ def encode_panorama(p: Panorama, png_compress_level: int) -> dict:
         "pitch_deg": float(p.pitch_deg),
         "height_px": int(H),
         "width_px": int(W),
-        "rgb_png": buf.getvalue(),
+        "rgb_png": png,
         "depth_f16": np.asarray(p.depth_m).astype("<f2").tobytes(),
         "material_ids_i16": np.asarray(p.material_id).astype("<i2").tobytes(),
         "category_ids_i16": np.asarray(p.category_id).astype("<i2").tobytes(),

@@ -124,7 +124,7 @@ def test_staged_dir_is_all_or_nothing(tmp_path):
             (tmp / "a.txt").write_text("second")
             raise RuntimeError("unit failed")
     assert (final / "a.txt").read_text() == "first"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".out.lock", "out"]  # the lock stays (flock: no stale lock)
 
 
 def test_partition_argument_opens_only_that_partition(tmp_path):
@@ -136,3 +136,23 @@ def test_partition_argument_opens_only_that_partition(tmp_path):
     assert only.num_rows == 2 and set(only.column("scene_id").to_pylist()) == {"b"}
     with pytest.raises(SchemaError, match="pose_id"):
         read_dataset(root, POSES, partition={"pose_id": "x"})
+
+
+def test_a_second_writer_of_a_stage_folder_refuses_and_the_first_finishes(tmp_path):
+    """Two runs of one stage at once: the second fails at once with a one-line lock error naming the folder,
+    touches nothing (the first one's staging folder stays), and the first swaps its output in."""
+    from anavi.io import StageBusyError, lock_path
+
+    final = tmp_path / "out"
+    with staged_dir(final) as tmp:
+        (tmp / "a.txt").write_text("first")
+        with pytest.raises(StageBusyError) as err:
+            with staged_dir(final):
+                pass
+        assert str(final) in str(err.value) and str(lock_path(final)) in str(err.value)
+        assert "\n" not in str(err.value)
+        assert tmp.is_dir() and (tmp / "a.txt").read_text() == "first"
+    assert (final / "a.txt").read_text() == "first"
+    with staged_dir(final) as tmp:  # released: the next run takes the lock
+        (tmp / "a.txt").write_text("second")
+    assert (final / "a.txt").read_text() == "second"

@@ -10,6 +10,7 @@ import pyarrow as pa
 import pytest
 
 from anavi.config import PosesParams
+from anavi.quantise import ANGLE_RESOLUTION_DEG, LENGTH_RESOLUTION_M
 from anavi.scenes.boxes import boxes_mesh
 from anavi.scenes.layout import Room, SceneLayout
 from anavi.scenes.navigability import compute_navigability
@@ -140,12 +141,12 @@ def test_distances_directions_and_heights_agree_with_the_positions(two):
     _, _, grid, df, _ = two
     dx, dy = df.listener_x - df.source_x, df.listener_y - df.source_y
     dist = np.hypot(dx, dy)
-    np.testing.assert_allclose(df.distance_m, dist, atol=1e-9)
+    np.testing.assert_allclose(df.distance_m, dist, atol=LENGTH_RESOLUTION_M / 2 + 1e-12)  # anavi/quantise.py
     assert (df.distance_m <= P.listener_radius_m + 1e-9).all()
     assert (df.distance_m >= P.min_distance_m - 1e-9).all()
     ang = np.degrees(np.arctan2(dy, dx)) % 360
     diff = (df.direction_deg - ang + 180) % 360 - 180
-    np.testing.assert_allclose(diff, 0, atol=1e-9)
+    np.testing.assert_allclose(diff, 0, atol=ANGLE_RESOLUTION_DEG / 2 + 1e-9)
     assert ((df.direction_deg >= 0) & (df.direction_deg < 360)).all()
     np.testing.assert_allclose(df.source_z, df.source_floor_z + P.source_height_m)
     np.testing.assert_allclose(df.listener_z, df.listener_floor_z + P.listener_height_m)
