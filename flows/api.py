@@ -26,7 +26,7 @@ import urllib.error
 import urllib.request
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 log = logging.getLogger("anavi")
 
@@ -121,6 +121,81 @@ def _healthy(url: str) -> bool:
             return r.status == 200
     except (urllib.error.URLError, OSError, ValueError):
         return False
+
+
+#: How often the watchdog of a stage asks the API whether it is there (s), and after how many failed
+#: answers in a row the stage stops.
+WATCH_INTERVAL_S = float(os.environ.get("ANAVI_API_WATCH_INTERVAL_S", "1.0"))
+WATCH_FAILURES = 3
+
+
+class ApiWatchdog:
+    """Stops a stage with one line when its Prefect API goes away mid-run.
+
+    Without it, Prefect's client keeps trying (task states, concurrency leases, logs, events) for minutes
+    and prints a screenful of errors before the stage fails.  A thread asks ``<api>/health`` every
+    :data:`WATCH_INTERVAL_S` s.  At the first failed answer it mutes the process's stderr (Prefect's error
+    lines); when :data:`WATCH_FAILURES` answers in a row have failed it prints one line (``anavi <stage>:
+    error: the Prefect API at <url> stopped answering ...``) on the real stderr, stops this process's
+    child processes (local Dask workers) and exits with status 1 at once.  Nothing is swapped into the
+    output folder (the staging folder is removed by the next run); every unit that had finished is in the
+    result cache, so the next run computes only the rest.  An answer in between unmutes stderr.
+    """
+
+    def __init__(self, stage: str, url: str | None):
+        import threading
+
+        self.stage, self.url = stage, url
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, name="anavi-api-watchdog", daemon=True)
+        self._muted_fd: int | None = None
+
+    def __enter__(self) -> Self:
+        if self.url and _healthy(self.url):  # watch only an API that is there now
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
+        self._unmute()
+
+    def _mute(self) -> None:
+        if self._muted_fd is None:
+            sys.stderr.flush()
+            self._muted_fd = os.dup(2)
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 2)
+            os.close(devnull)
+
+    def _unmute(self) -> None:
+        if self._muted_fd is not None:
+            os.dup2(self._muted_fd, 2)
+            os.close(self._muted_fd)
+            self._muted_fd = None
+
+    def _watch(self) -> None:
+        failures = 0
+        while not self._stop.wait(WATCH_INTERVAL_S):
+            if _healthy(self.url):
+                failures = 0
+                self._unmute()
+                continue
+            failures += 1
+            self._mute()
+            if failures >= WATCH_FAILURES and not self._stop.is_set():
+                self._abort()
+
+    def _abort(self) -> None:
+        import multiprocessing
+
+        msg = (f"anavi {self.stage}: error: the Prefect API at {self.url} stopped answering; the stage stopped "
+               "and wrote nothing (its finished units are in the result cache: run it again)\n")
+        os.write(self._muted_fd if self._muted_fd is not None else 2, msg.encode())
+        for child in multiprocessing.active_children():  # local Dask nannies and their workers
+            child.kill()
+        os._exit(1)
 
 
 class LocalApi:

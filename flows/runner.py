@@ -28,7 +28,7 @@ from tqdm.auto import tqdm
 from anavi.config import Params, TaskRunnerParams, block_hash, load_params
 from anavi.io import staged_dir
 from flows import cluster
-from flows.api import one_line
+from flows.api import ApiWatchdog, one_line
 
 log = logging.getLogger("anavi")
 
@@ -87,10 +87,15 @@ def tag_flow_run(*new_tags: str) -> None:
 @contextmanager
 def stage_run(stage: str, params_tag: str, out_dir: Path,
               task_runner: TaskRunnerParams) -> Iterator[tuple[Path, Any]]:
-    """What a stage's units run in: the tags every task run gets (``stage:``, ``params:``), the staging
-    folder of ``out_dir`` (swapped in when the block ends without error, :func:`anavi.io.staged_dir`) and
-    the started task runner (:func:`fan_out`).  Yields (staging folder, runner)."""
-    with tags(f"stage:{stage}", params_tag), staged_dir(out_dir) as tmp, fan_out(task_runner) as runner:
+    """What a stage's units run in: the tags every task run gets (``stage:``, ``params:``), a watchdog
+    that stops the stage with one line when its Prefect API goes away (:class:`flows.api.ApiWatchdog`),
+    the staging folder of ``out_dir`` (swapped in when the block ends without error,
+    :func:`anavi.io.staged_dir`) and the started task runner (:func:`fan_out`).  Yields (staging folder,
+    runner)."""
+    from prefect.settings import PREFECT_API_URL
+
+    with tags(f"stage:{stage}", params_tag), ApiWatchdog(stage, PREFECT_API_URL.value()), \
+            staged_dir(out_dir) as tmp, fan_out(task_runner) as runner:
         yield tmp, runner
 
 

@@ -160,7 +160,7 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
                     t = torch.from_numpy(uniq[sel.numpy()])
                     return normalise_images(None if rgb is None else rgb[t], None if dep is None else dep[t])
 
-                feats = encode_batches(model, images, len(uniq), dev, batch=bs)  # the stored precision
+                feats = encode_batches(model, images, len(uniq), dev)  # the stored precision
                 rows = torch.from_numpy(inverse.astype(np.int64))
                 outs = [model.head(_take(feats, rows[i:i + bs], dev), dirdis[i:i + bs].to(dev))
                         for i in range(0, len(idx), bs)]

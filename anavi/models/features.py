@@ -28,12 +28,12 @@ import torch
 
 from anavi.models.nets import LookNet, look_encode
 
-__all__ = ["CACHE_ENV", "cache_dir", "dataset_features", "encode_batches", "encoder_digest"]
+__all__ = ["CACHE_ENV", "ENCODE_BATCH", "cache_dir", "dataset_features", "encode_batches", "encoder_digest"]
 
 log = logging.getLogger("anavi")
 
 CACHE_ENV = "ANAVI_CACHE"
-FORMAT = "anavi-features-1"
+FORMAT = "anavi-features-2"  # 2: every batch padded to ENCODE_BATCH images
 
 
 def cache_dir() -> Path:
@@ -58,11 +58,21 @@ def _quantise(out: Any) -> Any:
     return out.float()
 
 
-def encode_batches(model: torch.nn.Module, images: Any, n: int, device: torch.device, batch: int = 64,
-                   encode: Any = None) -> Any:
-    """Per-image features of ``n`` images (``images(index)`` -> normalised (b, C, H, W)), in eval mode,
-    batch by batch: a tensor (AnpNet) or a dict of tensors (LookNet; or whatever ``encode(x)`` returns),
-    on the CPU, at the stored precision."""
+#: Images per encoder batch, everywhere (training's cached features, evaluate, maps, plan, predict).  The
+#: CPU kernels of a convolution pick their algorithm by the batch's size, so an image's features differ
+#: in their last bits between a batch of 7 and one of 64; with neighbours of the same batch size they do
+#: not.  Every batch is therefore padded to this size (zero images, whose outputs are dropped): an
+#: image's features are a function of the image and the encoder only, whichever stage, cache or batch
+#: computed them.
+ENCODE_BATCH = 16
+
+
+def encode_batches(model: torch.nn.Module, images: Any, n: int, device: torch.device, encode: Any = None) -> Any:
+    """Per-image features of ``n`` images (``images(index)`` -> normalised (b, C, H, W)), in eval mode, in
+    batches of :data:`ENCODE_BATCH` (the last one padded with zero images): a tensor (AnpNet) or a dict of
+    tensors (LookNet; or whatever ``encode(x)`` returns), on the CPU, at the stored precision; row ``i`` is
+    image ``i``'s, bit for bit the same whatever ``n`` and the other images are."""
+    batch = ENCODE_BATCH
     enc = model.encoder
     was = enc.training
     enc.eval()
@@ -71,8 +81,12 @@ def encode_batches(model: torch.nn.Module, images: Any, n: int, device: torch.de
         with torch.no_grad():
             for i in range(0, n, batch):
                 x = images(torch.arange(i, min(i + batch, n))).to(device)
+                b = x.shape[0]
+                if b < batch:
+                    x = torch.cat([x, x.new_zeros((batch - b, *x.shape[1:]))])
                 out = encode(x) if encode else model.encode(x) if isinstance(model, LookNet) else enc(x)
-                parts.append(_quantise({k: v.cpu() for k, v in out.items()} if isinstance(out, dict) else out.cpu()))
+                out = {k: v[:b].cpu() for k, v in out.items()} if isinstance(out, dict) else out[:b].cpu()
+                parts.append(_quantise(out))
     finally:
         enc.train(was and not getattr(model, "frozen", False))
     if not parts:

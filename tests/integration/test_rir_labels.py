@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -22,6 +24,7 @@ from anavi.io.runs import read_run_record
 from anavi.schemas import POSES, RIR, VIEWS, labels_schema
 
 from .conftest import run_cli
+from .project import ROOT
 
 
 def test_rir_rows_and_ir_storage(pipeline):
@@ -233,7 +236,8 @@ def test_killed_run_resumes_with_only_unfinished_chunks(pipeline, tmp_path):
 
 
 def test_rir_on_a_dask_cluster_address_equals_the_local_run(pipeline, tmp_path, monkeypatch):
-    """rir.task_runner.address: the chunks run on an existing Dask cluster (here a local one)."""
+    """rir.task_runner.address: the chunks run on an existing Dask cluster (here a local one), and every file
+    of the output is the same bytes as the local run's (the runner is in no output byte)."""
     import yaml
     from distributed import LocalCluster
 
@@ -247,3 +251,131 @@ def test_rir_on_a_dask_cluster_address_equals_the_local_run(pipeline, tmp_path, 
     summary = json.loads((tmp_path / "out/summary.json").read_text())
     assert read_run_record(tmp_path / "out")["facts"]["n_chunks_computed"] == summary["n_chunks"]
     assert read_dataset(tmp_path / "out/samples", RIR).equals(read_dataset(pipeline / "data/rir/samples", RIR))
+    ours = {str(p.relative_to(tmp_path / "out")): p.read_bytes() for p in (tmp_path / "out").rglob("*") if p.is_file()}
+    local = {str(p.relative_to(pipeline / "data/rir")): p.read_bytes()
+             for p in (pipeline / "data/rir").rglob("*") if p.is_file()}
+    assert ours.keys() == local.keys()
+    assert not [k for k in ours if ours[k] != local[k]]
+
+
+# ------------------------------------------------------------------------------------------ faults at scale
+PROGRESS_LINE = re.compile(r"^\d\d:\d\d:\d\d INFO\s+anavi: ")
+SERVER = ("import sys, time; from flows.api import LocalApi; api = LocalApi(); print(api.wait(), flush=True); "
+          "time.sleep(3600)")
+
+
+def _cold_rir(pipeline, tmp_path, trim_floor_db: float, task_runner: dict, api_url: str) -> tuple[list, dict, object]:
+    """A project in ``tmp_path`` with the pipeline's data, rir params of their own (a cold result cache) and
+    its own Prefect home, reporting to ``api_url``: the ``anavi rir`` command, its environment, its storage."""
+    import yaml
+
+    params = yaml.safe_load((pipeline / "params.yaml").read_text())
+    params["rir"]["trim_floor_db"] = trim_floor_db
+    params["rir"]["task_runner"] = task_runner
+    (tmp_path / "params.yaml").write_text(yaml.safe_dump(params))
+    (tmp_path / "data").symlink_to(pipeline / "data")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PREFECT_API")}
+    env.update(PREFECT_HOME=str(tmp_path / "prefect"), PREFECT_SERVER_ANALYTICS_ENABLED="false", PREFECT_API_URL=api_url)
+    cmd = [sys.executable, "-m", "anavi.cli", "--params", str(tmp_path / "params.yaml"), "rir",
+           "--out", str(tmp_path / "out")]
+    return cmd, env, tmp_path / "prefect" / "storage"
+
+
+def _wait_for_chunks(storage, n: int, proc, timeout_s: float = 240) -> None:
+    deadline = time.time() + timeout_s
+    while time.time() < deadline and proc.poll() is None:
+        if storage.is_dir() and len([p for p in storage.iterdir() if p.name.startswith("rir-")]) >= n:
+            return
+        time.sleep(0.1)
+    assert proc.poll() is None, "the run finished before the fault could be injected"
+    raise AssertionError(f"fewer than {n} chunks after {timeout_s} s")
+
+
+def test_a_second_rir_in_one_project_refuses_with_one_line_and_the_first_finishes(pipeline, tmp_path, prefect_server):
+    cmd, env, storage = _cold_rir(pipeline, tmp_path, -89.0, {"kind": "threads", "workers": 1}, prefect_server)
+    first = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    _wait_for_chunks(storage, 1, first)
+    second = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert first.poll() is None, "the first run ended before the second one was refused"
+    lines = second.stderr.strip().splitlines()
+    assert second.returncode != 0 and len(lines) == 1, second.stderr[-2000:]
+    assert "another anavi run is writing this folder" in lines[0] and str(tmp_path / "out") in lines[0]
+    assert first.wait(timeout=600) == 0, first.stderr.read()[-2000:]
+    summary = json.loads((tmp_path / "out/summary.json").read_text())
+    assert read_run_record(tmp_path / "out")["facts"]["n_chunks_computed"] == summary["n_chunks"]
+    assert read_dataset(tmp_path / "out/samples", RIR).num_rows == read_dataset(pipeline / "data/rir/samples", RIR).num_rows
+
+
+def test_the_prefect_api_going_away_fails_the_stage_in_one_line_and_the_rerun_resumes(pipeline, tmp_path,
+                                                                                      prefect_server):
+    """The API server dies mid-stage: the stage stops with one line on stderr and no output folder; the rerun
+    (against another API) serves the chunks that had finished from the result cache and computes the rest."""
+    server_env = {k: v for k, v in os.environ.items() if not k.startswith("PREFECT_API")}
+    server_env.update(PREFECT_HOME=str(tmp_path / "server-home"), PREFECT_SERVER_ANALYTICS_ENABLED="false")
+    server = subprocess.Popen([sys.executable, "-c", SERVER], cwd=ROOT, env=server_env, stdout=subprocess.PIPE,
+                              stderr=subprocess.DEVNULL, text=True, start_new_session=True)
+    try:
+        url = server.stdout.readline().strip()
+        assert url.startswith("http://127.0.0.1:"), url
+        cmd, env, storage = _cold_rir(pipeline, tmp_path, -88.5, {"kind": "threads", "workers": 1}, url)
+        proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                text=True)
+        _wait_for_chunks(storage, 2, proc)
+    finally:
+        os.killpg(server.pid, signal.SIGKILL)  # the server goes with it (it dies with its parent)
+        server.wait()
+    t0 = time.time()
+    _, err = proc.communicate(timeout=600)
+    assert time.time() - t0 < 60, f"the stage took {time.time() - t0:.0f} s to notice"
+    lines = [line for line in err.strip().splitlines() if not PROGRESS_LINE.match(line)]  # anavi's own progress
+    assert proc.returncode != 0 and len(lines) == 1, err[-3000:]
+    assert lines[0].startswith("anavi rir: error: the Prefect API at ") and "stopped answering" in lines[0], lines
+    assert not (tmp_path / "out").exists()
+    done = len([p for p in storage.iterdir() if p.name.startswith("rir-") and _complete_json(p)])
+    env["PREFECT_API_URL"] = prefect_server
+    res = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    facts = read_run_record(tmp_path / "out")["facts"]
+    assert facts["n_chunks_cached"] >= done >= 2
+
+
+def test_a_killed_dask_worker_changes_no_ir(pipeline, tmp_path, prefect_server):
+    """An external scheduler with two workers on loopback; one worker (nanny and process) is killed with
+    SIGKILL at about 15 % of the chunks: the other finishes the stage, and every IR column equals the local run."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    dask = str(Path(sys.executable).parent / "dask")
+    denv = {**os.environ, "PREFECT_API_URL": prefect_server, "DASK_LOGGING__DISTRIBUTED": "error"}
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                              env=denv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
+    try:
+        for _ in range(2):
+            procs.append(subprocess.Popen([dask, "worker", address, "--nthreads", "1", "--nworkers", "1",
+                                           "--no-dashboard"], env=denv, stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL, start_new_session=True))
+        from distributed import Client
+
+        with Client(address, timeout=120) as client:
+            client.wait_for_workers(2, timeout=120)
+        n_chunks = json.loads((pipeline / "data/rir/summary.json").read_text())["n_chunks"]
+        cmd, env, storage = _cold_rir(pipeline, tmp_path, -90.0, {"kind": "dask", "address": address},
+                                      prefect_server)
+        params = load_params(pipeline / "params.yaml")
+        assert params.rir.trim_floor_db == -90.0  # the pipeline's own rir settings: the same IRs
+        proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                text=True)
+        _wait_for_chunks(storage, max(1, round(0.15 * n_chunks)), proc)
+        os.killpg(procs[1].pid, signal.SIGKILL)  # the nanny and its worker process
+        _, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, err[-3000:]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    ours, local = read_dataset(tmp_path / "out/samples", RIR), read_dataset(pipeline / "data/rir/samples", RIR)
+    assert ours.equals(local)

@@ -207,3 +207,47 @@ def test_editing_a_schema_reruns_every_stage_that_reads_it(smoke):
     finally:
         schemas.write_bytes(original)
     assert "Data and pipelines are up to date." in run(b, "dvc", "status").stdout
+
+
+def test_execution_settings_rerun_nothing_and_result_keys_do(smoke):
+    """Every task runner switched (rir to an external cluster, other workers, retries, runner kinds): ``dvc
+    status`` stays clean, as the params deps are the result keys only; a result key of rir is still a dep."""
+    b = smoke["b"]
+    params = b / "params.yaml"
+    original = params.read_text()
+    data = yaml.safe_load(original)
+    data["rir"]["task_runner"] = {"kind": "dask", "address": "tcp://192.0.2.1:8786", "workers": 7, "retries": 5}
+    for block in ("scenes", "poses", "views", "maps", "recordings", "evaluate", "plan"):
+        data[block]["task_runner"] = {"kind": "sequential", "workers": 1, "retries": 0}
+    try:
+        params.write_text(yaml.safe_dump(data, sort_keys=False))
+        assert "Data and pipelines are up to date." in run(b, "dvc", "status").stdout
+        data["rir"]["trim_floor_db"] = float(data["rir"]["trim_floor_db"]) - 1.0
+        params.write_text(yaml.safe_dump(data, sort_keys=False))
+        status = json.loads(run(b, "dvc", "status", "--json").stdout)
+        assert "rir" in status and "scenes" not in status
+    finally:
+        params.write_text(original)
+    assert "Data and pipelines are up to date." in run(b, "dvc", "status").stdout
+
+
+def _files(folder: Path) -> dict[str, str]:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_evaluate_and_plan_again_write_the_same_bytes(smoke, tmp_path):
+    """``evaluate`` and ``plan`` run again in a copy, from a cold feature cache (every image encoded afresh,
+    not read from what training cached) and with another hash seed: the same bytes as DVC's runs, image
+    models' maps included (the tiny params map ``pano``)."""
+    from prefect.settings import PREFECT_API_URL
+
+    a = smoke["a"]
+    assert "pano" in tiny_params()["evaluate"]["map_models"]
+    env = tool_env(a, PREFECT_API_URL.value())
+    env.update(ANAVI_CACHE=str(tmp_path / "cold-cache"), PYTHONHASHSEED="12345")
+    for stage in ("evaluate", "plan"):
+        run(a, "anavi", stage, "--out", str(tmp_path / stage), env=env)
+        again, first = _files(tmp_path / stage), _files(a / "data" / stage)
+        assert again.keys() == first.keys(), stage
+        assert not [k for k in first if first[k] != again[k]], stage

@@ -59,3 +59,24 @@ def test_other_encoder_weights_do_not_share(tmp_path, monkeypatch):
     value = dataset_features(anp, ds_a, torch.device("cpu"))
     assert torch.equal(value, _fresh(anp, ds_a))
     assert len(list((tmp_path / "features").glob("*.pt"))) == 4
+
+
+@pytest.mark.parametrize("name", ["pano", "look_rgbd"])
+def test_an_images_features_do_not_depend_on_its_batch(name):
+    """Row i of encode_batches is image i's, bit for bit, whatever the other images and their number: the
+    features cached by training equal those a map or a single prediction computes."""
+    from anavi.models.features import ENCODE_BATCH, encode_batches
+
+    torch.manual_seed(0)
+    s = ModelSpec(name=name, weights="none", frozen=True, image_height=32, image_width=128)
+    model = build_model(s).eval()
+    c = 4 if name == "look_rgbd" else 3
+    imgs = torch.randn(ENCODE_BATCH + 5, c, 32, 128)
+    many = encode_batches(model, lambda idx: imgs[idx], len(imgs), torch.device("cpu"))
+    for start, n in ((ENCODE_BATCH + 3, 1), (2, 3), (0, ENCODE_BATCH + 5)):
+        few = encode_batches(model, lambda idx, s=start: imgs[s + idx], n, torch.device("cpu"))
+        if isinstance(many, dict):
+            for k in many:
+                assert torch.equal(few[k], many[k][start:start + n]), (k, start, n)
+        else:
+            assert torch.equal(few, many[start:start + n]), (start, n)
