@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 from collections.abc import Iterator
@@ -44,9 +45,13 @@ def out_of(stage: str) -> str:
 
 
 def tree(folder: Path) -> dict[str, str]:
-    """sha256 of every file under ``folder`` (empty when it does not exist)."""
+    """sha256 of every file under ``folder`` (empty when it does not exist), but the stage folders' locks
+    (``data/.<stage>.lock``: empty files that stay, not output; ``anavi.io.staged_dir``)."""
     return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()} if folder.exists() else {}
+            for p in sorted(folder.rglob("*")) if p.is_file() and not LOCK.fullmatch(p.name)} if folder.exists() else {}
+
+
+LOCK = re.compile(r"\.[^/]+\.lock")
 
 
 def workdir(smoke: dict, root: Path, stage: str, copy: tuple[str, ...] = ()) -> Path:
@@ -171,7 +176,8 @@ def test_read_only_data_is_one_line_and_changes_nothing(smoke, tmp_path, capsys)
     with read_only(data, tmp_path) as reason:
         rc = run_cli(wd, "views")
         err = one_line_error(capsys)
-        assert rc == 1 and err.startswith("anavi views: error: ") and "data/views" in err, err
+        # the first write is the folder's lock (data/.views.lock), beside the folder
+        assert rc == 1 and err.startswith("anavi views: error: ") and ("data/views" in err or "data/.views.lock" in err), err
         assert reason in err
     assert tree(data) == before and not staging_left(data)
     assert run_cli(wd, "views") == 0  # writable again: the clean bytes

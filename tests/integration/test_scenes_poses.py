@@ -15,6 +15,7 @@ import pytest
 from anavi import stages
 from anavi.config import load_params
 from anavi.io import read_dataset, read_table
+from anavi.quantise import LENGTH_RESOLUTION_M
 from anavi.scenes.navigability import NavGrid
 from anavi.schemas import NAVIGABILITY, POSES, SCENES
 from anavi.semantics.categories import MPCAT40
@@ -62,7 +63,7 @@ def test_poses_counts_and_cells(pipeline):
     assert poses.distance_m.max() <= params.listener_radius_m + 1e-9
     assert poses.distance_m.min() >= params.min_distance_m - 1e-9
     dx, dy = poses.listener_x - poses.source_x, poses.listener_y - poses.source_y
-    np.testing.assert_allclose(np.hypot(dx, dy), poses.distance_m, atol=1e-9)
+    np.testing.assert_allclose(np.hypot(dx, dy), poses.distance_m, atol=LENGTH_RESOLUTION_M / 2 + 1e-12)
     ang = np.degrees(np.arctan2(dy, dx)) % 360
     diff = np.abs((ang - poses.direction_deg + 180) % 360 - 180)
     assert diff.max() < 1e-6
@@ -134,7 +135,8 @@ def test_bad_input_is_one_line_and_leaves_nothing(tmp_path, capsys, change, mess
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("anavi scenes: error: ") and message in err[0]
     assert not (tmp_path / "data" / "scenes").exists()
-    assert not [p for p in (tmp_path / "data").iterdir() if p.name.startswith(".scenes")]
+    # no staging folder left (the folder's lock, an empty .scenes.lock, stays: anavi.io.staged_dir)
+    assert not [p for p in (tmp_path / "data").iterdir() if p.name.startswith(".scenes") and p.name != ".scenes.lock"]
 
 
 def test_corrupt_mesh_fails_poses_without_partial_output(pipeline, tmp_path, capsys):
