@@ -60,6 +60,7 @@ def workdir(smoke: dict, root: Path, stage: str, copy: tuple[str, ...] = ()) -> 
     src = smoke["a"] / "data"
     (root / "data").mkdir(parents=True, exist_ok=True)
     shutil.copy(smoke["a"] / "params.yaml", root / "params.yaml")
+    shutil.copy(smoke["a"] / "requirements.lock", root / "requirements.lock")  # the report names its digest
     for rel in sorted({*STAGES[stage][2], out_of(stage), *copy}):
         dest = root / "data" / rel
         if dest.exists() or not (src / rel).exists():
@@ -191,6 +192,7 @@ def test_full_disk_during_the_writes_leaves_nothing_half_written(smoke, tmp_path
     wd = tmp_path / "project"
     (wd / "data").mkdir(parents=True)
     shutil.copy(smoke["a"] / "params.yaml", wd / "params.yaml")
+    shutil.copy(smoke["a"] / "requirements.lock", wd / "requirements.lock")  # the report names its digest
     inputs = ("evaluate", "recordings", "plan")
     need = sum(len(p.read_bytes()) for d in inputs for p in (src / d).rglob("*") if p.is_file())
     need += (src / "pretrain/predictions.png").stat().st_size
