@@ -6,7 +6,7 @@ import re
 
 import pytest
 
-from anavi.environment import LOCK_FILE, installed_versions, lock_digest, lock_mismatches, read_lock
+from anavi.environment import LOCK_FILE, installed_versions, lock_digest, lock_mismatches, normalise, read_lock
 from tests.code_deps import ROOT
 
 LOCK = ROOT / LOCK_FILE
@@ -31,7 +31,7 @@ def test_every_pin_has_hashes_and_pyproject_pins_agree():
     pins = re.findall(r'"([A-Za-z0-9._-]+)==([^"]+)"', (ROOT / "pyproject.toml").read_text())
     assert pins, "pyproject.toml pins torch, torchvision and rlr-audio-propagation"
     for name, version in pins:
-        assert lock[re.sub(r"[-_.]+", "-", name).lower()] == version, name
+        assert lock[normalise(name)] == version, name
 
 
 def test_mismatches_name_the_package():
