@@ -94,7 +94,7 @@ def rir(params_path: str = "params.yaml", poses_dir: str = "data/poses", scenes_
                                    computed_facts=lambda r: {"engine_s": r.engine_s, "unit_s": r.unit_s}, cfg=cfg)
         summary = {"n_chunks": counts["n_chunks"], "n_rows": counts["n_rows"], **stages.rir_summary(chunks, cfg),
                    "n_samples": sum(c.n_samples for c in chunks if c.purpose == "label")}
-        stages.finish_rir(summary, tmp)
+        stages.finish_rir(summary, tmp, cfg)
     # cache hits and timings are facts of this run, not of the data: returned, not written into out_dir
     run = {"n_chunks_cached": counts["n_chunks_cached"], "n_chunks_computed": counts["n_chunks_computed"],
            "seconds": round(time.perf_counter() - t0, 2), **engine_time(counts, cfg.task_runner.workers)}

@@ -29,6 +29,8 @@ import numpy as np
 from anavi.acoustics.decay import _band_t30, _c50, _decay_time, _direct_peak, _drr, _edc, _onset, _unit_peak
 from anavi.acoustics.ir import _DEFAULT, _as_ir, _check_rate, _intensity_db, _params, _power
 from anavi.acoustics.levels import _a_energy, _band_energy
+from anavi.acoustics.transfer import band_tag as _band_tag
+from anavi.acoustics.transfer import gain_keys, octave_gains_db
 from anavi.config import LabelsParams
 
 __all__ = [
@@ -173,13 +175,11 @@ def max_db_batch(irs: Sequence[np.ndarray] | np.ndarray, params: LabelsParams | 
 
 
 # ----------------------------------------------------------------------------------- all at once
-def _band_tag(fc: float) -> str:
-    return str(int(fc)) if float(fc).is_integer() else f"{fc:g}".replace(".", "p")
-
-
 def parameter_keys(params: LabelsParams | None = None) -> tuple[str, ...]:
-    """Keys of :func:`acoustic_parameters`, in order, for the bands of ``params``."""
-    bands = _params(params).octave_bands_hz
+    """Keys of :func:`acoustic_parameters`, in order, for the bands of ``params`` (``octave_bands_hz`` for the
+    band energies and T30, ``gain_bands_hz`` for the transfer gains)."""
+    p = _params(params)
+    bands = p.octave_bands_hz
     return (
         "max_db", "y", "max_db_freq_hz",
         "audible_max_db", "audible_y", "audible_max_db_freq_hz",
@@ -188,6 +188,7 @@ def parameter_keys(params: LabelsParams | None = None) -> tuple[str, ...]:
         "c50_db", "drr_db", "onset_s",
         *(f"band_energy_db_{_band_tag(fc)}" for fc in bands),
         *(f"band_t30_s_{_band_tag(fc)}" for fc in bands),
+        *gain_keys(p.gain_bands_hz),
     )
 
 
@@ -198,7 +199,7 @@ PARAMETER_KEYS: tuple[str, ...] = parameter_keys(_DEFAULT)
 
 
 def acoustic_parameters(ir: np.ndarray, sample_rate: float, params: LabelsParams | None = None,
-                        *, where: str = "ir") -> dict[str, float]:
+                        *, reference_energy: np.ndarray | None = None, where: str = "ir") -> dict[str, float]:
     """The label and every acoustic parameter of one IR, computed with one FFT.
 
     Parameters
@@ -207,6 +208,9 @@ def acoustic_parameters(ir: np.ndarray, sample_rate: float, params: LabelsParams
         Impulse response samples.
     sample_rate : float, Hz
     params : LabelsParams, optional
+    reference_energy : (B,) float, optional
+        :func:`anavi.acoustics.transfer.band_energy` of the engine's free-field IR at 1 m in the bands
+        ``gain_bands_hz``; without it the gains are NaN.
     where : str
         Named in error messages.
 
@@ -218,7 +222,8 @@ def acoustic_parameters(ir: np.ndarray, sample_rate: float, params: LabelsParams
         ``audible_max_db`` (dB), ``audible_y``, ``audible_max_db_freq_hz`` (Hz), ``energy_db`` (dB),
         ``a_weighted_db`` (dB), ``rt60_s`` (T30, s), ``t20_s`` (s), ``edt_s`` (s), ``c50_db`` (dB),
         ``drr_db`` (dB), ``onset_s`` (s, time of the onset from sample 0), ``band_energy_db_<fc>``
-        (dB), ``band_t30_s_<fc>`` (s).  ``nan``/``inf`` as described in the module docstring.
+        (dB), ``band_t30_s_<fc>`` (s), ``gain_db_<fc>`` (dB re the free field at 1 m,
+        :func:`anavi.acoustics.transfer.octave_gains_db`).  ``nan``/``inf`` as described in the module docstring.
 
     Raises
     ------
@@ -241,6 +246,10 @@ def acoustic_parameters(ir: np.ndarray, sample_rate: float, params: LabelsParams
     bands = p.octave_bands_hz
     b_energy = _intensity_db(_band_energy(power, n, fs, bands), p, clip=False)
     b_t30 = _band_t30(xn, fs, bands, onset)
+    if reference_energy is None:
+        gains = np.full(len(p.gain_bands_hz), math.nan)
+    else:
+        gains = octave_gains_db(x, fs, reference_energy, p.gain_bands_hz, where=where)
     values: list[float] = [
         label, normalised_label(label, p), k_max * fs / n,
         aud, normalised_label(aud, p), aud_f,
@@ -250,5 +259,6 @@ def acoustic_parameters(ir: np.ndarray, sample_rate: float, params: LabelsParams
         _decay_time(edc, ok, fs, 0.0, -10.0),
         _c50(e, onset, fs, p), _drr(e, _direct_peak(a_abs, onset, fs), fs, p), onset / fs,
         *(float(v) for v in b_energy), *(float(v) for v in b_t30),
+        *(float(v) for v in gains),
     ]
     return dict(zip(parameter_keys(p), values, strict=True))

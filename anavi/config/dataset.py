@@ -264,6 +264,8 @@ class LabelsParams(_Block):
     db_norm: PositiveFloat = 128.0
     audible_band_hz: tuple[PositiveFloat, PositiveFloat] = (20.0, 20000.0)
     octave_bands_hz: list[PositiveFloat] = [125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0]
+    # transfer gains re free field at 1 m (anavi/acoustics/transfer.py), one labels column gain_db_<fc> per band
+    gain_bands_hz: list[PositiveFloat] = [63.0, 125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0, 8000.0]
     c50_ms: PositiveFloat = 50.0
     direct_window_ms: PositiveFloat = 2.5
     reciprocity: bool = True  # every simulated pair also gives the swapped sample (robot <-> listener)

@@ -158,6 +158,9 @@ class EvaluateParams(_Block):
     before the test split is read: ``primary`` are the pre-registered models, one Holm family at level
     ``alpha``, judged against the run of ``reference_candidates`` with the lowest validation MAE.  ``map_models`` are the runs whose
     acoustic maps are drawn next to the simulator's, with cells at or above ``mark_db`` marked.
+    ``listener_actions`` are the recorded actions (``robot/action/speed``) whose dB(A) at the test listeners is
+    simulated exactly and predicted from every model's gain head (:mod:`anavi.stages.listener`); the same claim
+    family (``primary`` against the ``reference_candidates`` run of lowest validation *gain* MAE) per action.
     """
 
     split: Literal["train", "val", "test"] = "test"
@@ -176,6 +179,8 @@ class EvaluateParams(_Block):
     batch_size: PositiveInt = 256
     map_models: list[str] = ["pano", "heuristic"]
     mark_db: float = Field(96.0, ge=0, le=128)
+    listener_actions: list[str] = []  # robot/action/speed of data/recordings' profiles; empty: every calibrated one
+    listener_max_pairs: NonNegInt = 0  # test pairs of the listener dB(A) evaluation, evenly spaced; 0: all
     task_runner: TaskRunnerParams = TaskRunnerParams(kind="threads", workers=2, retries=1)
 
     @field_validator("distance_bins_m")

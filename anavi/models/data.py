@@ -150,6 +150,8 @@ class AnpDataset(Dataset):
     ----------
     dirdis : (N, 2) float32 tensor, [direction_deg / 360, distance_m / 10]
     y : (N,) float32 tensor, max_db / 128 in [0, 1]
+    gains : (N, K) float64 tensor, the octave transfer gains re free field at 1 m (``gain_db_<fc>`` columns, dB;
+        K = 0 for labels without them); gain_keys : their column names
     bins : (N,) int64 tensor, class of max_db for ``pano_ceM`` (zeros otherwise)
     image_index : (N,) int64 tensor, row of the sample's image in the stored image tensors
     n_images : number of stored images (unique pose_ids; one per sample for ``ego``)
@@ -179,6 +181,10 @@ class AnpDataset(Dataset):
         m = n_bins(self.name)
         self.bins = torch.from_numpy(db_to_bin(db, m) if m else np.zeros(len(db), dtype=np.int64))
         self.geo = _geometry(labels, self.sample_ids)
+        self.gain_keys = tuple(c for c in labels.column_names if c.startswith("gain_db_"))
+        self.gains = torch.from_numpy(np.stack(
+            [labels.column(k).to_numpy(zero_copy_only=False).astype(np.float64) for k in self.gain_keys], 1)
+            if self.gain_keys else np.zeros((len(db), 0)))
         self._rgb: torch.Tensor | None = None
         self._depth: torch.Tensor | None = None
         self._digest = None

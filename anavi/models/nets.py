@@ -297,7 +297,11 @@ class LookNet(nn.Module):
         ``global`` (N, 512) and, for depth models, ``profile`` (N, 8, W) (depth / 10 m, the last channel)."""
         return look_encode(self.encoder, image, self.uses_depth)
 
-    def head(self, features: dict[str, torch.Tensor], dirdis: torch.Tensor) -> torch.Tensor:
+    def embedding(self, features: dict[str, torch.Tensor], dirdis: torch.Tensor) -> torch.Tensor:
+        """(N, 64) trunk features of a batch: what the output layer (and a gain head) reads."""
+        return self._trunk(features, dirdis)[0]
+
+    def _trunk(self, features: dict[str, torch.Tensor], dirdis: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         deg = dirdis[:, 0] * 360.0
         r = (dirdis[:, 1] * 10.0).clamp_min(0.05)
         cols = read_columns(features["map"].float(), deg)  # (N, 3 * 256 * rows): [offset, channel, row]
@@ -308,7 +312,11 @@ class LookNet(nn.Module):
         if self.uses_depth:
             d = profile_at(features["profile"].float(), deg) * 10.0  # m
             parts += [log_ratio(d, r), d / 10.0]
-        out = self.out(self.trunk(torch.cat(parts, dim=1)))
+        return self.trunk(torch.cat(parts, dim=1)), r
+
+    def head(self, features: dict[str, torch.Tensor], dirdis: torch.Tensor) -> torch.Tensor:
+        z, r = self._trunk(features, dirdis)
+        out = self.out(z)
         base = self._base_features(r) @ self.base.to(out.dtype)
         return torch.cat([out[:, :1] + base[:, None], out[:, 1:]], dim=1)
 

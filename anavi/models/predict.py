@@ -23,6 +23,7 @@ from torch import nn
 
 from anavi.config import ModelSpec
 from anavi.models.data import AnpDataset, normalise_images, prepare_image
+from anavi.models.gains import GAIN_HEAD_MODELS, GainHead, gain_features, predict_gains
 from anavi.models.inputs import TrainRange, check_depth, check_panorama, warn_outside
 from anavi.models.nets import DEPTH_MODELS, IMAGE_MODELS, AnpNet, LookNet, encode_images, image_channels
 from anavi.models.train import (
@@ -37,7 +38,7 @@ from anavi.models.train import (
     outputs_to_db,
 )
 
-__all__ = ["load_checkpoint", "predict", "predict_grid", "predict_one"]
+__all__ = ["load_checkpoint", "predict", "predict_gains_of", "predict_grid", "predict_one", "predict_one_gains"]
 
 
 def load_checkpoint(path: str | Path, expect_name: str | None = None) -> tuple[nn.Module, ModelSpec]:
@@ -51,7 +52,8 @@ def load_checkpoint(path: str | Path, expect_name: str | None = None) -> tuple[n
     Returns
     -------
     (model on CPU in eval mode, its ModelSpec).  ``model.train_range`` is the checkpoint's
-    :class:`~anavi.models.inputs.TrainRange` (None for checkpoints written without one).
+    :class:`~anavi.models.inputs.TrainRange` (None for checkpoints written without one); ``model.gain_head``
+    its :class:`~anavi.models.gains.GainHead` (None for a model without one).
 
     Raises
     ------
@@ -72,6 +74,10 @@ def load_checkpoint(path: str | Path, expect_name: str | None = None) -> tuple[n
     except RuntimeError as err:
         raise CheckpointError(f"{path}: weights do not fit model {spec.name!r} ({str(err).splitlines()[0]})") from None
     model.eval()
+    try:
+        model.gain_head = GainHead.from_state(ck["gain_head"]) if "gain_head" in ck else None
+    except (KeyError, TypeError, AttributeError):
+        raise CheckpointError(f"{path}: invalid gain_head") from None
     try:
         model.train_range = TrainRange.from_dict(ck.get("train_range"))
     except (KeyError, TypeError, ValueError):
@@ -94,6 +100,67 @@ def predict(model: nn.Module, ds: AnpDataset, device: str | torch.device | None 
     data = _Features(ds, _cache_features(model, ds, dev)) if isinstance(model, (AnpNet, LookNet)) else ds
     _, pred = _evaluate(model, data, m, 0.1, dev, batch_size)
     return pred
+
+
+def predict_gains_of(model: nn.Module, ds: AnpDataset, device: str | torch.device | None = None) -> np.ndarray | None:
+    """Predicted octave gains re free field at 1 m of every sample of ``ds``: (N, K) float64 dB in the order of
+    ``model.gain_head.keys``; None for a model without a gain head."""
+    head = getattr(model, "gain_head", None)
+    if head is None:
+        return None
+    dev = _device(device)
+    model = model.to(dev).eval()
+    data = _Features(ds, _cache_features(model, ds, dev)) if isinstance(model, (AnpNet, LookNet)) else ds
+    return predict_gains(model, head, data, dev)
+
+
+def predict_one_gains(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_rgb: np.ndarray | None,
+                      direction_deg: float, distance_m: float, depth_m: np.ndarray | None = None) -> np.ndarray:
+    """Predicted octave gains re free field at 1 m at one listener: (K,) float64 dB (``model.gain_head.keys``).
+
+    Inputs, checks and warnings as :func:`predict_one`.
+
+    Raises
+    ------
+    ValueError
+        As :func:`predict_one`, or a model without a gain head (``pano*``, ``ego``, checkpoints written before
+        gain heads existed).
+    """
+    model, spec = load_checkpoint(checkpoint) if isinstance(checkpoint, (str, Path)) else checkpoint
+    head = getattr(model, "gain_head", None)
+    if head is None:
+        raise ValueError(f"model {spec.name}: its checkpoint has no gain head (models with one: "
+                         f"{', '.join(GAIN_HEAD_MODELS)}; retrain to add it)")
+    d, r = _check_query(direction_deg, distance_m, "predict_one_gains")
+    _no_oracle(spec, "predict_one_gains")
+    _check_images(spec, panorama_rgb, depth_m, "predict_one_gains")
+    warn_outside(getattr(model, "train_range", None), [d], [r], spec.name)
+    dirdis = torch.tensor([[d / 360.0, r / 10.0]], dtype=torch.float32)
+    model.eval()
+    dev = next((p.device for p in model.parameters()), torch.device("cpu"))
+    batch: dict[str, Any] = {"dirdis": dirdis}
+    if isinstance(model, LookNet):
+        from anavi.models.features import encode_batches
+
+        rgb, dep = prepare_image(spec.name, (spec.image_height, spec.image_width), rgb=panorama_rgb,
+                                 depth_m=depth_m, direction_deg=d)
+        img = normalise_images(None if rgb is None else rgb[None], None if dep is None else dep[None])
+        batch["features"] = _to(encode_batches(model, lambda idx: img, 1, dev), dev)
+    x = gain_features(model, head.kind, batch, dev)
+    return head.predict_features(x, dirdis)[0]
+
+
+def _check_query(direction_deg: float, distance_m: float, caller: str) -> tuple[float, float]:
+    """(direction modulo 360, distance) as floats, or ValueError naming ``caller``."""
+    try:
+        d, r = float(direction_deg), float(distance_m)
+    except (TypeError, ValueError):
+        raise ValueError(f"{caller}: direction_deg and distance_m must be numbers") from None
+    if not math.isfinite(d):
+        raise ValueError(f"{caller}: direction_deg must be finite, got {direction_deg!r}")
+    if not math.isfinite(r) or r < 0:
+        raise ValueError(f"{caller}: distance_m must be finite and >= 0, got {distance_m!r}")
+    return d % 360.0, r
 
 
 def _check_images(spec: ModelSpec, panorama_rgb: np.ndarray | None, depth_m: np.ndarray | None,

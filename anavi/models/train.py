@@ -34,6 +34,7 @@ from anavi.models.baselines import DirDisMlp, DisLinReg, DistanceLaw, Heuristic,
 from anavi.models.bins import DB_RANGE, bin_centroid
 from anavi.models.data import AnpDataset
 from anavi.models.features import dataset_features
+from anavi.models.gains import fit_gain_head
 from anavi.models.inputs import TrainRange
 from anavi.models.nets import (
     CLOSED_FORM_MODELS,
@@ -220,6 +221,15 @@ def _evaluate(model: nn.Module, data, m: int, delta: float, device, batch_size: 
     return losses / max(n, 1), np.concatenate(preds) if preds else np.zeros(0)
 
 
+def _gain_head(model: nn.Module, spec: ModelSpec, train_data, val_data, train_ds: AnpDataset, val_ds: AnpDataset,
+               device) -> dict:
+    """``{"gain_head": state}`` of the model's gain head fitted on the training labels' octave gains
+    (:mod:`anavi.models.gains`), or ``{}`` for a model without one or labels without gains."""
+    head = fit_gain_head(model, spec.name, train_data, val_data, train_ds.gains, val_ds.gains, train_ds.gain_keys,
+                         device)
+    return {} if head is None else {"gain_head": head.state()}
+
+
 def _save(obj: dict, path: Path) -> None:
     """``torch.save`` into memory, then an atomic write (a full disk is a ``WriteError`` naming ``path``)."""
     buf = io.BytesIO()
@@ -285,8 +295,9 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
             model.fit(train_ds.dirdis.to(dev), train_ds.geo.to(dev), train_ds.y.to(dev))
         val_loss, pred = _evaluate(model, val_ds, m, spec.huber_delta, dev)
         mae = float(np.mean(np.abs(pred - val_ds.max_db))) if len(pred) else float("nan")
+        head = _gain_head(model, spec, train_ds, val_ds, train_ds, val_ds, dev)
         secs = time.perf_counter() - t0
-        _save({**base, "state_dict": model.state_dict(), "epoch": 0, "val_loss": val_loss}, best_path)
+        _save({**base, "state_dict": model.state_dict(), "epoch": 0, "val_loss": val_loss, **head}, best_path)
         metrics.unlink(missing_ok=True)
         _append_metrics(metrics, {"epoch": 0, "train_loss": float("nan"), "val_loss": val_loss, "val_mae_db": mae,
                                   "lr": 0.0})
@@ -374,7 +385,9 @@ def train_model(spec: ModelSpec, train_ds: AnpDataset, val_ds: AnpDataset, out_d
     bar.close()
     if best_state is not None:  # the best epoch's model, whole (a frozen encoder included): best.pt
         model.load_state_dict(best_state, strict=not frozen)
-        _save({**base, "state_dict": model.state_dict(), "epoch": best_epoch, "val_loss": best_loss}, best_path)
+        head = _gain_head(model, spec, train_data, val_data, train_ds, val_ds, dev)
+        _save({**base, "state_dict": model.state_dict(), "epoch": best_epoch, "val_loss": best_loss, **head},
+              best_path)
     best_mae = float("nan")
     if best_path.exists():
         with metrics.open() as fh:

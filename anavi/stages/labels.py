@@ -15,6 +15,7 @@ from anavi.acoustics.label_histogram import label_histogram_png
 from anavi.acoustics.label_quality import calibrate, measure_noise, path_type
 from anavi.acoustics.labels import acoustic_parameters, normalised_label, parameter_keys
 from anavi.acoustics.storage import decode_ir
+from anavi.acoustics.transfer import FREE_FIELD_FILE, band_energy
 from anavi.config import (
     LabelsParams,
     block_dict,
@@ -47,15 +48,43 @@ def _pose_geometry(poses_dir: str | Path, split: str | None = None, scene_id: st
     return {r["sample_id"]: {**r, "path_type": path_type(r["line_of_sight"], r["same_room"])} for r in cols}
 
 
-def _ir_labels(table: pa.Table, cfg: LabelsParams, where: str) -> tuple[list[dict], list[dict | None]]:
-    """(rows without the IR column, acoustic parameters of each IR or None when it cannot be analysed)."""
+def free_field_energy(rir_dir: str | Path, cfg: LabelsParams) -> dict[str, np.ndarray]:
+    """``engine_settings_hash`` -> (B,) band energy of that engine's free-field IR at 1 m
+    (``rir_dir/free_field.json``, :func:`anavi.stages.rir.free_field_references`) in ``cfg.gain_bands_hz``."""
+    path = Path(rir_dir) / FREE_FIELD_FILE
+    try:
+        refs = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{path}: no free-field reference (rerun the rir stage)") from None
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path}: not a free-field reference file ({err})") from None
+    out = {}
+    for key, ref in refs.items():
+        try:
+            out[key] = band_energy(np.asarray(ref["ir"], dtype=np.float64), float(ref["sample_rate"]),
+                                   cfg.gain_bands_hz, where=f"{path}: {key}")
+        except (KeyError, TypeError, IRError) as err:
+            raise ValueError(f"{path}: entry {key}: not a free-field IR ({err})") from None
+    return out
+
+
+def _ir_labels(table: pa.Table, cfg: LabelsParams, where: str, references: dict[str, np.ndarray] | None = None
+               ) -> tuple[list[dict], list[dict | None]]:
+    """(rows without the IR column, acoustic parameters of each IR or None when it cannot be analysed);
+    ``references``: :func:`free_field_energy` (gains NaN without)."""
     cols = table.drop_columns(["ir_pcm"]).to_pylist()
     pcm_col = table.column("ir_pcm")
     out: list[dict | None] = []
     for i, row in enumerate(cols):
         ir = decode_ir(pcm_col[i].values.to_numpy(zero_copy_only=False), row["ir_scale"], row["ir_length"])
+        ref = None
+        if references is not None:
+            ref = references.get(row["engine_settings_hash"])
+            if ref is None:
+                raise ValueError(f"{where}: sample {row['sample_id']}: engine settings {row['engine_settings_hash']} "
+                                 f"have no free-field reference in {FREE_FIELD_FILE} (rerun the rir stage)")
         try:
-            out.append(acoustic_parameters(ir, row["sample_rate"], cfg,
+            out.append(acoustic_parameters(ir, row["sample_rate"], cfg, reference_energy=ref,
                                            where=f"{where}: sample {row['sample_id']} call {row['call']}"))
         except IRError as err:
             row["error"] = str(err)
@@ -136,7 +165,7 @@ def label_partition(split: str, scene_id: str, cfg: LabelsParams, rir_dir: str |
     rir = read_dataset(samples_dir(rir_dir), RIR, partition={"split": split, "scene_id": scene_id})
     rir = rir.sort_by([("sample_id", "ascending"), ("call", "ascending")])
     geometry = _pose_geometry(poses_dir, split, scene_id)
-    rows, params = _ir_labels(rir, cfg, f"{rir_dir}: scene {scene_id}")
+    rows, params = _ir_labels(rir, cfg, f"{rir_dir}: scene {scene_id}", free_field_energy(rir_dir, cfg))
     per_sample: dict[str, list[dict]] = {}
     first: dict[str, dict] = {}
     rejected = []

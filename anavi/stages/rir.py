@@ -17,6 +17,8 @@ from anavi.acoustics.backends import make_backend
 from anavi.acoustics.label_quality import path_type, select_check_poses
 from anavi.acoustics.material_assignment import scene_acoustics
 from anavi.acoustics.storage import encode_ir
+from anavi.acoustics.free_field import free_field_ir
+from anavi.acoustics.transfer import FREE_FIELD_FILE, REFERENCE_DISTANCE_M, reference_amplitude
 from anavi.config import (
     RirParams,
     block_dict,
@@ -238,7 +240,32 @@ def rir_summary(chunks: list[RirChunk], cfg: RirParams) -> dict:
     return out
 
 
-def finish_rir(summary: dict, out_dir: str | Path) -> Path:
+def free_field_references(cfg: RirParams) -> dict[str, dict]:
+    """The engine's free-field IR at 1 m for each fidelity's settings (:func:`anavi.acoustics.free_field.free_field_ir`),
+    keyed by the ``engine_settings_hash`` the IR rows of that fidelity carry: ``{hash: {"backend", "fidelities",
+    "sample_rate" (Hz), "distance_m" (1.0), "amplitude" (sqrt of the IR's energy), "ir" (samples, trailing zeros
+    cut)}}``.  What the ``labels`` stage measures the transfer gains against."""
+    out: dict[str, dict] = {}
+    for name in sorted(cfg.fidelities):
+        backend = make_backend(cfg.with_fidelity(cfg.fidelities[name]))
+        key = backend.settings_hash()
+        if key in out:
+            out[key]["fidelities"].append(name)
+            continue
+        ir = free_field_ir(backend, REFERENCE_DISTANCE_M)
+        nz = np.flatnonzero(ir)
+        ir = ir[: int(nz[-1]) + 1] if nz.size else ir[:1]
+        out[key] = {"backend": backend.name, "fidelities": [name], "sample_rate": int(backend.sample_rate),
+                    "distance_m": REFERENCE_DISTANCE_M, "amplitude": reference_amplitude(ir),
+                    "ir": [float(v) for v in ir]}
+    return out
+
+
+def finish_rir(summary: dict, out_dir: str | Path, cfg: RirParams | None = None) -> Path:
     """Write ``summary.json``: :func:`rir_summary` plus the flow's counts of chunks and rows (cache hits and
-    seconds are the run record's: they depend on the run, not on the data)."""
+    seconds are the run record's: they depend on the run, not on the data); with ``cfg`` also
+    ``free_field.json`` (:func:`free_field_references`)."""
+    if cfg is not None:
+        atomic_write_bytes(Path(out_dir) / FREE_FIELD_FILE,
+                           json.dumps(free_field_references(cfg), indent=1, sort_keys=True).encode())
     return atomic_write_bytes(Path(out_dir) / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())

@@ -79,6 +79,12 @@ class AcousticBackend(ABC):
         return canonical_hash(self.settings())
 
     @abstractmethod
+    def direct_only(self) -> AcousticBackend:
+        """The same engine and settings with only the direct sound simulated (no reflections, rays,
+        diffraction or transmission): what :func:`anavi.acoustics.transfer.free_field_ir` measures the
+        engine's level convention with."""
+
+    @abstractmethod
     def simulate(
         self,
         mesh: SceneMesh,

@@ -205,6 +205,10 @@ class PyroomacousticsBackend(AcousticBackend):
         self.params = PyroomacousticsParams() if params is None else params
         self.sample_rate = int(self.params.sample_rate)
 
+    def direct_only(self) -> PyroomacousticsBackend:
+        """This engine with the direct path only (``max_order`` 0, no ray tracing; air absorption as set)."""
+        return PyroomacousticsBackend(self.params.model_copy(update={"max_order": 0, "ray_tracing": False}))
+
     def settings(self) -> dict:
         """The backend's full configuration (params block, pyroomacoustics version and constants)."""
         import pyroomacoustics as pra

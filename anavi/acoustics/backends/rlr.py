@@ -176,6 +176,11 @@ class RlrBackend(AcousticBackend):
         self.params = params
         self.sample_rate = int(params.sample_rate)
 
+    def direct_only(self) -> RlrBackend:
+        """This engine with the direct path only (``indirect``, ``diffraction``, ``transmission`` off)."""
+        return RlrBackend(self.params.model_copy(update={"indirect": False, "diffraction": False,
+                                                          "transmission": False}))
+
     # ------------------------------------------------------------------ config
     def _config(self):
         import rlr_audio_propagation as rlr
