@@ -134,6 +134,12 @@ stages:
       - anavi/acoustics/storage.py
       - anavi/stages/rir.py
       - flows/rir.py
+      - anavi/acoustics/ir.py
+      - anavi/acoustics/levels.py
+      - anavi/acoustics/transfer.py
+      - anavi/acoustics/weighting.py
+      - anavi/scenes/__init__.py
+      - anavi/scenes/boxes.py
     params:
       - rir.backend
       - rir.rlr
@@ -178,6 +184,7 @@ stages:
       - anavi/acoustics/weighting.py
       - anavi/stages/labels.py
       - flows/labels.py
+      - anavi/acoustics/transfer.py
     params:
       - labels.rho_kg_m3
       - labels.c_m_s
@@ -186,6 +193,7 @@ stages:
       - labels.db_norm
       - labels.audible_band_hz
       - labels.octave_bands_hz
+      - labels.gain_bands_hz
       - labels.c50_ms
       - labels.direct_window_ms
       - labels.reciprocity
@@ -267,6 +275,7 @@ stages:
       - anavi/acoustics/weighting.py
       - anavi/stages/recordings.py
       - flows/recordings.py
+      - anavi/acoustics/transfer.py
     params:
       - recordings.manifest
       - recordings.channel
@@ -322,6 +331,10 @@ stages:
       - anavi/acoustics/weighting.py
       - anavi/stages/maps.py
       - flows/maps.py
+      - anavi/acoustics/transfer.py
+      - anavi/acoustics/label_quality.py
+      - anavi/scenes/boxes.py
+      - anavi/stages/rir.py
     params:
       - maps.scenes
       - maps.n_scenes
@@ -349,6 +362,7 @@ stages:
       - labels.db_norm
       - labels.audible_band_hz
       - labels.octave_bands_hz
+      - labels.gain_bands_hz
       - labels.c50_ms
       - labels.direct_window_ms
       - labels.reciprocity
@@ -394,6 +408,7 @@ stages:
       - anavi/acoustics/weighting.py
       - anavi/stages/pretrain.py
       - flows/pretrain.py
+      - anavi/acoustics/transfer.py
     params:
       - pretrain.image_height
       - pretrain.image_width
@@ -442,6 +457,7 @@ stages:
         - flows/api.py
         - flows/cluster.py
         - flows/train.py
+        - anavi/acoustics/transfer.py
       params:
         - train.models.${key}
       outs:
@@ -488,11 +504,13 @@ stages:
       - anavi/acoustics/weighting.py
       - anavi/stages/plan.py
       - flows/plan.py
+      - anavi/acoustics/transfer.py
     params:
       - plan.seed
       - plan.lattice_m
       - plan.actions
       - plan.robot
+      - plan.action
       - plan.exposure_ref_db
       - plan.noise_lambda
       - plan.preset
@@ -519,6 +537,8 @@ stages:
       - data/train
       - data/maps
       - data/scenes
+      - data/rir
+      - data/recordings
       - anavi/__init__.py
       - anavi/config
       - anavi/schemas.py
@@ -555,6 +575,9 @@ stages:
       - anavi/stages/evaluate.py
       - anavi/stages/train.py
       - flows/evaluate.py
+      - anavi/acoustics/transfer.py
+      - anavi/recordings
+      - anavi/stages/listener.py
     params:
       - evaluate.split
       - evaluate.models
@@ -571,6 +594,8 @@ stages:
       - evaluate.batch_size
       - evaluate.map_models
       - evaluate.mark_db
+      - evaluate.listener_actions
+      - evaluate.listener_max_pairs
     outs:
       - data/evaluate/evaluation.json
       - data/evaluate/summary.json
@@ -646,6 +671,7 @@ stages:
       - labels.db_norm
       - labels.audible_band_hz
       - labels.octave_bands_hz
+      - labels.gain_bands_hz
       - labels.c50_ms
       - labels.direct_window_ms
       - labels.reciprocity
@@ -711,10 +737,13 @@ stages:
       - evaluate.batch_size
       - evaluate.map_models
       - evaluate.mark_db
+      - evaluate.listener_actions
+      - evaluate.listener_max_pairs
       - plan.seed
       - plan.lattice_m
       - plan.actions
       - plan.robot
+      - plan.action
       - plan.exposure_ref_db
       - plan.noise_lambda
       - plan.preset

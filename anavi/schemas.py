@@ -233,6 +233,10 @@ RECORDINGS_MANIFEST = pa.schema(
         pa.field("take", pa.int32(), nullable=True),
         pa.field("velocity_m_s", pa.float64(), nullable=True),
         pa.field("distance_m", pa.float64(), nullable=True),  # horizontal robot -> microphone, m
+        # source rows: the microphone's (3-D) distance from the robot's sound, m (default 1.0; > 0): the action
+        # profiles bring the take to 1 m by the free-field law (+20 log10(mic_distance_m / 1 m) dB); null on
+        # listener rows that leave it empty (unused there: distance_m and the room set their level)
+        pa.field("mic_distance_m", pa.float64(), nullable=True),
         pa.field("direction", pa.string(), nullable=False),  # as written in the manifest
         pa.field("direction_deg", pa.float64(), nullable=True),  # [0, 360) CCW from east; null at the origin
         pa.field("offset_x_m", pa.float64(), nullable=True),  # microphone - robot, east, m
@@ -268,6 +272,17 @@ RECORDING_LEVEL_KEYS: tuple[str, ...] = (
     "fft_max_db", "fft_max_db_unclipped", "loudness_lufs",
 )
 
+# Octave-band levels of the trimmed segment (band_lzeq_db_<tag> unweighted, band_laeq_db_<tag> A-weighted),
+# dB SPL or dBFS as the other levels, for the bands of anavi.acoustics.transfer.GAIN_BANDS_HZ (63 Hz - 8 kHz,
+# tags by anavi.acoustics.transfer.band_tag; tests hold the two equal): the energy of the segment's FFT bins in
+# [fc / sqrt 2, fc sqrt 2) (zero-padded to 1 Hz bins; A-weighting as the power gain on the bins) per second of
+# segment.  Bands tile the spectrum: their energies sum to the segment's between 44.5 Hz and 11.3 kHz (or
+# Nyquist).  NaN for a band whose lower edge is at or above Nyquist.
+SPECTRUM_BAND_TAGS: tuple[str, ...] = ("63", "125", "250", "500", "1000", "2000", "4000", "8000")
+RECORDING_BAND_KEYS: tuple[str, ...] = tuple(
+    f"band_l{w}eq_db_{t}" for w in ("z", "a") for t in SPECTRUM_BAND_TAGS
+)
+
 RECORDINGS = pa.schema(
     # the manifest's columns, except its requested trim bounds: trim_start_s / trim_end_s below are the
     # bounds used (the requested ones when trim_method is manifest)
@@ -291,8 +306,11 @@ RECORDINGS = pa.schema(
         pa.field("level_offset_db", pa.float64(), nullable=True),  # level = dBFS + this (0 uncalibrated)
     ]
     + [pa.field(k, pa.float64(), nullable=True) for k in RECORDING_LEVEL_KEYS]
+    + [pa.field(k, pa.float64(), nullable=True) for k in RECORDING_BAND_KEYS]
     + [
-        pa.field("trimmed_path", pa.string(), nullable=True),  # FLAC, relative to the recordings folder
+        # FLAC (PCM_24 by default), relative to the recordings folder: the trimmed segment's full-scale
+        # samples as read (uncalibrated: dB SPL = dBFS + level_offset_db)
+        pa.field("trimmed_path", pa.string(), nullable=True),
         pa.field("picture_path", pa.string(), nullable=True),  # PNG, relative to the recordings folder
     ],
     metadata={"anavi.table": "recordings"},
@@ -300,6 +318,16 @@ RECORDINGS = pa.schema(
 
 # Source level per robot action (recordings of role source): what the planner reads.  dB means are
 # arithmetic means of the takes' levels; sd is the sample standard deviation (ddof 1; NaN for one take).
+# The *_1m_* columns are the action at 1 m in free field: each take is brought to 1 m by the free-field law
+# (ref_1m_db = 20 log10(mic_distance_m / 1 m) added to its levels; a close microphone also hears some room,
+# which this does not remove) and the takes are energy-averaged (10 log10 mean 10^(L/10)).  The octave bands
+# (SPECTRUM_BAND_TAGS) are the recordings' band_l?eq_db_<tag> brought to 1 m; NaN where no take has the band.
+# source_recording_id is the take whose trimmed audio a convolution uses (the first by recording_id), with its
+# calibration offset and microphone distance (anavi.recordings.profiles.source_signal).
+ACTION_PROFILE_BAND_KEYS: tuple[str, ...] = tuple(
+    f"band_l{w}eq_1m_db_{t}" for w in ("z", "a") for t in SPECTRUM_BAND_TAGS
+)
+
 ACTION_PROFILES = pa.schema(
     [
         pa.field("robot", pa.string(), nullable=False),
@@ -308,7 +336,7 @@ ACTION_PROFILES = pa.schema(
         pa.field("velocity_m_s", pa.float64(), nullable=True),  # mean of the takes that give one
         pa.field("level_unit", pa.string(), nullable=False),  # dB SPL | dBFS
         pa.field("n", pa.int32(), nullable=False),  # takes
-        pa.field("laeq_db", pa.float64(), nullable=False),
+        pa.field("laeq_db", pa.float64(), nullable=False),  # at the microphone (mic_distance_m)
         pa.field("laeq_sd_db", pa.float64(), nullable=False),
         pa.field("lafmax_db", pa.float64(), nullable=False),
         pa.field("lafmax_sd_db", pa.float64(), nullable=False),
@@ -316,6 +344,16 @@ ACTION_PROFILES = pa.schema(
         pa.field("lzfmax_sd_db", pa.float64(), nullable=False),
         pa.field("sessions", pa.string(), nullable=False),  # ','-separated
         pa.field("recording_ids", pa.string(), nullable=False),  # ','-separated
+        pa.field("mic_distance_m", pa.float64(), nullable=False),  # mean over takes, m
+        pa.field("ref_1m_db", pa.float64(), nullable=False),  # mean over takes of 20 log10(mic_distance_m / 1 m), dB
+        pa.field("laeq_1m_db", pa.float64(), nullable=False),  # at 1 m in free field, energy mean, dB(A)
+        pa.field("lafmax_1m_db", pa.float64(), nullable=False),  # at 1 m in free field, energy mean, dB(A)
+    ]
+    + [pa.field(k, pa.float64(), nullable=True) for k in ACTION_PROFILE_BAND_KEYS]
+    + [
+        pa.field("source_recording_id", pa.string(), nullable=False),  # the take a convolution uses
+        pa.field("source_level_offset_db", pa.float64(), nullable=False),  # its dB SPL - dBFS (0: dBFS)
+        pa.field("source_mic_distance_m", pa.float64(), nullable=False),  # its microphone distance, m
     ],
     metadata={"anavi.table": "action_profiles"},
 )
@@ -346,6 +384,9 @@ RECORDINGS_COMPARISON = pa.schema(
         pa.field("physical_db", pa.float64(), nullable=True),
         pa.field("error_linear_db", pa.float64(), nullable=True),
         pa.field("error_physical_db", pa.float64(), nullable=True),
+        # the spectral way: the action's octave spectrum at 1 m + the model's predicted octave gains, dB(A)
+        pa.field("spectral_db", pa.float64(), nullable=True),
+        pa.field("error_spectral_db", pa.float64(), nullable=True),
         pa.field("error", pa.string(), nullable=True),  # why a row has no prediction
     ],
     metadata={"anavi.table": "recordings_comparison"},

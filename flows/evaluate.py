@@ -40,7 +40,8 @@ def maps_task(scene_id: str, cfg: EvaluateParams, checkpoints: dict, maps_dir: s
 @stage_flow("evaluate")
 def evaluate(params_path: str = "params.yaml", labels_dir: str = "data/labels", views_dir: str = "data/views",
              poses_dir: str = "data/poses", train_dir: str = "data/train", maps_dir: str = "data/maps",
-             scenes_dir: str = "data/scenes", out_dir: str = "data/evaluate",
+             scenes_dir: str = "data/scenes", rir_dir: str = "data/rir", recordings_dir: str = "data/recordings",
+             out_dir: str = "data/evaluate",
              overrides: dict[str, Any] | None = None) -> dict:
     """Every trained model on the held-out split: metrics, tables, figures and acoustic maps.
 
@@ -54,6 +55,9 @@ def evaluate(params_path: str = "params.yaml", labels_dir: str = "data/labels", 
         Folder of the ``maps`` stage (simulator maps); the maps part is skipped when it does not exist.
     scenes_dir
         Folder of the ``scenes`` stage (walls of the map pictures; drawn without when it does not exist).
+    rir_dir, recordings_dir
+        Folders of the ``rir`` and ``recordings`` stages: the listener's dB(A) of each recorded action
+        (:mod:`anavi.stages.listener`); skipped when either does not exist.
     out_dir
         The folder this stage writes (replaced only when the stage succeeds).
     overrides
@@ -85,7 +89,9 @@ def evaluate(params_path: str = "params.yaml", labels_dir: str = "data/labels", 
                                      poses_dir=str(poses), scenes_dir=scenes_path, out_dir=str(tmp))
             maps = stages.maps_metrics(cfg, [r for scene_rows in rows for r in scene_rows])
         t2 = time.perf_counter()
-        metrics = stages.finish_evaluate(cfg, results, labels, poses, tmp, maps)
+        rir_path = Path(rir_dir).resolve() if Path(rir_dir).is_dir() else None
+        rec_path = Path(recordings_dir).resolve() if Path(recordings_dir).is_dir() else None
+        metrics = stages.finish_evaluate(cfg, results, labels, poses, tmp, maps, rir_path, rec_path)
     log.info("evaluate: predictions %.1f s, maps %.1f s (%d scenes), metrics/tables/figures %.1f s",
              t1 - t0, t2 - t1, len(scenes), time.perf_counter() - t2)
     # timings are facts of this run (not written into out_dir): returned for the run record

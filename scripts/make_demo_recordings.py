@@ -10,9 +10,14 @@ deterministic (seeded; the WAV, PNG and CSV bytes are identical on every run):
   Sound travels through pyroomacoustics image-source RIRs (order 12, no ray tracing, so no randomness)
   with carpet floor, acoustic-tile ceiling and plaster walls.
 * Robot sounds (dry, 16 kHz mono): Hello Robot Stretch moving forward fast/slow (motor whine with gear
-  noise and wheel rumble), Unitree Go2 running/walking (footfall impacts at the gait rate with motor whine).
-  Levels at the origin microphone (25 cm above the speaker, the paper's "0 m, origin") near the paper's
-  source levels (Stretch fast ~76 dB, Go2 running ~98 dB LAFmax).
+  noise and wheel rumble: tonal, loudest octave 500 Hz), Unitree Go2 running/walking (footfall impacts at the
+  gait rate with motor whine), and a robot vacuum cleaning (``vacuum``/``clean``/``normal``, two takes: a
+  broadband fan and brush hiss, most of its energy between 1 and 4 kHz, with a faint brush-roll rumble), so
+  that the action profiles' octave spectra differ clearly.  Levels at the origin microphone (25 cm above the
+  speaker, the paper's "0 m, origin") near the paper's source levels (Stretch fast ~76 dB, Go2 running ~98 dB
+  LAFmax; the vacuum 72 dB LZeq, i.e. ~61 dB(A) at 1 m, a quiet robot vacuum).  Every source row gives
+  ``mic_distance_m`` 0.25 (the origin microphone's distance from the speaker), so that the action profiles
+  bring the takes to 1 m by the free-field law (-12.04 dB).
 * Protocol as the paper: the operator's footsteps, "Action" (a two-syllable speech-like burst), the robot
   sound, "Cut", footsteps.  Speech is a formant-filtered pulse train band-limited to 300-3400 Hz.
   One recording has no markers (energy trimming), one has explicit trim bounds in the manifest.
@@ -21,7 +26,10 @@ deterministic (seeded; the WAV, PNG and CSV bytes are identical on every run):
   uncalibrated (levels in dBFS, flagged).
 * ``panorama.png``: a 64 x 256 anavi panorama of the room from the robot (Embree render; left edge at 45
   degrees, clockwise), used with the heuristic model by the stage's comparison table.
-* Background: pink noise at 32 dB SPL.  Files are 16-bit PCM WAV, about 2.3 MB in all.
+* Background: pink noise at 32 dB SPL.  Files are 16-bit PCM WAV, about 2.4 MB in all.
+* Randomness: one generator seeded with ``--seed`` draws everything of the Stretch and Go2 recordings, in
+  manifest order; the vacuum takes (added later) draw from their own generator (``[seed, 1]``), so that the
+  older files keep their bytes.
 
 The true robot-sound bounds (dry sound, before the room's reverberation) are in each row's ``notes``.
 """
@@ -55,7 +63,9 @@ ACTIONS = {
     ("stretch", "move_forward", "slow"): (0.1, 68.5),
     ("go2", "run", "fast"): (2.5, 94.6),
     ("go2", "walk", "normal"): (1.0, 87.5),
+    ("vacuum", "clean", "normal"): (0.25, 72.0),
 }
+MIC_DISTANCE_M = ORIGIN_MIC[2] - ROBOT[2]  # the origin microphone above the speaker: 0.25 m
 # listener positions: (direction phrase, east offset, north offset, line of sight, outside the room)
 POSITIONS = {"0.5m S": (0.0, -0.5, True, False), "1m N": (0.0, 1.0, True, False), "5m W": (-5.0, 0.0, True, False),
              "2m W": (-2.0, 0.0, True, False)}
@@ -109,6 +119,19 @@ def go2_sound(duration_s: float, running: bool, rng: np.random.Generator) -> np.
     whine = (np.sin(2 * np.pi * f_m * t) + 0.4 * np.sin(4 * np.pi * f_m * t)) * (0.6 + 0.4 * np.sin(2 * np.pi * rate * t))
     hiss = bandpass(pink(n, rng), 500.0, 6000.0)
     return fades(x + 0.15 * whine + 0.15 * hiss)
+
+
+def vacuum_sound(duration_s: float, rng: np.random.Generator) -> np.ndarray:
+    """Robot vacuum cleaning: fan and brush hiss (band noise 1-4 kHz), a fan blade-pass tone, a faint rumble."""
+    n = int(duration_s * FS)
+    t = np.arange(n) / FS
+    hiss = bandpass(rng.standard_normal(n), 1000.0, 4000.0, order=6)
+    hiss /= np.std(hiss)
+    f_b = 2350.0 * (1 + 0.004 * np.sin(2 * np.pi * 0.5 * t))
+    blade = 0.35 * np.sin(2 * np.pi * np.cumsum(f_b) / FS)
+    roll = signal.sosfilt(signal.butter(2, 250.0, fs=FS, output="sos"), rng.standard_normal(n))
+    roll *= 0.12 * (1 + 0.5 * np.sin(2 * np.pi * 23.0 * t)) / np.std(roll)
+    return fades(hiss + blade + roll)
 
 
 def syllable(duration_s: float, f0: float, formants: tuple[float, ...], rng: np.random.Generator) -> np.ndarray:
@@ -250,12 +273,18 @@ def main(argv: list[str] | None = None) -> int:
                 "calibration_level_db": "94", "calibration_hz": "1000"}
 
     def add(rid: str, key: tuple, take: int, role: str, position: str | None, device: dict, markers: bool = True,
-            explicit_trim: bool = False, jitter_db: float = 0.0) -> None:
+            explicit_trim: bool = False, jitter_db: float = 0.0, gen: np.random.Generator | None = None) -> None:
+        gen = rng if gen is None else gen
         robot, action, speed = key
         vel, level = ACTIONS[key]
-        dur = 2.0 + rng.uniform(-0.1, 0.1)
-        start = 1.45 + rng.uniform(-0.08, 0.08)
-        sound = stretch_sound(dur, speed == "fast", rng) if robot == "stretch" else go2_sound(dur, action == "run", rng)
+        dur = 2.0 + gen.uniform(-0.1, 0.1)
+        start = 1.45 + gen.uniform(-0.08, 0.08)
+        if robot == "stretch":
+            sound = stretch_sound(dur, speed == "fast", gen)
+        elif robot == "go2":
+            sound = go2_sound(dur, action == "run", gen)
+        else:
+            sound = vacuum_sound(dur, gen)
         if position is None:
             mic, direction, dist, los, outside = ORIGIN_MIC, "0m, origin", "0", "", ""
         else:
@@ -264,11 +293,12 @@ def main(argv: list[str] | None = None) -> int:
             direction, dist = position, f"{np.hypot(dx, dy):g}"
             los, outside = ("yes" if los_b else "no"), ("yes" if out_b else "no")
         offset = OFFSET_A if device["device"] == "phone_a" else OFFSET_B
-        x = recording(room, mic, sound, level + jitter_db, start, markers, rng, offset)
+        x = recording(room, mic, sound, level + jitter_db, start, markers, gen, offset)
         (out / f"{rid}.wav").write_bytes(wav_bytes(x))
         row = {**base, **device, "recording_id": rid, "file": f"{rid}.wav", "role": role, "robot": robot,
                "action": action, "speed": speed, "take": str(take), "velocity_m_s": f"{vel:g}", "distance_m": dist,
                "direction": direction, "line_of_sight": los, "outside_room": outside, "synthetic": "yes",
+               "mic_distance_m": f"{MIC_DISTANCE_M:g}" if role == "source" else "",
                "notes": f"synthetic: dry robot sound {start:.3f}-{start + dur:.3f} s"
                         + ("" if markers else ", no spoken markers")}
         if explicit_trim:
@@ -293,10 +323,13 @@ def main(argv: list[str] | None = None) -> int:
         tag = pos.replace(" ", "-")
         add(f"lst_go2_run_{tag}", run, 1, "listener", pos, phone_b)
     add("lst_go2_run_2mw_uncal", run, 1, "listener", "2m W", {"device": "phone_a", "calibration": "none"})
+    vacuum, vac_rng = ("vacuum", "clean", "normal"), np.random.default_rng([args.seed, 1])
+    add("src_vacuum_clean_1", vacuum, 1, "source", None, tone_cal, gen=vac_rng)
+    add("src_vacuum_clean_2", vacuum, 2, "source", None, tone_cal, jitter_db=0.4, gen=vac_rng)
 
     render_panorama(out / "panorama.png")
     cols = ["recording_id", "file", "session", "role", "robot", "action", "speed", "take", "velocity_m_s",
-            "distance_m", "direction", "line_of_sight", "outside_room", "device", "calibration", "calibration_file",
+            "distance_m", "mic_distance_m", "direction", "line_of_sight", "outside_room", "device", "calibration", "calibration_file",
             "calibration_level_db", "calibration_hz", "calibration_offset_db", "trim_start_s", "trim_end_s",
             "panorama", "synthetic", "notes"]
     buf = io.StringIO()
@@ -309,9 +342,13 @@ def main(argv: list[str] | None = None) -> int:
     (out / "README.md").write_text(
         "# Synthetic demo session of the `recordings` stage\n\n"
         "Generated by `python scripts/make_demo_recordings.py` (deterministic; the script's docstring says how): a "
-        "synthetic 7 x 4 m bedroom, Stretch and Go2 action sounds between spoken \"Action\"/\"Cut\" markers, a "
-        "94 dB SPL calibration tone, a panorama from the robot.  `manifest.csv` lists the recordings (columns: "
-        "`anavi/schemas.py` `RECORDINGS_MANIFEST`).  Not real audio: replace `recordings.manifest` in "
+        "synthetic 7 x 4 m bedroom, Stretch, Go2 and robot-vacuum action sounds between spoken \"Action\"/\"Cut\" "
+        "markers, a 94 dB SPL calibration tone, a panorama from the robot.  The actions' spectra differ: the "
+        "Stretch's motor whine (620 Hz and harmonics) and wheel rumble put its loudest octave at 500 Hz and more of "
+        "its unweighted energy below 1 kHz than above, the vacuum's fan and brushes nearly all of theirs between 1 "
+        "and 4 kHz.  Source takes are recorded 0.25 m from the robot's loudspeaker (`mic_distance_m`); "
+        "the action profiles bring them to 1 m by the free-field law.  `manifest.csv` lists the recordings "
+        "(columns: `anavi/schemas.py` `RECORDINGS_MANIFEST`).  Not real audio: replace `recordings.manifest` in "
         "`params.yaml` with a manifest of real recordings.\n")
     total = sum(p.stat().st_size for p in out.iterdir())
     print(f"wrote {len(rows)} recordings + calibration tone + panorama to {out} ({total / 1e6:.2f} MB)")

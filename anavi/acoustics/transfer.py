@@ -9,7 +9,7 @@ octave band ``b`` (centre ``fc``, brick-wall edges ``[fc / sqrt 2, fc sqrt 2)`` 
 with ``E_b`` the IR's energy in the band (Parseval: the sum of ``|FFT|^2`` over the band's bins / N) and
 ``h_ff`` the **same engine's** free-field IR at the reference distance :data:`REFERENCE_DISTANCE_M` (1 m):
 its direct sound alone, with the same settings (``global_volume``, sample rate, ...), simulated in an anechoic
-box by :func:`anavi.acoustics.free_field.free_field_ir`.  The engine's level convention therefore cancels: RLR with ``global_volume``
+box by :func:`anavi.stages.rir.free_field_ir`.  The engine's level convention therefore cancels: RLR with ``global_volume``
 0.25 gives a direct sound of amplitude ``~0.075 / r`` (measured 0.0749 at 1 m, ``0.3 * global_volume``),
 pyroomacoustics ``~1 / (4 pi r)`` after its fractional-delay filter (measured energy 0.98 / (4 pi)^2 ... see
 ``tests/acoustics/test_transfer.py``); both give ``G_b = 0`` dB at 1 m in free field and
@@ -111,7 +111,7 @@ def octave_gains_db(ir: np.ndarray, sample_rate: float, reference_energy: np.nda
     ----------
     ir : (N,) float, the robot -> listener IR (engine units)
     sample_rate : float, Hz
-    reference_energy : (B,) float, :func:`band_energy` of the engine's :func:`free_field_ir` (same bands)
+    reference_energy : (B,) float, :func:`band_energy` of the engine's :func:`anavi.stages.rir.free_field_ir` (same bands)
     bands_hz : (B,) centre frequencies, Hz
 
     Returns

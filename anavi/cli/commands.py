@@ -241,7 +241,8 @@ def cmd_evaluate(args) -> tuple[str, dict]:
     from flows.evaluate import evaluate
 
     m = _run(evaluate, params_path=args.params, labels_dir=args.labels, views_dir=args.views, poses_dir=args.poses,
-             train_dir=args.train, maps_dir=args.maps, scenes_dir=args.scenes, out_dir=args.out)
+             train_dir=args.train, maps_dir=args.maps, scenes_dir=args.scenes, rir_dir=args.rir,
+             recordings_dir=args.recordings, out_dir=args.out)
     print(f"anavi evaluate: {len(m['models'])} models on {m.get('n_pairs')} {_params(args).evaluate.split} pairs "
           f"({m['n_scenes']} scenes){_claims_line(m)}; wrote {args.out}/metrics.json")
     return args.out, m.get("run", {})

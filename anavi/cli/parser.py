@@ -222,6 +222,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--train", default="data/train", help=TRAIN_HELP)
     p.add_argument("--maps", default="data/maps", help="simulator maps of the maps stage (skipped when absent)")
     p.add_argument("--scenes", default="data/scenes", help="scene meshes (walls of the map pictures)")
+    p.add_argument("--rir", default="data/rir", help="IRs of the rir stage (the listener's dB(A); skipped when absent)")
+    p.add_argument("--recordings", default="data/recordings",
+                   help="action profiles and source takes of the recordings stage (skipped when absent)")
     p.add_argument("--out", default="data/evaluate", help="output folder (default: data/evaluate)")
     p.set_defaults(func=cmd_evaluate)
 

@@ -167,7 +167,10 @@ class PlanParams(_Block):
     hard limit.  ``n_triples`` random start/goal/listener triples (start and goal at least
     ``min_start_goal_m`` apart) are planned with every source of ``cost_sources`` (``anp`` uses the
     trained ``model``, ``data/train/<model>/best.pt``) at ``noise_lambda`` and over ``lambda_grid``, and
-    judged by the simulator's maps.
+    judged by the simulator's maps.  ``action`` (``robot/action/speed`` of the ``recordings`` stage's action
+    profiles) gives the robot's sound its recorded octave spectrum: every level, cost and Pareto curve is then the
+    listener's dB(A) (``anavi.planning.actions.with_spectra``; ``source_db`` of an action without a profile of its
+    own is its LAeq at 1 m); None keeps the paper's linear arithmetic ``source_db + max_db - 120``.
     """
 
     seed: NonNegInt = 0
@@ -178,6 +181,7 @@ class PlanParams(_Block):
         PlanActionParams(name="fast", speed_m_s=1.0, source_db=76.0),
     ]
     robot: str = "stretch"
+    action: str | None = None  # robot/action/speed of a recorded action profile: its octave spectrum, dB(A) levels
     exposure_ref_db: float = Field(30.0, allow_inf_nan=False)
     noise_lambda: NonNegFloat = 1.0
     preset: Literal["video_call", "sleeping", "headphones", "empty_home"] | None = None

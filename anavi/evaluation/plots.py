@@ -27,6 +27,7 @@ from anavi.plotting import png_bytes, serialised
 
 __all__ = [
     "ABLATIONS", "PAPER_MODES_DB", "PRED_COLOUR", "TRUE_COLOUR", "ablation_groups", "ablations_png",
+    "action_spectra_png", "listener_scatter_png",
     "distance_rows", "distance_vs_db_png", "eps_curves_png", "histogram_rows", "label_histogram_png",
     "training_curves_png",
 ]
@@ -188,4 +189,74 @@ def training_curves_png(curves: Mapping[str, tuple[Sequence[float], Sequence[flo
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, bbox_to_anchor=(1.02, 1), loc="upper left")
     ax.set_title("Training: validation MAE per epoch", fontsize=10)
+    return png_bytes(fig)
+
+
+@serialised
+def listener_scatter_png(rows: Sequence[Mapping[str, Any]], models: Sequence[str], labels: Mapping[str, str] | None = None
+                         ) -> bytes | None:
+    """Predicted vs exact listener LAeq, one panel per action, one colour per model (``models`` order).
+
+    Parameters
+    ----------
+    rows : :func:`anavi.evaluation.listener.listener_rows` rows (``action``, ``model``, ``true_laeq_db``,
+        ``pred_laeq_db``, dB(A))
+    models : the models drawn; labels : model -> legend text (default: the name)
+
+    Returns
+    -------
+    PNG bytes, or None without rows of those models.
+    """
+    actions = list(dict.fromkeys(r["action"] for r in rows))
+    if not actions or not any(r["model"] in models for r in rows):
+        return None
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(actions), figsize=(3.6 * len(actions), 3.5), squeeze=False)
+    colours = ("tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown")
+    for ax, action in zip(axes.flat, actions):
+        sub = [r for r in rows if r["action"] == action]
+        t_all = np.array([r["true_laeq_db"] for r in sub], float)
+        lo, hi = float(np.nanmin(t_all)) - 3, float(np.nanmax(t_all)) + 3
+        for k, m in enumerate(models):
+            mr = [r for r in sub if r["model"] == m]
+            if not mr:
+                continue
+            t = np.array([r["true_laeq_db"] for r in mr], float)
+            p = np.array([r["pred_laeq_db"] for r in mr], float)
+            mae = float(np.mean(np.abs(p - t)))
+            ax.scatter(t, p, s=8, alpha=0.6, lw=0, c=colours[k % len(colours)],
+                       label=f"{(labels or {}).get(m, m)} (MAE {mae:.2f} dB)")
+            lo, hi = min(lo, float(np.nanmin(p)) - 3), max(hi, float(np.nanmax(p)) + 3)
+        ax.plot([lo, hi], [lo, hi], color="0.4", lw=0.8, ls="--")
+        ax.set_xlim(lo, hi)
+        ax.set_ylim(lo, hi)
+        ax.set_aspect("equal")
+        ax.set_title(action, fontsize=9)
+        ax.set_xlabel("simulated LAeq at the listener (dB(A))", fontsize=8)
+        ax.set_ylabel("predicted LAeq (dB(A))", fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, loc="upper left", markerscale=2)
+    fig.suptitle("What the listener hears: predicted vs simulated dB(A) at the held-out listeners", fontsize=10)
+    fig.tight_layout()
+    return png_bytes(fig)
+
+
+@serialised
+def action_spectra_png(names: Sequence[str], bands_hz: Sequence[float], band_la_db: Sequence[Sequence[float]],
+                       laeq_db: Sequence[float]) -> bytes | None:
+    """The actions' A-weighted octave spectra at 1 m in free field (one line per action), dB(A) per band."""
+    if not names:
+        return None
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.0, 3.4))
+    x = np.arange(len(bands_hz))
+    for name, lv, la in zip(names, band_la_db, laeq_db):
+        ax.plot(x, np.asarray(lv, float), marker="o", ms=4, label=f"{name} (LAeq {la:.1f} dB(A))")
+    ax.set_xticks(x, [f"{fc:g}" if fc < 1000 else f"{fc / 1000:g}k" for fc in bands_hz])
+    ax.set_xlabel("octave band centre (Hz)")
+    ax.set_ylabel("band level at 1 m (dB(A))")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title("The actions' octave spectra (source recordings brought to 1 m)", fontsize=9)
+    fig.tight_layout()
     return png_bytes(fig)

@@ -117,6 +117,9 @@ class LevelMap:
     meta : JSON-able details (engine settings, the model's spec, ...)
     judge_db : (K,) float64 dB or None: an independent realisation of the simulator's values (other engine
         calls on the same context), which judges plans made on ``max_db`` out of sample (:meth:`judge_map`)
+    gains_db : (K, B) float64 or None: octave transfer gains re free field at 1 m of each cell's pair
+        (bands ``meta["gain_bands_hz"]``, Hz), what :meth:`dba` turns into the listener's dB(A) of an action
+    judge_gains_db : (K, B) or None: the gains of the independent realisation
     """
 
     scene_id: str
@@ -131,6 +134,8 @@ class LevelMap:
     anchor_ij: tuple[int, int] | None = None
     meta: dict[str, Any] = field(default_factory=dict)
     judge_db: np.ndarray | None = None
+    gains_db: np.ndarray | None = None
+    judge_gains_db: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         where = f"LevelMap {self.map_id or self.scene_id}"
@@ -158,6 +163,13 @@ class LevelMap:
             if judge.shape != (k,):
                 raise MapError(f"{where}: judge_db must have shape ({k},), got {judge.shape}")
             object.__setattr__(self, "judge_db", judge)
+        for name in ("gains_db", "judge_gains_db"):
+            g = getattr(self, name)
+            if g is not None:
+                g = np.asarray(g, dtype=np.float64)
+                if g.ndim != 2 or g.shape[0] != k:
+                    raise MapError(f"{where}: {name} must have shape ({k}, B), got {g.shape}")
+                object.__setattr__(self, name, g)
         if self.anchor_ij is not None:
             object.__setattr__(self, "anchor_ij", (int(self.anchor_ij[0]), int(self.anchor_ij[1])))
 
@@ -184,11 +196,41 @@ class LevelMap:
         """(K,) horizontal robot -> listener distance, m."""
         return self.polar()[1]
 
-    def with_values(self, max_db: np.ndarray, source: str, **meta: Any) -> LevelMap:
-        """The same cells and anchor with other values (e.g. a model's predictions), dB; ``meta`` is
-        replaced by ``meta`` plus ``cells_of`` (the source of this map)."""
+    def with_values(self, max_db: np.ndarray, source: str, gains_db: np.ndarray | None = None, **meta: Any
+                    ) -> LevelMap:
+        """The same cells and anchor with other values (e.g. a model's predictions), dB, and (K, B) gains (None:
+        none); ``meta`` is replaced by ``meta`` plus ``cells_of`` (the source of this map) and, with gains, the
+        bands of this map."""
+        extra = {"gain_bands_hz": self.meta["gain_bands_hz"]} if gains_db is not None and \
+            "gain_bands_hz" in self.meta else {}
         return replace(self, max_db=np.asarray(max_db, dtype=np.float64), source=str(source),
-                       meta={**meta, "cells_of": self.source}, judge_db=None)
+                       meta={**meta, **extra, "cells_of": self.source}, judge_db=None, gains_db=gains_db,
+                       judge_gains_db=None)
+
+    @property
+    def gain_bands_hz(self) -> list[float] | None:
+        """The bands of ``gains_db``, Hz (None without gains)."""
+        return self.meta.get("gain_bands_hz") if self.gains_db is not None else None
+
+    def dba(self, band_la_db: np.ndarray) -> np.ndarray:
+        """(K,) the listener's LAeq of an action at every cell, dB(A): the octave shortcut
+        (:func:`anavi.acoustics.transfer.shortcut_level_db`) of the action's A-weighted band levels at 1 m
+        (B,) with the cells' gains.
+
+        Raises
+        ------
+        MapError
+            A map without gains, or a spectrum of another number of bands.
+        """
+        from anavi.acoustics.transfer import shortcut_level_db
+
+        if self.gains_db is None:
+            raise MapError(f"LevelMap {self.map_id or self.scene_id}: no octave gains (a map of an older maps stage?)")
+        band = np.asarray(band_la_db, dtype=np.float64)
+        if band.shape != (self.gains_db.shape[1],):
+            raise MapError(f"LevelMap {self.map_id or self.scene_id}: the action has {band.size} bands, the map "
+                           f"{self.gains_db.shape[1]}")
+        return shortcut_level_db(band[None, :], self.gains_db)
 
     def judge_map(self) -> LevelMap:
         """The independent realisation (``judge_db``) as a map of its own, ``source="simulator"``.
@@ -200,7 +242,8 @@ class LevelMap:
         """
         if self.judge_db is None:
             raise MapError(f"LevelMap {self.map_id or self.scene_id}: no independent realisation (judge_db)")
-        return replace(self, max_db=self.judge_db, judge_db=None, meta={**self.meta, "realisation": "judge"})
+        return replace(self, max_db=self.judge_db, judge_db=None, meta={**self.meta, "realisation": "judge"},
+                       gains_db=self.judge_gains_db, judge_gains_db=None)
 
     def value_at(self, row: int, col: int) -> float:
         """The value at sampled cell (row, col).
@@ -236,6 +279,17 @@ class LevelMap:
                            "in this grid (a grid of another scene?)")
         return fill_nearest(grid, ij, self.max_db)
 
+    def gain_raster(self, grid: NavGrid) -> np.ndarray | None:
+        """(R, C, B) float32 raster of the octave gains (each band filled as :meth:`raster`), or None."""
+        if self.gains_db is None:
+            return None
+        return np.stack([self.values_raster(grid, self.gains_db[:, b]) for b in range(self.gains_db.shape[1])], -1)
+
+    def values_raster(self, grid: NavGrid, values: np.ndarray) -> np.ndarray:
+        """(R, C) raster of other per-cell values (K,) (e.g. :meth:`dba`), filled as :meth:`raster`."""
+        self.raster(grid)  # the same checks of the cells against the grid
+        return fill_nearest(grid, self.cells_ij, np.asarray(values, dtype=np.float64))
+
     # ------------------------------------------------------------------ I/O
     def to_npz_bytes(self, grid: NavGrid | None = None) -> bytes:
         """The map as a compressed NPZ; with ``grid`` the (R, C) ``raster`` is stored too."""
@@ -247,6 +301,10 @@ class LevelMap:
                   "meta_json": np.array(json.dumps(meta, sort_keys=True, default=_json_default))}
         if self.judge_db is not None:
             arrays["judge_db"] = self.judge_db
+        if self.gains_db is not None:
+            arrays["gains_db"] = self.gains_db
+        if self.judge_gains_db is not None:
+            arrays["judge_gains_db"] = self.judge_gains_db
         if grid is not None:
             arrays["raster"] = self.raster(grid)
         buf = io.BytesIO()
@@ -266,13 +324,13 @@ class LevelMap:
         MapError
             When the file is missing, not an NPZ, or lacks one of the map's arrays.
         """
-        d = read_npz(path, _NPZ_KEYS, "map file", MapError, optional=("judge_db",))
+        d = read_npz(path, _NPZ_KEYS, "map file", MapError, optional=("judge_db", "gains_db", "judge_gains_db"))
         meta = json.loads(str(d["meta_json"]))
         return cls(scene_id=meta["scene_id"], kind=meta["kind"], anchor_xyz=d["anchor_xyz"],
                    cells_ij=d["cells_ij"].astype(np.int64), cells_xyz=d["cells_xyz"], max_db=d["max_db"],
                    source=meta["source"], split=meta.get("split", "test"), map_id=meta.get("map_id", ""),
                    anchor_ij=tuple(meta["anchor_ij"]) if meta.get("anchor_ij") else None, meta=meta.get("meta", {}),
-                   judge_db=d.get("judge_db"))
+                   judge_db=d.get("judge_db"), gains_db=d.get("gains_db"), judge_gains_db=d.get("judge_gains_db"))
 
     @staticmethod
     def load_raster(path: str | Path) -> np.ndarray:

@@ -30,6 +30,7 @@ from anavi.maps.levelmap import LevelMap, MapError
 from anavi.models.baselines import heuristic_db
 from anavi.models.bins import DB_RANGE
 from anavi.models.data import normalise_images, prepare_image
+from anavi.models.gains import gain_features
 from anavi.models.nets import IMAGE_MODELS
 from anavi.models.predict import load_checkpoint
 from anavi.models.train import outputs_to_db
@@ -40,9 +41,13 @@ __all__ = ["heuristic_map", "model_map"]
 def heuristic_map(level_map: LevelMap) -> LevelMap:
     """The free-field heuristic ``120 - 20 log10(r)`` on the map's cells (``r``: horizontal distance, m,
     clipped to >= 0.1 m), clamped to the labels' [0, 128] dB as every model's prediction is; same cells
-    and anchor, ``source="heuristic"``."""
+    and anchor, ``source="heuristic"``; with the map's gains, the free-field gains ``-20 log10 r`` per band."""
     db = np.clip(heuristic_db(level_map.distance_m), 0.0, DB_RANGE)
-    return level_map.with_values(db, "heuristic")
+    gains = None
+    if level_map.gains_db is not None:  # the free field in every band
+        r = np.maximum(level_map.distance_m, 0.1)
+        gains = np.repeat((-20.0 * np.log10(r))[:, None], level_map.gains_db.shape[1], axis=1)
+    return level_map.with_values(db, "heuristic", gains_db=gains)
 
 
 def _anchor_index(cells, level_map: LevelMap) -> int:
@@ -110,7 +115,8 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
     Returns
     -------
     LevelMap: same cells and anchor, ``max_db`` (K,) predicted dB in [0, 128], ``source`` = ``name``,
-    ``meta`` with the spec and ``seconds``.
+    ``meta`` with the spec and ``seconds``; ``gains_db`` (K, B) the model's predicted octave gains
+    (:mod:`anavi.models.gains`) when it has a gain head that reads what the cells give (not the oracle), else None.
 
     Raises
     ------
@@ -122,6 +128,8 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
     if spec is None:
         raise MapError("model_map: spec is required with a model object")
     t0 = time.perf_counter()
+    head = getattr(model, "gain_head", None)
+    gains: list[np.ndarray] = []
     direction, distance = level_map.polar()
     dirdis = torch.from_numpy(np.stack([direction / 360.0, distance / 10.0], 1).astype(np.float32))
     m = getattr(model, "n_bins", 0)
@@ -164,8 +172,17 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
                 rows = torch.from_numpy(inverse.astype(np.int64))
                 outs = [model.head(_take(feats, rows[i:i + bs], dev), dirdis[i:i + bs].to(dev))
                         for i in range(0, len(idx), bs)]
+                if head is not None and head.kind == "look":
+                    gains = [head.predict_features(gain_features(
+                        model, head.kind, {"dirdis": dirdis[i:i + bs], "features": _take(feats, rows[i:i + bs], dev)},
+                        dev), dirdis[i:i + bs]) for i in range(0, len(idx), bs)]
         else:
             outs = [model(dirdis[i:i + bs].to(dev)) for i in range(0, len(dirdis), bs)]
+            if head is not None and head.kind != "oracle":  # the oracle reads map geometry the cells lack
+                gains = [head.predict_features(gain_features(model, head.kind, {"dirdis": dirdis}, dev), dirdis)]
     db = outputs_to_db(torch.cat(outs), m) if outs else np.zeros(0)
-    return level_map.with_values(db, name or spec.name, spec=spec.model_dump(),
+    g = np.concatenate(gains) if gains else None
+    if g is not None and level_map.gains_db is not None and g.shape[1] != level_map.gains_db.shape[1]:
+        g = None  # a model of other bands than the map's
+    return level_map.with_values(db, name or spec.name, gains_db=g, spec=spec.model_dump(),
                                  seconds=round(time.perf_counter() - t0, 3))

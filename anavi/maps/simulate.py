@@ -21,11 +21,14 @@ engine calls in dB, as the labels stage averages calls.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from anavi.acoustics.ir import IRError
 from anavi.acoustics.labels import max_db
 from anavi.acoustics.storage import decode_ir, encode_ir
+from anavi.acoustics.transfer import octave_gains_db
 from anavi.config import LabelsParams, RirParams
 from anavi.maps.levelmap import KINDS, LevelMap, MapError
 
@@ -62,10 +65,30 @@ def _labels(irs: list[list[np.ndarray]], labels, trim_floor_db, where) -> np.nda
     return np.where(n > 0, total / np.maximum(n, 1), np.nan)  # mean over the calls that gave a label
 
 
+def _gains(irs: list[list[np.ndarray]], fs: float, reference_energy: np.ndarray, bands_hz, trim_floor_db
+           ) -> np.ndarray:
+    """(K, B) octave gains re free field at 1 m of each receiver, the mean over calls (dB; after the IR codec)."""
+    per_call = []
+    for call in irs:
+        rows = []
+        for ir in call:
+            ir = np.asarray(ir, dtype=np.float64)
+            pcm, scale = encode_ir(ir, trim_floor_db)
+            x = decode_ir(pcm, scale, len(ir))
+            rows.append(octave_gains_db(x, fs, reference_energy, bands_hz) if np.any(x) else
+                        np.full(len(bands_hz), np.nan))
+        per_call.append(rows)
+    g = np.asarray(per_call, dtype=np.float64)  # (calls, K, B); NaN rows: silent IRs
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a receiver silent in every call stays NaN
+        return np.nanmean(g, axis=0)
+
+
 def simulate_map(backend, mesh, materials, scene_id: str, kind: str, anchor_xyz: np.ndarray,
                  cells_ij: np.ndarray, cells_xyz: np.ndarray, *, labels: LabelsParams | None = None,
                  trim_floor_db: float = -90.0, calls: int = 1, split: str = "test", map_id: str = "",
-                 anchor_ij: tuple[int, int] | None = None, judge_calls: int = 0) -> LevelMap:
+                 anchor_ij: tuple[int, int] | None = None, judge_calls: int = 0,
+                 reference_energy: np.ndarray | None = None) -> LevelMap:
     """The simulator's map of one anchor: one engine context, the anchor as source, every cell a receiver.
 
     Parameters
@@ -85,6 +108,9 @@ def simulate_map(backend, mesh, materials, scene_id: str, kind: str, anchor_xyz:
     split, map_id, anchor_ij : recorded in the map
     judge_calls : further engine calls on the same context, averaged into ``judge_db``: an independent
         realisation of the map (successive calls draw other rays) that judges plans made on ``max_db``
+    reference_energy : (B,) band energies of the engine's free-field IR at 1 m in ``labels.gain_bands_hz``
+        (``anavi.stages.rir.free_field_ir``); with it the map also holds ``gains_db`` (K, B) (and
+        ``judge_gains_db``): the octave transfer gains the listener's dB(A) is computed from
 
     Returns
     -------
@@ -111,8 +137,15 @@ def simulate_map(backend, mesh, materials, scene_id: str, kind: str, anchor_xyz:
     judge = _labels(irs[calls:], labels, trim_floor_db, f"{where} (judge)") if judge_calls else None
     meta = {"engine": backend.name, "engine_settings_hash": backend.settings_hash(), "calls": int(calls),
             "judge_calls": int(judge_calls), "n_receivers": len(cells_xyz), "n_silent": int(np.isnan(db).sum())}
+    gains = judge_gains = None
+    if reference_energy is not None:
+        bands = (labels or LabelsParams()).gain_bands_hz
+        gains = _gains(irs[:calls], backend.sample_rate, reference_energy, bands, trim_floor_db)
+        judge_gains = _gains(irs[calls:], backend.sample_rate, reference_energy, bands, trim_floor_db) \
+            if judge_calls else None
+        meta["gain_bands_hz"] = [float(b) for b in bands]
     return LevelMap(scene_id, kind, anchor_xyz, np.asarray(cells_ij, dtype=np.int64).reshape(-1, 2), cells_xyz, db,
-                    "simulator", split, map_id, anchor_ij, meta, judge)
+                    "simulator", split, map_id, anchor_ij, meta, judge, gains, judge_gains)
 
 
 def simulate_pairs(backend, mesh, materials, robots_xyz: np.ndarray, listeners_xyz: np.ndarray, *,

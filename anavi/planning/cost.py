@@ -2,13 +2,19 @@
 
 Level at a listener
 -------------------
-The robot at node ``n`` doing action ``a`` is heard by listener ``i`` at
+The robot at node ``n`` doing action ``a`` is heard by listener ``i`` at, in dB(A) (the spectral way: a
+:class:`NoiseField` with octave gains and actions with recorded spectra),
 
-    ``L[a, i, n] = source_db[a] + (max_db[i, n] - 120)``   dB SPL,
+    ``L[a, i, n] = 10 log10 sum_b 10^((L_A,src[a, b] + G[i, n, b]) / 10)``   dB(A),
 
-where ``max_db`` is the paper's label of the pair (robot at ``n``, listener ``i``) for an impulse of
-120 dB at the robot, taken from a :class:`NoiseField` (the simulator's map, a model's prediction or the
-distance heuristic).
+with the action's A-weighted octave levels at 1 m in free field (:func:`anavi.planning.actions.with_spectra`)
+and the pair's octave gains re free field at 1 m (:mod:`anavi.acoustics.transfer`) from the simulator's map,
+a model's gain head or the free field ``-20 log10 r``.  Without spectra the paper's linear arithmetic is used:
+
+    ``L[a, i, n] = source_db[a] + (max_db[i, n] - 120)``   dB,
+
+where ``max_db`` is the paper's label of the pair for an impulse of 120 dB at the robot (a narrowband peak
+gain added to a broadband level: kept for the paper's numbers only).
 
 Exposure and cost
 -----------------
@@ -132,11 +138,13 @@ class NoiseField:
         (such nodes are never entered)
     listeners : the L listeners
     source : ``simulator``, a model name or ``distance``
+    gains_db : (L, N, B) float64 octave gains re free field at 1 m of each pair, dB, or None
     """
 
     max_db: np.ndarray
     listeners: tuple[Listener, ...]
     source: str
+    gains_db: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         m = np.asarray(self.max_db, dtype=np.float64)
@@ -145,19 +153,52 @@ class NoiseField:
                                 f"got {m.shape}")
         object.__setattr__(self, "max_db", m)
         object.__setattr__(self, "listeners", tuple(self.listeners))
+        if self.gains_db is not None:
+            g = np.asarray(self.gains_db, dtype=np.float64)
+            if g.ndim != 3 or g.shape[:2] != m.shape:
+                raise PlanningError(f"noise field {self.source}: gains_db must be (L, N, B) with (L, N) = {m.shape}, "
+                                    f"got {g.shape}")
+            object.__setattr__(self, "gains_db", g)
+
+    def spectral(self, actions: Sequence[Action]) -> bool:
+        """Whether the levels of ``actions`` are dB(A) (the field has gains and every action a spectrum)."""
+        return self.gains_db is not None and all(a.band_db is not None for a in actions)
 
     def levels(self, actions: Sequence[Action]) -> np.ndarray:
-        """(A, L, N) level of each action at each listener, robot at each node, dB SPL."""
+        """(A, L, N) level of each action at each listener, robot at each node: dB(A) when :meth:`spectral`,
+        else the paper's linear dB (see the module docstring).  NaN where the field has no value.
+
+        Raises
+        ------
+        PlanningError
+            Actions with spectra of another number of bands than the field's gains.
+        """
+        if self.spectral(actions):
+            band = np.array([a.band_db for a in actions], dtype=np.float64)  # (A, B)
+            if band.shape[1] != self.gains_db.shape[2]:
+                raise PlanningError(f"noise field {self.source}: the actions have {band.shape[1]} bands, the gains "
+                                    f"{self.gains_db.shape[2]}")
+            total = band[:, None, None, :] + self.gains_db[None]  # (A, L, N, B)
+            ok = np.isfinite(total)
+            e = np.where(ok, 10.0 ** (np.where(ok, total, 0.0) / 10.0), 0.0).sum(axis=-1)
+            with np.errstate(divide="ignore"):
+                out = 10.0 * np.log10(e)
+            known = np.isfinite(self.max_db)[None] & ok.any(axis=-1)
+            return np.where(known, out, np.nan)
         s = np.array([a.source_db for a in actions], dtype=np.float64)
         return s[:, None, None] + (self.max_db[None] - LABEL_REF_DB)
 
+    def level_unit(self, actions: Sequence[Action]) -> str:
+        """``dB(A)`` (:meth:`spectral`) or ``dB`` (the paper's linear arithmetic)."""
+        return "dB(A)" if self.spectral(actions) else "dB"
+
     def with_listeners(self, listeners: Sequence[Listener]) -> NoiseField:
         """The same values with other weights/limits (as many listeners, in the same places)."""
-        return NoiseField(self.max_db, tuple(listeners), self.source)
+        return NoiseField(self.max_db, tuple(listeners), self.source, self.gains_db)
 
 
 def field_from_rasters(graph: PlanGraph, listeners: Sequence[Listener], rasters: Sequence[np.ndarray],
-                       source: str) -> NoiseField:
+                       source: str, gain_rasters: Sequence[np.ndarray] | None = None) -> NoiseField:
     """A noise field read off (R, C) rasters of ``max_db`` (one per listener) at the nodes' cells.
 
     Parameters
@@ -166,6 +207,7 @@ def field_from_rasters(graph: PlanGraph, listeners: Sequence[Listener], rasters:
     listeners : L listeners
     rasters : L arrays (R, C) of max_db over the grid, dB; NaN where unknown (e.g. ``LevelMap.raster``)
     source : the field's source name
+    gain_rasters : L arrays (R, C, B) of octave gains, dB (``LevelMap.gain_raster``), or None
     """
     if len(rasters) != len(listeners):
         raise PlanningError(f"noise field {source}: {len(rasters)} rasters for {len(listeners)} listeners")
@@ -177,15 +219,24 @@ def field_from_rasters(graph: PlanGraph, listeners: Sequence[Listener], rasters:
             raise PlanningError(f"noise field {source}: raster {k} has shape {ras.shape}, the grid "
                                 f"{graph.grid.shape}")
         out.append(ras[r, c])
-    return NoiseField(np.array(out).reshape(len(listeners), graph.n_nodes), tuple(listeners), source)
+    gains = None
+    if gain_rasters is not None:
+        if len(gain_rasters) != len(listeners):
+            raise PlanningError(f"noise field {source}: {len(gain_rasters)} gain rasters for {len(listeners)} listeners")
+        gains = np.stack([np.asarray(g, dtype=np.float64)[r, c] for g in gain_rasters])
+    return NoiseField(np.array(out).reshape(len(listeners), graph.n_nodes), tuple(listeners), source, gains)
 
 
-def distance_field(graph: PlanGraph, listeners: Sequence[Listener]) -> NoiseField:
-    """The distance heuristic ``120 - 20 log10(r)`` (r: horizontal node -> listener distance, >= 0.1 m)."""
-    from anavi.models.baselines import heuristic_db  # lazily: it imports torch
+def distance_field(graph: PlanGraph, listeners: Sequence[Listener], n_bands: int = 0) -> NoiseField:
+    """The distance heuristic ``120 - 20 log10(r)`` (r: horizontal node -> listener distance, >= 0.1 m); with
+    ``n_bands`` > 0 also the free-field gains ``-20 log10 r`` in every band (the dB(A) planner's distance law)."""
+    from anavi.models.baselines import MIN_DISTANCE_M, heuristic_db  # lazily: it imports torch
 
-    m = np.array([heuristic_db(np.hypot(*(graph.xy - li.xy).T)) for li in listeners])
-    return NoiseField(m.reshape(len(listeners), graph.n_nodes), tuple(listeners), "distance")
+    r = np.array([np.hypot(*(graph.xy - li.xy).T) for li in listeners]).reshape(len(listeners), graph.n_nodes)
+    gains = None
+    if n_bands > 0:
+        gains = np.repeat((-20.0 * np.log10(np.maximum(r, MIN_DISTANCE_M)))[..., None], n_bands, axis=-1)
+    return NoiseField(heuristic_db(r), tuple(listeners), "distance", gains)
 
 
 @dataclass(frozen=True, eq=False)

@@ -26,12 +26,13 @@ def node_raster(graph: PlanGraph, values: np.ndarray) -> np.ndarray:
     return out
 
 
-def listener_level_raster(graph: PlanGraph, field: NoiseField, source_db: float) -> np.ndarray:
-    """(R, C) level at the listeners when the robot at each cell emits ``source_db``, dB SPL.
+def listener_level_raster(graph: PlanGraph, field: NoiseField, action) -> np.ndarray:
+    """(R, C) level at the listeners when the robot at each cell does ``action``: dB(A) when the field and the
+    action are spectral (:meth:`~anavi.planning.cost.NoiseField.spectral`), else the paper's linear dB.
 
     With several listeners their levels are energy-summed: ``10 log10(sum_i 10^(L_i / 10))``.
     """
-    level = source_db + field.max_db - 120.0  # (L, N)
+    level = field.levels([action])[0]  # (L, N)
     with np.errstate(divide="ignore", invalid="ignore"):
         total = 10.0 * np.log10(np.sum(10.0 ** (level / 10.0), axis=0))
     return node_raster(graph, total)

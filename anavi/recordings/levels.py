@@ -22,18 +22,29 @@ Time weighting and levels (:func:`levels`)
     the segment (the filters and the average run over the pre-roll, as a sound level meter that was on
     before the event).  ``LXFmax`` is the maximum of ``10 log10(y)`` within the segment, ``LXeq`` the
     energy mean over it, ``LXpeak`` the largest ``|x|`` (``LCpeak`` on the oversampled C-weighted signal).
+
+Octave-band levels (:func:`band_levels`)
+    The segment's FFT (zero-padded to at least one second: 1 Hz bins) split into the brick-wall octave bands
+    ``[fc / sqrt 2, fc sqrt 2)`` of :data:`anavi.acoustics.transfer.GAIN_BANDS_HZ` (63 Hz - 8 kHz) by
+    :func:`anavi.acoustics.transfer.band_energy`; ``L_b = 10 log10(E_b / N) + offset_db`` with ``E_b`` the band's
+    share of ``sum x^2`` and ``N`` the segment's samples, so that the bands' energies add up to ``LZeq`` of the
+    part of the spectrum they cover (Parseval).  A-weighted bands weight the bins by the power gain
+    :func:`anavi.acoustics.weighting.a_power_gain` (the analogue IEC 61672-1 curve, not the digital filter of
+    ``LAeq``: they agree within ~0.1 dB below 8 kHz).  The FFT sees the segment alone (no pre-roll).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal
 
 from anavi.acoustics.labels import max_db
-from anavi.acoustics.weighting import weight
+from anavi.acoustics.transfer import GAIN_BANDS_HZ, band_energy, band_tag
+from anavi.acoustics.weighting import a_power_gain, weight
 from anavi.config import LabelsParams
 from anavi.recordings.audio import RecordingError
 
@@ -41,6 +52,8 @@ __all__ = [
     "FAST_TAU_S",
     "P_REF_PA",
     "ToneCalibration",
+    "band_keys",
+    "band_levels",
     "energy_mean_db",
     "levels",
     "time_weighted",
@@ -132,6 +145,55 @@ def levels(x: np.ndarray, sample_rate: float, start_s: float, end_s: float, offs
     pmax = float((w.real**2 + w.imag**2).max()) / (_PAPER.rho_kg_m3 * _PAPER.c_m_s)
     out["fft_max_db_unclipped"] = 10.0 * math.log10(pmax) + _PAPER.db_offset if pmax > 0 else -math.inf
     out["loudness_lufs"] = _lufs(seg, fs)
+    return out
+
+
+def band_keys(bands_hz: Sequence[float] = GAIN_BANDS_HZ) -> tuple[str, ...]:
+    """The keys :func:`band_levels` returns: ``band_lzeq_db_<tag>`` per band, then ``band_laeq_db_<tag>``."""
+    return tuple(f"band_l{w}eq_db_{band_tag(fc)}" for w in ("z", "a") for fc in bands_hz)
+
+
+def band_levels(x: np.ndarray, sample_rate: float, start_s: float, end_s: float, offset_db: float = 0.0,
+                bands_hz: Sequence[float] = GAIN_BANDS_HZ) -> dict[str, float]:
+    """Octave-band equivalent levels (Z and A) of the segment ``[start_s, end_s)`` of a recording.
+
+    Parameters
+    ----------
+    x : (N,) float, the whole recording, full scale
+    sample_rate : float, Hz
+    start_s, end_s : float, s, the segment (the samples ``round(start_s fs) .. round(end_s fs) - 1``, as
+        :func:`levels`)
+    offset_db : float, calibration: dB SPL = dBFS + offset_db (0: uncalibrated, levels in dBFS)
+    bands_hz : (B,) octave band centres, Hz (default :data:`anavi.acoustics.transfer.GAIN_BANDS_HZ`)
+
+    Returns
+    -------
+    dict of :func:`band_keys` -> dB (SPL or FS per ``offset_db``): ``band_lzeq_db_<tag>`` is
+    ``10 log10(E_b / N) + offset_db`` with ``E_b`` the segment's energy (full scale^2 x samples) in the band and
+    ``N`` its length in samples; ``band_laeq_db_<tag>`` the same with the bins weighted by
+    :func:`~anavi.acoustics.weighting.a_power_gain`.  NaN for a band whose lower edge is at or above Nyquist;
+    ``-inf`` for a silent band.
+    """
+    fs = float(sample_rate)
+    x = np.asarray(x, dtype=np.float64)
+    i0, i1 = max(0, round(start_s * fs)), min(x.size, round(end_s * fs))
+    if i1 <= i0:
+        raise RecordingError(f"empty segment [{start_s:.3f}, {end_s:.3f}) s")
+    seg = x[i0:i1]
+    n = max(seg.size, math.ceil(fs))  # band_energy's own padding, done here so that A weights the same bins
+    padded = np.concatenate([seg, np.zeros(n - seg.size)])
+    spec = np.fft.rfft(padded)
+    a_weighted = np.fft.irfft(spec * np.sqrt(a_power_gain(np.fft.rfftfreq(n, 1.0 / fs))), n)
+    out: dict[str, float] = {}
+    for w, sig in (("z", padded), ("a", a_weighted)):
+        if not sig.any():  # silent (band_energy refuses an all-zero signal)
+            e = np.array([math.nan if fc / math.sqrt(2.0) >= fs / 2 else 0.0 for fc in bands_hz])
+        else:
+            e = band_energy(sig, fs, bands_hz, where="recording segment")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            db = 10.0 * np.log10(e / seg.size) + offset_db
+        for fc, v in zip(bands_hz, db):
+            out[f"band_l{w}eq_db_{band_tag(fc)}"] = float(v)
     return out
 
 

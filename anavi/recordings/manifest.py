@@ -14,6 +14,9 @@ Conventions
       ``2m north-west``, ``north-east``, or ``origin`` (the robot's own place).  With distances in the phrase the offset is their
       vector sum and ``distance_m`` may be left empty (if given it must agree within 5 cm + 5 %); without,
       ``distance_m`` gives the length.
+    * ``mic_distance_m`` (optional column, m, a positive finite number): how far the source microphone is from
+      the robot's sound on a ``source`` row (default :data:`DEFAULT_MIC_DISTANCE_M`, 1 m); the action profiles
+      bring the take to 1 m by the free-field law.  Listener rows may leave it empty (null; unused there).
     * Booleans: yes/no, true/false, y/n, 1/0 (empty: unknown).
 """
 
@@ -31,6 +34,7 @@ from anavi.schemas import MANIFEST_REQUIRED_COLUMNS, RECORDINGS_MANIFEST
 
 __all__ = [
     "CALIBRATIONS",
+    "DEFAULT_MIC_DISTANCE_M",
     "ROLES",
     "Manifest",
     "ManifestError",
@@ -42,6 +46,7 @@ __all__ = [
 
 ROLES = ("source", "listener")
 CALIBRATIONS = ("tone", "offset", "none")
+DEFAULT_MIC_DISTANCE_M = 1.0  # m, a source row's microphone distance when mic_distance_m is empty
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 _COMPASS = {
     "n": (0.0, 1.0), "north": (0.0, 1.0), "s": (0.0, -1.0), "south": (0.0, -1.0),
@@ -79,6 +84,7 @@ class ManifestRow:
     take: int | None = None
     velocity_m_s: float | None = None
     distance_m: float | None = None
+    mic_distance_m: float | None = None
     direction: str = ""
     direction_deg: float | None = None
     offset_x_m: float | None = None
@@ -301,6 +307,8 @@ def _parse_row(raw: dict[str, str], line: int, root: Path) -> ManifestRow:
         if role == "listener" and deg is None:
             raise RecordingError(f"{where}: a listener recording needs a direction and distance, not the origin")
         values.update(direction=direction, direction_deg=deg, offset_x_m=dx, offset_y_m=dy, distance_m=dist)
+        mic = _float(raw, "mic_distance_m", where, positive=True)
+        values["mic_distance_m"] = DEFAULT_MIC_DISTANCE_M if mic is None and role == "source" else mic
         cal = _text(raw, "calibration", where, True).lower()
         if cal not in CALIBRATIONS:
             raise RecordingError(f"{where}: calibration {cal!r} must be one of {', '.join(CALIBRATIONS)}")

@@ -70,6 +70,7 @@ from anavi.evaluation.plots import (
 )
 from anavi.io import atomic_write_bytes, read_dataset, samples_dir, write_table
 from anavi.schemas import POSES, PREDICTIONS, labels_schema
+from anavi.stages.listener import evaluate_listener
 from anavi.stages.train import seed_checkpoints
 
 log = logging.getLogger("anavi")
@@ -178,7 +179,9 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
     -------
     dict with ``model`` (run name), ``network``, ``spec`` (JSON), ``sample_ids`` (N,), ``pred_db`` (N,) list
     of float dB, ``seed_pred_db`` (seed -> (N,) list), ``seam_jump_db`` (mean |pred(359.9) - pred(0.1)|, dB,
-    None for models without a bearing input), ``n_images``, ``seconds``.
+    None for models without a bearing input), ``n_images``, ``seconds``; with a gain head
+    (:mod:`anavi.models.gains`) ``gain_keys`` (K,), ``pred_gains`` (N, K) dB and ``gain_val_mae_db`` (its
+    validation MAE, mean over bands), else None.
 
     Raises
     ------
@@ -187,7 +190,7 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
     """
     from anavi.models.data import AnpDataset, load_split
     from anavi.models.nets import CLOSED_FORM_MODELS, IMAGE_MODELS
-    from anavi.models.predict import load_checkpoint, predict
+    from anavi.models.predict import load_checkpoint, predict, predict_gains_of
 
     t0 = time.perf_counter()
     model, spec = load_checkpoint(checkpoint)
@@ -196,6 +199,8 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
     ds = AnpDataset(labels, views, spec)
     dev = _device(device)
     pred = predict(model, ds, device=dev, batch_size=batch_size)
+    gains = predict_gains_of(model, ds, device=dev)
+    head = getattr(model, "gain_head", None)
     seeds = {}
     for ck in seed_checkpoints(Path(checkpoint).parent):
         seed_model, seed_spec = load_checkpoint(ck)
@@ -214,7 +219,11 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
     return {"model": run, "network": spec.name, "spec": json.loads(spec.model_dump_json()),
             "val_mae_db": validation_mae(checkpoint),
             "sample_ids": list(ds.sample_ids), "pred_db": [float(x) for x in pred], "seed_pred_db": seeds,
-            "seam_jump_db": seam, "n_images": ds.n_images, "seconds": secs}
+            "seam_jump_db": seam, "n_images": ds.n_images, "seconds": secs,
+            "gain_keys": list(head.keys) if head is not None else None,
+            "pred_gains": gains.tolist() if gains is not None else None,
+            "gain_val_mae_db": float(np.nanmean(head.val_mae_db)) if head is not None
+            and np.isfinite(head.val_mae_db).any() else None}
 
 
 def validation_mae(checkpoint: str | Path) -> float | None:
@@ -324,7 +333,8 @@ def measured_label_noise(labels_dir: str | Path, split: str) -> dict | None:
 
 
 def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | Path, poses_dir: str | Path,
-                    out_dir: str | Path, maps: dict | None = None) -> dict:
+                    out_dir: str | Path, maps: dict | None = None, rir_dir: str | Path | None = None,
+                    recordings_dir: str | Path | None = None) -> dict:
     """Metrics, tables, figures and predictions of the finished units into ``out_dir``.
 
     Parameters
@@ -334,6 +344,8 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     labels_dir, poses_dir : the ``labels`` and ``poses`` stage folders
     out_dir : the (staging) output folder
     maps : :func:`anavi.evaluation.map_metrics.maps_metrics` of the acoustic maps (their pictures already in ``out_dir/maps``), or None
+    rir_dir, recordings_dir : the ``rir`` and ``recordings`` folders for the listener's dB(A)
+        (:func:`anavi.stages.listener.evaluate_listener`); None skips it
 
     Returns
     -------
@@ -341,7 +353,7 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     """
     out = Path(out_dir)
     t0 = time.perf_counter()
-    samples, _, _ = read_samples(labels_dir, poses_dir, cfg.split)
+    samples, labels, _ = read_samples(labels_dir, poses_dir, cfg.split)
     preds = {r["model"]: _align(samples, r) for r in results}
     networks = {r["model"]: r["network"] for r in results}
     metrics = evaluate_models(samples, preds, networks, cfg.eps_grid, cfg.distance_bins_m, cfg.baselines,
@@ -363,9 +375,12 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     metrics["split"] = cfg.split
     if maps is not None:
         metrics["maps"] = maps
+    listener, listener_files = evaluate_listener(cfg, results, labels, rir_dir, recordings_dir, out)
+    if listener is not None:
+        metrics["listener"] = listener
     atomic_write_bytes(out / EVALUATION_FILE, json.dumps(metrics, indent=1, allow_nan=False).encode())
     atomic_write_bytes(out / METRICS_FILE, json.dumps(compact_metrics(metrics), indent=1, allow_nan=False).encode())
-    files = [METRICS_FILE, EVALUATION_FILE, *write_tables(metrics, metrics["labels"], out)]
+    files = [METRICS_FILE, EVALUATION_FILE, *write_tables(metrics, metrics["labels"], out), *listener_files]
     if maps is not None:
         files += _write_table(out, "maps", maps["maps"], MAP_COLUMNS)
         files += sorted(f"maps/{p.name}" for p in (out / "maps").glob("*.png"))

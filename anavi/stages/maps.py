@@ -41,6 +41,7 @@ from anavi.maps.cells import cell_points, coarse_cells, farthest_anchors, load_g
 from anavi.maps.index import INDEX_FILE
 from anavi.maps.levelmap import MapError
 from anavi.maps.simulate import map_rir_params, simulate_map
+from anavi.stages.rir import free_field_energy
 from anavi.scenes.layout import SceneLayout
 from anavi.scenes.navigability import NavGrid
 from anavi.schemas import MAP_CELLS
@@ -282,10 +283,12 @@ def run_maps_unit(unit: MapsUnit, settings: MapsSettings) -> dict:
         cell = sc.anchors[unit.index][1]
         # a fixed-listener map (what the planner plans on) also gets an independent realisation, its judge
         judge_calls = settings.maps.calls if kind == "fixed_listener" else 0
-        lm = simulate_map(make_backend(settings.rir), mesh, materials, sc.scene_id, kind, anchor, sc.cells, cells_xyz,
+        backend = make_backend(settings.rir)
+        lm = simulate_map(backend, mesh, materials, sc.scene_id, kind, anchor, sc.cells, cells_xyz,
                           labels=settings.labels, trim_floor_db=settings.rir.trim_floor_db,
                           calls=settings.maps.calls, split=sc.split, map_id=sc.map_ids()[unit.index],
-                          anchor_ij=sc.cells_ij[cell], judge_calls=judge_calls)
+                          anchor_ij=sc.cells_ij[cell], judge_calls=judge_calls,
+                          reference_energy=free_field_energy(backend, settings.labels.gain_bands_hz))
         return {"task": "simulate", "map": lm, "seconds": time.perf_counter() - t0}
     if unit.task == "check":
         from anavi.acoustics.backends import make_backend
@@ -468,7 +471,9 @@ def simulate_level_map(params: Params, scenes_dir: str | Path, poses_dir: str | 
     cells_ij = cells_ij[solid_free(mesh, grid, cells_ij, (cell_h,))]
     if not len(cells_ij):
         raise MapError(f"simulate_level_map {scene_id}: no cell with a free point at {cell_h} m")
-    return simulate_map(make_backend(settings.rir), mesh, materials, scene_id, kind,
+    backend = make_backend(settings.rir)
+    return simulate_map(backend, mesh, materials, scene_id, kind,
                         cell_points(grid, np.array([rc]), anchor_h)[0], cells_ij, cell_points(grid, cells_ij, cell_h),
                         labels=settings.labels, trim_floor_db=settings.rir.trim_floor_db, calls=params.maps.calls,
-                        split=s["split"], anchor_ij=rc)
+                        split=s["split"], anchor_ij=rc,
+                        reference_energy=free_field_energy(backend, settings.labels.gain_bands_hz))

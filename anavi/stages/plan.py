@@ -34,7 +34,8 @@ import pandas as pd
 from anavi.config import PlanParams, block_dict
 from anavi.io import atomic_write_bytes
 from anavi.maps.index import load_maps
-from anavi.planning.actions import actions_from_params, actions_from_profiles
+from anavi.acoustics.transfer import GAIN_BANDS_HZ
+from anavi.planning.actions import actions_from_params, actions_from_profiles, with_spectra
 from anavi.planning.cost import Listener, check_listeners, distance_field, field_from_rasters
 from anavi.planning.evaluate import (
     RESULT_COLUMNS,
@@ -55,6 +56,8 @@ log = logging.getLogger("anavi")
 
 #: Where the ``recordings`` stage writes its action profiles (relative to its folder).
 PROFILES_FILE = "action_profiles.csv"
+#: ... and the same with their octave spectra, read for ``plan.action``.
+SPECTRA_FILE = "action_profiles.parquet"
 #: A query's listener uses a simulator map whose anchor lies within this distance, m.
 MATCH_LISTENER_M = 0.5
 
@@ -68,6 +71,14 @@ def load_actions(cfg: PlanParams, recordings_dir: str | Path | None) -> tuple[tu
     (actions, origin): ``origin[name]`` is ``recordings`` or ``params``.
     """
     defaults = actions_from_params(cfg.actions)
+    if cfg.action is not None:  # the recorded spectrum: every level in dB(A) at the listeners
+        if recordings_dir is None or not (Path(recordings_dir) / SPECTRA_FILE).is_file():
+            raise PlanningError(f"plan.action {cfg.action!r}: no action profiles in {recordings_dir} "
+                                f"({SPECTRA_FILE}; run the recordings stage, or set plan.action to null)")
+        actions, origin = with_spectra(defaults, Path(recordings_dir) / SPECTRA_FILE, cfg.action, GAIN_BANDS_HZ)
+        log.info("plan: the spectrum of %s: %s", cfg.action,
+                 ", ".join(f"{a.name} {a.source_db:.1f} dB(A) at 1 m ({origin[a.name]})" for a in actions))
+        return actions, origin
     path = Path(recordings_dir) / PROFILES_FILE if recordings_dir is not None else None
     if path is None or not path.is_file():
         return defaults, {a.name: "params" for a in defaults}
@@ -180,6 +191,15 @@ def _memo_encoder(model) -> None:
     model.encoder = MemoEncoder(enc)
 
 
+def _gain_rasters(level_map, grid) -> list | None:
+    g = level_map.gain_raster(grid)
+    return None if g is None else [g]
+
+
+def _n_bands(level_map) -> int:
+    return 0 if level_map.gains_db is None else int(level_map.gains_db.shape[1])
+
+
 def scene_fields(cfg: PlanParams, graph, grid, maps: list, maps_dir: str | Path, model=None) -> list[dict]:
     """Per fixed-listener map: source name -> :class:`~anavi.planning.cost.NoiseField` (one listener, weight 1)."""
     if model is not None:
@@ -190,14 +210,14 @@ def scene_fields(cfg: PlanParams, graph, grid, maps: list, maps_dir: str | Path,
         fields = {}
         for src in cfg.cost_sources:
             if src == "simulator":
-                fields[src] = field_from_rasters(graph, li, [m.raster(grid)], "simulator")
+                fields[src] = field_from_rasters(graph, li, [m.raster(grid)], "simulator", _gain_rasters(m, grid))
             elif src == "anp":
                 from anavi.maps.model import model_map
 
                 pred = model_map(model[0], model[1], maps_dir, m)
-                fields[src] = field_from_rasters(graph, li, [pred.raster(grid)], "anp")
+                fields[src] = field_from_rasters(graph, li, [pred.raster(grid)], "anp", _gain_rasters(pred, grid))
             else:
-                fields[src] = distance_field(graph, li)
+                fields[src] = distance_field(graph, li, _n_bands(m))
         out.append(fields)
     return out
 
@@ -243,6 +263,7 @@ def plan_scene(unit: dict, cfg: PlanParams, max_step_m: float, poses_dir: str | 
     independent = all(m.judge_db is not None for m in maps)
     return {"rows": rows, "pictures": pictures,
             "scene": {"scene_id": sid, "split": unit["split"], "n_triples": len(triples), "n_listeners": len(maps),
+                      "spectral": all(f.spectral(actions) for fs in fields for f in fs.values()),
                       "n_nodes": graph.n_nodes, "n_edges": graph.n_edges,
                       "judge": "independent" if independent else "in-sample"},
             "timing": {"scene_id": sid, "seconds": round(secs, 2), "fields_seconds": round(t_fields, 2),
@@ -258,24 +279,35 @@ def judge_fields(graph, grid, maps: list, fields: list[dict]) -> list:
             log.warning("plan: map %s has no independent realisation: its paths are judged in sample", m.map_id)
             out.append(f["simulator"])
         else:
-            out.append(field_from_rasters(graph, f["simulator"].listeners, [m.judge_map().raster(grid)], "simulator"))
+            jm = m.judge_map()
+            out.append(field_from_rasters(graph, f["simulator"].listeners, [jm.raster(grid)], "simulator",
+                                          _gain_rasters(jm, grid)))
     return out
+
+
+def level_raster(level_map, grid, action) -> tuple:
+    """(R, C) level at the map's listener of ``action`` with the robot at each cell, and its unit: the listener's
+    dB(A) (the octave shortcut of the action's spectrum with the map's gains) or the paper's linear dB."""
+    if action.band_db is not None and level_map.gains_db is not None:
+        return level_map.values_raster(grid, level_map.dba(np.array(action.band_db))), "dB(A)"
+    return action.source_db + level_map.raster(grid) - 120.0, "dB"
 
 
 def _example_png(graph, grid, level_map, judge, paths: dict, actions, lam: float, limit, triple) -> bytes:
     fast = max(actions, key=lambda a: a.speed_m_s)
-    raster = fast.source_db + level_map.raster(grid) - 120.0
+    raster, unit = level_raster(level_map, grid, fast)
     labels = {}
     for name, p in paths.items():
         j = p.judge(judge)
         labels[name] = (f"{name if name != 'shortest' else 'shortest (fast, noise-unaware)'}: {p.time_s:.1f} s, "
-                        f"exposure {j.exposure_db[0]:.1f} dB, peak {j.peak_db[0]:.1f} dB")
-    lim = f", limit {limit:g} dB" if limit is not None else ""
+                        f"exposure {j.exposure_db[0]:.1f} {unit}, peak {j.peak_db[0]:.1f} {unit}")
+    lim = f", limit {limit:g} {unit}" if limit is not None else ""
     title = (f"{triple.scene_id} triple {triple.triple}: quiet paths at lambda {lam:g}{lim} per cost source, "
              "judged by the simulator")
+    what = f"{fast.spectrum_of or fast.name} ({fast.source_db:.1f} {unit} at 1 m)" if unit == "dB(A)" else \
+        f"{fast.name} ({fast.source_db:.1f} dB)"
     return plan_png(graph, raster, paths, judge.listeners, title=title,
-                    level_label=f"simulated level at the listener, robot {fast.name} ({fast.source_db:.1f} dB), dB",
-                    labels=labels)
+                    level_label=f"simulated level at the listener, robot {what}, {unit}", labels=labels)
 
 
 def _clean(o: Any) -> Any:
@@ -316,7 +348,11 @@ def finish_plan(results: list[dict], cfg: PlanParams, actions: tuple, origin: di
         "noise_lambda": lam, "preset": cfg.preset, "limit_db": limit, "lambda_grid": sorted(set(cfg.lambda_grid)),
         "exposure_ref_db": cfg.exposure_ref_db, "lattice_m": cfg.lattice_m, "model": cfg.model,
         "cost_sources": list(cfg.cost_sources),
-        "actions": [{"name": a.name, "speed_m_s": a.speed_m_s, "source_db": a.source_db, "level_from": origin[a.name]}
+        "action": cfg.action,
+        "level_unit": "dB(A)" if all(a.band_db is not None for a in actions) and
+        all(r["scene"].get("spectral", False) for r in results) else "dB",
+        "actions": [{"name": a.name, "speed_m_s": a.speed_m_s, "source_db": a.source_db, "level_from": origin[a.name],
+                     "band_db": list(a.band_db) if a.band_db is not None else None, "spectrum_of": a.spectrum_of}
                     for a in actions],
         **summarise(rows, seed=cfg.seed),
         "pareto": points,
@@ -334,7 +370,8 @@ def finish_plan(results: list[dict], cfg: PlanParams, actions: tuple, origin: di
 def _query_fields(cost: str, cfg: PlanParams, graph, grid, listeners: list, scene_id: str, maps_dir, train_dir,
                   listener_height_m: float) -> Any:
     if cost == "distance":
-        return distance_field(graph, listeners)
+        maps = listener_maps(maps_dir, scene_id) if Path(maps_dir).is_dir() else []
+        return distance_field(graph, listeners, _n_bands(maps[0]) if maps else len(GAIN_BANDS_HZ))
     maps = listener_maps(maps_dir, scene_id)
     if not maps:
         raise FileNotFoundError(f"{maps_dir}: no fixed-listener simulator map of scene {scene_id} (the {cost} cost "
@@ -349,8 +386,10 @@ def _query_fields(cost: str, cfg: PlanParams, graph, grid, listeners: list, scen
                 raise PlanningError(f"listener {k} at ({li.xy[0]:.2f}, {li.xy[1]:.2f}): no simulator map of scene "
                                     f"{scene_id} has its listener within {MATCH_LISTENER_M:g} m (maps at {anchors}); "
                                     "use --cost anp or distance")
-            rasters.append(maps[j].raster(grid))
-        return field_from_rasters(graph, listeners, rasters, "simulator")
+            rasters.append(maps[j])
+        gains = [m.gain_raster(grid) for m in rasters]
+        return field_from_rasters(graph, listeners, [m.raster(grid) for m in rasters], "simulator",
+                                  None if any(g is None for g in gains) else gains)
     from anavi.maps.model import model_map
 
     model, spec = load_model(cfg, train_dir)
@@ -359,8 +398,10 @@ def _query_fields(cost: str, cfg: PlanParams, graph, grid, listeners: list, scen
         r, c = (int(v) for v in grid.world_to_cell(*li.xy))
         z = float(grid.floor_z[r, c]) + listener_height_m
         lm = dataclasses.replace(maps[0], anchor_xyz=np.array([li.xy[0], li.xy[1], z]), anchor_ij=(r, c), map_id="")
-        rasters.append(model_map(model, spec, maps_dir, lm).raster(grid))
-    return field_from_rasters(graph, listeners, rasters, "anp")
+        rasters.append(model_map(model, spec, maps_dir, lm))
+    gains = [m.gain_raster(grid) for m in rasters]
+    return field_from_rasters(graph, listeners, [m.raster(grid) for m in rasters], "anp",
+                              None if any(g is None for g in gains) else gains)
 
 
 def plan_query(scene_id: str, start_xy, goal_xy, listeners: list, cfg: PlanParams, *, max_step_m: float,
@@ -388,7 +429,7 @@ def plan_query(scene_id: str, start_xy, goal_xy, listeners: list, cfg: PlanParam
     -------
     dict with ``shortest`` and ``quiet`` (:class:`~anavi.planning.search.PlannedPath`), their ``noise``
     (:class:`~anavi.planning.cost.PathNoise` under the cost source), ``noise_lambda``, ``limit_db``,
-    ``actions``, ``source``.
+    ``actions``, ``source``, ``level_unit`` (``dB(A)`` with ``plan.action``'s spectrum, else ``dB``).
 
     Raises
     ------
@@ -424,21 +465,24 @@ def plan_query(scene_id: str, start_xy, goal_xy, listeners: list, cfg: PlanParam
     quiet = plan_path(graph, limited, actions, start_xy, goal_xy, lam, cfg.exposure_ref_db)
     out = {"scene_id": scene_id, "source": cost, "noise_lambda": lam, "preset": preset, "limit_db": limit,
            "actions": actions, "levels_from": origin, "listeners": limited.listeners, "graph": graph,
-           "shortest": shortest, "quiet": quiet, "noise": {"shortest": shortest.judge(field), "quiet": quiet.judge(field)}}
+           "shortest": shortest, "quiet": quiet, "noise": {"shortest": shortest.judge(field), "quiet": quiet.judge(field)},
+           "level_unit": field.level_unit(actions)}
     if picture is not None:
         from anavi.planning.picture import listener_level_raster, plan_png
 
         fast = max(actions, key=lambda a: a.speed_m_s)
+        unit = field.level_unit(actions)
         labels = {}
         for name, p in (("shortest", shortest), ("quiet", quiet)):
             n = out["noise"][name]
-            lv = ", ".join(f"L{k} {e:.1f}/{pk:.1f} dB" for k, (e, pk) in enumerate(zip(n.exposure_db, n.peak_db)))
+            lv = ", ".join(f"L{k} {e:.1f}/{pk:.1f} {unit}" for k, (e, pk) in enumerate(zip(n.exposure_db, n.peak_db)))
             labels[name] = f"{name}: {p.time_s:.1f} s, exposure/peak {lv}"
-        lim = f", limit {limit:g} dB" if limit is not None else ""
+        lim = f", limit {limit:g} {unit}" if limit is not None else ""
         what = f"preset {preset}" if preset else f"lambda {lam:g}"
-        png = plan_png(graph, listener_level_raster(graph, field, fast.source_db), {"shortest": shortest,
+        png = plan_png(graph, listener_level_raster(graph, field, fast), {"shortest": shortest,
                        "quiet": quiet}, limited.listeners, title=f"{scene_id}: {cost} cost, {what}{lim}",
-                       level_label=f"{cost} level at the listeners, robot {fast.name} ({fast.source_db:.1f} dB), dB",
+                       level_label=f"{cost} level at the listeners, robot {fast.spectrum_of or fast.name} "
+                                   f"({fast.source_db:.1f} {unit}{' at 1 m' if unit == 'dB(A)' else ''}), {unit}",
                        labels=labels)
         atomic_write_bytes(Path(picture), png)
         out["picture"] = str(picture)

@@ -2,7 +2,8 @@
 
 Plan: read the manifest (``recordings.manifest``; a missing file or column fails the stage) and compute each
 calibration tone once (:func:`calibrate_recordings`).  Unit: one recording (:func:`process_recording`):
-decode, check, trim, calibrate, level, write ``trimmed/<recording_id>.flac`` and
+decode, check, trim, calibrate, level (broadband and octave bands), write ``trimmed/<recording_id>.flac`` (the
+segment's full-scale samples; dB SPL = dBFS + ``level_offset_db``) and
 ``pictures/<recording_id>.png``.  A recording that cannot be used becomes a row with ``status`` error and a
 one-line ``error`` naming its manifest line; the others go on.  Finish (:func:`finish_recordings`):
 ``recordings.parquet``, ``action_profiles.parquet``/``.csv``, ``comparison.parquet``/``.csv`` when a model is
@@ -29,19 +30,25 @@ from anavi.io import atomic_write_bytes, write_table
 from anavi.plotting import png_bytes
 from anavi.recordings.audio import RecordingError, encode_flac, peak_dbfs, read_audio
 from anavi.recordings.compare import compare
+from anavi.recordings.levels import band_levels, tone_calibration
 from anavi.recordings.levels import levels as compute_levels
-from anavi.recordings.levels import tone_calibration
 from anavi.recordings.manifest import ManifestRow, inside, read_manifest
-from anavi.recordings.profiles import action_profiles
+from anavi.recordings.profiles import TRIMMED_DIR, action_profiles
 from anavi.recordings.reference import reproduce_apartment_table, reproduce_house_table
 from anavi.recordings.trim import trim
-from anavi.schemas import ACTION_PROFILES, RECORDING_LEVEL_KEYS, RECORDINGS, RECORDINGS_COMPARISON
+from anavi.schemas import (
+    ACTION_PROFILES,
+    RECORDING_BAND_KEYS,
+    RECORDING_LEVEL_KEYS,
+    RECORDINGS,
+    RECORDINGS_COMPARISON,
+)
 from anavi.stages.common import log
 
 __all__ = ["RecordingsPlan", "calibrate_recordings", "calibration_for", "finish_recordings", "make_predictor",
            "plan_recordings", "predictor_checkpoint", "process_recording"]
 
-TRIMMED = "trimmed"
+TRIMMED = TRIMMED_DIR  # trimmed/<recording_id>.flac: the segment's full-scale samples (uncalibrated)
 PICTURES = "pictures"
 
 
@@ -181,6 +188,8 @@ def process_recording(row: ManifestRow, cfg: RecordingsParams, root: str | Path,
         if cal_error is None:
             lv = compute_levels(audio.samples, fs, seg.start_s, seg.end_s, out["level_offset_db"])
             out.update({k: lv[k] for k in RECORDING_LEVEL_KEYS})
+            bands = band_levels(audio.samples, fs, seg.start_s, seg.end_s, out["level_offset_db"])
+            out.update({k: bands[k] for k in RECORDING_BAND_KEYS})
             sub = (f"LAeq {_fmt(lv['laeq_db'])}  LAFmax {_fmt(lv['lafmax_db'])}  LZFmax {_fmt(lv['lzfmax_db'])} "
                    f"{out['level_unit']}  |  FFT max {_fmt(lv['fft_max_db'])} dB  |  {_fmt(lv['loudness_lufs'])} LUFS")
         else:
@@ -218,8 +227,8 @@ def predictor_checkpoint(cfg: RecordingsCompareParams, root: str | Path = ".") -
     return path
 
 
-def make_predictor(cfg: RecordingsCompareParams, root: str | Path = ".") -> tuple[Callable, str] | None:
-    """The predictor of ``recordings.compare`` as ``(predictor, model name)``, or None for ``model: none``.
+def make_predictor(cfg: RecordingsCompareParams, root: str | Path = ".") -> ComparePredictor | None:
+    """The predictor of ``recordings.compare`` (:class:`ComparePredictor`), or None for ``model: none``.
 
     ``heuristic`` is :func:`anavi.recordings.compare.heuristic_predictor` (no torch); ``checkpoint`` loads
     :func:`predictor_checkpoint` with :func:`anavi.models.predict.load_checkpoint` and predicts with
@@ -234,13 +243,24 @@ def make_predictor(cfg: RecordingsCompareParams, root: str | Path = ".") -> tupl
         return None
     path = predictor_checkpoint(cfg, root)
     if path is None:
-        from anavi.recordings.compare import heuristic_predictor
+        from anavi.recordings.compare import free_field_gains, heuristic_predictor
 
-        return heuristic_predictor, "heuristic"
-    from anavi.models.predict import load_checkpoint, predict_one
+        return ComparePredictor(heuristic_predictor, "heuristic", free_field_gains)
+    from anavi.models.predict import load_checkpoint, predict_one, predict_one_gains
 
     net, spec = load_checkpoint(path)
-    return functools.partial(predict_one, (net, spec)), spec.name
+    gains = functools.partial(predict_one_gains, (net, spec)) if getattr(net, "gain_head", None) else None
+    return ComparePredictor(functools.partial(predict_one, (net, spec)), spec.name, gains)
+
+
+@dataclass(frozen=True)
+class ComparePredictor:
+    """The comparison's model: ``fn(panorama, direction_deg, distance_m) -> max dB``, its ``name`` and its octave
+    gain predictor ``gains(...) -> (B,) dB`` (None: a model without a gain head)."""
+
+    fn: Callable
+    name: str
+    gains: Callable | None = None
 
 
 def _records(df: pd.DataFrame, schema: pa.Schema) -> pa.Table:
@@ -264,7 +284,7 @@ def finish_recordings(plan: RecordingsPlan, rows: list[dict[str, Any]], cfg: Rec
     rows : the :func:`process_recording` rows, in manifest order
     cfg : the ``recordings`` block
     out_dir : the stage's (staging) folder
-    predictor : ``(predictor, model name)`` from :func:`make_predictor`, or None (no comparison)
+    predictor : :func:`make_predictor`'s, or None (no comparison)
     """
     out_dir = Path(out_dir)
     params = block_dict(cfg)
@@ -288,8 +308,9 @@ def finish_recordings(plan: RecordingsPlan, rows: list[dict[str, Any]], cfg: Rec
         "n_action_profiles": len(profiles),
     }
     if predictor is not None:
-        fn, name = predictor
-        comp = compare(df, fn, root=plan.root, level=cfg.compare.level, model=name, profiles=profiles)
+        name = predictor.name
+        comp = compare(df, predictor.fn, root=plan.root, level=cfg.compare.level, model=name, profiles=profiles,
+                       gain_predictor=predictor.gains)
         write_table(_records(comp, RECORDINGS_COMPARISON), out_dir / "comparison.parquet", RECORDINGS_COMPARISON,
                     params=params)
         atomic_write_bytes(out_dir / "comparison.csv", comp.to_csv(index=False).encode())
@@ -298,6 +319,8 @@ def finish_recordings(plan: RecordingsPlan, rows: list[dict[str, Any]], cfg: Rec
             "model": name, "level": cfg.compare.level, "n_rows": len(comp), "n_predicted": len(ok),
             "mae_linear_db": float(np.abs(ok["error_linear_db"].astype(float)).mean()) if len(ok) else None,
             "mae_physical_db": float(np.abs(ok["error_physical_db"].astype(float)).mean()) if len(ok) else None,
+            "mae_spectral_db": _mae(comp, "error_spectral_db"),
+            "n_spectral": int(comp["error_spectral_db"].notna().sum()) if not comp.empty else 0,
             "errors": [e for e in comp["error"].dropna()] if not comp.empty else [],
         }
     atomic_write_bytes(out_dir / "paper_apartment_table.csv", reproduce_apartment_table().to_csv(index=False).encode())
@@ -306,6 +329,14 @@ def finish_recordings(plan: RecordingsPlan, rows: list[dict[str, Any]], cfg: Rec
         log.warning("recordings: %s", e["error"])
     atomic_write_bytes(out_dir / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())
     return summary
+
+
+def _mae(df: pd.DataFrame, col: str) -> float | None:
+    """Mean absolute value of a column's non-missing values (None when there are none)."""
+    if df.empty:
+        return None
+    v = df[col].dropna().astype(float)
+    return float(np.abs(v).mean()) if len(v) else None
 
 
 def _shown_path(path: str | Path) -> str:

@@ -15,16 +15,16 @@ import pyarrow as pa
 from anavi import __version__
 from anavi.acoustics.backends import make_backend
 from anavi.acoustics.label_quality import path_type, select_check_poses
-from anavi.acoustics.material_assignment import scene_acoustics
+from anavi.acoustics.material_assignment import MaterialTable, scene_acoustics
 from anavi.acoustics.storage import encode_ir
-from anavi.acoustics.free_field import free_field_ir
-from anavi.acoustics.transfer import FREE_FIELD_FILE, REFERENCE_DISTANCE_M, reference_amplitude
+from anavi.acoustics.transfer import FREE_FIELD_FILE, REFERENCE_DISTANCE_M, band_energy, reference_amplitude
 from anavi.config import (
     RirParams,
     block_dict,
 )
 from anavi.io import atomic_write_bytes, conform, read_dataset, write_partition
 from anavi.schemas import POSES, RIR
+from anavi.scenes.boxes import shoebox
 from anavi.semantics.materials import database_hash
 from anavi.stages.common import (
     checks_dir,
@@ -240,8 +240,45 @@ def rir_summary(chunks: list[RirChunk], cfg: RirParams) -> dict:
     return out
 
 
+# the anechoic box of free_field_ir: 14 x 10 x 6 m, source and listener 1 m apart, 3 m from the nearest surface
+_BOX_M = (14.0, 10.0, 6.0)
+_SOURCE_M = (3.0, 5.0, 3.0)
+
+
+def free_field_ir(backend, distance_m: float = REFERENCE_DISTANCE_M) -> np.ndarray:
+    """The engine's free-field IR at ``distance_m``: its direct sound alone, in an anechoic box.
+
+    Parameters
+    ----------
+    backend : an :class:`~anavi.acoustics.backends.base.AcousticBackend` (its settings are kept; only the
+        direct path is simulated: :meth:`~anavi.acoustics.backends.base.AcousticBackend.direct_only`)
+    distance_m : m, source -> listener
+
+    Returns
+    -------
+    (N,) float64 IR at ``backend.sample_rate``.  Deterministic (the direct path has no random rays).
+    """
+    mesh = shoebox(*_BOX_M)
+    table = MaterialTable.uniform(np.unique(mesh.material_id), absorption=1.0, scattering=0.0)
+    src = np.array(_SOURCE_M)
+    lis = src + np.array([[float(distance_m), 0.0, 0.0]])
+    irs = backend.direct_only().simulate(mesh, table, src, lis, calls=1)
+    return np.asarray(irs[0][0], dtype=np.float64)
+
+
+_FREE_FIELD_ENERGY: dict[tuple, np.ndarray] = {}
+
+
+def free_field_energy(backend, bands_hz) -> np.ndarray:
+    """(B,) band energies of the backend's :func:`free_field_ir` in ``bands_hz`` (memoised per engine settings)."""
+    key = (backend.settings_hash(), tuple(float(b) for b in bands_hz))
+    if key not in _FREE_FIELD_ENERGY:
+        _FREE_FIELD_ENERGY[key] = band_energy(free_field_ir(backend), backend.sample_rate, bands_hz)
+    return _FREE_FIELD_ENERGY[key]
+
+
 def free_field_references(cfg: RirParams) -> dict[str, dict]:
-    """The engine's free-field IR at 1 m for each fidelity's settings (:func:`anavi.acoustics.free_field.free_field_ir`),
+    """The engine's free-field IR at 1 m for each fidelity's settings (:func:`free_field_ir`),
     keyed by the ``engine_settings_hash`` the IR rows of that fidelity carry: ``{hash: {"backend", "fidelities",
     "sample_rate" (Hz), "distance_m" (1.0), "amplitude" (sqrt of the IR's energy), "ir" (samples, trailing zeros
     cut)}}``.  What the ``labels`` stage measures the transfer gains against."""

@@ -119,7 +119,7 @@ def test_stage_outputs_are_readable(smoke):
     assert {m.kind for m in maps} == {"fixed_listener", "fixed_robot"}
     assert all(m.judge_db is not None for m in maps if m.kind == "fixed_listener")
     assert len(load_cells(d / "maps", maps[0].scene_id)) == len(maps[0])
-    assert read_table(d / "recordings/recordings.parquet", RECORDINGS).num_rows == 13
+    assert read_table(d / "recordings/recordings.parquet", RECORDINGS).num_rows == 15
     pred = read_table(d / "evaluate/predictions.parquet", PREDICTIONS)
     assert set(pred.column("model").to_pylist()) == set(tiny_params()["train"]["models"])
     evaluation = json.loads((d / "evaluate/evaluation.json").read_text())

@@ -114,3 +114,28 @@ def test_compare_with_a_pure_function_predictor_and_empty_input():
     assert compare(df.iloc[:0], functools.partial(heuristic_predictor)).empty
     with pytest.raises(KeyError, match="level 'lmax' is not a column"):
         compare(df, heuristic_predictor, level="lmax")
+
+
+def test_compare_the_spectral_way_with_free_field_gains(tmp_path):
+    """``spectral_db``: the profile's octave spectrum at 1 m plus the predicted gains (here the free field at
+    2 m: -6.02 dB in every band), LAFmax moved by the same change as LAeq; no spectrum, no spectral column."""
+    from anavi.acoustics.transfer import GAIN_BANDS_HZ, band_tag
+    from anavi.recordings.compare import free_field_gains
+
+    Image.fromarray(np.full((32, 128, 3), 128, np.uint8)).save(tmp_path / "pano.png")
+    df = pd.DataFrame([rec("src", "source", lafmax=76.0),
+                       rec("l1", "listener", lafmax=52.0, distance_m=2.0, direction_deg=90.0, direction="2m N",
+                           panorama="pano.png")])
+    band = np.linspace(40.0, 60.0, len(GAIN_BANDS_HZ))
+    laeq = 10 * np.log10(np.sum(10 ** (band / 10)))
+    prof = action_profiles(df)
+    prof["laeq_1m_db"], prof["lafmax_1m_db"] = laeq, laeq + 2.0
+    for fc, v in zip(GAIN_BANDS_HZ, band):
+        prof[f"band_laeq_1m_db_{band_tag(fc)}"] = v
+    out = compare(df, heuristic_predictor, root=tmp_path, profiles=prof, gain_predictor=free_field_gains)
+    row = out.iloc[0]
+    assert row.spectral_db == pytest.approx(laeq + 2.0 - 20 * np.log10(2.0), abs=1e-9)
+    assert row.error_spectral_db == pytest.approx(52.0 - row.spectral_db)
+    z = compare(df, heuristic_predictor, root=tmp_path, level="lzfmax_db", profiles=prof,
+                gain_predictor=free_field_gains)
+    assert pd.isna(z.iloc[0].spectral_db)  # Z-weighted levels have no A-weighted spectrum to sum

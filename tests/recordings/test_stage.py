@@ -43,16 +43,24 @@ def test_demo_session(demo_project, prefect_server, capsys):
     trimmed, fs = sf.read(out / src.iloc[0].trimmed_path)
     assert trimmed.size / fs == pytest.approx(src.iloc[0].trim_end_s - src.iloc[0].trim_start_s, abs=1e-3)
     prof = read_table(out / "action_profiles.parquet", ACTION_PROFILES).to_pandas()
-    assert len(prof) == 4 and prof[prof.robot == "go2"].n.max() == 2
+    assert len(prof) == 5 and prof[prof.robot == "go2"].n.max() == 2
+    assert (prof.mic_distance_m == 0.25).all() and np.allclose(prof.ref_1m_db, 20 * np.log10(0.25))
+    one = prof[prof.n == 1]  # one take: its level at 0.25 m is 12.04 dB above 1 m (several: energy vs dB mean)
+    np.testing.assert_allclose(one.laeq_db - one.laeq_1m_db, -20 * np.log10(0.25))
+    assert set(prof.source_recording_id) <= set(rec.recording_id)
+    src_rec = rec[rec.role == "source"]
+    assert (src_rec.mic_distance_m == 0.25).all() and rec[rec.role == "listener"].mic_distance_m.isna().all()
+    assert src_rec.band_laeq_db_2000.notna().all() and src_rec.band_lzeq_db_8000.notna().all()  # 16 kHz: cut
+    assert (out / "action_profiles.csv").read_text().splitlines()[0] == ",".join(ACTION_PROFILES.names)
     comp = read_table(out / "comparison.parquet", RECORDINGS_COMPARISON).to_pandas()
     assert len(comp) == 7 and comp.error.notna().sum() == 1  # the uncalibrated one has no dBFS source
     ok = comp.dropna(subset=["paper_linear_db"])
     np.testing.assert_allclose(ok.paper_linear_db, ok.predicted_max_db / 128 * ok.source_db)
     np.testing.assert_allclose(ok.physical_db, ok.source_db + ok.predicted_max_db - 120)
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["n_ok"] == 13 and summary["n_errors"] == 0 and summary["comparison"]["n_predicted"] == 6
+    assert summary["n_ok"] == 15 and summary["n_errors"] == 0 and summary["comparison"]["n_predicted"] == 6
     assert (out / "paper_apartment_table.csv").is_file() and (out / "paper_house_table.csv").is_file()
-    assert "anavi recordings: wrote 13 of 13 recordings" in capsys.readouterr().out
+    assert "anavi recordings: wrote 15 of 15 recordings" in capsys.readouterr().out
     print(f"recordings stage on the demo session: {seconds:.1f} s")
 
 
