@@ -99,6 +99,8 @@ labels:
   db_norm: 128.0
   audible_band_hz: [20.0, 20000.0]
   octave_bands_hz: [125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0]
+  # octave transfer gains re the engine's free field at 1 m (gain_db_<fc>): what turns a recorded action into dB(A)
+  gain_bands_hz: [63.0, 125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0, 8000.0]
   c50_ms: 50.0
   direct_window_ms: 2.5
   reciprocity: true            # also store each pair swapped (listener as robot), as the paper did
@@ -227,6 +229,10 @@ evaluate:
   batch_size: 256
   map_models: [look_rgbd, heuristic]   # runs whose acoustic maps are drawn beside the simulator's
   mark_db: 96.0                # cells at or above this level are marked on the maps (the paper's mark)
+  # the listener's dB(A) of recorded actions (data/recordings profiles, robot/action/speed; empty: every calibrated
+  # one) at the test listeners: exact convolution with the simulated IRs vs every model's predicted octave gains
+  listener_actions: []
+  listener_max_pairs: 0        # evenly spaced test pairs; 0: all
   task_runner: {kind: threads, workers: 2, retries: 1, retry_delay_s: 1.0}
 
 report:
@@ -238,10 +244,13 @@ plan:
   # exposure_ref_db, energy-summed over the path; lambda is seconds of travel per second at that level.
   seed: 0
   lattice_m: 0.2               # planning graph: blocks of 2 x 2 grid cells (a multiple of poses.cell_size_m)
-  actions:                     # speeds and their source levels (LAeq at the robot, dB SPL); levels are
-    - {name: slow, speed_m_s: 0.25, source_db: 62.0}    # replaced by data/recordings/action_profiles.csv
-    - {name: normal, speed_m_s: 0.5, source_db: 70.0}   # rows of `robot` when that file has them
-    - {name: fast, speed_m_s: 1.0, source_db: 76.0}     # (paper: Stretch fast forward 76 dB)
+  # the robot's sound: the octave spectrum of this recorded action profile (data/recordings, robot/action/speed);
+  # every level, cost and Pareto point is then the listener's dB(A) (null: the paper's source_db + max_db - 120)
+  action: stretch/move_forward/fast
+  actions:                     # speeds; a speed with a profile of its own (stretch/move_forward/slow for slow)
+    - {name: slow, speed_m_s: 0.25, source_db: 50.0}    # takes its spectrum and level, the others the spectrum
+    - {name: normal, speed_m_s: 0.5, source_db: 58.0}   # of `action` at source_db = LAeq at 1 m, dB(A) (the
+    - {name: fast, speed_m_s: 1.0, source_db: 64.0}     # paper's 62/70/76 dB at the robot, brought to 1 m: -12 dB)
   robot: stretch
   exposure_ref_db: 30.0
   noise_lambda: 1.0

@@ -103,6 +103,8 @@ labels:
   db_norm: 128.0
   audible_band_hz: [20.0, 20000.0]
   octave_bands_hz: [125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0]
+  # octave transfer gains re the engine's free field at 1 m (gain_db_<fc>): what turns a recorded action into dB(A)
+  gain_bands_hz: [63.0, 125.0, 250.0, 500.0, 1000.0, 2000.0, 4000.0, 8000.0]
   c50_ms: 50.0
   direct_window_ms: 2.5
   reciprocity: true            # every simulated pair also gives the swapped sample (robot <-> listener)
@@ -234,6 +236,10 @@ evaluate:
   batch_size: 256
   map_models: [look_rgbd, heuristic]   # runs whose acoustic maps are drawn beside the simulator's
   mark_db: 96.0                # cells at or above this level are marked on the maps (the paper's mark)
+  # the listener's dB(A) of recorded actions (data/recordings profiles, robot/action/speed; empty: every calibrated
+  # one) at the test listeners: exact convolution with the simulated IRs vs every model's predicted octave gains
+  listener_actions: []
+  listener_max_pairs: 0        # evenly spaced test pairs; 0: all
   task_runner: {kind: threads, workers: 2, retries: 1, retry_delay_s: 1.0}
 
 report:

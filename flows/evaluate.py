@@ -91,7 +91,8 @@ def evaluate(params_path: str = "params.yaml", labels_dir: str = "data/labels", 
         t2 = time.perf_counter()
         rir_path = Path(rir_dir).resolve() if Path(rir_dir).is_dir() else None
         rec_path = Path(recordings_dir).resolve() if Path(recordings_dir).is_dir() else None
-        metrics = stages.finish_evaluate(cfg, results, labels, poses, tmp, maps, rir_path, rec_path)
+        metrics = stages.finish_evaluate(cfg, results, labels, poses, tmp, maps, rir_path, rec_path, maps_path,
+                                         scenes_path)
     log.info("evaluate: predictions %.1f s, maps %.1f s (%d scenes), metrics/tables/figures %.1f s",
              t1 - t0, t2 - t1, len(scenes), time.perf_counter() - t2)
     # timings are facts of this run (not written into out_dir): returned for the run record

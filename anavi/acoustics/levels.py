@@ -83,9 +83,19 @@ def a_weighted_db(ir: np.ndarray, sample_rate: float, params: LabelsParams | Non
     return float(_intensity_db(e, _params(params), clip=False))
 
 
+def exact_octave_centre(fc_hz: float) -> float:
+    """The base-2 octave centre ``1000 x 2^k`` a nominal centre stands for (63 -> 62.5, 31.5 -> 31.25, 16000 ->
+    16000), Hz; a centre more than 5 % off every base-2 octave is kept as it is."""
+    k = round(math.log2(fc_hz / 1000.0))
+    exact = 1000.0 * 2.0**k
+    return exact if abs(fc_hz / exact - 1.0) <= 0.05 else fc_hz
+
+
 def octave_band_edges(fc_hz: float) -> tuple[float, float]:
-    """Base-2 octave band edges ``(fc / sqrt 2, fc * sqrt 2)``, Hz."""
-    return fc_hz / math.sqrt(2.0), fc_hz * math.sqrt(2.0)
+    """Base-2 octave band edges ``(fc / sqrt 2, fc * sqrt 2)`` of the exact centre (:func:`exact_octave_centre`:
+    the nominal 63 Hz band is 44.2-88.4 Hz), Hz, so that adjacent nominal bands tile without overlap."""
+    fc = exact_octave_centre(fc_hz)
+    return fc / math.sqrt(2.0), fc * math.sqrt(2.0)
 
 
 def _band_energy(power: np.ndarray, n: int, fs: float, bands: Sequence[float]) -> np.ndarray:

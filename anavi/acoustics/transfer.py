@@ -10,10 +10,11 @@ with ``E_b`` the IR's energy in the band (Parseval: the sum of ``|FFT|^2`` over 
 ``h_ff`` the **same engine's** free-field IR at the reference distance :data:`REFERENCE_DISTANCE_M` (1 m):
 its direct sound alone, with the same settings (``global_volume``, sample rate, ...), simulated in an anechoic
 box by :func:`anavi.stages.rir.free_field_ir`.  The engine's level convention therefore cancels: RLR with ``global_volume``
-0.25 gives a direct sound of amplitude ``~0.075 / r`` (measured 0.0749 at 1 m, ``0.3 * global_volume``),
-pyroomacoustics ``~1 / (4 pi r)`` after its fractional-delay filter (measured energy 0.98 / (4 pi)^2 ... see
-``tests/acoustics/test_transfer.py``); both give ``G_b = 0`` dB at 1 m in free field and
-``-20 log10(r)`` at ``r``.
+0.25 gives a direct sound of amplitude ``~0.075 / r`` (measured 0.0749 at 1 m, ``0.3 x global_volume``),
+pyroomacoustics ``~1 / r`` (energy 0.955 at 1 m with air absorption, 0.978 without); both give ``G_b = 0`` dB at
+1 m in free field and ``-20 log10(r)`` at ``r`` (within 0.4 dB at 4 m: docs/acoustics-facts.md, "Transfer gains";
+``tests/acoustics/test_transfer.py``).  Band edges are those of the exact base-2 centres
+(:func:`anavi.acoustics.levels.octave_band_edges`: the nominal 63 Hz band is 44.2-88.4 Hz), so the bands tile.
 
 A source whose octave-band level at 1 m in free field is ``L_src,b`` (dB SPL; what a recording at a stated
 microphone distance is brought to, :mod:`anavi.recordings.profiles`) is heard at the listener with
@@ -116,7 +117,8 @@ def octave_gains_db(ir: np.ndarray, sample_rate: float, reference_energy: np.nda
 
     Returns
     -------
-    (B,) float64 dB; ``-inf`` for a silent band, NaN where the band or its reference has no energy.
+    (B,) float64 dB; ``-inf`` for a band without energy (an all-zero IR is refused: ``IRError``), NaN where the
+    band has no FFT bin or its reference no energy.
     """
     e = band_energy(ir, sample_rate, bands_hz, where=where)
     ref = np.asarray(reference_energy, dtype=np.float64)

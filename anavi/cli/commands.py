@@ -237,6 +237,22 @@ def cmd_plan(args) -> tuple[str, dict] | None:
     print(f"  wrote {picture}")
 
 
+def cmd_actions(args) -> None:
+    """``anavi actions``: the action profiles with their octave spectra (:func:`anavi.recordings.format_actions`)."""
+    import pandas as pd
+
+    from anavi.recordings.profiles import format_actions
+
+    path = Path(args.recordings) / "action_profiles.parquet"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no action profiles (run `anavi recordings`, or give --recordings DIR)")
+    try:
+        prof = pd.read_parquet(path)
+    except Exception as err:  # noqa: BLE001 -- Arrow raises many types on bad files
+        raise ValueError(f"{path}: cannot read action profiles ({type(err).__name__})") from None
+    print(format_actions(prof).rstrip())
+
+
 def cmd_evaluate(args) -> tuple[str, dict]:
     from flows.evaluate import evaluate
 

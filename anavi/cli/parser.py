@@ -8,6 +8,7 @@ import argparse
 
 from anavi.cli.commands import (
     cmd_ablations,
+    cmd_actions,
     cmd_evaluate,
     cmd_labels,
     cmd_maps,
@@ -193,7 +194,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="nearest distance of the heatmap, m (default: the model's training range, else 0)")
     p.add_argument("--grid-max-distance", type=float, default=None, metavar="M",
                    help="farthest distance of the heatmap, m (default: the model's training range, else 10)")
+    p.add_argument("--action", action="append", default=[], metavar="NAME",
+                   help="also print the listener's LAeq/LAFmax in dB(A) of this recorded action (robot/action/speed, "
+                   "see `anavi actions`); repeatable; needs a model with a gain head")
+    p.add_argument("--recordings", default="data/recordings",
+                   help="the recordings stage's folder (action profiles; default: data/recordings)")
     p.set_defaults(func=cmd_predict)
+
+    p = sub.add_parser("actions", help="the recorded robot actions (data/recordings action profiles) with their "
+                       "levels and octave spectra at 1 m")
+    p.add_argument("--recordings", default="data/recordings",
+                   help="the recordings stage's folder (default: data/recordings)")
+    p.set_defaults(func=cmd_actions)
 
     p = sub.add_parser("plan", help="noise-aware paths: the plan stage into data/plan, or one query with --scene")
     p.add_argument("--scene", default=None, help="plan one query in this scene (else: run the plan stage)")

@@ -104,8 +104,14 @@ def cmd_predict(args) -> None:
     from anavi.models.predict import load_checkpoint, predict_one
 
     expect = _params(args).train.spec(args.model).name if args.model else None
+    actions = _read_actions(args.action, args.recordings) if args.action else []
     path = args.checkpoint or f"data/train/{args.model}/best.pt"
     model, spec = load_checkpoint(path, expect_name=expect)
+    if actions and getattr(model, "gain_head", None) is None:
+        from anavi.models.gains import GAIN_HEAD_MODELS
+
+        raise ValueError(f"--action: model {spec.name} has no gain head (models with one: "
+                         f"{', '.join(GAIN_HEAD_MODELS)}); retrain it or choose another model")
     dists = _grid_distances(args, model.train_range) if args.grid else None  # checked before anything is printed
     visual = spec.name in IMAGE_MODELS
     needs_rgb = visual and image_channels(spec.name) != 1
@@ -144,10 +150,14 @@ def cmd_predict(args) -> None:
             if sample is not None:
                 print(f"{db:.2f} dB predicted, label {sample['max_db']:.2f} dB (error {db - sample['max_db']:+.2f} dB): "
                       f"{spec.name} on sample {args.sample_id} (split {sample['split']}, scene {sample['scene_id']}, "
-                      f"direction {d:.1f} deg, distance {distance:.2f} m)")
+                      f"direction {d:.1f} deg, distance {distance:.2f} m); {MAX_DB_MEANING}")
             else:
                 note = f" (direction {direction:g} taken as {d:g})" if d != direction else ""
-                print(f"{db:.2f} dB  ({spec.name} at direction {d:g} deg, distance {distance:g} m){note}")
+                print(f"{db:.2f} dB max dB ({MAX_DB_MEANING}; {spec.name} at direction {d:g} deg, distance "
+                      f"{distance:g} m){note}")
+            for name, profile in actions:
+                _print_action(name, profile, (model, spec), rgb if needs_rgb else None, d, distance,
+                              depth if needs_depth else None)
         if args.grid:
             image = rgb if rgb is not None else depth  # what the picture shows above the heatmap
             _predict_grid_picture(args, (model, spec), path, image, dists, rgb if needs_rgb else None,
@@ -160,6 +170,51 @@ def cmd_predict(args) -> None:
             said.add(str(w.message))
         else:
             warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+
+
+#: what the paper's label printed by ``predict`` is (and is not)
+MAX_DB_MEANING = "the paper's label: the IR spectrum's maximum + 120 dB, not a level at the listener"
+
+
+def _read_actions(names: list[str], recordings_dir: str) -> list[tuple[str, dict]]:
+    """``(name, profile row)`` of each ``--action`` from ``recordings_dir/action_profiles.parquet`` (calibrated
+    profiles with an octave spectrum); a one-line error for a missing file or an unknown name (lists the known)."""
+    import pandas as pd
+
+    path = Path(recordings_dir) / "action_profiles.parquet"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no action profiles (run `anavi recordings`, or give --recordings DIR)")
+    try:
+        prof = pd.read_parquet(path)
+    except Exception as err:  # noqa: BLE001 -- Arrow raises many types on bad files
+        raise ValueError(f"{path}: cannot read action profiles ({type(err).__name__})") from None
+    if "laeq_1m_db" not in prof.columns:
+        raise ValueError(f"{path}: the profiles have no octave spectra (rerun `anavi recordings`)")
+    rows = {f"{r['robot']}/{r['action']}/{r['speed']}": r for r in prof.to_dict("records")
+            if r.get("level_unit") == "dB SPL"}
+    out = []
+    for name in names:
+        if name not in rows:
+            raise ValueError(f"--action: unknown action {name!r} (known: {', '.join(rows) or 'none'}; "
+                             "see `anavi actions`)")
+        out.append((name, rows[name]))
+    return out
+
+
+def _print_action(name: str, profile: dict, checkpoint, rgb, direction: float, distance: float, depth) -> None:
+    """The listener's predicted LAeq and LAFmax of one recorded action, dB(A), with what they are."""
+    import numpy as np
+
+    from anavi.acoustics.transfer import GAIN_BANDS_HZ, band_tag, shortcut_level_db
+    from anavi.models.predict import predict_one_gains
+
+    gains = predict_one_gains(checkpoint, rgb, direction, distance, depth_m=depth)
+    band = np.array([float(profile[f"band_laeq_1m_db_{band_tag(fc)}"]) for fc in GAIN_BANDS_HZ])
+    laeq = float(shortcut_level_db(band, gains))
+    lafmax = float(profile["lafmax_1m_db"]) + laeq - float(profile["laeq_1m_db"])
+    print(f"{laeq:.1f} dB(A) LAeq, {lafmax:.1f} dB(A) LAFmax at the listener: {name} "
+          f"({float(profile['laeq_1m_db']):.1f} dB(A) LAeq at 1 m; a steady-state octave-band estimate of the room's "
+          f"effect on the recorded action, from {checkpoint[1].name}'s predicted gains)")
 
 
 def _predict_grid_picture(args, checkpoint, path: str, image, dists, rgb, depth) -> None:

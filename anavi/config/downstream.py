@@ -149,7 +149,8 @@ class MapsParams(_Block):
 
 
 class PlanActionParams(_Block):
-    """One robot action of the planner: a speed and the level of its sound at the robot (dB SPL)."""
+    """One robot action of the planner: a speed and the level of its sound (LAeq at 1 m, dB(A), with
+    ``plan.action``'s spectrum; the paper's level at the robot, dB SPL, without)."""
 
     name: str = Field(min_length=1)
     speed_m_s: PositiveFloat
@@ -175,13 +176,13 @@ class PlanParams(_Block):
 
     seed: NonNegInt = 0
     lattice_m: PositiveFloat = 0.2
-    actions: list[PlanActionParams] = [
-        PlanActionParams(name="slow", speed_m_s=0.25, source_db=62.0),
-        PlanActionParams(name="normal", speed_m_s=0.5, source_db=70.0),
-        PlanActionParams(name="fast", speed_m_s=1.0, source_db=76.0),
+    actions: list[PlanActionParams] = [  # LAeq at 1 m, dB(A): the paper's 62/70/76 dB at the robot, -12 dB to 1 m
+        PlanActionParams(name="slow", speed_m_s=0.25, source_db=50.0),
+        PlanActionParams(name="normal", speed_m_s=0.5, source_db=58.0),
+        PlanActionParams(name="fast", speed_m_s=1.0, source_db=64.0),
     ]
     robot: str = "stretch"
-    action: str | None = None  # robot/action/speed of a recorded action profile: its octave spectrum, dB(A) levels
+    action: str | None = "stretch/move_forward/fast"  # a recorded action profile: its octave spectrum, dB(A) levels
     exposure_ref_db: float = Field(30.0, allow_inf_nan=False)
     noise_lambda: NonNegFloat = 1.0
     preset: Literal["video_call", "sleeping", "headphones", "empty_home"] | None = None

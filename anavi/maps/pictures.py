@@ -120,7 +120,8 @@ def _error_title(d: LevelMap) -> str:
 def map_figure(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | None = None, *,
                reference: LevelMap | None = None, mesh=None, mark_db: float | None = 96.0,
                vmin: float | None = None, vmax: float | None = None, error_limit_db: float | None = None,
-               suptitle: str | None = None, ncols: int | None = None, errors_only: bool = False) -> Figure:
+               suptitle: str | None = None, ncols: int | None = None, errors_only: bool = False,
+               level_label: str = "max dB (labels' units)") -> Figure:
     """The figure of :func:`map_png` (Agg canvas, not registered with pyplot: nothing to close).
 
     Parameters
@@ -137,6 +138,7 @@ def map_figure(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | 
     suptitle : figure title
     ncols : panels per row (default: all level panels in one row)
     errors_only : draw only the error panels (needs ``reference``)
+    level_label : the level colour bar's label (the values' quantity and unit)
     """
     maps = list(maps)
     if not maps:
@@ -208,7 +210,7 @@ def map_figure(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | 
             if (r, c) not in used:
                 axes[r][c].set_axis_off()
     if level_im is not None:
-        fig.colorbar(level_im, ax=level_axes, shrink=0.85, label="max dB (labels' units)")
+        fig.colorbar(level_im, ax=level_axes, shrink=0.85, label=level_label)
     if error_im is not None:
         fig.colorbar(error_im, ax=error_axes, shrink=0.85, label="error, dB (map - reference)")
     handles = [Line2D([], [], marker="*", ls="", markersize=11, markerfacecolor="white", markeredgecolor="black",
@@ -229,7 +231,7 @@ def map_figure(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | 
 def map_png(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | None = None, *,
             reference: LevelMap | None = None, mesh=None, mark_db: float | None = 96.0, vmin: float | None = None,
             vmax: float | None = None, error_limit_db: float | None = None, suptitle: str | None = None,
-            ncols: int | None = None) -> bytes:
+            ncols: int | None = None, level_label: str = "max dB (labels' units)") -> bytes:
     """One or more maps of one scene side by side over its bird's-eye view, as PNG bytes.
 
     See :func:`map_figure` for the parameters; write the bytes with ``anavi.io.atomic_write_bytes``.
@@ -240,7 +242,7 @@ def map_png(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | Non
         No maps, maps of several scenes, or titles that do not match the maps.
     """
     fig = map_figure(grid, maps, titles, reference=reference, mesh=mesh, mark_db=mark_db, vmin=vmin, vmax=vmax,
-                     error_limit_db=error_limit_db, suptitle=suptitle, ncols=ncols)
+                     error_limit_db=error_limit_db, suptitle=suptitle, ncols=ncols, level_label=level_label)
     return figure_png(fig)
 
 

@@ -12,7 +12,7 @@ Where the parts live: :mod:`anavi.report.inputs` (:class:`~anavi.report.inputs.R
 :mod:`anavi.report.blocks` (headings, paragraphs, tables, figures), this module (the summary and the order of
 the sections), :mod:`anavi.report.sections` (models, baselines, breakdowns, ablations, labels, maps, training,
 provenance), :mod:`anavi.report.science` (vision against distance, label fidelity, the pretrained encoder, how
-to read the numbers), :mod:`anavi.report.recordings_section`, :mod:`anavi.report.planning_section`, and
+to read the numbers), :mod:`anavi.report.recordings_section`, :mod:`anavi.report.listener_section`, :mod:`anavi.report.planning_section`, and
 :mod:`anavi.report.render` (markdown and HTML).
 """
 
@@ -22,6 +22,7 @@ from anavi.report import science
 from anavi.report.blocks import Block, Bullets, Heading, Para
 from anavi.report.claims_section import claim_summary, claims_section
 from anavi.report.inputs import ReportInputs
+from anavi.report.listener_section import listener_section
 from anavi.report.planning_section import _plan_section
 from anavi.report.recordings_section import _recordings_section
 from anavi.report.sections import (
@@ -64,8 +65,8 @@ def _reading_notes(inp: ReportInputs) -> list[Block]:
 
 def build_report(inp: ReportInputs, title: str) -> list[Block]:
     """The report's blocks, in order: summary, the claim (vision against distance), models, baselines, breakdowns,
-    ablations, label fidelity and noise, label distribution, the pretrained encoder, maps, recordings,
-    planning, training, provenance."""
+    ablations, label fidelity and noise, label distribution, the pretrained encoder, maps, recordings, what the
+    listener hears (dB(A)), planning, training, provenance."""
     blocks: list[Block] = [Heading(1, title)]
     for section in (_summary_section, lambda i: claims_section(
                         i.metrics, {r: {**i.train.get(r, {}), "spec": i.spec(r)} for r in i.metrics["models"]},
@@ -73,6 +74,6 @@ def build_report(inp: ReportInputs, title: str) -> list[Block]:
                     _baselines_section, _breakdown_section, _ablations_section,
                     lambda i: science.labels_section(i.labels, i.params.get("rir")), _labels_section,
                     lambda i: science.pretrain_section(i.pretrain, i.pretrain_picture), _maps_section,
-                    _recordings_section, _plan_section, _training_section, _provenance_section):
+                    _recordings_section, listener_section, _plan_section, _training_section, _provenance_section):
         blocks += section(inp)
     return blocks

@@ -142,6 +142,8 @@ def _plan_section(inp: ReportInputs) -> list[Block]:
     if inp.plan is None:
         return out + [Para(f"Planning (`plan` stage): {NOT_RUN}.")]
     plan = {k: v for k, v in inp.plan.items() if k not in PLAN_SKIP}
+    if isinstance(plan.get("actions"), list):  # the spectra are in the levels paragraph, not a table cell
+        plan["actions"] = [{k: v for k, v in a.items() if k != "band_db"} for a in plan["actions"]]
     if "n_triples" in plan and "sources" in plan:
         judge = ("the simulator on an independent realisation of its maps (other engine calls than the maps the "
                  "`simulator` cost plans on), so no cost source is judged on the draw it planned on"
@@ -151,6 +153,7 @@ def _plan_section(inp: ReportInputs) -> list[Block]:
                         f"path planned with each cost source is judged by {judge}. d_exposure / d_peak: change of "
                         "the listener's sound exposure / peak level against the shortest path (negative: quieter), "
                         "dB; time overhead against the shortest path, %."))
+        out += _levels_paragraph(plan)
         out += _plan_verdict(plan)
         out += _plan_gap(plan)
     scalars = [(k, v) for k, v in _flatten({k: v for k, v in plan.items() if not _is_table(v)})
@@ -174,6 +177,20 @@ def _plan_section(inp: ReportInputs) -> list[Block]:
         out.append(Figure(f"plan_{name.replace('/', '_')}", f"Planning: `{name.removesuffix('.png')}`.", png))
     return out
 
+
+
+def _levels_paragraph(plan: Mapping[str, Any]) -> list[Block]:
+    """What the levels are: the listener's dB(A) of ``plan.action``'s recorded spectrum, or the paper's arithmetic."""
+    acts = plan.get("actions") or []
+    if plan.get("level_unit") == "dB(A)":
+        per = "; ".join(f"`{a['name']}` {a['speed_m_s']:g} m/s: {fmt(a['source_db'], 'laeq_db')} dB(A) at 1 m "
+                        f"({a.get('level_from', '')})" for a in acts)
+        return [Para(f"Levels are the listener's **dB(A)** of the robot's recorded sound, `plan.action` "
+                     f"`{plan.get('action')}`: each speed's A-weighted octave spectrum at 1 m plus the octave gains "
+                     f"of the cost source (the simulator's map, the model's gain head, or the free field), summed over "
+                     f"the bands. {per}. Exposure differences are level differences, dB.")]
+    return [Para("Levels follow the paper's arithmetic, source level + (max dB − 120), dB (no `plan.action` "
+                 "spectrum): a narrowband peak gain added to a broadband level, kept for the paper's numbers.")]
 
 
 def _plan_budget_table(plan: Mapping[str, Any]) -> list[Block]:

@@ -334,7 +334,8 @@ def measured_label_noise(labels_dir: str | Path, split: str) -> dict | None:
 
 def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | Path, poses_dir: str | Path,
                     out_dir: str | Path, maps: dict | None = None, rir_dir: str | Path | None = None,
-                    recordings_dir: str | Path | None = None) -> dict:
+                    recordings_dir: str | Path | None = None, maps_dir: str | Path | None = None,
+                    scenes_dir: str | Path | None = None) -> dict:
     """Metrics, tables, figures and predictions of the finished units into ``out_dir``.
 
     Parameters
@@ -346,6 +347,7 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     maps : :func:`anavi.evaluation.map_metrics.maps_metrics` of the acoustic maps (their pictures already in ``out_dir/maps``), or None
     rir_dir, recordings_dir : the ``rir`` and ``recordings`` folders for the listener's dB(A)
         (:func:`anavi.stages.listener.evaluate_listener`); None skips it
+    maps_dir, scenes_dir : the ``maps`` and ``scenes`` folders for its dB(A) maps (None: none)
 
     Returns
     -------
@@ -375,7 +377,8 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
     metrics["split"] = cfg.split
     if maps is not None:
         metrics["maps"] = maps
-    listener, listener_files = evaluate_listener(cfg, results, labels, rir_dir, recordings_dir, out)
+    listener, listener_files = evaluate_listener(cfg, results, labels, rir_dir, recordings_dir, out, maps_dir,
+                                                 poses_dir, scenes_dir)
     if listener is not None:
         metrics["listener"] = listener
     atomic_write_bytes(out / EVALUATION_FILE, json.dumps(metrics, indent=1, allow_nan=False).encode())

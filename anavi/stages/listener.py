@@ -6,7 +6,8 @@ action profiles and source takes (``data/recordings``) and the models' predicted
 
 * ``listener.parquet`` -- one row per (pair, action, model): exact and predicted LAeq / LAFmax, dB(A)
   (:data:`anavi.evaluation.listener.LISTENER_COLUMNS`; model ``octave_shortcut`` is the simulator's own gains);
-* ``plots/listener.png`` (predicted vs exact, per action), ``plots/action_spectra.png``;
+* ``plots/listener.png`` (predicted vs exact, per action), ``plots/action_spectra.png`` and, with the ``maps``
+  stage's output, ``plots/listener_maps.png`` (the simulator's dB(A) map of every action);
 * ``tables/listener.{md,csv}`` and ``tables/gains.{md,csv}`` (per-band gain MAE);
 
 and returns the ``listener`` entry of ``evaluation.json`` (:func:`anavi.evaluation.listener.listener_summary`
@@ -119,12 +120,40 @@ def bands_of(keys) -> list[float]:
     return [float(k.removeprefix("gain_db_").replace("p", ".")) for k in keys]
 
 
+def action_maps_png(maps_dir: str | Path | None, poses_dir: str | Path | None, scenes_dir: str | Path | None,
+                    sources: list) -> tuple[bytes | None, str | None]:
+    """The simulator's map of the listener's LAeq of every action (one panel each), on the first fixed-listener map
+    of ``maps_dir`` that has octave gains: ``(PNG, map id)``, or ``(None, None)`` without one."""
+    if maps_dir is None or poses_dir is None or not sources:
+        return None, None
+    from anavi.maps.cells import load_grid
+    from anavi.maps.index import load_maps
+    from anavi.maps.pictures import map_png
+    from anavi.stages.evaluate import _scene_mesh
+
+    sims = [m for m in load_maps(maps_dir, kind="fixed_listener") if m.gains_db is not None]
+    if not sims:
+        return None, None
+    sim = sims[0]
+    maps = [sim.with_values(sim.dba(s.band_la_db), s.name, gains_db=sim.gains_db) for s in sources]
+    titles = [f"{s.name} ({s.laeq_db:.1f} dB(A) at 1 m)" for s in sources]
+    png = map_png(load_grid(poses_dir, sim.scene_id), maps, titles, mesh=_scene_mesh(scenes_dir, sim.scene_id),
+                  mark_db=None, level_label="LAeq at the listener, dB(A)",
+                  suptitle=f"{sim.map_id}: what the listener (star) hears of each action with the robot at each cell "
+                           "(simulator, octave gains)")
+    return png, sim.map_id
+
+
 def evaluate_listener(cfg: EvaluateParams, results: list[dict], labels, rir_dir: str | Path | None,
-                      recordings_dir: str | Path | None, out_dir: str | Path) -> tuple[dict | None, list[str]]:
+                      recordings_dir: str | Path | None, out_dir: str | Path, maps_dir: str | Path | None = None,
+                      poses_dir: str | Path | None = None, scenes_dir: str | Path | None = None
+                      ) -> tuple[dict | None, list[str]]:
     """The listener part of the stage (see the module docstring): ``(evaluation.json entry or None, files)``.
 
     ``labels``: the split's labels table (``read_samples``).  Skipped (None) without ``rir_dir`` /
-    ``recordings_dir``, without calibrated actions, or when no model has a gain head.
+    ``recordings_dir``, without calibrated actions, or when no model has a gain head.  With ``maps_dir`` (and
+    ``poses_dir``, ``scenes_dir`` for the grid and walls) also ``plots/listener_maps.png``
+    (:func:`action_maps_png`).
     """
     if rir_dir is None or recordings_dir is None or not Path(rir_dir, FREE_FIELD_FILE).is_file():
         return None, []
@@ -174,6 +203,10 @@ def evaluate_listener(cfg: EvaluateParams, results: list[dict], labels, rir_dir:
     if png is not None:
         atomic_write_bytes(out / "plots/action_spectra.png", png)
         files.append("plots/action_spectra.png")
+    png, map_id = action_maps_png(maps_dir, poses_dir, scenes_dir, sources)
+    if png is not None:
+        atomic_write_bytes(out / "plots/listener_maps.png", png)
+        files.append("plots/listener_maps.png")
     table_rows = [{"action": a, "model": m, **{k: v[k] for k in ("mae_laeq_db", "bias_laeq_db", "mae_lafmax_db",
                                                                   "n_pairs", "n_scenes")},
                    "mae_laeq_ci95_low": v["mae_laeq_ci95"][0], "mae_laeq_ci95_high": v["mae_laeq_ci95"][1]}
@@ -190,7 +223,7 @@ def evaluate_listener(cfg: EvaluateParams, results: list[dict], labels, rir_dir:
     log.info("evaluate listener: %d pairs x %d actions; octave shortcut MAE %s dB", len(pairs), len(sources),
              ", ".join(f"{a} {e['shortcut']['mae_db']:.2f}" for a, e in summary.items() if "shortcut" in e))
     entry = {"actions": summary, "gains_mae_db": gains, "gain_keys": list(keys), "bands_hz": list(bands_hz),
-             "reference": reference, "reference_reason": why, "primary": primary, "best": best,
+             "reference": reference, "reference_reason": why, "primary": primary, "best": best, "map_id": map_id,
              "n_pairs": len(pairs), "sources": {s.name: {"laeq_1m_db": s.laeq_db, "lafmax_1m_db": s.lafmax_db,
                                                          "band_la_1m_db": s.band_la_db.tolist(),
                                                          "duration_s": s.duration_s, "sample_rate": s.sample_rate}

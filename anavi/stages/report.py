@@ -30,7 +30,8 @@ from anavi.schemas import TABLES
 
 log = logging.getLogger("anavi")
 
-EVALUATE_FIGURES = ("eps_accuracy", "distance_vs_db", "ablations", "label_histogram")
+EVALUATE_FIGURES = ("eps_accuracy", "distance_vs_db", "ablations", "label_histogram", "listener", "action_spectra",
+                    "listener_maps")
 PLAN_EXAMPLES = 4  # example path pictures of data/plan shown in the report
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
+from anavi.acoustics.transfer import band_energy, octave_gains_db
 from anavi.acoustics import decay, labels, levels, weighting
 from anavi.acoustics.ir import IRError, validate_ir
 from anavi.config import LabelsParams
@@ -316,9 +317,17 @@ def test_acoustic_parameters_keys_and_consistency():
     np.testing.assert_array_equal([d[f"band_energy_db_{int(f)}"] for f in P.octave_bands_hz],
                                   levels.band_energy_db(x, fs))
     np.testing.assert_array_equal([d[f"band_t30_s_{int(f)}"] for f in P.octave_bands_hz], decay.band_t30(x, fs))
-    assert all(math.isfinite(d[k]) for k in labels.PARAMETER_KEYS)
+    gains = [k for k in labels.PARAMETER_KEYS if k.startswith("gain_db_")]
+    assert len(gains) == len(P.gain_bands_hz) and all(math.isnan(d[k]) for k in gains)  # no free-field reference
+    assert all(math.isfinite(d[k]) for k in labels.PARAMETER_KEYS if k not in gains)
+    # with the reference (here a unit impulse: the IR's band energies in dB), the gains are finite and exact
+    ref = band_energy(np.array([1.0]), fs, P.gain_bands_hz)
+    g = labels.acoustic_parameters(x, fs, reference_energy=ref)
+    np.testing.assert_allclose([g[k] for k in gains], octave_gains_db(x, fs, ref, P.gain_bands_hz))
+    assert all(math.isfinite(g[k]) for k in gains)  # 8 kHz: the part below the 16 kHz rate's Nyquist
     assert d["band_t30_s_1000"] == pytest.approx(0.5, rel=0.1)
-    assert labels.parameter_keys(LabelsParams(octave_bands_hz=[31.5, 63.0]))[-2:] == ("band_t30_s_31p5", "band_t30_s_63")
+    keys = labels.parameter_keys(LabelsParams(octave_bands_hz=[31.5, 63.0]))
+    assert keys[-len(P.gain_bands_hz) - 2:-len(P.gain_bands_hz)] == ("band_t30_s_31p5", "band_t30_s_63")
 
 
 @pytest.mark.parametrize("bad, match", [

@@ -292,3 +292,50 @@ def test_train_rejects_shards_of_another_schema_version(trained, tmp_path, capsy
     err = capsys.readouterr().err
     assert "schema version 0" in err and part.name in err
     assert not (out / "best.pt").exists()
+
+
+def _profiles(folder):
+    """A calibrated action profile with an octave spectrum in ``folder/action_profiles.parquet``."""
+    import pandas as pd
+
+    from anavi.acoustics.transfer import GAIN_BANDS_HZ, band_tag
+
+    band = np.linspace(40.0, 60.0, len(GAIN_BANDS_HZ))
+    laeq = float(10 * np.log10(np.sum(10 ** (band / 10))))
+    row = {"robot": "vacuum", "action": "clean", "speed": "normal", "level_unit": "dB SPL", "n": 1,
+           "laeq_1m_db": laeq, "lafmax_1m_db": laeq + 1.5,
+           **{f"band_laeq_1m_db_{band_tag(fc)}": v for fc, v in zip(GAIN_BANDS_HZ, band)}}
+    folder.mkdir(parents=True, exist_ok=True)
+    pd.DataFrame([row]).to_parquet(folder / "action_profiles.parquet")
+    return band, laeq
+
+
+def test_predict_an_actions_level_at_the_listener(trained, tmp_path, capsys):
+    """``--action``: the listener's LAeq/LAFmax in dB(A) from the model's gain head, each line saying what it is;
+    ``anavi actions`` lists the profiles; an unknown action is one line naming the known ones."""
+    from anavi.acoustics.transfer import shortcut_level_db
+    from anavi.models.predict import predict_one_gains
+
+    path, _, rgb = _panorama_file(trained, tmp_path)
+    band, laeq = _profiles(tmp_path / "rec")
+    capsys.readouterr()
+    assert run_cli(trained, "predict", "look_rgb", "--panorama", str(path), "--direction", "30", "--distance", "2.5",
+                   "--action", "vacuum/clean/normal", "--recordings", str(tmp_path / "rec")) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert "max dB (the paper's label" in out[0] and "not a level at the listener" in out[0]
+    ck = load_checkpoint(trained / "data" / "train" / "look_rgb" / "best.pt")
+    want = float(shortcut_level_db(band, predict_one_gains(ck, np.asarray(Image.open(path).convert("RGB")), 30.0, 2.5)))
+    assert out[1].startswith(f"{want:.1f} dB(A) LAeq, {want + 1.5:.1f} dB(A) LAFmax at the listener: vacuum/clean/normal")
+    assert "steady-state octave-band estimate" in out[1]
+    assert run_cli(trained, "predict", "look_rgb", "--panorama", str(path), "--direction", "30", "--distance", "2.5",
+                   "--action", "vacuum/brush/fast", "--recordings", str(tmp_path / "rec")) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unknown action 'vacuum/brush/fast' (known: vacuum/clean/normal" in err[0]
+    assert run_cli(trained, "predict", "pano", "--panorama", str(path), "--direction", "30", "--distance", "2.5",
+                   "--action", "vacuum/clean/normal", "--recordings", str(tmp_path / "rec")) == 2
+    assert "has no gain head" in capsys.readouterr().err
+    assert run_cli(trained, "actions", "--recordings", str(tmp_path / "rec")) == 0
+    listed = capsys.readouterr().out
+    assert "vacuum/clean/normal" in listed and f"{laeq:.1f}" in listed and "dB(A)" in listed
+    assert run_cli(trained, "actions", "--recordings", str(tmp_path / "none")) == 2
+    assert "no action profiles" in capsys.readouterr().err

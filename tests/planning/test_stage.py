@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+
+from anavi.planning.graph import PlanningError
 import torch
 import yaml
 
@@ -59,7 +61,7 @@ def _project(root: Path) -> Path:
     (root / "train" / "mlp").mkdir(parents=True)
     torch.save({"spec": spec.model_dump(), "state_dict": model.state_dict(), "epoch": 0, "val_loss": 0.0},
                root / "train" / "mlp" / "best.pt")
-    params = {"plan": {"model": "mlp", "n_triples": 8, "min_start_goal_m": 4.0, "example_pictures": 2,
+    params = {"plan": {"action": None, "model": "mlp", "n_triples": 8, "min_start_goal_m": 4.0, "example_pictures": 2,
                        "lambda_grid": [0.1, 1.0, 10.0]}}
     (root / "params.yaml").write_text(yaml.safe_dump(params))
     return root
@@ -71,8 +73,12 @@ def project(tmp_path_factory) -> Path:
 
 
 def test_stage_functions_end_to_end(project, tmp_path):
-    cfg = PlanParams(model="mlp", n_triples=8, min_start_goal_m=4.0, example_pictures=2, lambda_grid=[0.1, 1.0, 10.0])
+    # the paper's arithmetic (no plan.action spectrum: these synthetic maps have no octave gains)
+    cfg = PlanParams(model="mlp", n_triples=8, min_start_goal_m=4.0, example_pictures=2, lambda_grid=[0.1, 1.0, 10.0],
+                     action=None)
     actions, origin = load_actions(cfg, project / "recordings")  # absent: params levels
+    with pytest.raises(PlanningError, match="plan.action 'stretch/move_forward/fast': no action profiles in"):
+        load_actions(PlanParams(), project / "recordings")
     assert set(origin.values()) == {"params"}
     units = path_planning_units(cfg, project / "maps")
     assert [u["scene_id"] for u in units] == [SCENE] and units[0]["n_triples"] == 8
@@ -152,7 +158,7 @@ def test_cli_query(project, tmp_path, capsys, cost):
     (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "5,6.5,-2"], "weight must be >= 0"),
     (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "5,6.5", "--preset", "nap"], "unknown preset 'nap'"),
     (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "5,6.5", "--cost", "oracle"], "unknown cost source"),
-    (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "5,6.5", "--limit", "5"], "no feasible path"),
+    (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "5,6.5", "--limit", "1"], "no feasible path"),
     (["--start", "0.5,6.5", "--goal", "9.5,6.5", "--listener", "3,3,1"], "no simulator map of scene"),
     (["--start", "0.5", "--goal", "9.5,6.5", "--listener", "5,6.5"], "--start must be x,y"),
 ])
@@ -209,7 +215,7 @@ def test_query_with_an_infinite_weight_listener(project):
     from anavi.planning import Listener
     from anavi.stages.plan import plan_query
 
-    q = plan_query(SCENE, (0.5, 6.5), (9.5, 6.5), [Listener((5.0, 6.5), float("inf"))], PlanParams(),
+    q = plan_query(SCENE, (0.5, 6.5), (9.5, 6.5), [Listener((5.0, 6.5), float("inf"))], PlanParams(action=None),
                    max_step_m=0.2, listener_height_m=1.5, cost="simulator", noise_lambda=0.0,
                    poses_dir=project / "poses", maps_dir=project / "maps", recordings_dir=None)
     rooms = q["graph"].room_of

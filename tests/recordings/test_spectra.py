@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 import soundfile as sf
 
+from anavi.acoustics.levels import octave_band_edges
 from anavi.acoustics.transfer import GAIN_BANDS_HZ, band_tag, shortcut_level_db
 from anavi.acoustics.weighting import a_weighting_db
 from anavi.config import RecordingsParams
@@ -85,24 +86,17 @@ def test_band_levels_of_white_noise_and_nyquist():
 
 
 def test_bands_tile_the_segments_energy_parseval():
-    """The bands' energies add up to LZeq of the part of the spectrum they cover (44.5 Hz to Nyquist)."""
+    """The bands' energies add up to LZeq of the part of the spectrum they cover (44.2 Hz to Nyquist: the edges of
+    the exact base-2 centres, the nominal 63 Hz band being 44.2-88.4 Hz), to rounding."""
     rng = np.random.default_rng(5)
     x = synth.place(5.0, FS, [(1.0, synth.robot_sound(2.5, 0.05, FS, rng))], 1e-3, rng)
     start, end = 0.9, 3.7
     b = band_levels(x, FS, start, end, offset_db=100.0)
     seg = x[round(start * FS):round(end * FS)]
-    lo = GAIN_BANDS_HZ[0] / math.sqrt(2)
+    lo = octave_band_edges(GAIN_BANDS_HZ[0])[0]
     covered = synth.band_limit(seg, FS, lo, FS / 2)  # brick wall: the bins the bands see
     lz_covered = levels(covered, FS, 0.0, covered.size / FS, 100.0)["lzeq_db"]
-    # the nominal 63 Hz band (44.5-89.1 Hz) overlaps the 125 Hz band (88.4-176.8 Hz) by 0.7 Hz: counted twice
-    assert _energy_sum_db(b[f"band_lzeq_db_{t}"] for t in TAGS) == pytest.approx(lz_covered, abs=0.01)
-    f = np.fft.rfftfreq(seg.size, 1 / FS)
-    spec = np.fft.rfft(seg)
-    spec[(f >= 125 / math.sqrt(2)) & (f < 63 * math.sqrt(2))] = 0.0  # the overlap removed: exact
-    exact = np.fft.irfft(spec, seg.size)
-    be = band_levels(exact, FS, 0.0, exact.size / FS, 100.0)
-    le = levels(synth.band_limit(exact, FS, lo, FS / 2), FS, 0.0, exact.size / FS, 100.0)["lzeq_db"]
-    assert _energy_sum_db(be[f"band_lzeq_db_{t}"] for t in TAGS) == pytest.approx(le, abs=1e-9)
+    assert _energy_sum_db(b[f"band_lzeq_db_{t}"] for t in TAGS) == pytest.approx(lz_covered, abs=1e-6)
     # the segment's LZeq (levels) is the covered part plus the part below 44.5 Hz (pink noise: 2 dB here)
     lz = levels(x, FS, start, end, 100.0)["lzeq_db"]
     below = synth.band_limit(seg, FS, 0.0, float(np.nextafter(lo, 0.0)))
