@@ -239,18 +239,9 @@ def cmd_plan(args) -> tuple[str, dict] | None:
 
 def cmd_actions(args) -> None:
     """``anavi actions``: the action profiles with their octave spectra (:func:`anavi.recordings.format_actions`)."""
-    import pandas as pd
+    from anavi.recordings.profiles import format_actions, read_action_profiles
 
-    from anavi.recordings.profiles import format_actions
-
-    path = Path(args.recordings) / "action_profiles.parquet"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no action profiles (run `anavi recordings`, or give --recordings DIR)")
-    try:
-        prof = pd.read_parquet(path)
-    except Exception as err:  # noqa: BLE001 -- Arrow raises many types on bad files
-        raise ValueError(f"{path}: cannot read action profiles ({type(err).__name__})") from None
-    print(format_actions(prof).rstrip())
+    print(format_actions(read_action_profiles(args.recordings)).rstrip())
 
 
 def cmd_evaluate(args) -> tuple[str, dict]:

@@ -179,18 +179,10 @@ MAX_DB_MEANING = "the paper's label: the IR spectrum's maximum + 120 dB, not a l
 def _read_actions(names: list[str], recordings_dir: str) -> list[tuple[str, dict]]:
     """``(name, profile row)`` of each ``--action`` from ``recordings_dir/action_profiles.parquet`` (calibrated
     profiles with an octave spectrum); a one-line error for a missing file or an unknown name (lists the known)."""
-    import pandas as pd
+    from anavi.recordings.profiles import action_name, read_action_profiles
 
-    path = Path(recordings_dir) / "action_profiles.parquet"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no action profiles (run `anavi recordings`, or give --recordings DIR)")
-    try:
-        prof = pd.read_parquet(path)
-    except Exception as err:  # noqa: BLE001 -- Arrow raises many types on bad files
-        raise ValueError(f"{path}: cannot read action profiles ({type(err).__name__})") from None
-    if "laeq_1m_db" not in prof.columns:
-        raise ValueError(f"{path}: the profiles have no octave spectra (rerun `anavi recordings`)")
-    rows = {f"{r['robot']}/{r['action']}/{r['speed']}": r for r in prof.to_dict("records")
+    prof = read_action_profiles(recordings_dir)
+    rows = {action_name(r): r for r in prof.to_dict("records")
             if r.get("level_unit") == "dB SPL"}
     out = []
     for name in names:

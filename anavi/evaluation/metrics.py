@@ -410,8 +410,9 @@ def compact_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
     "noise_ceiling": {"acc_1db", "acc_3db", "acc_5db"}}``: ``ratio_vs_reference`` = MAE(model) / MAE(reference)
     over the test pairs, the reference being the claims' (chosen on validation, ``metrics["claims"]``; None
     without claims); the noise ceiling is the accuracy a predictor of the expected level reaches against
-    the noisy labels (:func:`label_noise_ceiling`, ``perfect``).  Everything else (curves, breakdowns,
-    intervals) stays in the full result.
+    the noisy labels (:func:`label_noise_ceiling`, ``perfect``); with the listener's dB(A) evaluated,
+    ``listener``: per action the octave shortcut's MAE and each model's LAeq MAE against exact convolution, dB.
+    Everything else (curves, breakdowns, intervals) stays in the full result.
     """
     models = metrics["models"]
     ref = (metrics.get("claims") or {}).get("reference")
@@ -423,8 +424,14 @@ def compact_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
     sd = metrics["label_noise"].get("sd_db")
     ceiling = (dict(zip(EPS_DB_KEYS, label_noise_ceiling(list(EPS_DB_KEYS.values()), sd)["perfect"].tolist()))
                if sd else dict.fromkeys(EPS_DB_KEYS))  # no measured noise: no ceiling
-    return jsonable({"n_pairs": metrics.get("n_pairs"), "n_scenes": metrics["n_scenes"], "reference": ref,
-                     "models": out, "noise_ceiling": ceiling})
+    compact = {"n_pairs": metrics.get("n_pairs"), "n_scenes": metrics["n_scenes"], "reference": ref,
+               "models": out, "noise_ceiling": ceiling}
+    li = metrics.get("listener")
+    if li:  # per action: the octave shortcut's error and each model's listener LAeq MAE, dB(A)
+        compact["listener"] = {a: {"shortcut_mae_db": (e.get("shortcut") or {}).get("mae_db"),
+                                   **{m: v["mae_laeq_db"] for m, v in e["models"].items() if m != "octave_shortcut"}}
+                               for a, e in li["actions"].items()}
+    return jsonable(compact)
 
 
 # ------------------------------------------------------------------------------------------------ tables

@@ -26,9 +26,19 @@ from anavi.evaluation.metrics import fmt
 from anavi.plotting import png_bytes, serialised
 
 __all__ = [
-    "ABLATIONS", "PAPER_MODES_DB", "PRED_COLOUR", "TRUE_COLOUR", "ablation_groups", "ablations_png",
-    "action_spectra_png", "listener_scatter_png",
-    "distance_rows", "distance_vs_db_png", "eps_curves_png", "histogram_rows", "label_histogram_png",
+    "ABLATIONS",
+    "PAPER_MODES_DB",
+    "PRED_COLOUR",
+    "TRUE_COLOUR",
+    "ablation_groups",
+    "ablations_png",
+    "action_spectra_png",
+    "distance_rows",
+    "distance_vs_db_png",
+    "eps_curves_png",
+    "histogram_rows",
+    "label_histogram_png",
+    "listener_scatter_png",
     "training_curves_png",
 ]
 

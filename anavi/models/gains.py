@@ -167,7 +167,7 @@ def fit_gain_head(model: nn.Module, name: str, train_data, val_data, train_gains
     if kind is None or not keys or train_gains.shape[1] == 0:
         return None
     model.eval()
-    xt, dt = _collect(model, kind, train_data, device)
+    xt, _ = _collect(model, kind, train_data, device)
     xv, dv = _collect(model, kind, val_data, device)
     gt, gv = train_gains.double().numpy(), val_gains.double().numpy()
     k = gt.shape[1]

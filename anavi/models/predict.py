@@ -131,13 +131,7 @@ def predict_one_gains(checkpoint: str | Path | tuple[nn.Module, ModelSpec], pano
     if head is None:
         raise ValueError(f"model {spec.name}: its checkpoint has no gain head (models with one: "
                          f"{', '.join(GAIN_HEAD_MODELS)}; retrain to add it)")
-    d, r = _check_query(direction_deg, distance_m, "predict_one_gains")
-    _no_oracle(spec, "predict_one_gains")
-    _check_images(spec, panorama_rgb, depth_m, "predict_one_gains")
-    warn_outside(getattr(model, "train_range", None), [d], [r], spec.name)
-    dirdis = torch.tensor([[d / 360.0, r / 10.0]], dtype=torch.float32)
-    model.eval()
-    dev = next((p.device for p in model.parameters()), torch.device("cpu"))
+    d, dirdis, dev = _query(model, spec, panorama_rgb, direction_deg, distance_m, depth_m, "predict_one_gains")
     batch: dict[str, Any] = {"dirdis": dirdis}
     if isinstance(model, LookNet):
         from anavi.models.features import encode_batches
@@ -148,6 +142,19 @@ def predict_one_gains(checkpoint: str | Path | tuple[nn.Module, ModelSpec], pano
         batch["features"] = _to(encode_batches(model, lambda idx: img, 1, dev), dev)
     x = gain_features(model, head.kind, batch, dev)
     return head.predict_features(x, dirdis)[0]
+
+
+def _query(model: nn.Module, spec: ModelSpec, panorama_rgb, direction_deg, distance_m, depth_m, caller: str
+           ) -> tuple[float, torch.Tensor, torch.device]:
+    """The checks of one query (numbers, images, the oracle, the training range) and its model input:
+    ``(direction modulo 360, dirdis (1, 2), the model's device)``; the model is put in eval mode."""
+    d, r = _check_query(direction_deg, distance_m, caller)
+    _no_oracle(spec, caller)
+    _check_images(spec, panorama_rgb, depth_m, caller)
+    warn_outside(getattr(model, "train_range", None), [d], [r], spec.name)
+    model.eval()
+    dev = next((p.device for p in model.parameters()), torch.device("cpu"))
+    return d, torch.tensor([[d / 360.0, r / 10.0]], dtype=torch.float32), dev
 
 
 def _check_query(direction_deg: float, distance_m: float, caller: str) -> tuple[float, float]:
@@ -210,21 +217,7 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
         When the distance or direction lies outside the checkpoint's training range.
     """
     model, spec = load_checkpoint(checkpoint) if isinstance(checkpoint, (str, Path)) else checkpoint
-    try:
-        d, r = float(direction_deg), float(distance_m)
-    except (TypeError, ValueError):
-        raise ValueError("predict_one: direction_deg and distance_m must be numbers") from None
-    if not math.isfinite(d):
-        raise ValueError(f"predict_one: direction_deg must be finite, got {direction_deg!r}")
-    if not math.isfinite(r) or r < 0:
-        raise ValueError(f"predict_one: distance_m must be finite and >= 0, got {distance_m!r}")
-    d = d % 360.0
-    _no_oracle(spec, "predict_one")
-    _check_images(spec, panorama_rgb, depth_m, "predict_one")
-    warn_outside(getattr(model, "train_range", None), [d], [r], spec.name)
-    dirdis = torch.tensor([[d / 360.0, r / 10.0]], dtype=torch.float32)
-    model.eval()
-    dev = next((p.device for p in model.parameters()), torch.device("cpu"))
+    d, dirdis, dev = _query(model, spec, panorama_rgb, direction_deg, distance_m, depth_m, "predict_one")
     with torch.no_grad():
         if spec.name in IMAGE_MODELS:
             rgb, dep = prepare_image(spec.name, (spec.image_height, spec.image_width), rgb=panorama_rgb,

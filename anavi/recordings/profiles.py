@@ -215,3 +215,30 @@ def format_actions(profiles: pd.DataFrame) -> str:
     if profiles.empty:
         lines.append("(no action profiles: no usable source recordings)")
     return "\n".join(lines) + "\n"
+
+
+#: the action profiles' file in the ``recordings`` stage's folder
+PROFILES_PARQUET = "action_profiles.parquet"
+
+
+def read_action_profiles(recordings_dir: str | Path) -> pd.DataFrame:
+    """The ``recordings`` stage's action profiles (``recordings_dir/action_profiles.parquet``).
+
+    Raises
+    ------
+    FileNotFoundError
+        No such file (the message says to run the stage).
+    ValueError
+        A file that does not read as a table, or profiles without octave spectra (of an older stage).
+    """
+    path = Path(recordings_dir) / PROFILES_PARQUET
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no action profiles (run `anavi recordings`, or give --recordings DIR)")
+    try:
+        prof = pd.read_parquet(path)
+    except Exception as err:  # noqa: BLE001 -- Arrow raises many types on bad files
+        raise ValueError(f"{path}: cannot read action profiles ({type(err).__name__})") from None
+    if "laeq_1m_db" not in prof.columns:
+        raise ValueError(f"{path}: the profiles have no octave spectra (rerun `anavi recordings`)")
+    return prof
+

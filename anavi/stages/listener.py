@@ -52,11 +52,6 @@ _LISTENER_SCHEMA = pa.schema([pa.field(c, pa.string() if c in ("sample_id", "sce
                              metadata={"anavi.table": "listener"})
 
 
-def action_name(row: dict) -> str:
-    """``robot/action/speed`` of an action-profile row."""
-    return f"{row['robot']}/{row['action']}/{row['speed']}"
-
-
 def read_sources(recordings_dir: str | Path, bands_hz, actions: list[str]) -> list:
     """The calibrated actions of ``recordings_dir/action_profiles.parquet`` with a source take, prepared
     (:func:`anavi.evaluation.listener.prepare_source`); ``actions`` (names) restricts them (empty: all).
@@ -66,14 +61,11 @@ def read_sources(recordings_dir: str | Path, bands_hz, actions: list[str]) -> li
     ValueError
         An action of ``actions`` that the profiles do not have (the message lists the known ones).
     """
-    import pandas as pd
+    from anavi.recordings.profiles import action_name, read_action_profiles, source_signal
 
-    from anavi.recordings.profiles import source_signal
-
-    path = Path(recordings_dir) / "action_profiles.parquet"
-    if not path.is_file():
+    if not (Path(recordings_dir) / "action_profiles.parquet").is_file():
         return []
-    prof = pd.read_parquet(path)
+    prof = read_action_profiles(recordings_dir)
     rows = [r for r in prof.to_dict("records") if r.get("level_unit") == "dB SPL" and r.get("source_recording_id")]
     known = [action_name(r) for r in rows]
     unknown = [a for a in actions if a not in known]

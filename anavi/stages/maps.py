@@ -41,13 +41,13 @@ from anavi.maps.cells import cell_points, coarse_cells, farthest_anchors, load_g
 from anavi.maps.index import INDEX_FILE
 from anavi.maps.levelmap import MapError
 from anavi.maps.simulate import map_rir_params, simulate_map
-from anavi.stages.rir import free_field_energy
 from anavi.scenes.layout import SceneLayout
 from anavi.scenes.navigability import NavGrid
 from anavi.schemas import MAP_CELLS
 from anavi.semantics.materials import database_hash
 from anavi.semantics.mesh import sha256_file
 from anavi.stages.common import load_scene_mesh, log, read_scenes, stable_seed
+from anavi.stages.rir import free_field_energy
 from anavi.vision import Renderer, ceiling_lights
 
 #: Rough cost per receiver / panorama / forward pair (s on a 2-core Xeon at 1,000 rays), to order units.

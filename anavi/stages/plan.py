@@ -31,10 +31,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from anavi.acoustics.transfer import GAIN_BANDS_HZ
 from anavi.config import PlanParams, block_dict
 from anavi.io import atomic_write_bytes
 from anavi.maps.index import load_maps
-from anavi.acoustics.transfer import GAIN_BANDS_HZ
 from anavi.planning.actions import actions_from_params, actions_from_profiles, with_spectra
 from anavi.planning.cost import Listener, check_listeners, distance_field, field_from_rasters
 from anavi.planning.evaluate import (

@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from anavi import __version__
-from anavi.environment import lock_digest
 from anavi.config import Params, ReportParams, block_dict
+from anavi.environment import lock_digest
 from anavi.evaluation.metrics import EVALUATION_FILE
 from anavi.evaluation.plots import training_curves_png
 from anavi.io import atomic_write_bytes, read_table, read_table_name

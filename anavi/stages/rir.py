@@ -23,8 +23,8 @@ from anavi.config import (
     block_dict,
 )
 from anavi.io import atomic_write_bytes, conform, read_dataset, write_partition
-from anavi.schemas import POSES, RIR
 from anavi.scenes.boxes import shoebox
+from anavi.schemas import POSES, RIR
 from anavi.semantics.materials import database_hash
 from anavi.stages.common import (
     checks_dir,

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy import integrate, signal
 
-from anavi.acoustics.transfer import band_energy, octave_gains_db
 from anavi.acoustics import decay, labels, levels, weighting
 from anavi.acoustics.ir import IRError, validate_ir
+from anavi.acoustics.transfer import band_energy, octave_gains_db
 from anavi.config import LabelsParams
 
 P = LabelsParams()

@@ -136,7 +136,7 @@ def test_report_numbers_equal_metrics_json(smoke):
     """The models table of the report shows exactly the compact metrics.json, rounded by the one formatter."""
     d = smoke["a"] / "data"
     metrics = json.loads((d / "evaluate/metrics.json").read_text())
-    assert set(metrics) == {"n_pairs", "n_scenes", "reference", "models", "noise_ceiling"}
+    assert set(metrics) == {"n_pairs", "n_scenes", "reference", "models", "noise_ceiling", "listener"}
     assert all(set(m) == {*COMPACT_KEYS, "ratio_vs_reference"} for m in metrics["models"].values())
     ref = metrics["reference"]
     assert ref in tiny_params()["evaluate"]["reference_candidates"]
@@ -157,6 +157,18 @@ def test_report_numbers_equal_metrics_json(smoke):
     for model, cells in rows.items():
         for head_, key in heads.items():
             assert cells[head_] == fmt(metrics["models"][model][key], key), (model, head_)
+    # "What the listener hears": each action's table shows metrics.json's listener LAeq MAE per model
+    assert set(metrics["listener"]) >= {"stretch/move_forward/fast", "vacuum/clean/normal"}
+    for action, per_model in metrics["listener"].items():
+        block = md.split(f"### `{action}`", 1)[1].split("###", 1)[0]
+        table_rows = {r.split(" | ")[0].strip("| "): r.split(" | ")[1].strip() for r in block.splitlines()
+                      if r.startswith("| ") and not r.startswith("| model") and not r.startswith("| ---")}
+        for model, mae in per_model.items():
+            if model == "shortcut_mae_db":
+                assert table_rows["octave shortcut (the simulated gains)"] == fmt(mae, "mae_db"), action
+            elif model in table_rows:
+                assert table_rows[model] == fmt(mae, "mae_db"), (action, model)
+        assert per_model["shortcut_mae_db"] <= 0.5, (action, "the octave shortcut's target")
 
 
 def test_dvc_metrics_show_the_compact_summary(smoke):
@@ -169,7 +181,7 @@ def test_dvc_metrics_show_the_compact_summary(smoke):
 def test_report_says_what_the_recordings_and_the_planning_judge_are(smoke):
     md = (smoke["a"] / "data/report/report.md").read_text()
     assert "## Synthetic recordings (not measurements)" in md and "## Real recordings" not in md
-    assert "13 of them are synthetic" in md
+    assert "15 of them are synthetic" in md
     assert "judged by the simulator on an independent realisation of its maps" in md
     assert "In sample vs out of sample" in md
 

@@ -316,7 +316,7 @@ def test_predict_an_actions_level_at_the_listener(trained, tmp_path, capsys):
     from anavi.acoustics.transfer import shortcut_level_db
     from anavi.models.predict import predict_one_gains
 
-    path, _, rgb = _panorama_file(trained, tmp_path)
+    path, _, _ = _panorama_file(trained, tmp_path)
     band, laeq = _profiles(tmp_path / "rec")
     capsys.readouterr()
     assert run_cli(trained, "predict", "look_rgb", "--panorama", str(path), "--direction", "30", "--distance", "2.5",

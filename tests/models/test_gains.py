@@ -35,7 +35,7 @@ def fit(name, tmp_path, labels, views=None, **kw):
 
 def test_the_distance_law_head_recovers_a_per_band_distance_law(tmp_path):
     labels, _ = make_tables(n_poses=12, per_pose=4, offset_db=0.0)
-    (model, spec), ds = fit("distance_law", tmp_path, with_gains(labels))
+    (model, _), ds = fit("distance_law", tmp_path, with_gains(labels))
     head = model.gain_head
     assert head.kind == "distance_law" and head.keys == KEYS
     pred = predict_gains_of(model, ds)

@@ -9,7 +9,15 @@ import pandas as pd
 import pytest
 
 from anavi.acoustics.transfer import GAIN_BANDS_HZ, band_tag
-from anavi.planning import Action, Listener, PlanningError, build_graph, distance_field, field_from_rasters, plan_path
+from anavi.planning import (
+    Action,
+    Listener,
+    PlanningError,
+    build_graph,
+    distance_field,
+    field_from_rasters,
+    plan_path,
+)
 from anavi.planning.actions import with_spectra
 from tests.planning.conftest import ACTIONS, make_grid
 

@@ -16,13 +16,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-
-from anavi.planning.graph import PlanningError
 import torch
 import yaml
 
 from anavi.config import PlanParams
 from anavi.maps import LevelMap
+from anavi.planning.graph import PlanningError
 from anavi.stages.plan import finish_plan, load_actions, path_planning_units, plan_scene
 from tests.planning.conftest import two_route_scene
 
