@@ -226,12 +226,14 @@ def cmd_plan(args) -> tuple[str, dict] | None:
                    cost=args.cost, noise_lambda=lam, preset=args.preset, limit_db=limit, poses_dir=args.poses,
                    maps_dir=args.maps, train_dir=args.train, recordings_dir=args.recordings, picture=picture)
     what = f"preset {q['preset']}" if q["preset"] else f"lambda {q['noise_lambda']:g}"
-    lim = f", limit {q['limit_db']:g} dB" if q["limit_db"] is not None else ""
-    print(f"anavi plan: {args.scene}, {q['source']} cost, {what}{lim}")
+    unit = q["level_unit"]
+    lim = f", limit {q['limit_db']:g} {unit}" if q["limit_db"] is not None else ""
+    sound = f" (the listener's {unit} of {params.plan.action})" if unit == "dB(A)" else " (the paper's dB arithmetic)"
+    print(f"anavi plan: {args.scene}, {q['source']} cost, {what}{lim}{sound}")
     for name in ("shortest", "quiet"):
         p, n = q[name], q["noise"][name]
         shares = ", ".join(f"{k} {100 * v:.0f}%" for k, v in p.action_shares().items() if v > 0)
-        lv = "; ".join(f"{li.name}: exposure {e:.1f} dB, Leq {lq:.1f} dB, peak {pk:.1f} dB"
+        lv = "; ".join(f"{li.name}: exposure {e:.1f} dB, Leq {lq:.1f} {unit}, peak {pk:.1f} {unit}"
                        for li, e, lq, pk in zip(q["listeners"], n.exposure_db, n.leq_db, n.peak_db))
         print(f"  {name:8s} {p.time_s:6.1f} s {p.length_m:5.1f} m ({shares}) | {lv}")
     print(f"  wrote {picture}")
@@ -252,6 +254,12 @@ def cmd_evaluate(args) -> tuple[str, dict]:
              recordings_dir=args.recordings, out_dir=args.out)
     print(f"anavi evaluate: {len(m['models'])} models on {m.get('n_pairs')} {_params(args).evaluate.split} pairs "
           f"({m['n_scenes']} scenes){_claims_line(m)}; wrote {args.out}/metrics.json")
+    li = m.get("listener")
+    if li:
+        parts = [f"{a} shortcut {e['shortcut']['mae_db']:.2f} dB" + (
+            f", {li['best']} {e['models'][li['best']]['mae_laeq_db']:.2f} dB" if li.get("best") in e["models"] else "")
+            for a, e in li["actions"].items() if "shortcut" in e]
+        print(f"  listener dB(A), LAeq MAE against exact convolution: {'; '.join(parts)}")
     return args.out, m.get("run", {})
 
 

@@ -166,10 +166,11 @@ class TrainRange:
         return out
 
 
-def warn_outside(train_range: TrainRange | dict | None, direction_deg, distance_m, model: str) -> None:
+def warn_outside(train_range: TrainRange | dict | None, direction_deg, distance_m, model: str,
+                 stacklevel: int = 3) -> None:
     """Issue an :class:`OutOfRangeWarning` per sentence of :meth:`TrainRange.outside` (nothing without a range)."""
     r = TrainRange.from_dict(train_range) if isinstance(train_range, dict) or train_range is None else train_range
     if r is None:
         return
     for msg in r.outside(direction_deg, distance_m):
-        warnings.warn(f"{model}: {msg}", OutOfRangeWarning, stacklevel=3)
+        warnings.warn(f"{model}: {msg}", OutOfRangeWarning, stacklevel=stacklevel)

@@ -151,7 +151,7 @@ def _query(model: nn.Module, spec: ModelSpec, panorama_rgb, direction_deg, dista
     d, r = _check_query(direction_deg, distance_m, caller)
     _no_oracle(spec, caller)
     _check_images(spec, panorama_rgb, depth_m, caller)
-    warn_outside(getattr(model, "train_range", None), [d], [r], spec.name)
+    warn_outside(getattr(model, "train_range", None), [d], [r], spec.name, stacklevel=4)  # the caller's caller
     model.eval()
     dev = next((p.device for p in model.parameters()), torch.device("cpu"))
     return d, torch.tensor([[d / 360.0, r / 10.0]], dtype=torch.float32), dev

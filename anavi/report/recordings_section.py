@@ -61,12 +61,15 @@ def _recordings_section(inp: ReportInputs) -> list[Block]:
                                                      "laeq_db", "lafmax_db", "lzfmax_db"), f"action_profiles{tag}")]
     if inp.recordings_comparison:
         out += [Heading(3, f"{'Recorded' if kind != 'real' else 'Measured'} vs predicted at the listener{tag}"),
-                Para("Predicted level by the paper's linear approximation (normalised prediction × source level) and "
-                     "by the physical one (source level + predicted max dB − 120 dB); errors are measured − predicted."),
+                Para("Predicted level by the spectral way (the action's octave spectrum at 1 m + the model's predicted "
+                     "octave gains, dB(A): what the rest of anavi computes), and, for the paper's arithmetic, by its "
+                     "linear approximation (normalised prediction × source level) and by the physical one (source "
+                     "level + predicted max dB − 120 dB); errors are measured − predicted."),
                 _records_table(inp.recordings_comparison,
                                ("recording_id", "robot", "direction", "distance_m", "model", "level", "measured_db",
-                                "source_db", "predicted_max_db", "predicted_normalised", "paper_linear_db",
-                                "error_linear_db", "physical_db", "error_physical_db", "error"),
+                                "spectral_db", "error_spectral_db", "source_db", "predicted_max_db",
+                                "predicted_normalised", "paper_linear_db", "error_linear_db", "physical_db",
+                                "error_physical_db", "error"),
                                f"recordings_comparison{tag}")]
         sentence = comparison_sentence(inp.recordings_comparison, inp.recordings)
         if sentence:
@@ -97,10 +100,12 @@ def comparison_sentence(rows: Sequence[Mapping[str, Any]], recordings: Sequence[
     """In words: how large the measured − predicted errors are, which way they go, and what they can mean
     (synthetic recordings: nothing about a real robot)."""
     lin, phy = comparison_errors(rows, "error_linear_db"), comparison_errors(rows, "error_physical_db")
-    if lin is None and phy is None:
+    spec = comparison_errors(rows, "error_spectral_db")
+    if lin is None and phy is None and spec is None:
         return None
     parts = []
-    for name, e in (("the paper's linear approximation", lin), ("the physical one", phy)):
+    for name, e in (("the spectral prediction", spec), ("the paper's linear approximation", lin),
+                    ("the physical one", phy)):
         if e is not None:
             way = "louder" if e["mean"] > 0 else "quieter"
             parts.append(f"{name} errs by {e['min']:+.2f} to {e['max']:+.2f} dB (mean {e['mean']:+.2f} dB, mean |error| "
