@@ -93,13 +93,15 @@ def listener_section(inp: ReportInputs) -> list[Block]:
         out.append(Para(f"Reference: `{ref}`'s per-band gain head ({li.get('reference_reason', '')}). The "
                         "pre-registered models (`evaluate.primary`) are compared with it per action, one Holm "
                         "family per action, the interval at the level of scenes."))
-    order = [m for m in (best, *li.get("primary", []), ref, "heuristic", "oracle_geometry", SHORTCUT) if m]
+    order = [m for m in (best, *li.get("primary", []), ref, "distance_law", "dislinreg", "dirdismlp", "heuristic",
+                         "oracle_geometry", SHORTCUT) if m]
     order = list(dict.fromkeys(order))
     for action, entry in li["actions"].items():
         out.append(Heading(3, f"`{action}`"))
         out.append(table(_rows(entry, order), _COLUMNS, _HEADERS,
-                         caption=f"listener dB(A) of {action}: predicted vs exact (heuristic: the free field; "
-                                 "oracle_geometry reads the map: a reference, not a model of what the robot sees)"))
+                         caption=f"listener dB(A) of {action}: predicted vs exact (distance_law: the per-band distance "
+                                 "law; heuristic: the free field; oracle_geometry reads the map: a reference, not a "
+                                 "model of what the robot sees)"))
         comps = entry.get("comparisons") or {}
         if comps:
             out.append(Bullets(tuple(_claim(m, c) for m, c in comps.items())))

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import logging
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -162,7 +163,8 @@ def evaluate_listener(cfg: EvaluateParams, results: list[dict], labels, rir_dir:
         pick = np.linspace(0, len(pairs) - 1, cfg.listener_max_pairs).round().astype(int)
         pairs = [pairs[i] for i in sorted(set(pick.tolist()))]
     preds = {r["model"]: dict(zip(r["sample_ids"], np.asarray(r["pred_gains"], float))) for r in with_gains}
-    bar = tqdm(total=len(pairs), desc="evaluate listener", unit="pair", leave=False)
+    bar = tqdm(total=len(pairs), desc="evaluate listener", unit="pair", leave=False,
+               disable=not sys.stderr.isatty())  # a bar on a terminal; on a log the one line below
     rows = listener_rows(pairs, sources, preds, bands_hz, progress=lambda n: bar.update(1))
     bar.close()
     gain_val = {r["model"]: r.get("gain_val_mae_db") for r in with_gains}
