@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -164,6 +165,10 @@ def test_bad_irs_are_rejected_and_reported(pipeline, tmp_path):
     rows[1]["ir_pcm"] = [0] * 100
     rows[2]["ir_scale"] = float("nan")
     write_partition(pa.Table.from_pylist(rows, schema=RIR), tmp_path / "rir" / "samples", RIR)
+    # without the rir stage's free-field reference the gains cannot be measured: one line naming the file
+    with pytest.raises(FileNotFoundError, match=r"rir/free_field.json: no free-field reference \(rerun the rir stage\)"):
+        stages.label_partition(split, scene, cfg, tmp_path / "rir", pipeline / "data/poses", tmp_path / "labels")
+    shutil.copy(pipeline / "data/rir/free_field.json", tmp_path / "rir" / "free_field.json")
     summary = stages.label_partition(split, scene, cfg, tmp_path / "rir", pipeline / "data/poses", tmp_path / "labels")
     bad = {r["sample_id"] for r in summary["rejected"]}
     assert bad == {rows[0]["sample_id"], rows[1]["sample_id"], rows[2]["sample_id"]}
