@@ -408,12 +408,12 @@ def script(entrypoint: str, argv: Sequence[str] | None = None, present: Callable
         for pname, p in inspect.signature(flow.fn).parameters.items():
             default = None if p.default is inspect.Parameter.empty else p.default
             structured = any(t in str(p.annotation) for t in ("dict", "list", "bool"))
-            kind = json.loads if structured or isinstance(default, (dict, list, bool)) else str
+            kind = json_argument if structured or isinstance(default, (dict, list, bool)) else str
             if isinstance(default, (int, float)) and not isinstance(default, bool):
                 kind = type(default)
             parser.add_argument(f"--{pname.replace('_', '-')}", dest=pname, type=kind, default=default,
                                 required=p.default is inspect.Parameter.empty,
-                                help=f"default: {json.dumps(default)}" + (" (JSON)" if kind is json.loads else ""))
+                                help=f"default: {json.dumps(default)}" + (" (JSON)" if kind is json_argument else ""))
         args = vars(parser.parse_args(argv))
         api.wait()
         result = run(flow, **args)
@@ -425,6 +425,19 @@ def script(entrypoint: str, argv: Sequence[str] | None = None, present: Callable
         api.close()
     print(present(result) if present else f"{flow.name}: {json.dumps(result, default=str)[:2000]}")
     return 0
+
+
+def json_argument(text: str) -> Any:
+    """An option's value read as JSON (``--overrides '{"bootstrap": 100}'``); argparse's one-line error
+    (the option, what JSON wanted, an example) otherwise."""
+    import argparse
+    import json
+
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as err:
+        raise argparse.ArgumentTypeError(f"not JSON ({err.msg} at character {err.pos} of {text!r}); "
+                                         "give e.g. '{\"bootstrap\": 100}' or 'null'") from None
 
 
 def one_line(err: BaseException) -> str:

@@ -62,9 +62,14 @@ def run_deployment(name: str, parameters: dict[str, Any] | None = None, timeout_
     from prefect.settings import PREFECT_UI_URL
     from prefect.states import Failed
 
+    import httpx
+
     with get_client(sync_client=True) as client:
         try:
             deployment = client.read_deployment_by_name(name)
+        except httpx.ConnectError:
+            raise ValueError(f"no Prefect server answers at {client.api_url} (start one with `prefect server start` "
+                             "and set PREFECT_API_URL to its /api address, then `prefect deploy --all`)") from None
         except ObjectNotFound:
             raise ValueError(f"deployment {name!r} not found (deploy with `prefect deploy --all` in the project "
                              "folder; names are FLOW/DEPLOYMENT, e.g. pipeline/anavi-pipeline)") from None

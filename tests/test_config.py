@@ -72,6 +72,23 @@ def test_missing_and_malformed_files(tmp_path):
     top.write_text("- 1\n- 2\n")
     with pytest.raises(ConfigError, match="mapping"):
         load_params(top)
+    with pytest.raises(ConfigError, match="^params file: the path is empty"):  # --params ''
+        load_params("")
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("# nothing\n")
+    for path in (empty, "/dev/null"):
+        with pytest.raises(ConfigError, match=f"^{path}: params file is empty"):
+            load_params(path)
+
+
+def test_json_options_of_flow_scripts_say_what_json_wants():
+    import argparse
+
+    from flows.api import json_argument
+
+    assert json_argument('{"bootstrap": 100}') == {"bootstrap": 100}
+    with pytest.raises(argparse.ArgumentTypeError, match=r"not JSON \(.* of ''\); give e.g."):
+        json_argument("")
 
 
 def test_block_hash_changes_with_values_only():
@@ -100,6 +117,11 @@ def test_overrides_merge_into_their_block_and_name_bad_keys(tmp_path):
                            ({"chunk_poses": 0}, "rir.chunk_poses:")]:
         with pytest.raises(ConfigError) as err:
             load_params(path, "rir", overrides)
-        assert str(err.value).startswith(f"{path}: ") and key in str(err.value) and "\n" not in str(err.value)
+        # the overrides are to blame, not the file they change
+        assert str(err.value).startswith(f"overrides (on {path}): ") and key in str(err.value)
+        assert "\n" not in str(err.value)
     with pytest.raises(ConfigError, match="no such params block"):
         load_params(path, "rirr", {"chunk_poses": 2})
+    path.write_text("rir:\n  chunk_poses: 0\n")  # the file's own error names the file, overrides or not
+    with pytest.raises(ConfigError, match=f"^{path}: rir.chunk_poses:"):
+        load_params(path, "rir", {"rlr.indirect_ray_count": 1000})

@@ -142,3 +142,17 @@ def test_a_run_against_a_deleted_work_pool_fails_at_once(deployed, prefect_serve
     assert len(runs) == 1 and runs[0].state.is_failed()
     assert runs[0].state.message == f"anavi run-deployment: error: {line}"
     assert sorted(p.name for p in (deployed / "data").iterdir()) == before
+
+
+def test_run_deployment_without_a_server_says_to_start_one():
+    """A refused connection (no server at PREFECT_API_URL) is a one-line error naming the address and the fix."""
+    import socket
+
+    from prefect.settings import PREFECT_API_URL, temporary_settings
+
+    with socket.socket() as s:  # a loopback port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with temporary_settings({PREFECT_API_URL: f"http://127.0.0.1:{port}/api"}):
+        with pytest.raises(ValueError, match=f"no Prefect server answers at http://127.0.0.1:{port}/api.*prefect server start"):
+            run_deployment("pipeline/anavi-pipeline")

@@ -134,6 +134,13 @@ def cmd_predict(args) -> None:
             raise ValueError(f"model {spec.name} needs --panorama FILE")
         if needs_depth and not args.depth:
             raise ValueError(f"model {spec.name} needs --depth FILE (.npy metres or 16-bit PNG millimetres)")
+        # an input the model does not read is an error, unless --grid draws it under the heatmap
+        if args.depth and not needs_depth and (args.panorama or not args.grid):
+            raise ValueError(f"--depth {args.depth}: model {spec.name} does not read depth (models that do: "
+                             f"{', '.join(DEPTH_MODELS)}); drop --depth")
+        if args.panorama and not needs_rgb and not args.grid:
+            raise ValueError(f"--panorama {args.panorama}: model {spec.name} does not read an RGB panorama; "
+                             "drop --panorama (or add --grid to draw the predictions over it)")
         rgb = _read_panorama(args.panorama) if args.panorama else None
         if rgb is not None:
             check_panorama(rgb, aspect, args.panorama)

@@ -121,6 +121,8 @@ def load_params(path: str | Path = "params.yaml", block: str | None = None,
         When the file is missing, is not YAML, or holds a bad key or value (the message names it),
         also when an override names an unknown key or gives a bad value.
     """
+    if str(path) == "":
+        raise ConfigError("params file: the path is empty (give --params FILE, e.g. params.yaml)")
     path = Path(path)
     try:
         text = path.read_text()
@@ -130,13 +132,18 @@ def load_params(path: str | Path = "params.yaml", block: str | None = None,
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
         raise ConfigError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
-    if overrides:
-        if block is None:
-            raise ConfigError(f"{path}: overrides need the name of the block they change")
-        if data is not None and not isinstance(data, dict):
-            raise ConfigError(f"{path}: the top level must be a mapping of stage blocks")
-        data = apply_overrides(data, block, overrides, str(path))
-    return parse_params(data, str(path))
+    if data is None:
+        raise ConfigError(f"{path}: params file is empty (it needs stage blocks such as `scenes:` and `train:`)")
+    if not overrides:
+        return parse_params(data, str(path))
+    if block is None:
+        raise ConfigError(f"{path}: overrides need the name of the block they change")
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: the top level must be a mapping of stage blocks")
+    parse_params(data, str(path))  # the file's own errors name the file
+    # errors that only the overrides bring name them, not the file
+    source = f"overrides (on {path})"
+    return parse_params(apply_overrides(data, block, overrides, source), source)
 
 
 def is_execution_field(block_type: type[BaseModel], name: str) -> bool:

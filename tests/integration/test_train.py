@@ -144,7 +144,7 @@ def test_predict_refuses_a_nan_bearing(trained, tmp_path, capsys):
 
 
 def test_predict_bad_input(trained, tmp_path, capsys):
-    path, _, _ = _panorama_file(trained, tmp_path)
+    path, depth, _ = _panorama_file(trained, tmp_path)
     bad_img = tmp_path / "broken.png"
     bad_img.write_bytes(b"\x89PNG\r\n\x1a\n not an image")
     corrupt = tmp_path / "corrupt.pt"
@@ -159,6 +159,10 @@ def test_predict_bad_input(trained, tmp_path, capsys):
         (["predict", "pano", "--panorama", str(path), "--direction", "0", "--distance", "-1"],
          "--distance must be >= 0"),
         (["predict", "pano", "--direction", "0", "--distance", "1"], "needs --panorama"),
+        (["predict", "pano", "--panorama", str(path), "--depth", str(depth), "--direction", "0", "--distance", "1"],
+         f"--depth {depth}: model pano does not read depth (models that do: pano_depth,"),
+        (["predict", "dirdismlp", "--panorama", str(path), "--direction", "0", "--distance", "1"],
+         f"--panorama {path}: model dirdismlp does not read an RGB panorama"),
         (["predict", "nosuchmodel", "--direction", "0", "--distance", "1"],
          "anavi predict: error: train.models has no model 'nosuchmodel' (known: heuristic,"),  # no stray quotes
     ]
