@@ -34,6 +34,9 @@ def test_result_format_follows_the_result_type_and_its_schema():
     assert result_format(rir_stage.SimulatedChunk, RIR) != result_format(None, RIR)
     assert result_format(rir_stage.SimulatedChunk, RIR) != result_format(_OlderResult, RIR)
     assert result_format(None, RIR) != result_format(None, RIR.append(pa.field("extra", pa.int8())))
+    # the units and meanings of the columns (field metadata) are not the format: rewording one keeps the key
+    bare = pa.schema([f.remove_metadata() for f in RIR], metadata=RIR.metadata)
+    assert result_format(rir_stage.SimulatedChunk, bare) == result_format(rir_stage.SimulatedChunk, RIR)
 
 
 def test_rir_key_changes_with_the_result_fields(monkeypatch):

@@ -118,3 +118,50 @@ def test_import_copies_the_label_file_of_a_semantic_mapping(tmp_path):
 
     _, _, report = import_mesh(tmp_path / spec.path, spec, load_mapping(tmp_path / spec.mapping), "scan")
     assert report.category_faces == {"wall": 8, "floor": 2, "ceiling": 2}
+
+
+def _added_lines(before: str, after: str) -> tuple[list[str], list[str]]:
+    """The lines a unified diff of ``before`` -> ``after`` removes and adds (no context)."""
+    import difflib
+
+    diff = list(difflib.unified_diff(before.splitlines(), after.splitlines(), lineterm="", n=0))[2:]
+    return ([d[1:] for d in diff if d.startswith("-")], [d[1:] for d in diff if d.startswith("+")])
+
+
+def test_import_adds_only_its_entry_to_the_repositorys_params(tmp_path):
+    """On the repository's own params.yaml, an import is a diff of exactly its entry's lines (no value re-wrapped,
+    no comment moved, no null dropped), placed after the last entry of scenes.imports; importing the same scene
+    again replaces its lines in place."""
+    repo = Path(__file__).resolve().parents[1]
+    shutil.copy(repo / "params.yaml", tmp_path / "params.yaml")
+    shutil.copy(DATA / "pra_INRIA_MUSIS.stl", tmp_path / "room.stl")
+    before = (tmp_path / "params.yaml").read_text()
+    assert _run(tmp_path, "room.stl", "--units", "mm", "--split", "val") == 0
+    after = (tmp_path / "params.yaml").read_text()
+    removed, added = _added_lines(before, after)
+    entry = ["    - path: data/imports/room/room.stl", "      scene_id: room", "      split: val", "      units: mm"]
+    assert removed == [] and added == entry
+    lines = after.splitlines()
+    at = lines.index(entry[0])
+    assert lines[at - 1].startswith("      ") and lines[at + len(entry)].startswith("  task_runner:")  # in the list
+    imports = load_params(tmp_path / "params.yaml").scenes.imports
+    assert [s.scene_id for s in imports] == [s.scene_id for s in load_params(repo / "params.yaml").scenes.imports] + [
+        "room"]
+
+    assert _run(tmp_path, "room.stl", "--units", "mm", "--split", "test") == 0  # again: replaced in place
+    again = (tmp_path / "params.yaml").read_text()
+    assert _added_lines(after, again) == (["      split: val"], ["      split: test"])
+    assert [s.split for s in load_params(tmp_path / "params.yaml").scenes.imports][-1] == "test"
+
+
+def test_import_into_an_empty_list_and_into_no_params(tmp_path):
+    """``imports: []`` becomes a block list (the comment stays); a missing params.yaml gets a scenes block."""
+    shutil.copy(DATA / "pra_INRIA_MUSIS.stl", tmp_path / "room.stl")
+    (tmp_path / "params.yaml").write_text("scenes:\n  n_scenes: 2\n  imports: []   # real meshes\n  seed: 3\n")
+    assert _run(tmp_path, "room.stl", "--units", "mm") == 0
+    assert (tmp_path / "params.yaml").read_text() == (
+        "scenes:\n  n_scenes: 2\n  imports:      # real meshes\n    - path: data/imports/room/room.stl\n"
+        "      scene_id: room\n      split: test\n      units: mm\n  seed: 3\n")
+    (tmp_path / "params.yaml").unlink()
+    assert _run(tmp_path, "room.stl", "--units", "mm") == 0
+    assert load_params(tmp_path / "params.yaml").scenes.imports[0].scene_id == "room"

@@ -17,14 +17,21 @@ ISO 3382-1 style; all computed on ``ir / max|ir|``, so they do not depend on its
       that level, with the same compensation from a fit over the whole decay.  An IR whose loudest
       block is less than 20 dB above its noise has no usable decay: all decay times are ``nan``.
     * ``T30``/``T20``/``EDT``: least-squares line through the EDC (dB vs s) between -5 and -35 dB,
-      -5 and -25 dB, 0 and -10 dB, extrapolated to -60 dB (``-60 / slope``).  ``nan`` unless the EDC
-      ends (at the crosspoint, compensation included) at least 10 dB below the lower limit, as
-      ISO 3382-1 asks of the noise floor: T30 needs 45 dB of decay above the noise, T20 35 dB, EDT
-      20 dB; an IR cut short before that is ``nan`` too.  Also ``nan`` if the slope is not negative.
+      -5 and -25 dB, 0 and -10 dB, extrapolated to -60 dB (``-60 / slope``).  A measure the IR cannot
+      show is ``nan``, with one of :data:`DECAY_REASONS` saying why (:func:`decay_report`):
+      ``no_decay`` (the loudest block less than 20 dB above the noise, a decay or fitted line that does
+      not fall, or an EDC of fewer than 3 samples: flat noise, a lone impulse); ``too_short_decay_range``
+      (the EDC, noise-truncated and compensated, does not end at least 10 dB below the lower limit of
+      the range, as ISO 3382-1 asks of the noise floor: T30 needs 45 dB of decay above the noise, T20
+      35 dB, EDT 20 dB; an IR cut short before that is ``nan`` too); ``too_few_samples`` (fewer than 3
+      EDC samples in the range: a decay faster than the sampling resolves); ``exceeds_ir_length`` (an
+      estimate whose fitted line, started at 0 dB, would not reach the bottom of its range within the IR,
+      ``T > (N / fs) 60 / |lo|``, which the IR cannot show: the stepwise EDC of a sparse IR gives EDTs of
+      many times its length; see :func:`_longest_s`).
     * Per octave band: zero-phase Butterworth band-pass (order 3, ``sosfiltfilt``, i.e. an effective
       6th-order magnitude response ``|H|^2``) at ``fc / sqrt 2 .. fc sqrt 2`` (a high-pass when the
-      upper edge is at or above 0.99 Nyquist, ``nan`` when the lower edge is), then the same EDC and
-      T30, from the broadband onset.
+      upper edge is at or above 0.99 Nyquist, ``nan`` with reason ``above_nyquist`` when the lower edge
+      is), then the same EDC and T30 with the same rules, from the broadband onset.
     * ``C50 = 10 log10(E[t0, t0 + c50_ms) / E[t0 + c50_ms, end))`` with ``t0`` the onset;
       ``DRR = 10 log10(E[direct window] / E[after the window])``, the window being
       ``+-direct_window_ms`` around the direct-sound peak.  Both are ``+inf`` when the late part is
@@ -48,15 +55,17 @@ from anavi.acoustics.levels import octave_band_edges
 from anavi.config import LabelsParams
 
 __all__ = [
+    "DECAY_REASONS",
     "band_t20",
     "band_t30",
     "c50",
+    "decay_report",
     "drr",
     "edt",
     "energy_decay_curve",
     "onset_index",
-    "rt60_t30",
     "t20",
+    "t30",
 ]
 
 _BLOCK_S = 0.010            # initial block length of the envelope for the noise floor estimate
@@ -67,6 +76,12 @@ _MARGIN_DB = 10.0          # the EDC must end this far below the bottom of a fit
 _ONSET_DB = -20.0           # ISO 3382-1 onset threshold re the peak
 _PEAK_SEARCH_S = 1e-3       # the direct-sound peak is searched this long after the onset
 _BAND_ORDER = 3             # Butterworth order of each octave band-pass (doubled by filtfilt)
+
+#: Why a decay measure is ``nan`` (``"ok"``: it is not); see the module docstring.
+DECAY_REASONS: tuple[str, ...] = ("ok", "no_decay", "too_short_decay_range", "too_few_samples",
+                                  "exceeds_ir_length", "above_nyquist")
+#: (hi dB, lo dB) of the EDC range of each broadband measure
+RANGES_DB: dict[str, tuple[float, float]] = {"t30": (-5.0, -35.0), "t20": (-5.0, -25.0), "edt": (0.0, -10.0)}
 
 
 def onset_index(ir: np.ndarray, *, where: str = "ir") -> int:
@@ -186,27 +201,35 @@ def _edc(e: np.ndarray, fs: float) -> tuple[np.ndarray, bool]:
     return s / s[0], tr.usable
 
 
-def _decay_time(edc: np.ndarray, usable: bool, fs: float, hi_db: float, lo_db: float) -> float:
-    """-60 / slope (s) of the LS line through the EDC (dB) between ``hi_db`` and ``lo_db``.
+def _decay_time(edc: np.ndarray, usable: bool, fs: float, hi_db: float, lo_db: float,
+                max_s: float = math.inf) -> tuple[float, str]:
+    """(-60 / slope in s of the LS line through the EDC (dB) between ``hi_db`` and ``lo_db``, reason).
 
-    ``edc`` is the linear EDC of :func:`_edc` (non-increasing, 1.0 first); ``nan`` when the EDC does
-    not end at least ``_MARGIN_DB`` below ``lo_db``, fewer than 3 samples lie in the range, or the
-    slope is not negative.
+    ``edc`` is the linear EDC of :func:`_edc` (non-increasing, 1.0 first); ``max_s`` the longest time the
+    IR can show for this range (:func:`_longest_s`), s.  The time is ``nan`` with a reason of :data:`DECAY_REASONS` other than ``"ok"`` when the
+    decay is unusable or shorter than 3 samples, the EDC does not end at least ``_MARGIN_DB`` below
+    ``lo_db``, fewer than 3 samples lie in the range, the slope is not negative or the time exceeds
+    ``max_s``.
     """
-    if not usable or edc[-1] > 10.0 ** ((lo_db - _MARGIN_DB) / 10.0):
-        return math.nan
+    if not usable or edc.size < 3:
+        return math.nan, "no_decay"
+    if edc[-1] > 10.0 ** ((lo_db - _MARGIN_DB) / 10.0):
+        return math.nan, "too_short_decay_range"
     neg = -edc                                      # non-decreasing
     i_lo = int(np.searchsorted(neg, -(10.0 ** (lo_db / 10.0)), side="left"))
     if i_lo >= edc.size:
-        return math.nan
+        return math.nan, "too_short_decay_range"
     i_hi = int(np.searchsorted(neg, -(10.0 ** (hi_db / 10.0)), side="left"))
     if i_lo - i_hi < 2:
-        return math.nan
+        return math.nan, "too_few_samples"
     seg = edc[i_hi:i_lo + 1]
     if not (seg > 0).all():
-        return math.nan
+        return math.nan, "too_few_samples"
     _, b = _linfit(np.arange(i_hi, i_lo + 1) / fs, 10.0 * np.log10(seg))
-    return -60.0 / b if b < 0 else math.nan
+    if not b < 0:
+        return math.nan, "no_decay"
+    t = -60.0 / b
+    return (t, "ok") if t <= max_s else (math.nan, "exceeds_ir_length")
 
 
 def energy_decay_curve(ir: np.ndarray, sample_rate: float, *, where: str = "ir") -> np.ndarray:
@@ -229,26 +252,59 @@ def energy_decay_curve(ir: np.ndarray, sample_rate: float, *, where: str = "ir")
         return 10.0 * np.log10(_edc(x[_onset(np.abs(x)):] ** 2, fs)[0])
 
 
-def _decay_times(x: np.ndarray, fs: float) -> tuple[float, float, float]:
+def _longest_s(n: int, fs: float, lo_db: float) -> float:
+    """The longest decay time (s) an IR of ``n`` samples can show for a range ending at ``lo_db`` (dB, < 0):
+    ``(n / fs) * 60 / |lo_db|``, the time of a line from 0 dB at the onset that reaches ``lo_db`` exactly at the
+    IR's end (EDT <= 6 x the IR's length, T20 <= 2.4 x, T30 <= 1.71 x).  A longer estimate is ``nan``, reason
+    ``exceeds_ir_length``: its fitted decay would not reach the bottom of its own range within the IR.  The
+    one place that sets this bound.
+
+    Why not the IR's length itself: the engine ends an IR when its energy does, so a room's ordinary decay
+    times often exceed it (at full scale, median IR 0.51 s), and a 0.6 s EDT measured on a 0.5 s IR that falls
+    45 dB is a measurement, not an extrapolation beyond the IR; that rule blanked about 45 % of each measure
+    of 286 full-scale IRs, this one 16 % (T30), 5 % (T20), 0 % (EDT), while the stepwise EDCs of sparse IRs
+    (EDT 4-24 s on 0.4-0.6 s IRs) stay ``nan``."""
+    return n / fs * 60.0 / abs(lo_db)
+
+
+def _decay_times(x: np.ndarray, fs: float) -> dict[str, tuple[float, str]]:
+    """``{"t30" | "t20" | "edt": (s, reason)}`` of an IR (see :func:`decay_report`)."""
     x = _unit_peak(x)
-    edc, ok = _edc(x[_onset(np.abs(x)):] ** 2, fs)
-    return (_decay_time(edc, ok, fs, -5.0, -35.0), _decay_time(edc, ok, fs, -5.0, -25.0),
-            _decay_time(edc, ok, fs, 0.0, -10.0))
+    onset = _onset(np.abs(x))
+    edc, ok = _edc(x[onset:] ** 2, fs)
+    return {k: _decay_time(edc, ok, fs, hi, lo, _longest_s(x.size, fs, lo)) for k, (hi, lo) in RANGES_DB.items()}
 
 
-def rt60_t30(ir: np.ndarray, sample_rate: float, *, where: str = "ir") -> float:
-    """Reverberation time from the EDC's -5..-35 dB line (T30), s; ``nan`` if it does not decay 35 dB."""
-    return _decay_times(_as_ir(ir, where), _check_rate(sample_rate, where))[0]
+def decay_report(ir: np.ndarray, sample_rate: float, *, where: str = "ir") -> dict[str, tuple[float, str]]:
+    """T30, T20 and EDT of an IR with the reason of each: ``{"t30": (s, reason), "t20": ..., "edt": ...}``.
+
+    Parameters
+    ----------
+    ir : (N,) float
+    sample_rate : float, Hz
+
+    Returns
+    -------
+    dict
+        Time in s (``nan`` unless its reason is ``"ok"``) and a reason of :data:`DECAY_REASONS`.  No time
+        exceeds what the IR can show, ``(N / sample_rate) 60 / |lo|`` for a range ending at ``lo`` dB.
+    """
+    return _decay_times(_as_ir(ir, where), _check_rate(sample_rate, where))
+
+
+def t30(ir: np.ndarray, sample_rate: float, *, where: str = "ir") -> float:
+    """Reverberation time from the EDC's -5..-35 dB line (T30), s; ``nan`` if the IR does not show it."""
+    return decay_report(ir, sample_rate, where=where)["t30"][0]
 
 
 def t20(ir: np.ndarray, sample_rate: float, *, where: str = "ir") -> float:
-    """Reverberation time from the EDC's -5..-25 dB line (T20), s; ``nan`` if it does not decay 25 dB."""
-    return _decay_times(_as_ir(ir, where), _check_rate(sample_rate, where))[1]
+    """Reverberation time from the EDC's -5..-25 dB line (T20), s; ``nan`` if the IR does not show it."""
+    return decay_report(ir, sample_rate, where=where)["t20"][0]
 
 
 def edt(ir: np.ndarray, sample_rate: float, *, where: str = "ir") -> float:
-    """Early decay time from the EDC's 0..-10 dB line, times 6, s; ``nan`` if it does not decay 10 dB."""
-    return _decay_times(_as_ir(ir, where), _check_rate(sample_rate, where))[2]
+    """Early decay time from the EDC's 0..-10 dB line, times 6, s; ``nan`` if the IR does not show it."""
+    return decay_report(ir, sample_rate, where=where)["edt"][0]
 
 
 @lru_cache(maxsize=256)
@@ -263,7 +319,8 @@ def _band_sos(fc: float, fs: float) -> np.ndarray | None:
 
 
 def _band_t30(x: np.ndarray, fs: float, bands: Sequence[float], onset: int,
-              hi_db: float = -5.0, lo_db: float = -35.0) -> np.ndarray:
+              hi_db: float = -5.0, lo_db: float = -35.0) -> tuple[np.ndarray, list[str]]:
+    """((B,) decay times in s, B reasons of :data:`DECAY_REASONS`) per band of the peak-normalised ``x``."""
     # Trailing exact zeros (a zero-padded IR) carry nothing but filter ringing: drop them and keep
     # 50 ms of zeros after the last non-zero sample for the ringing; 5 ms of zeros before sample 0
     # give the zero-phase filter a zero state at the start whatever x[0] is.
@@ -271,18 +328,21 @@ def _band_t30(x: np.ndarray, fs: float, bands: Sequence[float], onset: int,
     pre, post = max(1, round(0.005 * fs)), max(1, round(0.05 * fs))
     xp = np.concatenate([np.zeros(pre), x[:n], np.zeros(post)])
     stop = pre + min(x.size, n + post)
+    max_s = _longest_s(x.size, fs, lo_db)
     out = np.full(len(bands), math.nan)
+    reasons = ["no_decay"] * len(bands)
     for i, fc in enumerate(bands):
         sos = _band_sos(float(fc), fs)
         if sos is None:
+            reasons[i] = "above_nyquist"
             continue
         y = signal.sosfiltfilt(sos, xp, padtype=None)[pre + onset:stop]
         e = y * y
         if not e.any():
             continue
         edc, ok = _edc(e, fs)
-        out[i] = _decay_time(edc, ok, fs, hi_db, lo_db)
-    return out
+        out[i], reasons[i] = _decay_time(edc, ok, fs, hi_db, lo_db, max_s)
+    return out, reasons
 
 
 def band_t30(ir: np.ndarray, sample_rate: float, params: LabelsParams | None = None,
@@ -298,13 +358,14 @@ def band_t30(ir: np.ndarray, sample_rate: float, params: LabelsParams | None = N
 
     Returns
     -------
-    (B,) float64, s; ``nan`` for a band above Nyquist or one that does not decay 35 dB.
+    (B,) float64, s; ``nan`` for a band above Nyquist or one whose decay the IR does not show (the rules
+    of the broadband T30: 45 dB of decay above the noise, no longer than the IR).
     """
     p = _params(params)
     x = _as_ir(ir, where)
     fs = _check_rate(sample_rate, where)
     x = _unit_peak(x)
-    return _band_t30(x, fs, p.octave_bands_hz, _onset(np.abs(x)))
+    return _band_t30(x, fs, p.octave_bands_hz, _onset(np.abs(x)))[0]
 
 
 def band_t20(ir: np.ndarray, sample_rate: float, params: LabelsParams | None = None,
@@ -313,12 +374,13 @@ def band_t20(ir: np.ndarray, sample_rate: float, params: LabelsParams | None = N
 
     Returns
     -------
-    (B,) float64, s; ``nan`` for a band above Nyquist or one that does not decay 25 dB.
+    (B,) float64, s; ``nan`` for a band above Nyquist or one whose decay the IR does not show (35 dB
+    above the noise, no longer than the IR).
     """
     p = _params(params)
     x = _unit_peak(_as_ir(ir, where))
     fs = _check_rate(sample_rate, where)
-    return _band_t30(x, fs, p.octave_bands_hz, _onset(np.abs(x)), -5.0, -25.0)
+    return _band_t30(x, fs, p.octave_bands_hz, _onset(np.abs(x)), -5.0, -25.0)[0]
 
 
 def _ratio_db(num: float, den: float) -> float:

@@ -26,7 +26,18 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from anavi.acoustics.decay import _band_t30, _c50, _decay_time, _direct_peak, _drr, _edc, _onset, _unit_peak
+from anavi.acoustics.decay import (
+    RANGES_DB,
+    _band_t30,
+    _c50,
+    _decay_time,
+    _direct_peak,
+    _drr,
+    _edc,
+    _longest_s,
+    _onset,
+    _unit_peak,
+)
 from anavi.acoustics.ir import _DEFAULT, _as_ir, _check_rate, _intensity_db, _params, _power
 from anavi.acoustics.levels import _a_energy, _band_energy
 from anavi.acoustics.transfer import band_tag as _band_tag
@@ -34,10 +45,12 @@ from anavi.acoustics.transfer import gain_keys, octave_gains_db
 from anavi.config import LabelsParams
 
 __all__ = [
+    "DECAY_KEYS",
     "PAPER_MODES_DB",
     "PARAMETER_KEYS",
     "acoustic_parameters",
     "audible_max_db",
+    "combine_decay_status",
     "max_db",
     "max_db_batch",
     "max_db_frequency_hz",
@@ -184,7 +197,7 @@ def parameter_keys(params: LabelsParams | None = None) -> tuple[str, ...]:
         "max_db", "y", "max_db_freq_hz",
         "audible_max_db", "audible_y", "audible_max_db_freq_hz",
         "energy_db", "a_weighted_db",
-        "rt60_s", "t20_s", "edt_s",
+        "t30_s", "t20_s", "edt_s",
         "c50_db", "drr_db", "onset_s",
         *(f"band_energy_db_{_band_tag(fc)}" for fc in bands),
         *(f"band_t30_s_{_band_tag(fc)}" for fc in bands),
@@ -197,10 +210,47 @@ def parameter_keys(params: LabelsParams | None = None) -> tuple[str, ...]:
 #: ``audible_y`` are the normalised labels in [0, 1].
 PARAMETER_KEYS: tuple[str, ...] = parameter_keys(_DEFAULT)
 
+#: The broadband decay keys, in the order :func:`acoustic_parameters` reports them in ``decay_status``
+DECAY_KEYS: tuple[str, ...] = ("t30_s", "t20_s", "edt_s")
+
+
+def _status(reasons: dict[str, str]) -> str:
+    """``"ok"``, or ``"<key>:<reason>"`` of every decay key whose reason is not ok, ``;``-separated in order."""
+    bad = [f"{k}:{r}" for k, r in reasons.items() if r != "ok"]
+    return ";".join(bad) or "ok"
+
+
+def combine_decay_status(statuses: Sequence[str], keys: Sequence[str] = ()) -> str:
+    """The ``decay_status`` of a mean over calls: a key is ``nan`` in the mean when it is in one call, so
+    each key not ok in some call is listed with its reason in the first such call.
+
+    Parameters
+    ----------
+    statuses : sequence of str
+        ``decay_status`` of each call (:func:`acoustic_parameters`).
+    keys : sequence of str
+        The order to list them in (:func:`parameter_keys`, the order of :func:`acoustic_parameters`); keys
+        not in it follow in the order first seen.
+
+    Returns
+    -------
+    str
+        ``"ok"`` or ``"<key>:<reason>;..."``.
+    """
+    reasons: dict[str, str] = {}
+    for status in statuses:
+        for item in status.split(";"):
+            if item != "ok":
+                key, _, reason = item.partition(":")
+                reasons.setdefault(key, reason)
+    rank = {k: i for i, k in enumerate(keys)}
+    order = sorted(reasons, key=lambda k: rank.get(k, len(rank)))  # stable: unknown keys keep their order
+    return _status({k: reasons[k] for k in order})
+
 
 def acoustic_parameters(ir: np.ndarray, sample_rate: float, params: LabelsParams | None = None,
-                        *, reference_energy: np.ndarray | None = None, where: str = "ir") -> dict[str, float]:
-    """The label and every acoustic parameter of one IR, computed with one FFT.
+                        *, reference_energy: np.ndarray | None = None, where: str = "ir") -> dict[str, float | str]:
+    """The label and every acoustic parameter of one IR, computed with one FFT, and why a decay time is nan.
 
     Parameters
     ----------
@@ -216,14 +266,17 @@ def acoustic_parameters(ir: np.ndarray, sample_rate: float, params: LabelsParams
 
     Returns
     -------
-    dict[str, float]
-        Keys :func:`parameter_keys` (``PARAMETER_KEYS`` for the default bands), in that order:
+    dict[str, float | str]
+        Keys :func:`parameter_keys` (``PARAMETER_KEYS`` for the default bands), in that order, floats:
         ``max_db`` (dB, the paper's label), ``y`` ([0, 1]), ``max_db_freq_hz`` (Hz),
         ``audible_max_db`` (dB), ``audible_y``, ``audible_max_db_freq_hz`` (Hz), ``energy_db`` (dB),
-        ``a_weighted_db`` (dB), ``rt60_s`` (T30, s), ``t20_s`` (s), ``edt_s`` (s), ``c50_db`` (dB),
+        ``a_weighted_db`` (dB), ``t30_s`` (T30, s), ``t20_s`` (s), ``edt_s`` (s), ``c50_db`` (dB),
         ``drr_db`` (dB), ``onset_s`` (s, time of the onset from sample 0), ``band_energy_db_<fc>``
         (dB), ``band_t30_s_<fc>`` (s), ``gain_db_<fc>`` (dB re the free field at 1 m,
-        :func:`anavi.acoustics.transfer.octave_gains_db`).  ``nan``/``inf`` as described in the module docstring.
+        :func:`anavi.acoustics.transfer.octave_gains_db`).  ``nan``/``inf`` as described in the module docstring;
+        then ``decay_status`` (str): ``"ok"`` when every decay time (``t30_s``, ``t20_s``, ``edt_s``,
+        ``band_t30_s_<fc>``) is defined, else ``"<key>:<reason>"`` of each ``nan`` one, ``;``-separated
+        (reasons: :data:`anavi.acoustics.decay.DECAY_REASONS`).  No decay time exceeds what the IR can show (:func:`anavi.acoustics.decay._longest_s`).
 
     Raises
     ------
@@ -245,7 +298,10 @@ def acoustic_parameters(ir: np.ndarray, sample_rate: float, params: LabelsParams
     edc, ok = _edc(e[onset:], fs)
     bands = p.octave_bands_hz
     b_energy = _intensity_db(_band_energy(power, n, fs, bands), p, clip=False)
-    b_t30 = _band_t30(xn, fs, bands, onset)
+    b_t30, b_why = _band_t30(xn, fs, bands, onset)
+    decays = {k: _decay_time(edc, ok, fs, *RANGES_DB[k.removesuffix("_s")],
+                             _longest_s(n, fs, RANGES_DB[k.removesuffix("_s")][1]))
+              for k in DECAY_KEYS}
     if reference_energy is None:
         gains = np.full(len(p.gain_bands_hz), math.nan)
     else:
@@ -255,10 +311,13 @@ def acoustic_parameters(ir: np.ndarray, sample_rate: float, params: LabelsParams
         aud, normalised_label(aud, p), aud_f,
         float(_intensity_db(float((x * x).sum()), p, clip=False)),
         float(_intensity_db(_a_energy(power, n, fs), p, clip=False)),
-        _decay_time(edc, ok, fs, -5.0, -35.0), _decay_time(edc, ok, fs, -5.0, -25.0),
-        _decay_time(edc, ok, fs, 0.0, -10.0),
+        *(decays[k][0] for k in DECAY_KEYS),
         _c50(e, onset, fs, p), _drr(e, _direct_peak(a_abs, onset, fs), fs, p), onset / fs,
         *(float(v) for v in b_energy), *(float(v) for v in b_t30),
         *(float(v) for v in gains),
     ]
-    return dict(zip(parameter_keys(p), values, strict=True))
+    out: dict[str, float | str] = dict(zip(parameter_keys(p), values, strict=True))
+    reasons = {k: decays[k][1] for k in DECAY_KEYS}
+    reasons.update({f"band_t30_s_{_band_tag(fc)}": r for fc, r in zip(bands, b_why)})
+    out["decay_status"] = _status(reasons)
+    return out

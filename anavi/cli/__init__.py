@@ -82,7 +82,7 @@ def _prestart(args) -> None:
 def _uses_prefect(args) -> bool:
     """Whether the command runs a Prefect flow (``train`` and ``pretrain`` only with a configured API; see
     flows/train.py)."""
-    if args.command in ("predict", "materials") or getattr(args, "scenes_command", None) == "import":
+    if args.command in ("predict", "materials", "schema") or getattr(args, "scenes_command", None) == "import":
         return False
     if (args.command == "plan" and args.scene is not None) or getattr(args, "views_command", None) == "export":
         return False
@@ -117,6 +117,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"anavi {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `anavi schema labels | head`: the reader has what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error when stdout is flushed
+        return 0
     except (ValueError, FileNotFoundError, KeyError) as err:
         if args.traceback:
             raise

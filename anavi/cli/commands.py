@@ -319,3 +319,9 @@ def cmd_run_deployment(args) -> None:
                            "(is a worker of its work pool running?)")
     if state["state"] != "COMPLETED":
         raise RuntimeError(f"flow run {state['flow_run_name']} ended {state['state']}: {state['message']}")
+
+
+def cmd_schema(args) -> None:
+    from anavi.schema_docs import describe_table, list_tables
+
+    print(list_tables() if args.table is None else describe_table(args.table))

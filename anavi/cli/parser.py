@@ -23,6 +23,7 @@ from anavi.cli.commands import (
     cmd_run_deployment,
     cmd_scenes,
     cmd_scenes_import,
+    cmd_schema,
     cmd_train,
     cmd_views,
     cmd_views_export,
@@ -43,7 +44,8 @@ One subcommand per pipeline stage (scenes, poses, rir, labels, views, recordings
 train, evaluate, plan, report), each writing its folder data/STAGE as a Prefect flow; dvc repro runs them
 in order, pipeline runs dvc repro as one Prefect flow, run-deployment starts a Prefect deployment.
 Also: predict (a trained model's max dB at a listener), plan --scene (one noise-aware path),
-scenes import (real meshes) and views export (one stored panorama as files).
+scenes import (real meshes), views export (one stored panorama as files) and schema (the columns
+of a data table with their units and meanings).
 Errors in the input are one line naming the file, row or field (exit status 2)."""
 
 
@@ -279,4 +281,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a flow parameter (VALUE as JSON, else a string); repeatable")
     p.add_argument("--timeout", type=float, default=None, metavar="S", help="stop waiting after S seconds")
     p.set_defaults(func=cmd_run_deployment)
+
+    p = sub.add_parser("schema", help="the columns of an anavi table with their type, unit and meaning (no TABLE: "
+                       "list the tables)")
+    p.add_argument("table", nargs="?", default=None, metavar="TABLE", help="a table name, e.g. labels (anavi schema "
+                   "lists them)")
+    p.set_defaults(func=cmd_schema)
     return parser

@@ -3,7 +3,9 @@
 Every table is validated against its schema in :mod:`anavi.schemas` before it is written and when it
 is read.  Files are written atomically (a temporary file in the same folder, then ``os.replace``) and
 carry in their key-value metadata the schema version, the table name, the producing params block
-(JSON) and the anavi version.
+(JSON) and the anavi version; every column carries its schema field's unit and meaning as Arrow field
+metadata (``pq.read_schema(f).field(name).metadata``: ``{b"unit": ..., b"description": ...}``), as
+:func:`conform` builds the table with the schema's own fields.
 
 Partitioned tables are hive datasets ``ROOT/split=S/scene_id=ID/part-N.parquet``; the partition
 columns live in the paths only and are restored as strings on read.
@@ -16,6 +18,7 @@ import json
 import os
 import shutil
 import tempfile
+import threading
 import uuid
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -64,6 +67,38 @@ class WriteError(OSError):
 class StageBusyError(OSError):
     """Another run holds the lock of a stage's output folder; the message names the folder and the lock:
     ``<folder>: another anavi run is writing this folder (lock <file>) ...``."""
+
+
+_UMASK_LOCK = threading.Lock()
+
+
+def current_umask() -> int:
+    """The process's file-mode creation mask (``022`` by default), read without changing it.
+
+    Linux reports it in ``/proc/self/status``; elsewhere it is read by setting and restoring it under a
+    lock (``os.umask`` is the only portable reader, and it briefly changes the mask for every thread).
+    """
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    with _UMASK_LOCK:
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return mask
+
+
+def shareable_mode(path: Path, umask: int | None = None) -> None:
+    """Give ``path`` the mode a plain ``mkdir``/``open`` would have: ``0o777 & ~umask`` for a folder and
+    ``0o666 & ~umask`` for a file (``0755``/``0644`` with the default ``022`` umask).
+
+    ``tempfile.mkdtemp`` makes ``0700`` folders, so a staged stage folder swapped in as the output would
+    otherwise be unreadable by the colleagues the user's umask lets read it.
+    """
+    mask = current_umask() if umask is None else umask
+    os.chmod(path, (0o777 if path.is_dir() else 0o666) & ~mask)
 
 
 def lock_path(final: str | Path) -> Path:
@@ -322,7 +357,8 @@ def staged_dir(final: str | Path) -> Iterator[Path]:
     the same stage are removed first.  One writer per stage folder: the run holds an exclusive lock
     (``<parent>/.<name>.lock``, :func:`lock_path`) from before that clean-up to after the swap, and a second
     run of the same folder refuses at once instead of deleting the first one's staging folder.  The lock
-    is the operating system's (``flock``), so a killed run leaves no stale lock.
+    is the operating system's (``flock``), so a killed run leaves no stale lock.  The folder swapped in gets
+    the user's umask (``0755`` with the default ``022``), not the staging folder's ``0700``.
 
     Raises
     ------
@@ -357,6 +393,7 @@ def _staged(final: Path) -> Iterator[Path]:
         for stale in final.parent.glob(f".{final.name}.*.tmp"):  # left by a killed run of this stage
             shutil.rmtree(stale, ignore_errors=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
+        shareable_mode(tmp)  # mkdtemp's 0700 would become the output folder's mode
     except OSError as err:
         raise write_error(final, err) from None
     try:
@@ -407,12 +444,14 @@ __all__: Sequence[str] = (
     "WriteError",
     "atomic_write_bytes",
     "conform",
+    "current_umask",
     "partition_path",
     "read_dataset",
     "read_params_meta",
     "read_table",
     "read_table_name",
     "samples_dir",
+    "shareable_mode",
     "staged_dir",
     "write_dataset",
     "write_error",

@@ -27,9 +27,12 @@ def result_format(result_type: type | None, schema: pa.Schema) -> str:
     """What a cached unit result looks like, for its cache key: the result's dataclass fields (``None``
     for a bare table) and its table's schema, as a short hash.  A result cached by code whose result
     had other fields or another schema then has another key, so it is never handed to code that would
-    misread it (Prefect's result store outlives upgrades)."""
+    misread it (Prefect's result store outlives upgrades).  The schema counts by its columns' names, types and
+    nullability, not by their units and meanings (field metadata): the writer takes those from the schema, so
+    a reworded meaning does not throw away the cached simulations."""
     fields = [f.name for f in dataclasses.fields(result_type)] if result_type is not None else None
-    text = f"{getattr(result_type, '__qualname__', 'Table')}{fields}|{schema.to_string(show_schema_metadata=False)}"
+    shape = schema.to_string(show_schema_metadata=False, show_field_metadata=False)
+    text = f"{getattr(result_type, '__qualname__', 'Table')}{fields}|{shape}"
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -13,7 +13,7 @@ import pyarrow as pa
 from anavi.acoustics.ir import IRError
 from anavi.acoustics.label_histogram import label_histogram_png
 from anavi.acoustics.label_quality import calibrate, measure_noise, path_type
-from anavi.acoustics.labels import acoustic_parameters, normalised_label, parameter_keys
+from anavi.acoustics.labels import acoustic_parameters, combine_decay_status, normalised_label, parameter_keys
 from anavi.acoustics.storage import decode_ir
 from anavi.acoustics.transfer import FREE_FIELD_FILE, band_energy
 from anavi.config import (
@@ -193,6 +193,7 @@ def label_partition(split: str, scene_id: str, cfg: LabelsParams, rir_dir: str |
                "bias_correction_db": correction}
         for k in keys:
             row[k] = float(np.mean([c[k] for c in calls]))
+        row["decay_status"] = combine_decay_status([c["decay_status"] for c in calls], keys)
         dbs = np.array([c["max_db"] for c in calls])
         row["max_db_raw"] = row["max_db"]
         row["max_db"] = row["max_db_raw"] + correction

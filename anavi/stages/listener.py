@@ -42,15 +42,12 @@ from anavi.evaluation.listener import (
 from anavi.evaluation.metrics import jsonable, to_csv, to_markdown
 from anavi.evaluation.plots import action_spectra_png, listener_scatter_png
 from anavi.io import atomic_write_bytes, read_dataset, samples_dir, write_table
-from anavi.schemas import RIR
+from anavi.schemas import LISTENER, RIR
 
 log = logging.getLogger("anavi")
 
 #: the file of the rows
 LISTENER_FILE = "listener.parquet"
-_LISTENER_SCHEMA = pa.schema([pa.field(c, pa.string() if c in ("sample_id", "scene_id", "action", "model")
-                                       else pa.float64(), nullable=False) for c in LISTENER_COLUMNS],
-                             metadata={"anavi.table": "listener"})
 
 
 def read_sources(recordings_dir: str | Path, bands_hz, actions: list[str]) -> list:
@@ -182,7 +179,7 @@ def evaluate_listener(cfg: EvaluateParams, results: list[dict], labels, rir_dir:
 
     files = [LISTENER_FILE]
     table = pa.table({c: [r[c] for r in rows] for c in LISTENER_COLUMNS})
-    write_table(table, out / LISTENER_FILE, _LISTENER_SCHEMA)
+    write_table(table, out / LISTENER_FILE, LISTENER)
     (out / "plots").mkdir(parents=True, exist_ok=True)
     (out / "tables").mkdir(parents=True, exist_ok=True)
     best = min(primary, key=lambda m: np.mean([summary[a]["models"][m]["mae_laeq_db"] for a in summary])) \

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 from ruamel.yaml import YAML
+from ruamel.yaml.error import YAMLError
 
 from anavi.config import (
     SPLITS,
@@ -187,8 +188,9 @@ def import_meshes(specs: list[ImportSpec], params_path: str | Path = "params.yam
     printed with their category and material.  Then each file, its same-stem siblings (an OBJ's
     ``.mtl``, a stage config), its mapping and the mapping's label file (``labels:``, rewritten to the
     copy's name) are copied to ``copy_to/<scene_id>/`` and ``scenes.imports`` in ``params_path`` gets
-    one entry per mesh (replacing an entry of the same scene_id), keeping the file's comments, so that
-    the next ``dvc repro`` builds them.  Returns the registered specs (paths relative to ``root``).
+    one entry per mesh (replacing an entry of the same scene_id in place), so that the next ``dvc repro``
+    builds them: the file's other lines, comments and layout are kept as they are (:func:`_with_imports`),
+    so its diff is the entry's lines.  Returns the registered specs (paths relative to ``root``).
     """
     root = Path(root)
     checked = []
@@ -230,26 +232,15 @@ def import_meshes(specs: list[ImportSpec], params_path: str | Path = "params.yam
         registered.append(spec.model_copy(update={
             "path": str(dest / src.name), "scene_id": sid, "mapping": mapping_rel}))
 
-    yaml = YAML()
-    yaml.preserve_quotes = True
     params_path = Path(params_path)
-    data = yaml.load(params_path.read_text()) if params_path.exists() else {}
-    data = data if data is not None else {}
-    scenes = data.setdefault("scenes", {})
-    imports = scenes.setdefault("imports", [])
-    for spec in registered:
-        entry = {k: v for k, v in spec.model_dump().items() if v is not None and
-                 v != ImportSpec.model_fields[k].default or k in ("path", "scene_id", "split")}
-        for k, old in enumerate(list(imports)):
-            if old.get("scene_id") == spec.scene_id or old.get("path") == spec.path:
-                imports[k] = entry
-                break
-        else:
-            imports.append(entry)
-    buf = io.StringIO()
-    yaml.dump(data, buf)
+    text = params_path.read_text() if params_path.exists() else ""
+    entries = [{k: v for k, v in spec.model_dump().items() if v is not None and
+                v != ImportSpec.model_fields[k].default or k in ("path", "scene_id", "split")}
+               for spec in registered]
     tmp = params_path.with_name(f".{params_path.name}.tmp")
-    tmp.write_text(buf.getvalue())
+    tmp.write_text(_with_imports(text, entries))
+    if params_path.exists():
+        shutil.copymode(params_path, tmp)
     try:
         load_params(tmp)  # never write a params file that does not validate
     except Exception:
@@ -259,3 +250,152 @@ def import_meshes(specs: list[ImportSpec], params_path: str | Path = "params.yam
     for spec in registered:
         print(f"registered {spec.scene_id} ({spec.split}) in {params_path}: run `dvc repro` to build it")
     return registered
+
+
+def _replaces(old: object, entry: dict) -> bool:
+    """Whether a new ``scenes.imports`` entry takes the place of ``old`` (same scene_id or same path)."""
+    return isinstance(old, dict) and (old.get("scene_id") == entry["scene_id"] or old.get("path") == entry["path"])
+
+
+def _with_imports(text: str, entries: list[dict]) -> str:
+    """``params.yaml`` text with ``entries`` in ``scenes.imports``, every other line kept as it was.
+
+    Each entry replaces the item of its scene_id or path in place or is added after the last item (a new
+    ``imports:`` key ends the ``scenes`` block when it has none).  The edit is checked by parsing: where the
+    file's layout is one the text edit does not know (a flow-style list, say), the file is rewritten by a
+    ruamel.yaml round trip instead, which keeps the comments but may re-wrap lines.
+    """
+    safe = YAML(typ="safe", pure=True)
+    data = safe.load(text) if text.strip() else {}
+    data = data if isinstance(data, dict) else {}
+    scenes = data.setdefault("scenes", None) or {}
+    data["scenes"] = scenes
+    imports = list(scenes.get("imports") or [])
+    for entry in entries:
+        k = next((k for k, old in enumerate(imports) if _replaces(old, entry)), None)
+        if k is None:
+            imports.append(entry)
+        else:
+            imports[k] = entry
+    scenes["imports"] = imports
+    try:
+        edited = _insert_imports(text, entries)
+        if safe.load(edited) == data:
+            return edited
+    except (_LayoutError, YAMLError):
+        pass
+    yaml = YAML()  # round trip: comments kept, long lines may be re-wrapped
+    yaml.preserve_quotes = True
+    yaml.width = 4096
+    rt = (yaml.load(text) if text.strip() else None) or {}
+    rt_scenes = rt.setdefault("scenes", {})
+    if rt_scenes is None:
+        rt["scenes"] = rt_scenes = {}
+    rt_imports = rt_scenes.setdefault("imports", [])
+    if rt_imports is None:
+        rt_scenes["imports"] = rt_imports = []
+    for entry in entries:
+        k = next((k for k, old in enumerate(rt_imports) if _replaces(old, entry)), None)
+        if k is None:
+            rt_imports.append(entry)
+        else:
+            rt_imports[k] = entry
+    buf = io.StringIO()
+    yaml.dump(rt, buf)
+    return buf.getvalue()
+
+
+class _LayoutError(ValueError):
+    """A ``scenes.imports`` written in a layout the text edit of :func:`_insert_imports` does not handle."""
+
+
+def _entry_lines(entry: dict, dash: int) -> list[str]:
+    """One ``scenes.imports`` item in block style, its ``-`` at column ``dash``, keys in ``entry``'s order."""
+    dumper = YAML(typ="safe", pure=True)
+    dumper.default_flow_style = False
+    dumper.width = 4096
+    body = []
+    for key, value in entry.items():  # one key at a time: the safe dumper sorts a mapping's keys
+        buf = io.StringIO()
+        dumper.dump({key: value}, buf)
+        body += buf.getvalue().splitlines()
+    return [" " * dash + ("- " if i == 0 else "  ") + line + "\n" for i, line in enumerate(body)]
+
+
+def _indent(line: str) -> int:
+    return len(line) - len(line.lstrip(" "))
+
+
+def _insert_imports(text: str, entries: list[dict]) -> str:
+    """The text edit of :func:`_with_imports`: only the replaced items' lines and the new lines change."""
+    lines = text.splitlines(keepends=True)
+    if lines and not lines[-1].endswith("\n"):
+        lines[-1] += "\n"
+    start = next((i for i, line in enumerate(lines) if re.fullmatch(r"scenes\s*:\s*(#.*)?", line.rstrip("\n"))), None)
+    if start is None:
+        if any(re.match(r"scenes\s*:", line) for line in lines):
+            raise _LayoutError("scenes: is not a block mapping")
+        lines.append("scenes:\n")
+        start = len(lines) - 1
+    end = next((i for i in range(start + 1, len(lines)) if re.match(r"[^\s#]", lines[i])), len(lines))
+    content = [i for i in range(start + 1, end) if lines[i].strip() and lines[i][0] == " "]
+    keys = [i for i in content if not lines[i].lstrip().startswith("#")]
+    child = _indent(lines[keys[0]]) if keys else 2
+    key = next((i for i in keys if _indent(lines[i]) == child
+                and re.match(r"imports\s*:", lines[i][child:])), None)
+    if key is None:  # no imports yet: a new key after the block's last line
+        at = content[-1] + 1 if content else start + 1
+        new = [" " * child + "imports:\n"] + [line for e in entries for line in _entry_lines(e, child + 2)]
+        return "".join(lines[:at] + new + lines[at:])
+    value = lines[key][child:].split(":", 1)[1]
+    flow = value.split("#", 1)[0].strip()
+    if flow == "[]":  # an empty flow list becomes a block list
+        lines[key] = lines[key].replace("[]", "  ", 1)
+    elif flow not in ("", "null", "~"):
+        raise _LayoutError(f"scenes.imports: {flow[:20]!r} is not a block list")
+    elif flow:
+        lines[key] = lines[key].replace(flow, " " * len(flow), 1)
+    if "#" not in lines[key]:  # the comment keeps its column; nothing else trails the key
+        lines[key] = lines[key].rstrip() + "\n"
+    # the block list: lines indented deeper than the key, or dashes at its indent, up to its last content line
+    seq_end = key + 1
+    for i in range(key + 1, end):
+        line = lines[i]
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        if _indent(line) > child or (_indent(line) == child and line.lstrip().startswith("-")):
+            seq_end = i + 1
+        else:
+            break
+    dashes = [i for i in range(key + 1, seq_end) if lines[i].lstrip().startswith("-")]
+    dash = min((_indent(lines[i]) for i in dashes), default=child + 2)  # the list's own items, not nested ones
+    items = [i for i in dashes if _indent(lines[i]) == dash]
+    spans = []
+    for n, i in enumerate(items):  # an item: its dash line to the next one, less trailing comments and blanks
+        stop = items[n + 1] if n + 1 < len(items) else seq_end
+        while stop > i + 1 and (not lines[stop - 1].strip() or lines[stop - 1].lstrip().startswith("#")):
+            stop -= 1
+        spans.append([i, stop])
+    safe = YAML(typ="safe", pure=True)
+    old = (safe.load(text) or {}).get("scenes", {}).get("imports") or []
+    if len(old) != len(spans):
+        raise _LayoutError("scenes.imports: items not one per dash line")
+    replaced: dict[int, list[str]] = {}
+    appended: list[str] = []
+    for entry in entries:
+        k = next((k for k, o in enumerate(old) if _replaces(o, entry)), None)
+        if k is None:
+            old.append(entry)
+            appended += _entry_lines(entry, dash)
+        elif k < len(spans):
+            replaced[k] = _entry_lines(entry, dash)
+        else:  # an entry of this call replaced by a later one of the same scene_id
+            old[k] = entry
+            appended = [line for e in old[len(spans):] for line in _entry_lines(e, dash)]
+    out = lines[:key + 1]
+    pos = key + 1
+    for k, (i, stop) in enumerate(spans):
+        out += lines[pos:i] + (replaced[k] if k in replaced else lines[i:stop])
+        pos = stop
+    out += lines[pos:seq_end] + appended + lines[seq_end:]
+    return "".join(out)

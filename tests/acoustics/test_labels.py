@@ -196,10 +196,10 @@ def test_band_energy_puts_a_tone_in_its_band_and_tiles_the_spectrum():
 def test_exponential_decay_gives_t30_t20_edt(T):
     fs = 16000
     x = decaying_noise(T, fs, 1.3 * T + 0.2, seed=int(T * 10), delay=160)   # 10 ms pre-delay
-    for got in (decay.rt60_t30(x, fs), decay.t20(x, fs), decay.edt(x, fs)):
+    for got in (decay.t30(x, fs), decay.t20(x, fs), decay.edt(x, fs)):
         assert got == pytest.approx(T, rel=0.05)
     d = labels.acoustic_parameters(x, fs)
-    assert d["rt60_s"] == decay.rt60_t30(x, fs) and d["t20_s"] == decay.t20(x, fs) and d["edt_s"] == decay.edt(x, fs)
+    assert d["t30_s"] == decay.t30(x, fs) and d["t20_s"] == decay.t20(x, fs) and d["edt_s"] == decay.edt(x, fs)
     assert d["onset_s"] == pytest.approx(0.010, abs=1 / fs)
 
 
@@ -219,7 +219,7 @@ def test_noise_floor_is_truncated(T):
     x = np.concatenate([decaying_noise(T, fs, 1.3 * T + 0.2, seed=2), np.zeros(fs)])
     x = x + rng.standard_normal(x.size) * 10 ** (-50 / 20)          # floor 50 dB below the start
     assert abs(naive_t30(x, fs) / T - 1) > 0.05                     # the floor biases a plain EDC
-    assert decay.rt60_t30(x, fs) == pytest.approx(T, rel=0.05)
+    assert decay.t30(x, fs) == pytest.approx(T, rel=0.05)
     assert decay.t20(x, fs) == pytest.approx(T, rel=0.05)
     edc = decay.energy_decay_curve(x, fs)
     assert edc[0] == 0.0 and (np.diff(edc) <= 1e-12).all()
@@ -229,16 +229,18 @@ def test_noise_floor_is_truncated(T):
 def test_ir_that_does_not_decay_enough_gives_nan():
     fs = 16000
     short = decaying_noise(2.0, fs, 0.8)                       # noise-free, but only 28 dB of decay
-    assert math.isnan(decay.rt60_t30(short, fs)) and math.isnan(decay.t20(short, fs))
+    assert math.isnan(decay.t30(short, fs)) and math.isnan(decay.t20(short, fs))
+    # EDT needs only 20 dB: 2 s of reverberation, longer than the 0.8 s IR, is a decay the IR shows
     assert decay.edt(short, fs) == pytest.approx(2.0, rel=0.05)
+    assert decay.decay_report(short, fs)["edt"][1] == "ok"
     floor = decaying_noise(0.5, fs, 2.0) + np.random.default_rng(1).standard_normal(2 * fs) * 10 ** (-30 / 20)
-    assert math.isnan(decay.rt60_t30(floor, fs)) and math.isnan(decay.t20(floor, fs))
+    assert math.isnan(decay.t30(floor, fs)) and math.isnan(decay.t20(floor, fs))
     stationary = np.random.default_rng(0).standard_normal(fs)
-    assert all(math.isnan(f(stationary, fs)) for f in (decay.rt60_t30, decay.t20, decay.edt))
+    assert all(math.isnan(f(stationary, fs)) for f in (decay.t30, decay.t20, decay.edt))
     cut = np.concatenate([decaying_noise(1.0, fs, 0.3), np.zeros(fs)])     # cut at -18 dB, then zero-padded
-    assert math.isnan(decay.rt60_t30(cut, fs)) and math.isnan(decay.t20(cut, fs))
+    assert math.isnan(decay.t30(cut, fs)) and math.isnan(decay.t20(cut, fs))
     one = impulse(1000)
-    assert all(math.isnan(f(one, fs)) for f in (decay.rt60_t30, decay.t20, decay.edt))
+    assert all(math.isnan(f(one, fs)) for f in (decay.t30, decay.t20, decay.edt))
 
 
 def test_band_t30_of_band_limited_decays():
@@ -305,8 +307,9 @@ def test_acoustic_parameters_keys_and_consistency():
     fs = 16000
     x = decaying_noise(0.5, fs, 1.0, seed=3, delay=80) * 0.01
     d = labels.acoustic_parameters(x, fs)
-    assert tuple(d) == labels.PARAMETER_KEYS == labels.parameter_keys(P)
+    assert tuple(d) == (*labels.PARAMETER_KEYS, "decay_status") and labels.PARAMETER_KEYS == labels.parameter_keys(P)
     assert len(set(labels.PARAMETER_KEYS)) == len(labels.PARAMETER_KEYS)
+    assert d.pop("decay_status") == "ok"
     assert all(isinstance(v, float) for v in d.values())
     assert d["max_db"] == labels.max_db(x) and d["y"] == pytest.approx(labels.max_db(x) / 128)
     assert d["max_db_freq_hz"] == labels.max_db_frequency_hz(x, fs)
@@ -366,7 +369,7 @@ def test_decay_measures_are_scale_invariant_and_odd_irs_do_not_warn():
     x = decaying_noise(0.4, fs, 0.8, seed=7, delay=50)
     ref = labels.acoustic_parameters(x, fs)
     tiny = labels.acoustic_parameters(x * 1e-200, fs)             # x**2 would underflow to 0
-    for k in ("rt60_s", "t20_s", "edt_s", "c50_db", "drr_db", "onset_s", "band_t30_s_1000"):
+    for k in ("t30_s", "t20_s", "edt_s", "c50_db", "drr_db", "onset_s", "band_t30_s_1000"):
         assert tiny[k] == pytest.approx(ref[k], rel=1e-9)
     assert tiny["max_db"] == 0.0 and tiny["y"] == 0.0         # clipped at the bottom
     rng = np.random.default_rng(0)
@@ -380,5 +383,5 @@ def test_decay_measures_are_scale_invariant_and_odd_irs_do_not_warn():
     for y in odd:
         d = labels.acoustic_parameters(y, fs)
         assert 0.0 <= d["max_db"] <= 128.0 and 0.0 <= d["y"] <= 1.0
-        assert all(math.isnan(d[k]) or d[k] > 0 for k in ("rt60_s", "t20_s", "edt_s"))
+        assert all(math.isnan(d[k]) or d[k] > 0 for k in ("t30_s", "t20_s", "edt_s"))
         assert not math.isnan(d["c50_db"]) and not math.isnan(d["drr_db"])

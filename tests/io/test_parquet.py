@@ -156,3 +156,57 @@ def test_a_second_writer_of_a_stage_folder_refuses_and_the_first_finishes(tmp_pa
     with staged_dir(final) as tmp:  # released: the next run takes the lock
         (tmp / "a.txt").write_text("second")
     assert (final / "a.txt").read_text() == "second"
+
+
+@pytest.fixture
+def umask():
+    """Set the process umask for one test and restore it after (the modes below follow it)."""
+    import os
+
+    before = os.umask(0o022)
+    os.umask(before)
+    yield lambda mask: os.umask(mask)
+    os.umask(before)
+
+
+@pytest.mark.parametrize(("mask", "dir_mode", "file_mode"), [(0o022, 0o755, 0o644), (0o077, 0o700, 0o600)])
+def test_stage_outputs_get_the_users_umask_not_mkdtemps_0700(tmp_path, umask, mask, dir_mode, file_mode):
+    """A stage folder built in a staging folder (``tempfile.mkdtemp``: 0700) and swapped in, its subfolders
+    and its files, and a file written atomically beside it, all get the modes a plain mkdir/open would give:
+    0755/0644 with umask 022, so a colleague can open data/report/report.html; 0700/0600 with umask 077."""
+    import stat
+
+    from anavi.io import atomic_write_bytes
+    from anavi.io.parquet import current_umask
+
+    umask(mask)
+    assert current_umask() == mask
+    final = tmp_path / "report"
+    with staged_dir(final) as tmp:
+        (tmp / "figures").mkdir()
+        (tmp / "report.html").write_text("<html></html>")
+        write_table(pa.Table.from_pylist([nav_row()]), tmp / "table.parquet", NAVIGABILITY)
+    single = atomic_write_bytes(tmp_path / "metrics.json", b"{}")
+    modes = {p.relative_to(tmp_path).as_posix(): stat.S_IMODE(p.stat().st_mode)
+             for p in [final, final / "figures", final / "report.html", final / "table.parquet", single]}
+    assert modes == {"report": dir_mode, "report/figures": dir_mode, "report/report.html": file_mode,
+                     "report/table.parquet": file_mode, "metrics.json": file_mode}
+
+
+def test_umask_is_read_without_proc(tmp_path, umask, monkeypatch):
+    """Where /proc/self/status is missing (macOS), the umask is read by setting and restoring it."""
+    import os
+
+    from anavi.io import parquet
+
+    umask(0o027)
+    real = parquet.Path
+
+    def no_proc(*args):
+        if args and str(args[0]).startswith("/proc"):
+            return real(tmp_path / "no-such-status")
+        return real(*args)
+
+    monkeypatch.setattr(parquet, "Path", no_proc)
+    assert parquet.current_umask() == 0o027
+    assert os.umask(0o027) == 0o027  # left as it was
