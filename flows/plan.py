@@ -20,15 +20,15 @@ log = logging.getLogger("anavi")
 
 @task(name="plan-scene", task_run_name="plan-scene-{unit[scene_id]}")
 def plan_scene_task(unit: dict, cfg: PlanParams, max_step_m: float, poses_dir: str, maps_dir: str, train_dir: str,
-                    actions: tuple, out_dir: str) -> dict:
-    return plan_stage.plan_scene(unit, cfg, max_step_m, poses_dir, maps_dir, train_dir, actions, out_dir)
+                    actions: tuple, out_dir: str, scenes_dir: str | None = None) -> dict:
+    return plan_stage.plan_scene(unit, cfg, max_step_m, poses_dir, maps_dir, train_dir, actions, out_dir, scenes_dir)
 
 
 @flow(name="plan")
 @stage_flow("plan")
 def plan(params_path: str = "params.yaml", poses_dir: str = "data/poses", maps_dir: str = "data/maps",
          train_dir: str = "data/train", recordings_dir: str | None = "data/recordings", out_dir: str = "data/plan",
-         overrides: dict[str, Any] | None = None) -> dict:
+         overrides: dict[str, Any] | None = None, scenes_dir: str | None = "data/scenes") -> dict:
     """The noise-aware planner on the listeners of the ``maps`` stage, judged by the simulator.
 
     Parameters
@@ -39,6 +39,8 @@ def plan(params_path: str = "params.yaml", poses_dir: str = "data/poses", maps_d
         Folders of the ``poses``, ``maps`` and ``train`` stages.
     recordings_dir
         Folder of the ``recordings`` stage: its action profiles set the actions' levels when present.
+    scenes_dir
+        Folder of the ``scenes`` stage: the example pictures draw its meshes' walls (skipped when it does not exist).
     out_dir
         The folder this stage writes (replaced only when the stage succeeds).
     overrides
@@ -53,6 +55,7 @@ def plan(params_path: str = "params.yaml", poses_dir: str = "data/poses", maps_d
     cfg = params.plan
     # absolute paths: a task may run in another process or on another machine
     poses, maps, train, out = (Path(p).resolve() for p in (poses_dir, maps_dir, train_dir, out_dir))
+    scenes = str(Path(scenes_dir).resolve()) if scenes_dir is not None and Path(scenes_dir).is_dir() else None
     t0 = time.perf_counter()
     actions, origin = plan_stage.load_actions(cfg, recordings_dir)
     units = plan_stage.path_planning_units(cfg, maps)
@@ -60,7 +63,7 @@ def plan(params_path: str = "params.yaml", poses_dir: str = "data/poses", maps_d
         results = map_with_progress(
             runner, plan_scene_task, units, "plan", "scene", key=lambda u: u["scene_id"],
             scene=lambda u: u["scene_id"], cfg=cfg, max_step_m=params.poses.max_step_m, poses_dir=str(poses),
-            maps_dir=str(maps), train_dir=str(train), actions=actions, out_dir=str(tmp),
+            maps_dir=str(maps), train_dir=str(train), actions=actions, out_dir=str(tmp), scenes_dir=scenes,
         )
         summary = plan_stage.finish_plan(results, cfg, actions, origin, tmp)
     seconds = round(time.perf_counter() - t0, 2)  # timings are facts of this run: returned, not written

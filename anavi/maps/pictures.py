@@ -1,12 +1,14 @@
 """Pictures of acoustic maps over the bird's-eye view of a scene.
 
 :func:`map_png` draws one or more maps of one scene side by side: each map's raster
-(:meth:`~anavi.maps.LevelMap.raster`) in dB on one shared colour scale, over the navigability grid
+(:meth:`~anavi.maps.LevelMap.raster`) in dB over the navigability grid
 (floor the robot cannot use in grey) and the walls at mid robot height from the mesh (as the poses
 preview draws them), the anchor (listener: white star; robot: black triangle), the sampled cells
 (small dots) and the cells at or above ``mark_db`` (black outline of the region, squares on the
-sampled cells; the paper marks >= 96 dB).  With ``reference`` (usually the simulator's map) a second
-row shows each other map's error ``map - reference`` on a diverging scale (red: too loud).
+sampled cells; the paper marks >= 96 dB).  Without a reference the maps share one colour scale; with
+``reference`` (usually the simulator's map) each other map gets a row of its own: the reference and the map on
+a scale chosen from those two maps, and the error ``map - reference`` on a diverging scale centred on 0 dB
+(red: too loud).
 :func:`error_png` draws only the error maps.  Drawing holds :data:`anavi.plotting.MPL_LOCK`.
 """
 
@@ -18,13 +20,21 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
-from matplotlib.colors import ListedColormap, Normalize
+from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from PIL import Image
 
 from anavi.maps.levelmap import LevelMap, MapError, difference
-from anavi.plotting import serialised
+from anavi.plotting import (
+    DIVERGING_CMAP,
+    SEQUENTIAL_CMAP,
+    diverging_norm,
+    serialised,
+    set_suptitle,
+    set_title,
+    shared_norm,
+)
 from anavi.png import figure_png, image_png
 from anavi.scenes.navigability import NavGrid
 from anavi.scenes.pose_preview import nice_length, wall_segments
@@ -32,8 +42,6 @@ from anavi.scenes.pose_preview import nice_length, wall_segments
 __all__ = ["error_png", "map_figure", "map_png", "stack_pngs"]
 
 _BACKGROUND = ListedColormap(["#ffffff", "#d4d4d4", "#ececec"])  # no floor, floor not navigable, other component
-_LEVEL_CMAP = "viridis"
-_ERROR_CMAP = "RdBu_r"
 
 
 def _walls(grid: NavGrid, mesh) -> np.ndarray:
@@ -96,7 +104,9 @@ def _panel(ax, grid: NavGrid, lm: LevelMap, raster: np.ndarray, cmap, norm, wall
     ax.set_xlim(xmin, xmax)
     ax.set_ylim(ymin, ymax)
     ax.set_aspect("equal")
-    ax.set_title(title, fontsize=8)
+    set_title(ax, title, fontsize=8)
+    ax.set_xlabel("x (m)", fontsize=7)
+    ax.set_ylabel("y (m)", fontsize=7)
     ax.tick_params(labelsize=7)
     return im
 
@@ -116,29 +126,64 @@ def _error_title(d: LevelMap) -> str:
     return f"error: {d.source}\n{stats}"
 
 
+def _layout(maps: list, reference, errors_only: bool, ncols: int | None, titles: list, mark_db, grid):
+    """The panels, row by row: ``[(kind, map, raster, title, group)]`` per row; panels of one ``group`` share a
+    colour scale (``level:<k>`` / ``error:<k>``)."""
+    if reference is None:
+        level = [("level", m, m.raster(grid), _level_title(m, t, mark_db), "level") for m, t in zip(maps, titles)]
+        cols = ncols or len(level)
+        return [level[i:i + cols] for i in range(0, len(level), cols)]
+    ref_title = next((t for m, t in zip(maps, titles) if m is reference), None)
+    errors = []
+    for k, (m, t) in enumerate((m, t) for m, t in zip(maps, titles) if m is not reference):
+        d = difference(m, reference)
+        if t:
+            d = d.with_values(d.max_db, f"{t} - {reference.source}")
+        errors.append((k, m, t, d))
+    if not errors:
+        raise MapError("map_png: nothing to draw (the only map is the reference)")
+    if errors_only:
+        panels = [("error", d, d.raster(grid), _error_title(d), "error") for _, _, _, d in errors]
+        cols = ncols or len(panels)
+        return [panels[i:i + cols] for i in range(0, len(panels), cols)]
+    ref_raster = reference.raster(grid)
+    head = ref_title or f"{reference.source}"
+    return [[("level", reference, ref_raster, _level_title(reference, f"{head} (scale shared with {t or m.source})",
+                                                           mark_db), f"level:{k}"),
+             ("level", m, m.raster(grid), _level_title(m, t, mark_db), f"level:{k}"),
+             ("error", d, d.raster(grid), _error_title(d), f"error:{k}")] for k, m, t, d in errors]
+
+
 @serialised
 def map_figure(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | None = None, *,
                reference: LevelMap | None = None, mesh=None, mark_db: float | None = 96.0,
                vmin: float | None = None, vmax: float | None = None, error_limit_db: float | None = None,
                suptitle: str | None = None, ncols: int | None = None, errors_only: bool = False,
-               level_label: str = "max dB (labels' units)") -> Figure:
+               level_label: str = "max level (dB, labels' units)") -> Figure:
     """The figure of :func:`map_png` (Agg canvas, not registered with pyplot: nothing to close).
+
+    Without ``reference``: every map in one row (or rows of ``ncols``) on one shared sequential scale (the finite
+    min and max of all maps, :func:`anavi.plotting.shared_norm`).  With ``reference`` (the simulator's map): one
+    row per other map -- the reference, the map, and the error ``map - reference`` -- where the reference and the
+    map share a scale chosen from those two maps only and the error has a diverging scale centred on 0 dB
+    (:func:`anavi.plotting.diverging_norm`), each with its own colour bar.  Every raster image carries the gid
+    ``"<group>|<source>"`` (group ``level``, ``level:<k>``, ``error`` or ``error:<k>``) for tests; panels have
+    x and y labelled in m; there are no empty panels.
 
     Parameters
     ----------
     grid : the scene's NavGrid (every map must be of this scene)
     maps : LevelMaps of one scene, drawn left to right
     titles : one title per map (default: scene, kind and source)
-    reference : a map to compare against (usually the simulator's); adds one error panel
-        (``map - reference``, dB) per other map
+    reference : a map to compare against (usually the simulator's, one of ``maps``)
     mesh : SceneMesh for the walls (optional)
     mark_db : outline cells at or above this level, dB (None: no marks)
-    vmin, vmax : dB range of the colour scale (default: the range of all maps' values)
-    error_limit_db : +- range of the error scale (default: the largest |error|, at least 1 dB)
+    vmin, vmax : dB range of every level scale (default: per comparison, see above)
+    error_limit_db : +- range of every error scale, dB (default: the largest |error| of the panel's map)
     suptitle : figure title
-    ncols : panels per row (default: all level panels in one row)
-    errors_only : draw only the error panels (needs ``reference``)
-    level_label : the level colour bar's label (the values' quantity and unit)
+    ncols : panels per row without ``reference`` or with ``errors_only`` (default: all in one row)
+    errors_only : draw only the error panels (needs ``reference``; one scale shared by them)
+    level_label : the level colour bars' label (the values' quantity and unit)
     """
     maps = list(maps)
     if not maps:
@@ -151,79 +196,48 @@ def map_figure(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | 
     if errors_only and reference is None:
         raise MapError("map_png: errors_only needs a reference map")
     titles = list(titles) if titles is not None else [None] * len(maps)
-    rasters = [m.raster(grid) for m in maps]
-    panels = [] if errors_only else [("level", m, r, _level_title(m, t, mark_db)) for m, r, t in zip(maps, rasters, titles)]
-    if reference is not None:
-        for m, t in zip(maps, titles):
-            if m is reference:
-                continue
-            d = difference(m, reference)
-            if t:
-                d = d.with_values(d.max_db, f"{t} - {reference.source}")
-            panels.append(("error", d, d.raster(grid), _error_title(d)))
-    if not panels:
-        raise MapError("map_png: nothing to draw (the only map is the reference)")
+    rows = _layout(maps, reference, errors_only, ncols, titles, mark_db, grid)
+    groups: dict[str, list] = {}
+    for row in rows:
+        for kind, lm, _, _, group in row:
+            groups.setdefault(group, []).append(lm.max_db)
+    norms = {g: (diverging_norm(*v, limit=error_limit_db) if g.startswith("error")
+                 else shared_norm(*v, vmin=vmin, vmax=vmax)) for g, v in groups.items()}
 
-    finite = np.concatenate([m.max_db[np.isfinite(m.max_db)] for m in maps] + [np.zeros(0)])
-    lo = float(np.floor(finite.min())) if vmin is None and len(finite) else (vmin if vmin is not None else 0.0)
-    hi = float(np.ceil(finite.max())) if vmax is None and len(finite) else (vmax if vmax is not None else 128.0)
-    if hi <= lo:
-        hi = lo + 1.0
-    level_norm = Normalize(lo, hi)
-    errs = [p[1].max_db[np.isfinite(p[1].max_db)] for p in panels if p[0] == "error"]
-    emax = error_limit_db
-    if emax is None:
-        allerr = np.concatenate(errs) if errs else np.zeros(0)
-        emax = max(1.0, float(np.ceil(np.abs(allerr).max()))) if len(allerr) else 1.0
-    error_norm = Normalize(-emax, emax)
-
-    n_level = sum(p[0] == "level" for p in panels)
-    cols = ncols or max(n_level, len(panels) - n_level, 1)
-    rows = -(-len(panels) // cols)
-    if not errors_only and reference is not None and ncols is None:  # levels in row 1, errors below
-        rows = 2 if n_level and len(panels) > n_level else 1
+    cols = max(len(r) for r in rows)
     xmin, xmax, ymin, ymax = grid.extent()
     w_m, h_m = xmax - xmin, ymax - ymin
     pw = 4.2
-    ph = float(np.clip(pw * h_m / max(w_m, 1e-6), 2.2, 6.5)) + 0.6
-    fig = Figure(figsize=(pw * cols + 1.2, ph * rows + (0.5 if suptitle else 0.0)), dpi=110, layout="constrained")
+    ph = float(np.clip(pw * h_m / max(w_m, 1e-6), 2.2, 6.5)) + 0.9
+    fig = Figure(figsize=(pw * cols + 1.6, ph * len(rows) + (0.7 if suptitle else 0.0) + 0.4), dpi=110,
+                 layout="constrained")
     FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, cols, squeeze=False)
     walls = _walls(grid, mesh)
-    slots: list[tuple[int, int]] = []
-    if not errors_only and reference is not None and ncols is None and rows == 2:
-        slots = [(0, c) for c in range(n_level)] + [(1, c) for c in range(len(panels) - n_level)]
-    else:
-        slots = [(k // cols, k % cols) for k in range(len(panels))]
-    used = set(slots)
-    level_axes, error_axes, level_im, error_im = [], [], None, None
-    for (kind, lm, raster, title), (r, c) in zip(panels, slots):
-        ax = axes[r][c]
-        if kind == "level":
-            level_im = _panel(ax, grid, lm, raster, _LEVEL_CMAP, level_norm, walls, mark_db, title)
-            level_axes.append(ax)
-        else:
-            error_im = _panel(ax, grid, lm, raster, _ERROR_CMAP, error_norm, walls, None, title)
-            error_axes.append(ax)
-    for r in range(rows):
-        for c in range(cols):
-            if (r, c) not in used:
-                axes[r][c].set_axis_off()
-    if level_im is not None:
-        fig.colorbar(level_im, ax=level_axes, shrink=0.85, label=level_label)
-    if error_im is not None:
-        fig.colorbar(error_im, ax=error_axes, shrink=0.85, label="error, dB (map - reference)")
+    subfigs = fig.subfigures(len(rows), 1, squeeze=False)[:, 0]
+    for sub, row in zip(subfigs, rows):
+        axes = sub.subplots(1, len(row), squeeze=False)[0]
+        by_group: dict[str, tuple[list, object, str]] = {}
+        for ax, (kind, lm, raster, title, group) in zip(axes, row):
+            cmap = DIVERGING_CMAP if kind == "error" else SEQUENTIAL_CMAP
+            im = _panel(ax, grid, lm, raster, cmap, norms[group], walls, mark_db if kind == "level" else None, title)
+            im.set_gid(f"{group}|{lm.source}")
+            label = level_label if kind == "level" else (
+                f"error (dB, {lm.source})" if group != "error" else "error (dB, map - reference)")
+            by_group.setdefault(group, ([], im, label))[0].append(ax)
+        for group, (axs, im, label) in by_group.items():
+            sub.colorbar(im, ax=axs, shrink=0.9, label=label)
     handles = [Line2D([], [], marker="*", ls="", markersize=11, markerfacecolor="white", markeredgecolor="black",
                       label="listener (anchor)"),
                Line2D([], [], marker="^", ls="", markersize=8, markerfacecolor="black", markeredgecolor="white",
                       label="robot (anchor)"),
-               Line2D([], [], marker=".", ls="", color="black", alpha=0.5, label="sampled cell")]
+               Line2D([], [], marker=".", ls="", color="black", alpha=0.5, label="sampled cell"),
+               Line2D([], [], color="#222222", lw=1.0, label="walls (mesh at mid robot height)")]
     if mark_db is not None and not errors_only:
         handles.append(Line2D([], [], marker="s", ls="-", color="black", markerfacecolor="none",
                               label=f">= {mark_db:g} dB"))
     fig.legend(handles=handles, loc="outside lower center", ncols=len(handles), fontsize=7, frameon=False)
     if suptitle:
-        fig.suptitle(suptitle, fontsize=10)
+        set_suptitle(fig, suptitle, fontsize=10)
     return fig
 
 
@@ -231,7 +245,7 @@ def map_figure(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | 
 def map_png(grid: NavGrid, maps: Sequence[LevelMap], titles: Sequence[str] | None = None, *,
             reference: LevelMap | None = None, mesh=None, mark_db: float | None = 96.0, vmin: float | None = None,
             vmax: float | None = None, error_limit_db: float | None = None, suptitle: str | None = None,
-            ncols: int | None = None, level_label: str = "max dB (labels' units)") -> bytes:
+            ncols: int | None = None, level_label: str = "max level (dB, labels' units)") -> bytes:
     """One or more maps of one scene side by side over its bird's-eye view, as PNG bytes.
 
     See :func:`map_figure` for the parameters; write the bytes with ``anavi.io.atomic_write_bytes``.

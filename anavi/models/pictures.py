@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from anavi.plotting import png_bytes, serialised
+from anavi.plotting import png_bytes, serialised, set_title
 from anavi.vision.camera import N_VIEWS, azimuth_to_column, position_azimuth_deg
 
 TICK_STEP_DEG = 45.0
@@ -117,9 +117,9 @@ def prediction_grid_figure(image: np.ndarray | None, width_px: int, distances_m:
             top.imshow(image, aspect="auto", extent=(0, pano_w, image.shape[0], 0))
         top.set_yticks([])
         top.tick_params(labelbottom=False)
-        top.set_title(title)
+        set_title(top, title, fontsize=10)
     else:
-        ax.set_title(title)
+        set_title(ax, title, fontsize=10)
     lo, hi = colour_limits(db)
     mesh = ax.pcolormesh(x_edges, y_edges, db.T, cmap="magma", vmin=lo, vmax=hi, shading="flat")
     contour = mark_db is not None and d >= 2 and r >= 2 and np.nanmax(db) >= mark_db >= np.nanmin(db)
@@ -135,6 +135,6 @@ def prediction_grid_figure(image: np.ndarray | None, width_px: int, distances_m:
     ax.set_ylabel("distance (m)")
     if r == 1:
         ax.set_yticks([float(distances_m[0])])
-    label = "predicted max dB" + (f" (cyan: {mark_db:.0f} dB)" if contour else "")
+    label = "predicted max level (dB)" + (f"; cyan: {mark_db:.0f} dB" if contour else "")
     fig.colorbar(mesh, cax=fig.add_subplot(gs[-1, 1]), label=label)
     return fig

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
-from anavi.plotting import serialised
+from anavi.plotting import serialised, set_title
 from anavi.recordings.trim import Segment
 
 __all__ = ["recording_figure"]
@@ -20,7 +20,7 @@ _MAX_COLUMNS = 2000  # waveform drawn as a min/max envelope of at most this many
 
 @serialised
 def recording_figure(x: np.ndarray, sample_rate: float, segment: Segment, title: str, subtitle: str = ""):
-    """A Matplotlib figure (2 panels, 8 x 3.8 in) of one recording.
+    """A Matplotlib figure (2 panels and the spectrogram's colour bar, 8 x 3.8 in) of one recording.
 
     Parameters
     ----------
@@ -42,8 +42,11 @@ def recording_figure(x: np.ndarray, sample_rate: float, segment: Segment, title:
     fs = float(sample_rate)
     x = np.asarray(x, dtype=np.float64)
     dur = x.size / fs
-    fig, (ax_w, ax_s) = plt.subplots(2, 1, figsize=(8, 3.8), sharex=True,
-                                     gridspec_kw={"height_ratios": [1, 1.4]})
+    fig = plt.figure(figsize=(8, 3.8))
+    gs = fig.add_gridspec(2, 2, height_ratios=[1, 1.4], width_ratios=[1, 0.018], wspace=0.02)
+    ax_w = fig.add_subplot(gs[0, 0])
+    ax_s = fig.add_subplot(gs[1, 0], sharex=ax_w)
+    ax_w.tick_params(labelbottom=False)
     cols = min(_MAX_COLUMNS, x.size)
     edges = np.linspace(0, x.size, cols + 1).astype(int)
     lo = np.minimum.reduceat(x, edges[:-1])
@@ -63,17 +66,18 @@ def recording_figure(x: np.ndarray, sample_rate: float, segment: Segment, title:
     with np.errstate(divide="ignore"):
         db = 10 * np.log10(sxx + 1e-20)
     vmax = float(db.max())
-    ax_s.imshow(db, origin="lower", aspect="auto", cmap="magma", vmin=vmax - 80, vmax=vmax, interpolation="nearest",
+    im = ax_s.imshow(db, origin="lower", aspect="auto", cmap="magma", vmin=vmax - 80, vmax=vmax, interpolation="nearest",
                 extent=(float(tt[0] - (tt[1] - tt[0]) / 2) if tt.size > 1 else 0.0, float(tt[-1]), 0.0, f[-1] / 1000.0))
     for a, b in segment.markers:  # on the spectrogram: bounds as lines, so that the picture stays readable
         for t_s in (a, b):
             ax_s.axvline(t_s, color="tab:orange", lw=1.2, ls="--")
     for t_s in (segment.start_s, segment.end_s):
         ax_s.axvline(t_s, color="lime", lw=1.6)
-    ax_s.set_ylabel("kHz")
+    ax_s.set_ylabel("frequency (kHz)")
+    fig.colorbar(im, cax=fig.add_subplot(gs[1, 1]), label="power\n(dB re FS$^2$/Hz)")
     ax_s.set_xlabel("time (s)")
     ax_s.set_xlim(0, dur)
     label = f"segment {segment.start_s:.2f}-{segment.end_s:.2f} s ({segment.method})"
-    ax_w.set_title(f"{title}: {label}" + (f"\n{subtitle}" if subtitle else ""), fontsize=9)
-    fig.subplots_adjust(left=0.08, right=0.99, bottom=0.11, top=0.88, hspace=0.08)
+    set_title(ax_w, f"{title}: {label}" + (f"\n{subtitle}" if subtitle else ""), fontsize=9)
+    fig.subplots_adjust(left=0.08, right=0.92, bottom=0.11, top=0.88, hspace=0.08)
     return fig

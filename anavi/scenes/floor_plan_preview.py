@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Arc, Patch, Rectangle
 from matplotlib.transforms import offset_copy
 
-from anavi.plotting import serialised
+from anavi.plotting import serialised, set_title
 from anavi.png import figure_png
 from anavi.scenes.layout import SceneLayout
 from anavi.semantics.categories import MPCAT40
@@ -170,12 +170,18 @@ def render_floor_plan(mesh: SceneMesh, layout: SceneLayout, ax: Axes | None = No
 
 
 @serialised
-def floor_plan_png(mesh: SceneMesh, layout: SceneLayout, title: str | None = None, dpi: int = 120) -> bytes:
-    """The floor plan of :func:`render_floor_plan` as PNG bytes."""
+def floor_plan_figure(mesh: SceneMesh, layout: SceneLayout, title: str | None = None) -> Figure:
+    """The floor plan of :func:`render_floor_plan` on its own 8 x 8 in Figure (x, y in m; long titles wrapped)."""
     fig = Figure(figsize=(8, 8))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     render_floor_plan(mesh, layout, ax=ax)
     if title:
-        ax.set_title(title, fontsize=9)
-    return figure_png(fig, dpi=dpi, bbox_inches="tight")
+        set_title(ax, title, fontsize=9)
+    return fig
+
+
+@serialised
+def floor_plan_png(mesh: SceneMesh, layout: SceneLayout, title: str | None = None, dpi: int = 120) -> bytes:
+    """The floor plan of :func:`floor_plan_figure` as PNG bytes."""
+    return figure_png(floor_plan_figure(mesh, layout, title), dpi=dpi, bbox_inches="tight")

@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 
-from anavi.plotting import serialised
+from anavi.plotting import serialised, set_title
 from anavi.png import figure_png
 from anavi.scenes.layout import SceneLayout
 from anavi.scenes.navigability import NavGrid
@@ -164,7 +164,8 @@ def render_poses(
     if name is None:
         name = str(df["scene_id"].iloc[0]) if len(df) and "scene_id" in df else (layout.scene_id if layout else "scene")
     n_los = int(df["line_of_sight"].sum()) if len(df) else 0
-    ax.set_title(
+    set_title(
+        ax,
         f"{name}: {grid.navigable_area_m2:.1f} m$^2$ navigable of {grid.floor_area_m2:.1f} m$^2$ floor, "
         f"{grid.n_components} component(s)\n{len(df)} samples, "
         f"{df['pose_id'].nunique() if len(df) else 0} robot poses, {n_los} with line of sight; "
@@ -195,4 +196,4 @@ def render_poses_png(grid: NavGrid, poses, mesh: SceneMesh | None, layout: Scene
                      n_pairs: int, **kwargs) -> bytes:
     """:func:`render_poses` as PNG bytes; write them with ``atomic_write_bytes``."""
     fig = render_poses(grid, poses, mesh, layout, n_pairs, **kwargs)
-    return figure_png(fig)
+    return figure_png(fig, bbox_inches="tight")

@@ -223,8 +223,11 @@ def scene_fields(cfg: PlanParams, graph, grid, maps: list, maps_dir: str | Path,
 
 
 def plan_scene(unit: dict, cfg: PlanParams, max_step_m: float, poses_dir: str | Path, maps_dir: str | Path,
-               train_dir: str | Path, actions: tuple, out_dir: str | Path) -> dict:
+               train_dir: str | Path, actions: tuple, out_dir: str | Path, scenes_dir: str | Path | None = None) -> dict:
     """Plan and judge the triples of one scene; write its example pictures into ``out_dir/examples``.
+
+    The pictures draw the walls of the scene's mesh (``scenes_dir``, the ``scenes`` stage's folder) at mid robot
+    height; without it, the floor plan's outline and room boundaries (:func:`anavi.planning.picture.grid_walls`).
 
     Returns
     -------
@@ -246,6 +249,7 @@ def plan_scene(unit: dict, cfg: PlanParams, max_step_m: float, poses_dir: str | 
     lam, limit = _preset(cfg)
     cache = CostCache(graph, actions, cfg.exposure_ref_db)
     rows, pictures = [], []
+    walls = _mesh_walls(grid, scenes_dir, sid) if unit["n_pictures"] else None
     for k, tr in enumerate(triples):
         r, paths = evaluate_triple(tr, graph, fields[tr.listener], "simulator", actions, cfg.lambda_grid, lam,
                                    limit, cfg.exposure_ref_db, cache, judge=judges[tr.listener])
@@ -255,7 +259,7 @@ def plan_scene(unit: dict, cfg: PlanParams, max_step_m: float, poses_dir: str | 
         if k < unit["n_pictures"]:
             rel = f"examples/{sid}-t{tr.triple:03d}.png"
             atomic_write_bytes(Path(out_dir) / rel, _example_png(graph, grid, maps[tr.listener], judges[tr.listener],
-                                                                 paths, actions, lam, limit, tr))
+                                                                 paths, actions, lam, limit, tr, walls))
             pictures.append(rel)
     secs = time.perf_counter() - t0
     log.info("plan: %s: %d triples x %d sources, %d nodes, %.1f s (noise fields %.1f s)", sid, len(triples),
@@ -293,7 +297,23 @@ def level_raster(level_map, grid, action) -> tuple:
     return action.source_db + level_map.raster(grid) - 120.0, "dB"
 
 
-def _example_png(graph, grid, level_map, judge, paths: dict, actions, lam: float, limit, triple) -> bytes:
+def _mesh_walls(grid, scenes_dir: str | Path | None, scene_id: str):
+    """(S, 2, 2) wall segments (m) of the scene's mesh at mid robot height, or None without the scenes folder."""
+    from anavi.scenes.pose_preview import wall_segments
+    from anavi.stages.common import load_scene_mesh, read_scenes
+
+    if scenes_dir is None:
+        return None
+    rows = [s for s in read_scenes(scenes_dir).to_pylist() if s["scene_id"] == scene_id]
+    if not rows:
+        return None
+    mesh = load_scene_mesh(Path(scenes_dir) / rows[0]["mesh_path"], rows[0]["mesh_sha256"], scene_id)
+    fz = grid.floor_z[grid.navigable] if grid.navigable.any() else grid.floor_z[grid.has_floor]
+    return wall_segments(mesh, float(np.median(fz)) + 0.5 if len(fz) else 0.5)
+
+
+def _example_png(graph, grid, level_map, judge, paths: dict, actions, lam: float, limit, triple,
+                 walls=None) -> bytes:
     fast = max(actions, key=lambda a: a.speed_m_s)
     raster, unit = level_raster(level_map, grid, fast)
     labels = {}
@@ -307,7 +327,8 @@ def _example_png(graph, grid, level_map, judge, paths: dict, actions, lam: float
     what = f"{fast.spectrum_of or fast.name} ({fast.source_db:.1f} {unit} at 1 m)" if unit == "dB(A)" else \
         f"{fast.name} ({fast.source_db:.1f} dB)"
     return plan_png(graph, raster, paths, judge.listeners, title=title,
-                    level_label=f"simulated level at the listener, robot {what}, {unit}", labels=labels)
+                    level_label=f"simulated level at the listener ({unit})\nrobot {what}", labels=labels,
+                    walls=walls)
 
 
 def _clean(o: Any) -> Any:

@@ -25,7 +25,7 @@ import pyarrow.dataset as pads
 
 from anavi.config import PretrainParams, block_dict
 from anavi.io import atomic_write_bytes, read_dataset, samples_dir
-from anavi.plotting import png_bytes, serialised
+from anavi.plotting import SEQUENTIAL_CMAP, new_figure, png_bytes, serialised, set_suptitle, set_title
 from anavi.schemas import VIEWS
 from anavi.vision import decode_panorama
 
@@ -111,8 +111,8 @@ def pretrain_run(cfg: PretrainParams, views_dir: str | Path, out_dir: str | Path
     rgb_only = vx[:k].clone()
     rgb_only[:, 3] = 0.0
     depth_hat, cat_hat = predict_maps(ck, rgb_only)
-    atomic_write_bytes(out / "predictions.png", png_bytes(_picture(vrgb[:k], vd[:k, 0].numpy() * 10.0, depth_hat,
-                                                                   vc[:k].numpy(), cat_hat)))
+    fig = predictions_figure(vrgb[:k], vd[:k, 0].numpy() * 10.0, depth_hat, vc[:k].numpy(), cat_hat)
+    atomic_write_bytes(out / "predictions.png", png_bytes(fig))
     summary = {"n_train_panoramas": len(splits["train"][0]), "n_val_panoramas": len(vx), "image_size": list(size),
                "inputs": ck["inputs"], "metrics": ck["metrics"], "pretrain": block_dict(cfg)}
     atomic_write_bytes(out / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())
@@ -120,27 +120,41 @@ def pretrain_run(cfg: PretrainParams, views_dir: str | Path, out_dir: str | Path
 
 
 @serialised
-def _picture(rgb: list[np.ndarray], depth: np.ndarray, depth_hat: np.ndarray, cat: np.ndarray, cat_hat: np.ndarray):
-    import matplotlib
+def predictions_figure(rgb: list[np.ndarray], depth: np.ndarray, depth_hat: np.ndarray, cat: np.ndarray,
+                       cat_hat: np.ndarray):
+    """The pretrained encoder's validation pictures: per panorama, the RGB input, the depth and category maps and
+    their predictions from RGB.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Parameters
+    ----------
+    rgb : n (H, W, 3) uint8 panoramas; depth, depth_hat : (n, h, w) depth, m (drawn 0-10 m)
+    cat, cat_hat : (n, h, w) category ids (-1: none)
 
+    Returns
+    -------
+    matplotlib Figure (5 columns per row, a colour bar for depth in m and one for the category id)
+    """
+    fig = new_figure((16, 1.25 * len(rgb) + 1.0), layout="constrained")
     n = len(rgb)
-    fig, axes = plt.subplots(n, 5, figsize=(16, 1.2 * n + 0.6), squeeze=False)
+    axes = fig.subplots(n, 5, squeeze=False)
     titles = ("RGB (the input)", "depth", "depth predicted from RGB", "category", "category predicted from RGB")
+    depth_im = cat_im = None
     for i in range(n):
         panels = (rgb[i], depth[i], depth_hat[i], cat[i], cat_hat[i])
         for j, (ax, img) in enumerate(zip(axes[i], panels)):
             if j in (1, 2):
-                ax.imshow(img, cmap="viridis", vmin=0, vmax=10, aspect="auto")
+                depth_im = ax.imshow(img, cmap=SEQUENTIAL_CMAP, vmin=0, vmax=10, aspect="auto")
             elif j in (3, 4):
-                ax.imshow(np.where(img < 0, 0, img), cmap="tab20", vmin=0, vmax=41, aspect="auto", interpolation="nearest")
+                cat_im = ax.imshow(np.where(img < 0, 0, img), cmap="tab20", vmin=0, vmax=41, aspect="auto",
+                                   interpolation="nearest")
             else:
                 ax.imshow(img, aspect="auto")
             ax.set_xticks([])
             ax.set_yticks([])
             if i == 0:
-                ax.set_title(titles[j], fontsize=9)
-    fig.suptitle("Encoder pretrained on the train renders: validation panoramas (depth 0-10 m)", fontsize=10)
+                set_title(ax, titles[j], fontsize=9)
+    if depth_im is not None:
+        fig.colorbar(depth_im, ax=axes[:, 1:3], shrink=0.9, label="depth (m)")
+        fig.colorbar(cat_im, ax=axes[:, 3:5], shrink=0.9, label="category id (0: none)")
+    set_suptitle(fig, "Encoder pretrained on the train renders: validation panoramas (depth 0-10 m)", fontsize=10)
     return fig

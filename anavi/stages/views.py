@@ -134,8 +134,9 @@ def finish_views(summary: dict, cfg: ViewsParams, poses_dir: str | Path, out_dir
                              partition={"split": row["split"], "scene_id": row["scene_id"]})
         if pairs.num_rows:
             pair = pairs.slice(0, 1).to_pylist()[0]
-            egos.append((f"{pair['sample_id']}: listener at {pair['direction_deg']:.0f} deg, "
-                         f"{pair['distance_m']:.1f} m", ego_crop(rgb, pair["direction_deg"], cfg.width_px)))
+            caption = (f"{pair['sample_id']}: listener at bearing {pair['direction_deg']:.0f} deg, "
+                       f"{pair['distance_m']:.1f} m")
+            egos.append((caption, ego_crop(rgb, pair["direction_deg"], cfg.width_px), float(pair["direction_deg"])))
     if panos:
         atomic_write_bytes(out_dir / "contact_sheet.png", contact_sheet(panos, egos))
     return atomic_write_bytes(out_dir / "summary.json", json.dumps(summary, indent=1, sort_keys=True).encode())
