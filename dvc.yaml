@@ -467,6 +467,7 @@ stages:
     cmd: anavi plan
     deps:
       - data/poses
+      - data/scenes
       - data/maps
       - data/train/${plan.model}
       - data/recordings
@@ -525,9 +526,11 @@ stages:
       - data/plan
 
   evaluate:
-    # every trained model on the held-out test scenes: the compact metrics.json (dvc metrics; in git, as
+    # every trained model on the held-out test scenes: metrics/<model>.json (the dvc metrics: one row per model
+    # in `dvc metrics show`, the same few columns each) and the compact metrics.json (the same numbers in one
+    # file, the noise ceiling and the listener's dB(A): what the tests compare the report with), both in git, as
     # DVC's example project keeps its metrics, so `dvc metrics diff` and `dvc exp show` have a baseline on a
-    # fresh clone), evaluation.json (every metric and breakdown: what the report reads), tables, figures,
+    # fresh clone; evaluation.json (every metric and breakdown: what the report reads), tables, figures,
     # dvc-plots CSVs, predictions.parquet and the acoustic maps of params evaluate.map_models
     cmd: anavi evaluate
     deps:
@@ -603,8 +606,10 @@ stages:
       - data/evaluate/tables
       - data/evaluate/plots
       - data/evaluate/maps
-    metrics:
       - data/evaluate/metrics.json:
+          cache: false
+    metrics:
+      - data/evaluate/metrics:
           cache: false
   report:
     # data/report/report.md + self-contained report.html, from the pipeline's outputs only; it prints
@@ -757,19 +762,26 @@ stages:
     outs:
       - data/report
 
-# `dvc plots show`: validation loss per epoch of every trained model (list a new model here too)
+# `dvc plots show`: validation MAE (dB) per epoch of every trained model (list a new model of train.models here too)
 plots:
-  - train_val_loss:
+  # validation MAE in dB of every run of train.models (each writes metrics.csv): classifiers and regressors on one
+  # scale (val_loss is in each network's own normalised units and is not comparable across them)
+  - train_val_mae_db:
       x: epoch
+      title: validation MAE per epoch of every trained model
+      x_label: epoch
+      y_label: validation MAE (dB)
       y:
-        data/train/dirdismlp/metrics.csv: val_loss
-        data/train/pano/metrics.csv: val_loss
-        data/train/ego/metrics.csv: val_loss
-        data/train/pano_depth/metrics.csv: val_loss
-        data/train/pano_rgbd/metrics.csv: val_loss
-        data/train/pano_ce16/metrics.csv: val_loss
-        data/train/pano_ce64/metrics.csv: val_loss
-        data/train/pano_ce128/metrics.csv: val_loss
+        data/train/heuristic/metrics.csv: val_mae_db
+        data/train/dislinreg/metrics.csv: val_mae_db
+        data/train/distance_law/metrics.csv: val_mae_db
+        data/train/oracle_geometry/metrics.csv: val_mae_db
+        data/train/dirdismlp/metrics.csv: val_mae_db
+        data/train/pano/metrics.csv: val_mae_db
+        data/train/ego/metrics.csv: val_mae_db
+        data/train/look_rgb/metrics.csv: val_mae_db
+        data/train/look_depth/metrics.csv: val_mae_db
+        data/train/look_rgbd/metrics.csv: val_mae_db
   # evaluation on the held-out test scenes (long tables; a `series` column names each curve)
   - data/evaluate/plots/eps_accuracy.csv:
       template: anavi/evaluation/dvc_templates/series_line_logx.json

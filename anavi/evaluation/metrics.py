@@ -394,10 +394,11 @@ def evaluate_models(samples: EvalSamples, preds: Mapping[str, Any], networks: Ma
 
 
 # ------------------------------------------------------------------------------------- compact metrics
-#: Files of the ``evaluate`` stage: the compact metrics ``dvc metrics`` shows (committed to git) and the
-#: full evaluation (:func:`evaluate_models` plus labels and maps) that the report reads.
+#: Files of the ``evaluate`` stage: the compact metrics (committed to git; ``dvc metrics`` shows their per-model
+#: files, :mod:`anavi.evaluation.dvc_metrics`) and the full evaluation (:func:`evaluate_models` plus labels and
+#: maps) that the report reads.
 METRICS_FILE, EVALUATION_FILE = "metrics.json", "evaluation.json"
-#: Per model in the compact ``metrics.json`` (``dvc metrics``), besides ``ratio_vs_reference``.
+#: Per model in the compact ``metrics.json`` (and ``metrics/<model>.json``), besides ``ratio_vs_reference``.
 COMPACT_KEYS: tuple[str, ...] = ("mae_db", "rmse_db", "acc_1db", "acc_3db", "acc_5db")
 
 

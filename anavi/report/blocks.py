@@ -1,5 +1,7 @@
 """The report's building blocks: headings, paragraphs, bullet lists, tables, figures and code, and
-:func:`table`, which formats the cells of a table from rows of numbers (``anavi.evaluation.metrics.fmt``)."""
+:func:`table`, which formats the cells of a table from rows of numbers (``anavi.evaluation.metrics.fmt``).
+:class:`Appendix` holds blocks that :func:`anavi.report.build.build_report` moves to the report's appendix;
+:func:`long_table` keeps a long table's first rows in the text and the whole table there."""
 
 from __future__ import annotations
 
@@ -9,7 +11,8 @@ from typing import Any
 
 from anavi.evaluation.metrics import fmt
 
-__all__ = ["Block", "Bullets", "Code", "Figure", "Heading", "Para", "Table", "table"]
+__all__ = ["LONG_ROWS", "Appendix", "Block", "Bullets", "Code", "Figure", "Heading", "Para", "Table",
+           "long_table", "table"]
 
 
 @dataclass(frozen=True)
@@ -55,7 +58,30 @@ class Code:
     lang: str = ""
 
 
-Block = Heading | Para | Bullets | Table | Figure | Code
+@dataclass(frozen=True)
+class Appendix:
+    """Blocks shown in the report's appendix under ``title`` (``build_report`` moves them to the end)."""
+
+    title: str
+    blocks: tuple = ()
+
+
+Block = Heading | Para | Bullets | Table | Figure | Code | Appendix
+
+#: a table with more rows than this keeps only its first rows in the text (:func:`long_table`)
+LONG_ROWS = 12
+#: rows of a long table kept in the text
+KEPT_ROWS = 5
+
+
+def long_table(t: Table, title: str, keep: int = KEPT_ROWS, max_rows: int = LONG_ROWS) -> list[Block]:
+    """``[t]`` when it has at most ``max_rows`` rows; else its first ``keep`` rows, a line that says where
+    the rest is, and an :class:`Appendix` entry ``title`` with the whole table."""
+    if len(t.rows) <= max_rows:
+        return [t]
+    head = Table(t.headers, t.rows[:keep], t.numeric, t.caption)
+    return [head, Para(f"The first {keep} of {len(t.rows)} rows; all of them are in the appendix, \"{title}\"."),
+            Appendix(title, (t,))]
 
 
 def table(rows: Sequence[Mapping[str, Any]], columns: Sequence[str], headers: Sequence[str] | None = None,

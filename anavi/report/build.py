@@ -19,8 +19,8 @@ to read the numbers), :mod:`anavi.report.recordings_section`, :mod:`anavi.report
 from __future__ import annotations
 
 from anavi.report import science
-from anavi.report.blocks import Block, Bullets, Heading, Para
-from anavi.report.claims_section import claim_summary, claims_section
+from anavi.report.blocks import Appendix, Block, Bullets, Heading, Para
+from anavi.report.claims_section import claim_summary, claims_section, lead_summary
 from anavi.report.inputs import ReportInputs
 from anavi.report.listener_section import listener_section
 from anavi.report.planning_section import _plan_section
@@ -42,7 +42,7 @@ __all__ = ["build_report"]
 def _summary_section(inp: ReportInputs) -> list[Block]:
     m = inp.metrics
     models = m["models"]
-    out: list[Block] = [Heading(2, "Summary")]
+    out: list[Block] = [Heading(2, "Summary"), *lead_summary(m)]
     scenes = ", ".join(f"`{s}`" for s in m["scenes"])
     out.append(Para(f"{len(models)} models evaluated on **{m.get('n_pairs', 'n/a')} independent held-out pairs** "
                     f"({m['n_samples']} samples with their reciprocal copies) of the `{m.get('split', 'test')}` split, "
@@ -66,7 +66,8 @@ def _reading_notes(inp: ReportInputs) -> list[Block]:
 def build_report(inp: ReportInputs, title: str) -> list[Block]:
     """The report's blocks, in order: summary, the claim (vision against distance), models, baselines, breakdowns,
     ablations, label fidelity and noise, label distribution, the pretrained encoder, maps, recordings, what the
-    listener hears (dB(A)), planning, training, provenance."""
+    listener hears (dB(A)), planning, training, provenance, and the appendix: the long tables whose first rows
+    the sections keep (every :class:`~anavi.report.blocks.Appendix` of a section, in order)."""
     blocks: list[Block] = [Heading(1, title)]
     for section in (_summary_section, lambda i: claims_section(
                         i.metrics, {r: {**i.train.get(r, {}), "spec": i.spec(r)} for r in i.metrics["models"]},
@@ -76,4 +77,17 @@ def build_report(inp: ReportInputs, title: str) -> list[Block]:
                     lambda i: science.pretrain_section(i.pretrain, i.pretrain_picture), _maps_section,
                     _recordings_section, listener_section, _plan_section, _training_section, _provenance_section):
         blocks += section(inp)
-    return blocks
+    return _with_appendix(blocks)
+
+
+def _with_appendix(blocks: list[Block]) -> list[Block]:
+    """``blocks`` with every :class:`Appendix` taken out and its blocks put at the end, under "Appendix"."""
+    body = [b for b in blocks if not isinstance(b, Appendix)]
+    extra = [b for b in blocks if isinstance(b, Appendix)]
+    if not extra:
+        return body
+    body += [Heading(2, "Appendix: long tables"),
+             Para("The tables the sections above show only in part, in the order of the sections.")]
+    for k, a in enumerate(extra, 1):
+        body += [Heading(3, f"A{k}. {a.title}"), *a.blocks]
+    return body

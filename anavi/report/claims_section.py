@@ -17,7 +17,16 @@ from typing import Any
 from anavi.evaluation.metrics import fmt
 from anavi.report.blocks import Block, Bullets, Heading, Para, table
 
-__all__ = ["VERDICT_WORDS", "claim_sentence", "claim_summary", "claims_section"]
+__all__ = ["REFERENCE_MODELS", "VERDICT_WORDS", "claim_sentence", "claim_summary", "claims_section", "lead_summary",
+           "sees"]
+
+#: models that are references, not models of what the robot sees (by network), and why
+REFERENCE_MODELS = {
+    "oracle_geometry": "reads the building's map (line of sight, same room, geodesic distance): what a robot with a "
+                       "map would know, an upper reference",
+    "heuristic": "the free-field law 120 − 20 log10(r) dB with a fixed 120 dB source, fitted to nothing: a lower "
+                 "reference",
+}
 
 #: the verdict of a pre-registered comparison in words (``{ref}``: the reference's run name)
 VERDICT_WORDS = {"better": "more accurate than `{ref}`", "worse": "less accurate than `{ref}`",
@@ -58,6 +67,61 @@ def claim_sentence(run: str, c: Mapping[str, Any], ref: str) -> str:
     text += (f"; lower MAE on {c['scenes_better']} of {c['n_scenes']} scenes, sign-flip p = {_p(c['p_sign'])}"
              + (f" (Holm {_p(c['p_sign_holm'])})" if c.get("p_sign_holm") is not None else "") + ": ")
     return text + VERDICT_WORDS[c["verdict"]].format(ref=ref) + "."
+
+
+def sees(network: str) -> bool:
+    """Whether a network reads what the robot sees (a panorama or an ego view): ``pano*``, ``look*``, ``ego``."""
+    return network.startswith(("pano", "look")) or network == "ego"
+
+
+def _short_claim(c: Mapping[str, Any], ref: str, registered: bool) -> str:
+    """R with its scene-level interval (and Holm's), k of N scenes, and the verdict or "no verdict"."""
+    text = (f"{fmt(c['ratio'], 'ratio')} × `{ref}`'s MAE (95 % scene-level interval {_interval(c['ci95'])}")
+    if c.get("adjusted_ci") is not None:
+        text += f", Holm-adjusted {100 * c['adjusted_level']:.1f} % interval {_interval(c['adjusted_ci'])}"
+    text += f"; lower MAE on {c['scenes_better']} of {c['n_scenes']} scenes)"
+    return text + (": " + VERDICT_WORDS[c["verdict"]].format(ref=ref) if registered
+                   else ": not pre-registered, no verdict")
+
+
+def lead_summary(metrics: Mapping[str, Any]) -> list[Block]:
+    """The summary's first lines: the most accurate model of what the robot sees (lowest *validation* MAE among
+    the image models, ``metrics["val_mae_db"]``, so that the headline is not picked on the test split) against the
+    claims' reference, with the claim statistics (its pre-registered verdict, or none), and
+    the references (``oracle_geometry``, ``heuristic``: :data:`REFERENCE_MODELS`) on a line of their own."""
+    models = metrics["models"]
+    cl = metrics.get("claims") or {}
+    ref = cl.get("reference")
+    val = metrics.get("val_mae_db") or {}
+    seeing = [r for r, m in models.items()
+              if sees(m.get("network", "")) and m.get("mae_db") is not None and val.get(r) is not None]
+    out: list[Block] = []
+    if seeing:
+        best = min(seeing, key=lambda r: val[r])  # chosen on validation, as the reference is: never on test
+        text = (f"**Best model of what the robot sees: `{best}`**, the lowest validation MAE "
+                f"({fmt(val[best], 'mae_db')} dB) of the {len(seeing)} models that read the robot's images "
+                f"({', '.join(f'`{r}`' for r in seeing)}), chosen before the test split was read: test MAE "
+                f"{fmt(models[best]['mae_db'], 'mae_db')} dB")
+        allp = ((cl.get("all_pairs") or {}).get("comparisons") or {})
+        nlos = ((cl.get("no_line_of_sight") or {}).get("comparisons") or {})
+        c = allp.get(best) or (cl.get("others") or {}).get(best)
+        if ref and c:
+            text += f", {_short_claim(c, ref, best in allp)}"
+            if best in nlos:
+                text += (f". On the {cl['no_line_of_sight']['n_pairs']} pairs without line of sight: "
+                         f"{_short_claim(nlos[best], ref, True)}")
+            text += (f". The reference `{ref}` ({fmt(models[ref]['mae_db'], 'mae_db')} dB) is the distance-only model "
+                     "of lowest validation MAE")
+        out.append(Para(text + "."))
+    refs = [(r, REFERENCE_MODELS[m["network"]]) for r, m in models.items() if m.get("network") in REFERENCE_MODELS]
+    if refs:
+        parts = []
+        for r, why in refs:
+            ratio = models[r]["mae_db"] / models[ref]["mae_db"] if ref and models.get(ref, {}).get("mae_db") else None
+            parts.append(f"`{r}` {fmt(models[r]['mae_db'], 'mae_db')} dB"
+                         + (f" ({fmt(ratio, 'ratio')} × `{ref}`)" if ratio is not None else "") + f": {why}")
+        out.append(Para("**References, not models of what the robot sees** (test MAE): " + "; ".join(parts) + "."))
+    return out
 
 
 def claim_summary(metrics: Mapping[str, Any]) -> list[Block]:

@@ -72,8 +72,9 @@ def listener_section(inp: ReportInputs) -> list[Block]:
         + (" **The actions are the synthetic demo session's** (`scripts/make_demo_recordings.py`): the numbers "
            "exercise the method, not a real robot." if synthetic else "")))
     srcs = li.get("sources") or {}
+    syn = " (synthetic take)" if synthetic else ""
     if srcs:
-        out.append(Bullets(tuple(f"`{n}`: {fmt(s['laeq_1m_db'], 'laeq_db')} dB(A) LAeq, "
+        out.append(Bullets(tuple(f"`{n}`{syn}: {fmt(s['laeq_1m_db'], 'laeq_db')} dB(A) LAeq, "
                                  f"{fmt(s['lafmax_1m_db'], 'laeq_db')} dB(A) LAFmax at 1 m, take of "
                                  f"{fmt(s['duration_s'], 'duration_s')} s" for n, s in srcs.items())))
     if "action_spectra" in inp.figures:
@@ -98,6 +99,8 @@ def listener_section(inp: ReportInputs) -> list[Block]:
     order = list(dict.fromkeys(order))
     for action, entry in li["actions"].items():
         out.append(Heading(3, f"`{action}`"))
+        if synthetic:
+            out.append(Para(f"Exact and predicted levels of the synthetic take of `{action}` (a made-up robot sound)."))
         out.append(table(_rows(entry, order), _COLUMNS, _HEADERS,
                          caption=f"listener dB(A) of {action}: predicted vs exact (distance_law: the per-band distance "
                                  "law; heuristic: the free field; oracle_geometry reads the map: a reference, not a "

@@ -8,16 +8,39 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from anavi.evaluation.metrics import fmt
-from anavi.report.blocks import Block, Bullets, Heading, Para, Table, table
+from anavi.report.blocks import Block, Bullets, Heading, Para, Table, long_table, table
 from anavi.report.inputs import ReportInputs
 from anavi.report.sections import NOT_RUN, _finite
 
-__all__ = ["RECORDINGS_TITLES", "comparison_errors", "comparison_sentence", "recordings_kind"]
+__all__ = ["HEADERS", "RECORDINGS_TITLES", "comparison_errors", "comparison_sentence", "recordings_kind"]
+
+
+#: the recordings tables' columns in words, with units
+HEADERS = {
+    "recording_id": "recording", "synthetic": "synthetic (made up)", "session": "session", "role": "role",
+    "robot": "robot", "action": "action", "speed": "speed", "distance_m": "distance (m)", "direction": "direction",
+    "line_of_sight": "line of sight", "outside_room": "outside the room", "level_unit": "level unit",
+    "laeq_db": "LAeq (dB, level unit)", "lafmax_db": "LAFmax (dB, level unit)", "lzfmax_db": "LZFmax (dB, level unit)",
+    "flags": "flags", "velocity_m_s": "recorded speed (m/s)", "n": "takes",
+    "model": "model", "level": "level compared", "measured_db": "measured (dB)",
+    "spectral_db": "predicted, spectral (dB(A))", "error_spectral_db": "error, spectral (dB)",
+    "source_db": "source level (dB)", "predicted_max_db": "predicted max dB (dB)",
+    "predicted_normalised": "predicted, normalised (max dB / 128)", "paper_linear_db": "predicted, paper's linear (dB)",
+    "error_linear_db": "error, paper's linear (dB)", "physical_db": "predicted, physical (dB)",
+    "error_physical_db": "error, physical (dB)", "error": "why no prediction",
+    "position": "position", "predicted_max_db_ir": "predicted max dB of the IR (dB)",
+    "normalised_untruncated": "normalised, not truncated", "stretch_real_db": "Stretch, measured (dB)",
+    "stretch_pred_db_printed": "Stretch, predicted as printed (dB)", "stretch_pred_db": "Stretch, predicted (dB)",
+    "stretch_error_db": "Stretch, error (dB)", "go2_real_db": "Go2, measured (dB)",
+    "go2_pred_db_printed": "Go2, predicted as printed (dB)", "go2_pred_db": "Go2, predicted (dB)",
+    "go2_error_db": "Go2, error (dB)", "stretch_physical_db": "Stretch, physical (dB)",
+    "go2_physical_db": "Go2, physical (dB)",
+}
 
 
 def _records_table(rows: Sequence[Mapping[str, Any]], prefer: Sequence[str], caption: str) -> Table:
     cols = [c for c in prefer if any(c in r for r in rows)]
-    return table(rows, cols, caption=caption)
+    return table(rows, cols, [HEADERS.get(c, c.replace("_", " ")) for c in cols], caption=caption)
 
 
 
@@ -52,11 +75,14 @@ def _recordings_section(inp: ReportInputs) -> list[Block]:
         cols = ("recording_id", *(("synthetic",) if kind != "real" else ()), "session", "role", "robot", "action",
                 "speed", "distance_m", "direction", "line_of_sight", "outside_room", "level_unit", "laeq_db",
                 "lafmax_db", "lzfmax_db", "flags")
-        out.append(_records_table(ok, cols, f"recordings{tag}"))
+        out += long_table(_records_table(ok, cols, f"recordings{tag}"), f"Recordings{tag}: every processed recording")
     if bad:
         out.append(Bullets(tuple(f"`{r.get('recording_id')}`: {r.get('error')}" for r in bad)))
     if inp.action_profiles:
         out += [Heading(3, f"Source level per robot action{tag}"),
+                *([Para("Every level below is derived from the synthetic recordings: the levels of a made-up "
+                        "robot sound, which the listener and planning sections reuse (and say so).")]
+                  if kind == "synthetic" else []),
                 _records_table(inp.action_profiles, ("robot", "action", "speed", "velocity_m_s", "level_unit", "n",
                                                      "laeq_db", "lafmax_db", "lzfmax_db"), f"action_profiles{tag}")]
     if inp.recordings_comparison:

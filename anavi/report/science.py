@@ -71,7 +71,7 @@ def labels_section(labels: Mapping[str, Any] | None, rir: Mapping[str, Any] | No
             nrows.append({"fidelity": fid, "calls": n["calls"], "n_pairs": n["n_pairs"], "dof": n["dof"],
                           "call_sd_db": n["call_sd_db"], "label_sd_db": n["label_sd_db"], "lo_db": lo, "hi_db": hi})
         out.append(table(nrows, ("fidelity", "calls", "n_pairs", "dof", "call_sd_db", "label_sd_db", "lo_db", "hi_db"),
-                         ("fidelity", "calls per label", "pairs", "dof", "one call: sd (dB)", "label: sd (dB)",
+                         ("fidelity", "calls per label", "pairs", "degrees of freedom", "one call: sd (dB)", "label: sd (dB)",
                           "95 % low (dB)", "95 % high (dB)"), caption="label_noise_measured"))
         test_fid = (labels.get("splits") or {}).get("test", {}).get("fidelity")
         t = noise.get(test_fid)

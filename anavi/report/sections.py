@@ -9,6 +9,7 @@ simulated labels vs the paper, acoustic maps, training and provenance.  Each tak
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from typing import Any
 
@@ -16,7 +17,7 @@ import yaml
 
 from anavi.evaluation.metrics import EPS_DB_KEYS, PAPER_MODES_DB, eps_key, fmt, label_noise_ceiling
 from anavi.evaluation.plots import ablation_groups
-from anavi.report.blocks import Block, Code, Figure, Heading, Para, Table, table
+from anavi.report.blocks import Block, Bullets, Code, Figure, Heading, Para, Table, long_table, table
 from anavi.report.inputs import ReportInputs
 
 __all__ = ["MODEL_HEADERS", "MODEL_TABLE", "NOT_RUN"]
@@ -131,18 +132,42 @@ def _baselines_section(inp: ReportInputs) -> list[Block]:
                     f"more accurate), its 95 % interval a studentised bootstrap over the {m['n_scenes']} test scenes "
                     "(pairs of one scene are correlated); MAE difference = MAE(baseline) − MAE(model), dB; sign-flip p: "
                     "the exact randomisation test over scenes; Δacc: accuracy(model) − accuracy(baseline)."))
-    out.append(table(rows, BASE_COLUMNS, BASE_HEADERS, caption="vs_baselines"))
+    out += long_table(table(rows, BASE_COLUMNS, BASE_HEADERS, caption="vs_baselines"),
+                      "Against the distance baselines: every model and baseline")
     return out
 
+
+
+_GROUP_WORDS = {"line_of_sight": "line of sight", "no_line_of_sight": "no line of sight", "same_room": "same room",
+                "other_room": "other room"}
+
+
+def _group_words(g: str) -> str:
+    """A breakdown group's key in words: ``0_2m`` -> ``0–2 m``, ``10m_up`` -> ``≥ 10 m``, ``line_of_sight`` -> ..."""
+    if g in _GROUP_WORDS:
+        return _GROUP_WORDS[g]
+    if (hit := re.fullmatch(r"(\d+(?:\.\d+)?)_(\d+(?:\.\d+)?)m", g)):
+        return f"{hit.group(1)}–{hit.group(2)} m"
+    if (hit := re.fullmatch(r"(\d+(?:\.\d+)?)m_up", g)):
+        return f"≥ {hit.group(1)} m"
+    return g
 
 
 def _pivot(m: Mapping[str, Any], name: str, key: str = "mae_db") -> Table:
     groups = list(next(iter(m["models"].values()))[name])
     n = next(iter(m["models"].values()))[name]
-    heads = ("model", *[f"{g} (N={n[g]['n']})" for g in groups])
+    heads = ("model", *[f"{_group_words(g)} (N={n[g]['n']})" for g in groups])
     rows = tuple((r, *[fmt(e[name][g][key], key) for g in groups]) for r, e in m["models"].items())
     return Table(heads, rows, (False, *[True] * len(groups)), caption=name)
 
+
+
+def _by_group(m: Mapping[str, Any], name: str, key: str = "mae_db") -> Table:
+    """:func:`_pivot` transposed: one row per group (e.g. per scene, a long list), one column per model (dB)."""
+    first = next(iter(m["models"].values()))[name]
+    heads = ({"by_scene": "scene"}.get(name, "group"), "samples", *[f"{r}: MAE (dB)" for r in m["models"]])
+    rows = tuple((g, str(first[g]["n"]), *[fmt(e[name][g][key], key) for e in m["models"].values()]) for g in first)
+    return Table(heads, rows, (False, True, *[True] * len(m["models"])), caption=name)
 
 
 def _breakdown_section(inp: ReportInputs) -> list[Block]:
@@ -152,7 +177,9 @@ def _breakdown_section(inp: ReportInputs) -> list[Block]:
     titles = {"by_distance": "By distance (m)", "by_line_of_sight": "Line of sight vs not",
               "by_same_room": "Same room vs not", "by_scene": "Per test scene"}
     for name, title in titles.items():
-        out += [Heading(3, title), _pivot(m, name)]
+        out.append(Heading(3, title))
+        out += (long_table(_by_group(m, name), f"Where the errors are: {title.lower()}") if name == "by_scene"
+                else [_pivot(m, name)])
     out.append(Heading(3, "Accuracy within 3 dB, line of sight vs not"))
     out.append(_pivot(m, "by_line_of_sight", "acc_3db"))
     return out
@@ -227,49 +254,94 @@ def _labels_section(inp: ReportInputs) -> list[Block]:
 
 
 
+MAP_MODEL_COLUMNS = ("model", "n_maps", "n_cells", "mae_db", "rmse_db", "bias_db", "loud_cells_true", "loud_cells_pred",
+                     "loud_cells_both", "loud_precision", "loud_recall")
+MAP_MODEL_HEADERS = ("model", "maps", "cells", "MAE (dB)", "RMSE (dB)", "bias, model − simulator (dB)",
+                     "loud cells, simulator", "loud cells, model", "loud cells, both", "precision of loud cells",
+                     "recall of loud cells")
+MAP_ROW_COLUMNS = ("map_id", "kind", "model", "spacing_m", "n_cells", "mae_db", "rmse_db", "bias_db", "loud_cells_true",
+                   "loud_cells_pred", "loud_cells_both", "loud_precision", "loud_recall")
+MAP_ROW_HEADERS = ("map", "kind", "model", "cell spacing (m)", "cells", "MAE (dB)", "RMSE (dB)",
+                   "bias, model − simulator (dB)", "loud cells, simulator", "loud cells, model", "loud cells, both",
+                   "precision of loud cells", "recall of loud cells")
+
+
 def _maps_section(inp: ReportInputs) -> list[Block]:
     out: list[Block] = [Heading(2, "Acoustic maps")]
     if not inp.maps:
         return out + [Para(f"Acoustic maps: {NOT_RUN}.")]
     mark = fmt(inp.maps.get("mark_db", 96.0), "_db")
+    rows = [_loud_na(r) for r in inp.maps.get("maps", [])]
     out.append(Para("Each simulator map of the `maps` stage (fixed listener: the robot at every coarse cell, each "
                     "with its own panorama; fixed robot: one panorama, the listener at every cell) beside the maps "
                     f"of {', '.join(f'`{m}`' for m in inp.maps.get('models', [])) or 'no model'} on the same cells. "
-                    f"Error = model − simulator (dB) over the cells where both have a value; loud cells: ≥ {mark} dB; "
-                    "agreement: share of cells where model and simulator agree on being loud (n/a where neither "
-                    "has a loud cell: there is nothing to agree on)."))
-    rows = [_loud_na(r) for r in inp.maps.get("maps", [])]
+                    "Error = model − simulator (dB) over the cells where both have a value."))
+    spacing = _spacing_sentence(rows, inp.params.get("maps") or {})
+    if spacing:
+        out.append(Para(spacing))
+    out.append(Para(f"**Loud cells** are cells at or above {mark} dB (the paper's mark). Precision: of the cells the "
+                    "model calls loud, the share the simulator also finds loud (n/a when the model calls none loud); "
+                    "recall: of the simulator's loud cells, the share the model also calls loud (n/a when the "
+                    "simulator has none). Both come with their counts."))
     by_model = []
     for k, v in inp.maps.get("by_model", {}).items():
         mine = [r for r in rows if r.get("model") == k]
-        loud = {c: v.get(c, sum(r.get(c) or 0 for r in mine)) for c in ("loud_cells_true", "loud_cells_pred")}
+        loud = {c: v.get(c, sum(r.get(c) or 0 for r in mine)) for c in ("loud_cells_true", "loud_cells_pred",
+                                                                         "loud_cells_both")}
         by_model.append(_loud_na({"model": k, **v, **loud}))
     if by_model:
-        out.append(table(by_model, ("model", "n_maps", "n_cells", "mae_db", "rmse_db", "bias_db", "loud_cells_true",
-                                    "loud_cells_pred", "loud_agreement"),
-                         ("model", "maps", "cells", "MAE (dB)", "RMSE (dB)", "bias (dB)", "loud cells (sim)", "loud cells (model)",
-                          "loud agreement"), caption="maps_by_model"))
-        none = [r["model"] for r in by_model if r["loud_agreement"] is None]
-        if none:
-            out.append(Para(f"Loud agreement of {', '.join(f'`{x}`' for x in none)}: n/a, because neither the "
-                            f"simulator nor the model has any cell ≥ {mark} dB on these maps."))
+        out.append(table(by_model, MAP_MODEL_COLUMNS, MAP_MODEL_HEADERS, caption="maps_by_model"))
+        out.append(Bullets(tuple(_loud_sentence(r, mark) for r in by_model)))
     if rows:
-        out.append(table(rows, ("map_id", "kind", "model", "n_cells", "mae_db", "rmse_db", "bias_db",
-                                "loud_cells_true", "loud_cells_pred", "loud_agreement"),
-                         ("map", "kind", "model", "cells", "MAE (dB)", "RMSE (dB)", "bias (dB)", "loud (sim)",
-                          "loud (model)", "agreement"), caption="maps"))
+        out += long_table(table(rows, MAP_ROW_COLUMNS, MAP_ROW_HEADERS, caption="maps"), "Acoustic maps: every map")
     for name, png in sorted(inp.map_figures.items()):
         out.append(Figure(f"maps_{name}", f"Acoustic map `{name.removesuffix('.png')}`: simulator and models "
                           f"(cells ≥ {mark} dB outlined), error maps below.", png))
     return out
 
 
+def _spacing_sentence(rows: list[dict[str, Any]], cfg: Mapping[str, Any]) -> str | None:
+    """The cell spacing actually used per scene (m) against ``maps.spacing_m`` and why they differ."""
+    per = {}
+    for r in rows:
+        if _finite(r.get("spacing_m")):
+            per.setdefault(r.get("scene_id") or r.get("map_id", "").split("-")[0], r["spacing_m"])
+    asked, cap = cfg.get("spacing_m"), cfg.get("max_cells_per_scene")
+    if not per:
+        return None
+    used = "; ".join(f"`{sid}` {v:.2f} m" for sid, v in per.items())
+    if asked is None:
+        return f"**Cell spacing actually used** (m between neighbouring cells): {used}."
+    text = (f"**Cell spacing.** `maps.spacing_m` asks for {asked:.2f} m between cells; the lattice is "
+            f"widened one navigability cell at a time until at most `maps.max_cells_per_scene` = {cap} cells "
+            f"remain per scene (the stage's time budget: one simulation and one panorama per cell), so the spacing "
+            f"actually used is {used}.")
+    if all(abs(v - asked) < 1e-9 for v in per.values()):
+        text = f"**Cell spacing.** {used}: `maps.spacing_m` as asked (at most {cap} cells per scene)."
+    return text
+
+
+def _loud_sentence(r: Mapping[str, Any], mark: str) -> str:
+    """Why a model's loud-cell precision and recall are what they are, with their counts."""
+    t, p, b = (int(r.get(k) or 0) for k in ("loud_cells_true", "loud_cells_pred", "loud_cells_both"))
+    name = f"`{r['model']}`"
+    if not t and not p:
+        return (f"{name}: precision and recall n/a: neither the simulator nor the model has a cell ≥ {mark} dB on "
+                "these maps, so there is no loud cell to find or to miss.")
+    prec = (f"precision {fmt(r.get('loud_precision'))} ({b} of the {p} cells it calls loud are loud in the simulator)"
+            if p else "precision n/a (it calls no cell loud)")
+    rec = (f"recall {fmt(r.get('loud_recall'))} ({b} of the simulator's {t} loud cells)" if t
+           else "recall n/a (the simulator has no loud cell on these maps)")
+    return f"{name}: {prec}; {rec}."
+
 
 def _loud_na(row: Mapping[str, Any]) -> dict[str, Any]:
-    """``row`` with its loud agreement None (n/a) when neither simulator nor model has a loud cell."""
+    """``row`` with precision None (n/a) without loud model cells and recall None without loud simulator cells."""
     r = dict(row)
-    if not (r.get("loud_cells_true") or r.get("loud_cells_pred")) or not _finite(r.get("loud_agreement")):
-        r["loud_agreement"] = None
+    if not r.get("loud_cells_pred") or not _finite(r.get("loud_precision")):
+        r["loud_precision"] = None
+    if not r.get("loud_cells_true") or not _finite(r.get("loud_recall")):
+        r["loud_recall"] = None
     return r
 
 

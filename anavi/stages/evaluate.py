@@ -7,12 +7,13 @@
   maps (``data/maps``), their error maps and pictures, :func:`anavi.evaluation.map_metrics.maps_metrics` of all of them;
 * :func:`finish_evaluate` -- metrics (:func:`anavi.evaluation.metrics.evaluate_models`) into
   ``evaluation.json`` (everything: curves, breakdowns, bootstrap comparisons, label noise, maps) and
-  the compact ``metrics.json`` that ``dvc metrics`` shows (per model MAE, RMSE, accuracy within 1/3/5 dB,
-  gain vs the best baseline; the noise ceiling: :func:`anavi.evaluation.metrics.compact_metrics`), tables
+  the compact ``metrics.json`` (per model MAE, RMSE, accuracy within 1/3/5 dB, gain vs the best baseline;
+  the noise ceiling: :func:`anavi.evaluation.metrics.compact_metrics`), what ``dvc metrics show`` prints:
+  ``metrics/<model>.json`` (one row per model: :func:`anavi.evaluation.dvc_metrics.model_metrics`), tables
   (``tables/*.md``, ``tables/*.csv``), figures and their ``dvc plots`` CSVs (``plots/``), every prediction
   (``predictions.parquet``) and ``summary.json`` (inputs, files).
 
-Outputs (``data/evaluate/``): ``metrics.json``, ``evaluation.json``; ``tables/{models,eps_accuracy,vs_baselines,by_distance,
+Outputs (``data/evaluate/``): ``metrics.json``, ``metrics/<model>.json``, ``evaluation.json``; ``tables/{models,eps_accuracy,vs_baselines,by_distance,
 by_line_of_sight,by_same_room,by_scene,labels}.{md,csv}`` and ``tables/ablations.md``;
 ``plots/{distance_vs_db,eps_accuracy,ablations,label_histogram}.png`` with
 ``plots/{distance_vs_db,eps_accuracy,label_histogram}.csv``; ``predictions.parquet``; ``summary.json``;
@@ -36,6 +37,7 @@ import pyarrow.dataset as pads
 from anavi.acoustics.labels import PARAMETER_KEYS
 from anavi.config import EvaluateParams, TrainParams, block_dict
 from anavi.evaluation.claims import vision_claims
+from anavi.evaluation.dvc_metrics import METRICS_DIR, model_metrics
 from anavi.evaluation.map_metrics import map_errors, maps_metrics  # noqa: F401 (the flow's: stages.maps_metrics)
 from anavi.evaluation.metrics import (
     BASELINE_COLUMNS,
@@ -383,7 +385,11 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
         metrics["listener"] = listener
     atomic_write_bytes(out / EVALUATION_FILE, json.dumps(metrics, indent=1, allow_nan=False).encode())
     atomic_write_bytes(out / METRICS_FILE, json.dumps(compact_metrics(metrics), indent=1, allow_nan=False).encode())
-    files = [METRICS_FILE, EVALUATION_FILE, *write_tables(metrics, metrics["labels"], out), *listener_files]
+    per_model = model_metrics(metrics)  # dvc metrics show: one file (row) per model, the same keys (columns)
+    for run, row in per_model.items():
+        atomic_write_bytes(out / METRICS_DIR / f"{run}.json", json.dumps(row, indent=1, allow_nan=False).encode())
+    files = [METRICS_FILE, *(f"{METRICS_DIR}/{run}.json" for run in per_model), EVALUATION_FILE,
+             *write_tables(metrics, metrics["labels"], out), *listener_files]
     if maps is not None:
         files += _write_table(out, "maps", maps["maps"], MAP_COLUMNS)
         files += sorted(f"maps/{p.name}" for p in (out / "maps").glob("*.png"))
@@ -441,8 +447,8 @@ def finish_evaluate(cfg: EvaluateParams, results: list[dict], labels_dir: str | 
 
 
 # ------------------------------------------------------------------------------------------ acoustic maps
-MAP_COLUMNS = ("map_id", "scene_id", "kind", "model", "network", "n_cells", "mae_db", "rmse_db", "bias_db",
-               "loud_cells_true", "loud_cells_pred", "loud_agreement")
+MAP_COLUMNS = ("map_id", "scene_id", "kind", "model", "network", "spacing_m", "n_cells", "mae_db", "rmse_db",
+               "bias_db", "loud_cells_true", "loud_cells_pred", "loud_cells_both", "loud_precision", "loud_recall")
 
 
 def plan_map_scenes(cfg: EvaluateParams, units: list[tuple[str, str]], maps_dir: str | Path) -> list[str]:
@@ -473,12 +479,14 @@ def map_scene(scene_id: str, cfg: EvaluateParams, checkpoints: dict[str, str], m
 
     Returns
     -------
-    one row (:data:`MAP_COLUMNS`) per (map, model): MAE / RMSE / bias (model - simulator) over the cells
-    where both have a value, dB; cells at or above ``mark_db`` in the simulator's and in the model's map,
-    and the fraction of cells where both agree on it (NaN when neither map has a loud cell: nothing to agree on).
+    one row (:data:`MAP_COLUMNS`) per (map, model): the scene's effective cell spacing (m, the ``maps`` index's
+    ``spacing_m``: ``maps.spacing_m`` grown until at most ``maps.max_cells_per_scene`` cells remain); MAE / RMSE /
+    bias (model - simulator) over the cells where both have a value, dB; cells at or above ``mark_db`` in the
+    simulator's map, the model's and both, with the precision and recall of the model's loud cells
+    (:func:`anavi.evaluation.map_metrics.map_errors`; NaN where undefined).
     """
     from anavi.maps.cells import load_grid
-    from anavi.maps.index import load_maps
+    from anavi.maps.index import load_index, load_maps
     from anavi.maps.levelmap import difference
     from anavi.maps.model import model_map
     from anavi.maps.pictures import map_png
@@ -490,12 +498,14 @@ def map_scene(scene_id: str, cfg: EvaluateParams, checkpoints: dict[str, str], m
     models = {run: load_checkpoint(checkpoints[run]) for run in cfg.map_models}
     rows = []
     out = Path(out_dir)
+    spacing = next((e.get("spacing_m") for e in load_index(maps_dir).get("scenes", []) if e.get("scene_id") == scene_id),
+                   None)
     for sim in load_maps(maps_dir, scene_id=scene_id):
         predicted = [model_map(model, spec, maps_dir, sim, name=run) for run, (model, spec) in models.items()]
         for run, pm in zip(models, predicted):
             errors = map_errors(sim.max_db, difference(pm, sim).max_db, pm.max_db, cfg.mark_db)
             rows.append({"map_id": sim.map_id, "scene_id": scene_id, "kind": sim.kind, "model": run,
-                         "network": models[run][1].name, **errors})
+                         "network": models[run][1].name, "spacing_m": spacing, **errors})
         titles = ["simulator", *models]
         png = map_png(grid, [sim, *predicted], titles, reference=sim, mesh=mesh, mark_db=cfg.mark_db,
                       suptitle=f"{sim.map_id}: {sim.kind.replace('_', ' ')} map, scene {scene_id}")

@@ -12,7 +12,7 @@ from anavi import stages
 from anavi.config import EvaluateParams, TrainParams
 from anavi.evaluation.metrics import compact_metrics, fmt, summary
 from anavi.io import read_table
-from tests.evaluation import RUNS, make_project
+from tests.support.tables import RUNS, make_project
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +85,30 @@ def test_outputs_exist_and_agree(evaluated):
     assert set(on_disk["models"]["pano"]["vs_baselines"]) == {"heuristic", "dislinreg", "dirdismlp"}
     assert on_disk["labels"]["all"]["n"] == 4 * 6 * 4
 
+
+
+def test_dvc_metrics_are_one_small_file_per_model(evaluated):
+    """``dvc metrics show`` prints one row per file: metrics/<model>.json, the same few keys each (MAE, accuracy
+    within 1/3/5 dB, the ratio to the claims' reference and its scene-bootstrap interval), equal to metrics.json
+    and evaluation.json."""
+    from anavi.evaluation.dvc_metrics import MODEL_METRIC_KEYS
+
+    _, _, metrics, out = evaluated
+    compact = json.loads((out / "metrics.json").read_text())
+    ref = compact["reference"]
+    assert ref in ("dislinreg", "dirdismlp")
+    files = sorted((out / "metrics").iterdir())
+    assert [f.name for f in files] == sorted(f"{run}.json" for run in RUNS)
+    listed = json.loads((out / "summary.json").read_text())["files"]
+    for f in files:
+        run, row = f.stem, json.loads(f.read_text())
+        assert f"metrics/{f.name}" in listed
+        assert list(row) == list(MODEL_METRIC_KEYS) and len(row) == 8
+        assert {k: row[k] for k in compact["models"][run]} == compact["models"][run]
+        ci = metrics["models"][run]["vs_baselines"].get(ref, {}).get("ratio_ci95") or [None, None]
+        assert [row["ratio_ci95_low"], row["ratio_ci95_high"]] == ci  # two test scenes: no interval here
+        if run == ref:
+            assert row["ratio_vs_reference"] == 1.0 and row["ratio_ci95_low"] is None is row["ratio_ci95_high"]
 
 def test_pictures_are_pngs_with_both_colours(evaluated):
     *_, out = evaluated

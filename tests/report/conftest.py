@@ -4,12 +4,12 @@ import pytest
 
 from anavi import stages
 from anavi.config import EvaluateParams
-from tests.evaluation import make_project
+from tests.support.tables import make_project
 
 
 @pytest.fixture(scope="session")
 def project(tmp_path_factory):
-    """``tests.evaluation.make_project`` with the evaluate stage run on its test split."""
+    """``tests.support.tables.make_project`` with the evaluate stage run on its test split."""
     d = make_project(tmp_path_factory.mktemp("report"))
     cfg = EvaluateParams(bootstrap=100, primary=["pano", "ego"], reference_candidates=["dislinreg", "dirdismlp"])
     results = [stages.predict_run(r, ck, d["labels"], d["views"], "test")

@@ -51,3 +51,18 @@ def test_no_difference_is_never_called_a_win():
     text = _text(claim_summary(m))
     assert "more accurate than `law`" not in text and "no clear difference from `law`." in text
     assert "0 are more accurate than it" in text
+
+
+def test_the_summary_names_the_vision_model_of_lowest_validation_mae_not_test():
+    from anavi.report.claims_section import lead_summary
+
+    models = {"dirdismlp": {"network": "dirdismlp", "mae_db": 6.0},
+              "look_rgb": {"network": "look_rgb", "mae_db": 4.0},  # best on test, not on validation
+              "look_depth": {"network": "look_depth", "mae_db": 4.5},
+              "oracle_geometry": {"network": "oracle_geometry", "mae_db": 3.0}}
+    val = {"dirdismlp": 5.9, "look_rgb": 5.0, "look_depth": 4.8, "oracle_geometry": 3.1}
+    blocks = lead_summary({"models": models, "val_mae_db": val, "claims": {"reference": "dirdismlp"}})
+    lead, refs = blocks[0].text, blocks[1].text
+    assert lead.startswith("**Best model of what the robot sees: `look_depth`**, the lowest validation MAE (4.80 dB)")
+    assert "test MAE 4.50 dB" in lead and "oracle" not in lead
+    assert refs.startswith("**References, not models of what the robot sees**") and "`oracle_geometry` 3.00 dB" in refs

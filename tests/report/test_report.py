@@ -15,9 +15,10 @@ from PIL import Image
 from anavi import stages
 from anavi.config import EvaluateParams, Params
 from anavi.evaluation.metrics import fmt
-from anavi.report.claims_section import VERDICT_WORDS
 from anavi.io import write_table
+from anavi.report.claims_section import VERDICT_WORDS
 from anavi.schemas import RECORDINGS
+from tests.support.tables import md_tables
 
 CHROMIUM = Path("/usr/bin/chromium")
 
@@ -32,23 +33,6 @@ def report(project, tmp_path_factory):
     out = tmp_path_factory.mktemp("out")
     written = build(project, out, out / "no_recordings", out / "no_plan")
     return out, written
-
-
-def md_tables(md: str) -> list[list[dict[str, str]]]:
-    """Every markdown table of a document as rows of {header: cell}."""
-    tables, lines = [], md.splitlines()
-    i = 0
-    while i < len(lines) - 1:
-        if lines[i].startswith("| ") and re.fullmatch(r"\|( ?-{3,}:? \|)+", lines[i + 1].replace("---:", "---")):
-            head = [c.strip() for c in lines[i].strip("|").split(" | ")]
-            rows, i = [], i + 2
-            while i < len(lines) and lines[i].startswith("| "):
-                rows.append(dict(zip(head, (c.strip() for c in lines[i].strip("|").split(" | ")))))
-                i += 1
-            tables.append(rows)
-        else:
-            i += 1
-    return tables
 
 
 def test_model_numbers_equal_metrics_json(project, report):
@@ -163,9 +147,9 @@ def test_recordings_say_what_they_are(project, tmp_path, synthetic, title):
     md = (tmp_path / "out" / "report.md").read_text()
     assert title in md
     section = md.split(title)[1].split("\n## ")[0]
-    recs = next(t for t in md_tables(section) if t and "recording_id" in t[0])
+    recs = next(t for t in md_tables(section) if t and "recording" in t[0])
     if any(synthetic):
-        assert [r["synthetic"] for r in recs] == [str(v) for v in synthetic]  # every row says what it is
+        assert [r["synthetic (made up)"] for r in recs] == [str(v) for v in synthetic]  # every row says what it is
         assert f"{sum(synthetic)} of them are synthetic" in section
         assert "Real recordings" not in md
     else:
@@ -182,11 +166,12 @@ def test_recordings_and_plan_sections_when_present(project, tmp_path):
     written = build(project, tmp_path / "out", rec, plan)
     md = (tmp_path / "out" / "report.md").read_text()
     assert "2 recordings in the manifest: 2 processed, 0 with errors." in md
-    recs = next(t for t in md_tables(md) if t and "recording_id" in t[0])
-    assert [r["lafmax_db"] for r in recs] == ["54.20", "52.20"]
-    assert "| n_triples | 12 |" in md
-    sources = next(t for t in md_tables(md) if t and "sources" in t[0])
-    assert sources == [{"sources": "simulator", "d_exposure_db_mean": "-3.25"}]
+    recs = next(t for t in md_tables(md) if t and "recording" in t[0])
+    assert [r["LAFmax (dB, level unit)"] for r in recs] == ["54.20", "52.20"]
+    assert "12 random (start, goal, listener) queries" in md
+    sources = next(t for t in md_tables(md) if t and "cost source" in t[0] and "feasible" in t[0])
+    assert [(r["cost source"], r["exposure change (dB)"]) for r in sources] == [("simulator", "-3.25")]
+    assert "## Appendix: long tables" in md and md.index("## Appendix") > md.index("## Provenance")
     assert "figures/plan_pareto.png" in written["figures"] and (tmp_path / "out" / "figures" / "plan_pareto.png").is_file()
     assert "not run" not in md.split("## Real recordings")[1].split("## Training")[0]
 
@@ -217,7 +202,7 @@ def test_chromium_renders_the_figures(report, tmp_path):
 def test_maps_section_numbers(project, tmp_path):
     rows = [{"map_id": f"rooms-{k}-0", "scene_id": "rooms", "kind": k, "model": m, "network": m, "n_cells": n,
              "mae_db": mae, "rmse_db": mae + 1, "bias_db": -mae / 2, "loud_cells_true": 3, "loud_cells_pred": 2,
-             "loud_agreement": 0.9}
+             "loud_cells_both": 1, "loud_precision": 0.5, "loud_recall": 1 / 3, "spacing_m": 1.5}
             for k, n in (("fixed_listener", 10), ("fixed_robot", 30)) for m, mae in (("pano", 4.0), ("heuristic", 20.0))]
     maps = stages.maps_metrics(EvaluateParams(), rows)
     inp = stages.read_report_inputs(Params(), project["evaluate"], None)
@@ -225,10 +210,14 @@ def test_maps_section_numbers(project, tmp_path):
                                        .read_bytes()}
     written = stages.write_report(inp, Params().report, tmp_path)
     md = (tmp_path / "report.md").read_text()
-    by_model = next(t for t in md_tables(md) if t and "loud agreement" in t[0])
+    by_model = next(t for t in md_tables(md) if t and "precision of loud cells" in t[0] and "maps" in t[0])
     assert [(r["model"], r["cells"], r["MAE (dB)"]) for r in by_model] == [("pano", "40", "4.00"),
                                                                            ("heuristic", "40", "20.00")]
-    per_map = next(t for t in md_tables(md) if t and "loud (sim)" in t[0])
+    # summed counts over the two maps: 6 loud in the simulator, 4 in the model, 2 in both
+    assert [(r["loud cells, simulator"], r["loud cells, model"], r["loud cells, both"], r["precision of loud cells"],
+             r["recall of loud cells"]) for r in by_model] == [("6", "4", "2", "0.500", "0.333")] * 2
+    per_map = next(t for t in md_tables(md) if t and "cell spacing (m)" in t[0])
     assert len(per_map) == 4 and per_map[0]["map"] == "rooms-fixed_listener-0"
+    assert "so the spacing actually used is `rooms` 1.50 m" in md  # params.yaml asks for 0.50 m
     assert "figures/maps_rooms-fixed_listener-0.png" in written["figures"]
     assert "Acoustic maps: not run." not in md and "Training summaries: not run." in md

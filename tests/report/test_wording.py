@@ -18,7 +18,7 @@ from anavi.report.build import build_report
 from anavi.report.inputs import ReportInputs
 from anavi.report.recordings_section import comparison_sentence
 from anavi.report.render import render_markdown
-from tests.report.test_report import md_tables
+from tests.support.tables import md_tables
 
 IMAGE_NETWORKS = ("pano", "ego")
 
@@ -170,43 +170,51 @@ def test_plan_beats_claim_carries_its_intervals_and_speeds_lambdas_read_from_par
         lo, hi = c["ci95_db"]
         word = "not significant" if lo <= 0 <= hi else "significant"
         assert f"{lv}: {c['d_exposure_db']:+.2f} dB [{lo:+.2f}, {hi:+.2f}] {word}" in md
-    table = next(t for t in md_tables(md) if t and "time budget" in t[0])
-    assert len(table) == 3 * len(budget["anp"])
+    # the matched operating point: each source's best exposure change within each time budget
+    matched = next(t for t in md_tables(md) if t and "`anp`: exposure change (dB)" in t[0])
+    assert [r["`anp`: exposure change (dB)"] for r in matched] == [fmt(v, "_db") for v in budget["anp"].values()]
+    # every pair at every budget: the first rows in the text (the model against distance), all in the appendix
+    pairs = [t for t in md_tables(md) if t and "sources" in t[0] and "time budget" in t[0]]
+    assert [r["sources"] for r in pairs[0]] == ["anp − distance"] * len(budget["anp"])
+    table = max(pairs, key=len)
+    assert len(table) == 3 * len(budget["anp"]) and md.index("## Appendix") < md.rindex("anp − distance")
     for row in table:
         a, b = row["sources"].split(" − ")
         c = summary["budget_comparisons"][f"{a}_vs_{b}"][row["time budget"]]
         assert row["difference (dB)"] == fmt(c["d_exposure_db"], "_db")
         assert (row["95 % low (dB)"], row["95 % high (dB)"]) == tuple(fmt(x, "_db") for x in c["ci95_db"])
         assert row["verdict"] == c["verdict"].replace("_", " ")
-    actions = next(t for t in md_tables(md) if t and "speed_m_s" in t[0])
-    assert [float(r["speed_m_s"]) for r in actions] == [a.speed_m_s for a in cfg.actions]  # 0.25, not 0.2
-    pareto = next(t for t in md_tables(md) if t and "noise_lambda" in t[0] and "source" in t[0])
+    actions = next(t for t in md_tables(md) if t and "planner's speed (m/s)" in t[0])
+    assert [float(r["planner's speed (m/s)"]) for r in actions] == [a.speed_m_s for a in cfg.actions]  # 0.25, not 0.2
+    pareto = next(t for t in md_tables(md) if t and "lambda" in t[0] and "cost source" in t[0])
     for src in ("anp", "distance", "simulator"):
-        lams = [r["noise_lambda"] for r in pareto if r["source"] == src]
+        lams = [r["lambda"] for r in pareto if r["cost source"] == src]
         assert [float(x) for x in lams] == sorted(cfg.lambda_grid)  # 0.0001 and 0.0003 print as they are
         assert len(set(lams)) == len(lams)
 
 
-def test_loud_agreement_is_na_without_loud_cells(project):
+def test_loud_precision_and_recall_are_na_with_their_reason(project):
     rows = [{"map_id": f"rooms-{k}-0", "scene_id": "rooms", "kind": k, "model": m, "network": m, "n_cells": 10,
              "mae_db": 4.0, "rmse_db": 5.0, "bias_db": 1.0, "loud_cells_true": 0, "loud_cells_pred": loud,
-             "loud_agreement": float("nan") if not loud else 0.7}
+             "loud_cells_both": 0, "loud_precision": 0.0 if loud else float("nan"), "loud_recall": float("nan")}
             for k in ("fixed_listener", "fixed_robot") for m, loud in (("pano", 0), ("heuristic", 3))]
     maps = stages.maps_metrics(EvaluateParams(), rows)
-    assert maps["by_model"]["pano"]["loud_agreement"] is None
-    assert maps["by_model"]["heuristic"]["loud_agreement"] == pytest.approx(0.7)
+    assert maps["by_model"]["pano"]["loud_precision"] is None and maps["by_model"]["pano"]["loud_recall"] is None
+    assert maps["by_model"]["heuristic"]["loud_precision"] == 0.0 and maps["by_model"]["heuristic"]["loud_recall"] is None
     inp = stages.read_report_inputs(Params(), project["evaluate"], None)
     inp.maps = maps
     md = _md(inp)
-    by_model = {r["model"]: r for r in next(t for t in md_tables(md) if t and "loud agreement" in t[0])}
-    assert by_model["pano"]["loud agreement"] == "n/a" and by_model["heuristic"]["loud agreement"] == "0.700"
-    assert (by_model["pano"]["loud cells (sim)"], by_model["pano"]["loud cells (model)"]) == ("0", "0")
-    per_map = next(t for t in md_tables(md) if t and "agreement" in t[0] and "map" in t[0])
-    assert [r["agreement"] for r in per_map if r["model"] == "pano"] == ["n/a", "n/a"]
-    assert "Loud agreement of `pano`: n/a, because neither the simulator nor the model has any cell ≥ 96.00 dB" in md
-    # an older evaluation.json said 1.0 where nothing was loud: the report still says n/a
-    maps["by_model"]["pano"]["loud_agreement"] = 1.0
-    assert "Loud agreement of `pano`: n/a" in _md(inp)
+    by_model = {r["model"]: r for r in next(t for t in md_tables(md) if t and "precision of loud cells" in t[0])}
+    assert (by_model["pano"]["precision of loud cells"], by_model["pano"]["recall of loud cells"]) == ("n/a", "n/a")
+    assert (by_model["heuristic"]["precision of loud cells"], by_model["heuristic"]["recall of loud cells"]) == (
+        "0.000", "n/a")
+    assert (by_model["heuristic"]["loud cells, simulator"], by_model["heuristic"]["loud cells, model"],
+            by_model["heuristic"]["loud cells, both"]) == ("0", "6", "0")
+    assert ("`pano`: precision and recall n/a: neither the simulator nor the model has a cell ≥ 96.00 dB on these "
+            "maps") in md
+    assert ("`heuristic`: precision 0.000 (0 of the 6 cells it calls loud are loud in the simulator); recall n/a "
+            "(the simulator has no loud cell on these maps).") in md
+    assert "loud agreement" not in md.lower()
 
 
 @pytest.mark.parametrize("synthetic", [True, False])
