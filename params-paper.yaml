@@ -3,6 +3,8 @@
 # at floor height, 256 x 1024 panoramas, ImageNet ResNet-18 fine-tuned end to end).  A complete file, one
 # block per DVC stage like params.yaml (validated by anavi/config/; tests/test_params_files.py checks that
 # `dvc repro --dry` plans every stage with it).
+# Every value that differs from the code defaults (anavi/config/*.py) is listed with its reason in
+# anavi/config/departures.py (PAPER_OVERRIDES, tested).
 # Use it with:  cp params-paper.yaml params.yaml && dvc repro   (about 308k RIRs: see the README's paper
 # scale section for the measured cost per scene and the projection; spread rir and views over a Dask
 # cluster with rir.task_runner.address / views.task_runner.address).

@@ -1,6 +1,8 @@
 # anavi pipeline parameters: one block per DVC stage (same names as the stages and data/ folders).
 # Validated by anavi/config/ (unknown keys and wrong types are errors naming the key).
 # This is the embedded default: small enough to run end to end on a 2-core laptop in minutes.
+# The code (anavi/config/*.py) holds every default, the paper's where it states one; each value here that
+# differs from it is listed with its reason in anavi/config/departures.py (EMBEDDED_OVERRIDES, tested).
 # params-paper.yaml holds the paper's sizes.
 
 scenes:
@@ -166,7 +168,9 @@ maps:
   scenes: []                   # test scene ids; empty: the first n_scenes test scenes by id
   n_scenes: 3
   spacing_m: 0.5               # coarse-cell lattice over the largest navigable component ...
-  max_cells_per_scene: 40      # ... grown until at most this many cells remain (the stage's time budget)
+  max_cells_per_scene: 40      # ... widened 0.1 m at a time until at most this many cells remain (the stage's time
+                               # budget): the spacing actually used is per scene in maps.json, the evaluate stage's
+                               # maps table and the report (0.7-1.6 m on the default's scenes, not 0.5 m)
   listeners_per_scene: 3       # fixed-listener maps per scene (anchors drawn farthest-point, seeded)
   robots_per_scene: 1          # fixed-robot maps per scene
   anchors: []                  # by hand: [{scene_id, kind: fixed_listener|fixed_robot, x, y}] replace drawn ones

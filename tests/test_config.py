@@ -17,7 +17,8 @@ def test_defaults_follow_the_paper():
     assert p.poses.listener_radius_m == 10.0
     assert p.poses.robot_radius_from_centre_m == 20.0
     assert p.poses.samples_per_scene.model_dump() == {"train": 5000, "val": 500, "test": 500}
-    assert p.scenes.split_ratios.model_dump() == {"train": 59, "val": 11, "test": 15}
+    assert p.scenes.n_scenes == 85 and p.scenes.split_ratios.model_dump() == {"train": 59, "val": 11, "test": 15}
+    assert p.poses.source_height_m < 0.05  # the paper's sources sat on the floor
     assert p.rir.rlr.global_volume == 0.25 and p.rir.rlr.thread_count == 1
     assert p.labels.rho_kg_m3 == 1.225 and p.labels.c_m_s == 343.0
 

@@ -1,6 +1,6 @@
 """Every params file the repository ships runs: ``dvc repro --dry`` resolves ``dvc.yaml`` against it and plans
-every stage; and the embedded ``params.yaml`` equals the code's defaults wherever it does not override them on
-purpose (one place holds each default).
+every stage; and ``params.yaml`` and ``params-paper.yaml`` equal the code's defaults except where their tables in
+``anavi/config/departures.py`` give a reason (one place holds each default).
 
 The dry run happens in a scratch DVC project (``dvc init --no-scm``) holding ``dvc.yaml``, the params file under
 test, links to the code and the committed inputs, and an empty placeholder for every stage output: DVC refuses
@@ -18,10 +18,10 @@ from typing import Any
 import pytest
 import yaml
 
-from anavi.config import Params
+from anavi.config import OVERRIDE_TABLES, Params, check_table, departures
 from anavi.stages.ablations import ABLATIONS_FILE, overlay
-from tests.integration.project import merge
-from tests.pipeline_project import tiny_params as pipeline_tiny_params
+from tests.support.params import merge
+from tests.support.params import pipeline_params as pipeline_tiny_params
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -39,8 +39,8 @@ PARAMS_FILES = {
     "params.yaml": lambda: _load("params.yaml"),
     "params-paper.yaml": lambda: _load("params-paper.yaml"),
     "params.yaml + params/ablations.yaml": lambda: overlay(_load("params.yaml"), _load(ABLATIONS_FILE)),
-    "tests/data/params-tiny.yaml": _tiny,  # merged as tests/integration/project.py does
-    "tests/data/params-pipeline-tiny.yaml": pipeline_tiny_params,  # as tests/pipeline_project.py does
+    "tests/data/params-tiny.yaml": _tiny,  # the smoke variant of tests/support/params.py
+    "tiny pipeline variant (tests/support/params.py)": pipeline_tiny_params,
 }
 
 
@@ -93,32 +93,26 @@ def test_dvc_repro_dry_plans_every_stage(name, tmp_path):
     assert not planned, f"{name}: dvc repro --dry did not plan {planned}:\n{run.stdout}"
 
 
-#: params.yaml's deliberate departures from the code defaults (the embedded default is smaller or names its
-#: files; everything else must equal the default, so that one place holds each value)
-ON_PURPOSE = {
-    ("scenes", "imports"), ("scenes", "n_scenes"), ("scenes", "split_ratios"),
-    ("poses", "samples_per_scene"),
-    ("views", "height_px"), ("views", "width_px"),
-    ("train", "models"),
-    ("recordings", "compare", "model"), ("recordings", "compare", "checkpoint"),
-    ("evaluate", "map_models"),
-    ("plan", "model"),
-}
+@pytest.mark.parametrize("name", sorted(OVERRIDE_TABLES))
+def test_params_file_departs_from_the_code_defaults_only_where_its_table_says(name):
+    """Every leaf where the file differs from ``Params()`` lies under a key of its table (anavi/config/departures.py),
+    and every key of the table has such a leaf: one place holds each default, and each override has a reason."""
+    problems = check_table(Params.model_validate(_load(name)), OVERRIDE_TABLES[name], name)
+    assert not problems, "\n".join(problems)
 
 
-def _differences(a: Any, b: Any, path: tuple[str, ...] = ()) -> list[tuple[tuple[str, ...], Any, Any]]:
-    if path in ON_PURPOSE:
-        return []
-    if isinstance(a, dict) and isinstance(b, dict):
-        return [d for k in sorted(set(a) | set(b)) for d in _differences(a.get(k), b.get(k), (*path, k))]
-    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
-        a, b = list(a), list(b)
-    return [] if a == b else [(path, a, b)]
+def test_override_tables_give_a_reason_per_key():
+    for name, table in OVERRIDE_TABLES.items():
+        for key, why in table.items():
+            assert why.strip(), f"{name}: {key}: no reason given"
+            assert key.split(".")[0] in Params.model_fields, f"{name}: {key}: no such params block"
 
 
-def test_params_yaml_equals_the_code_defaults_except_on_purpose():
-    embedded = Params.model_validate(_load("params.yaml")).model_dump(mode="json")
-    defaults = Params().model_dump(mode="json")
-    diff = _differences(embedded, defaults)
-    assert not diff, "params.yaml differs from the pydantic defaults (change one of them):\n" + "\n".join(
-        f"  {'.'.join(p)}: params.yaml {a!r}, default {b!r}" for p, a, b in diff)
+def test_check_table_names_undocumented_and_stale_keys():
+    params = Params().model_copy(update={"poses": Params().poses.model_copy(update={"n_centres": 50})})
+    assert list(departures(params)) == ["poses.n_centres"]
+    assert check_table(params, {"poses": "covers the whole block"}) == []
+    undocumented = check_table(params, {}, "p.yaml")
+    assert len(undocumented) == 1 and undocumented[0].startswith("p.yaml: poses.n_centres: 50 differs")
+    stale = check_table(params, {"poses.n_centres": "ok", "scenes.seed": "stale"}, "p.yaml")
+    assert stale == ["p.yaml: scenes.seed: in the table but equal to the code default (remove the entry)"]

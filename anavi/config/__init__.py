@@ -13,6 +13,8 @@ Units are in the field names: ``_m`` metres, ``_m2`` square metres, ``_deg`` deg
 * :mod:`anavi.config.downstream` -- the ``recordings``, ``maps``, ``plan`` and ``report`` blocks.
 * :mod:`anavi.config.params` -- :class:`Params` (the whole file), :func:`parse_params`,
   :func:`apply_overrides`, :func:`load_params`, :func:`block_dict`, :func:`block_hash`, :func:`result_keys`.
+* :mod:`anavi.config.departures` -- where ``params.yaml`` and ``params-paper.yaml`` depart from the code
+  defaults and why (:data:`EMBEDDED_OVERRIDES`, :data:`PAPER_OVERRIDES`), :func:`departures`, :func:`check_table`.
 
 Every public name is importable from ``anavi.config`` itself.
 """
@@ -43,6 +45,13 @@ from anavi.config.dataset import (
     ViewRandomisation,
     ViewsParams,
 )
+from anavi.config.departures import (
+    EMBEDDED_OVERRIDES,
+    OVERRIDE_TABLES,
+    PAPER_OVERRIDES,
+    check_table,
+    departures,
+)
 from anavi.config.downstream import (
     MapAnchor,
     MapsParams,
@@ -65,6 +74,9 @@ from anavi.config.params import (
 )
 
 __all__ = [
+    "EMBEDDED_OVERRIDES",
+    "OVERRIDE_TABLES",
+    "PAPER_OVERRIDES",
     "SPLITS",
     "ConfigError",
     "EvaluateParams",
@@ -102,6 +114,8 @@ __all__ = [
     "apply_overrides",
     "block_dict",
     "block_hash",
+    "check_table",
+    "departures",
     "load_params",
     "parse_params",
     "result_keys",

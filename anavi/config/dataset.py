@@ -52,7 +52,7 @@ class ScenesParams(_Block):
     """The ``scenes`` block: procedural homes and offices, plus imported meshes."""
 
     seed: NonNegInt = 0
-    n_scenes: NonNegInt = 12
+    n_scenes: NonNegInt = 85  # the paper's 59 + 11 + 15 scenes
     split_ratios: SplitCounts = SplitCounts(train=59, val=11, test=15)
     office_fraction: Annotated[float, Field(ge=0, le=1)] = 0.25
     n_spaces: tuple[PositiveInt, PositiveInt] = (2, 12)
@@ -100,7 +100,7 @@ class PosesParams(_Block):
     min_distance_m: NonNegFloat = 0.5
     listeners_per_robot: PositiveInt = 10
     max_height_diff_m: PositiveFloat = 2.0
-    source_height_m: NonNegFloat = 0.3
+    source_height_m: NonNegFloat = 0.01  # the paper's sources sat on the floor (1 cm keeps the point in the air)
     listener_height_m: PositiveFloat = 1.5
     camera_height_m: PositiveFloat = 1.5
     samples_per_scene: SplitCounts = SplitCounts(train=5000, val=500, test=500)
