@@ -35,14 +35,3 @@ def prefect_server() -> str:
     finally:
         api.close()
 
-
-def run_cli(workdir: Path, *args: str) -> int:
-    """``anavi --params params.yaml ARGS`` run in ``workdir``; the exit status."""
-    from anavi.cli import main
-
-    old = Path.cwd()
-    os.chdir(workdir)
-    try:
-        return main(["--params", "params.yaml", *args])
-    finally:
-        os.chdir(old)

@@ -16,8 +16,7 @@ import yaml
 from prefect import flow, get_client, task
 
 from flows.runner import fan_out, map_with_progress
-from tests.conftest import run_cli
-from tests.pipeline_project import ROOT, tool_env
+from tests.support.projects import ROOT, run_cli, tool_env
 
 #: Two small procedural homes: the cheapest stage run there is (a few seconds).
 SCENES = {"scenes": {"seed": 3, "n_scenes": 2, "office_fraction": 0.0, "n_spaces": [2, 3],

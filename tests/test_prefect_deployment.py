@@ -1,6 +1,6 @@
 """The pipeline as a Prefect deployment, for real: the session's Prefect server (a free loopback port), a
 process work pool, `prefect deploy --all` of the project's prefect.yaml, a `prefect worker start` process,
-a run triggered through the API on the tiny params (tests/data/params-pipeline-tiny.yaml) with one
+a run triggered through the API on the tiny params (the ``pipeline`` variant, tests/support/params.py) with one
 injected transient engine failure per scene, and its outputs and task states checked.  Bounded in time;
 the worker is stopped also when the test fails."""
 
@@ -22,7 +22,7 @@ from anavi.io import checks_dir, read_dataset, samples_dir
 from anavi.io.runs import read_run_record
 from anavi.schemas import RIR
 from flows.deployments import run_deployment
-from tests.pipeline_project import make_project, tool_env
+from tests.support.projects import make_dvc_project, tool_env
 
 STAGES = ["scenes", "poses", "rir"]
 RUN_TIMEOUT_S = 600
@@ -54,7 +54,7 @@ def _stop(proc: subprocess.Popen) -> None:
 @pytest.fixture(scope="module")
 def deployed(tmp_path_factory, prefect_server):
     """The project with tiny params, its deployments and a process worker of pool `anavi` (stopped after)."""
-    project = make_project(tmp_path_factory.mktemp("deployed") / "project")
+    project = make_dvc_project(tmp_path_factory.mktemp("deployed") / "project")
     env = tool_env(PREFECT_API_URL=prefect_server, PREFECT_HOME=str(project / ".prefect"),
                    PREFECT_WORKER_QUERY_SECONDS="1", PREFECT_LOGGING_LEVEL="INFO",
                    PREFECT_LOGGING_TO_API_ENABLED="true", ANAVI_INJECT_TRANSIENT="2")

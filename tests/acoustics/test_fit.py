@@ -31,9 +31,8 @@ from anavi.cli import main
 from anavi.config import ImportSpec, MaterialRandomisation, RlrParams, ScenesParams
 from anavi.scenes.importer import import_mesh, load_mapping
 from anavi.stages.scenes import SceneSpec, build_scene
-from tests.acoustics.test_physics import eyring, sabine, schroeder_t20
 from tests.engine_noise import assert_consistent, diff_se, mean_se
-from tests.scenes.test_import_materials import write_room_obj
+from tests.support.acoustics import eyring, sabine, schroeder_t20, write_room_obj
 
 ALPHA = [0.10, 0.14, 0.20, 0.26, 0.30, 0.34]
 SOURCE, RECEIVER = [1.5, 2.0, 1.2], [4.3, 3.1, 1.6]

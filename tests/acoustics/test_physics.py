@@ -23,7 +23,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from pydantic import ValidationError
-from scipy import signal
 
 from anavi.acoustics.backends import AcousticInputError, make_backend
 from anavi.acoustics.backends.pra import PyroomacousticsBackend
@@ -33,27 +32,7 @@ from anavi.acoustics.material_assignment import MaterialTable
 from anavi.config import PyroomacousticsParams, RirParams, RlrParams
 from anavi.scenes.boxes import boxes_mesh, shell_boxes, shoebox, two_rooms
 from tests.engine_noise import assert_consistent, assert_exceeds, diff_se, labels_per_call, mean_se
-
-
-def sabine(volume, area, a):
-    return 0.161 * volume / (area * a)
-
-
-def eyring(volume, area, a):
-    return 0.161 * volume / (-area * np.log(1 - a))
-
-
-def schroeder_t20(ir, fs, band_hz=None):
-    """T20 (s) from Schroeder backward integration, -5..-25 dB, optionally in one octave band."""
-    x = np.asarray(ir, np.float64)
-    if band_hz is not None:
-        sos = signal.butter(3, [band_hz / np.sqrt(2), band_hz * np.sqrt(2)], "bandpass", fs=fs, output="sos")
-        x = signal.sosfiltfilt(sos, x)
-    edc = np.cumsum((x**2)[::-1])[::-1]
-    edc_db = 10 * np.log10(edc / edc[0] + 1e-300)
-    i, j = np.flatnonzero(edc_db <= -5)[0], np.flatnonzero(edc_db <= -25)[0]
-    slope = np.polyfit(np.arange(i, j) / fs, edc_db[i:j], 1)[0]
-    return -60.0 / slope
+from tests.support.acoustics import eyring, sabine, schroeder_t20
 
 
 def rlr(**kw) -> RlrBackend:

@@ -1,8 +1,10 @@
 # Tiny params of the end-to-end smoke run (tests/integration/test_smoke.py): every stage of dvc.yaml,
 # scenes -> report, in about two minutes on 2 cores.  Three procedural homes (one per split), a few
 # robot positions, 300 rays and 0.5 s IRs, 32 x 128 panoramas, two epochs, one test scene of maps.
-# These are overrides: tests/integration/project.py merges them into the repository's params.yaml
+# These are overrides: tests/support/params.py merges them into the repository's params.yaml
 # (mappings key by key; lists and train.models are replaced), so every key dvc.yaml names exists.
+# They are the one tiny-params overlay of the tests: the other tiny params (the ``pipeline``, ``stages`` and
+# ``maps`` variants) are explicit overrides of these, in tests/support/params.py.
 
 scenes:
   seed: 3

@@ -9,7 +9,7 @@ import shutil
 
 import yaml
 
-from tests.integration.conftest import run_cli
+from tests.support.projects import run_cli
 
 #: one ablation model: the direction-aware RGB model without its auxiliary targets, as tiny as the others
 OVERLAY = {"train": {"models": {"look_rgb_noaux": {

@@ -28,9 +28,8 @@ import yaml
 from PIL import Image
 
 from anavi.png import encode_png
-
-from .conftest import TINY
-from .project import ROOT, merge
+from tests.support.params import TINY, merge
+from tests.support.projects import ROOT
 
 #: Loaded first by the emulated run (``sitecustomize``): Embree's hits with float32-sized noise.
 EMBREE_NOISE = textwrap.dedent('''

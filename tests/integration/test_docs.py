@@ -3,24 +3,11 @@
 from __future__ import annotations
 
 import fnmatch
-import re
 from pathlib import Path
 
+from tests.support.docs import data_table
+
 ROOT = Path(__file__).resolve().parents[2]
-ROW = re.compile(r"^\| `(data/[^`]+)` \| (.*) \|$")
-
-
-def data_table() -> list[tuple[str, list[str]]]:
-    """(folder pattern, path patterns relative to it) per row of the Data table; ``<name>`` becomes ``*``."""
-    text = (ROOT / "docs" / "ARCHITECTURE.md").read_text()
-    section = text[text.index("## Data"):]
-    rows = []
-    for line in section.splitlines():
-        m = ROW.match(line)
-        if m:
-            paths = [t for t in re.findall(r"`([^`]+)`", m.group(2)) if " " not in t]  # `dvc plots` is no path
-            rows.append((re.sub(r"<[^>]+>", "*", m.group(1)), [re.sub(r"<[^>]+>", "*", p) for p in paths]))
-    return rows
 
 
 def test_the_table_is_read():
@@ -68,7 +55,7 @@ def readme_commands(heading: str) -> list[list[str]]:
 
 
 def test_readme_model_examples_run_as_written(e2e_project, tmp_path, capsys):
-    from tests.conftest import run_cli
+    from tests.support.projects import run_cli
 
     (tmp_path / "data").symlink_to(e2e_project / "data")  # the project's data; what the examples write stays here
     (tmp_path / "params.yaml").write_bytes((e2e_project / "params.yaml").read_bytes())

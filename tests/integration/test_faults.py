@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import run_cli
+from tests.support.projects import run_cli
 
 #: Every stage with (the input file to truncate, relative to data/, as a glob; the command; data folders used).
 STAGES = {

@@ -23,9 +23,7 @@ from anavi.config import load_params
 from anavi.io import read_dataset
 from anavi.io.runs import read_run_record
 from anavi.schemas import POSES, RIR, VIEWS, labels_schema
-
-from .conftest import run_cli
-from .project import ROOT
+from tests.support.projects import ROOT, run_cli
 
 
 def test_rir_rows_and_ir_storage(pipeline):

@@ -20,8 +20,8 @@ from anavi.scenes.navigability import NavGrid
 from anavi.schemas import NAVIGABILITY, POSES, SCENES
 from anavi.semantics.categories import MPCAT40
 from anavi.semantics.mesh import SceneMesh, sha256_file
-
-from .conftest import TINY, run_cli, write_params
+from tests.support.params import TINY
+from tests.support.projects import run_cli, write_params
 
 
 def test_scenes_outputs(pipeline):

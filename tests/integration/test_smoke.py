@@ -1,5 +1,5 @@
 """Every stage of ``dvc.yaml`` end to end, as a user runs it: ``dvc repro`` on tiny params in two copies of this
-repository (``tests/integration/project.py``), side by side (the ``smoke`` fixture of ``conftest.py``).
+repository (``tests/support/projects.py``), side by side (the ``smoke`` fixture of ``conftest.py``).
 
 The two copies are independent runs (each its own Prefect result cache; one Prefect server serves both, as a
 user's own server would), so equal bytes mean the pipeline is reproducible: same code + same params = same
@@ -22,7 +22,8 @@ from anavi.io import read_dataset, read_table, samples_dir
 from anavi.io.runs import read_run_record
 from anavi.stages import robot_positions
 from tests.code_deps import ROOT, stage_code
-from tests.integration.project import run, tiny_params, tool_env
+from tests.support.params import tiny_params
+from tests.support.projects import run, tool_env
 
 
 def _stages(repo: Path) -> dict[str, str]:
@@ -62,9 +63,12 @@ def test_two_copies_write_the_same_bytes(smoke):
 
 def test_git_status_lists_only_the_lock_and_the_metrics(smoke):
     """Nothing a run writes is left untracked or unignored (run records, caches, DVC's own .gitignore entries):
-    ``git status`` names only what the tiny params change, the committed ``dvc.lock`` and ``metrics.json``."""
+    ``git status`` names only what the tiny params change, the committed ``dvc.lock``, ``metrics.json`` and the
+    per-model ``metrics/<model>.json`` (the tiny params' models: new, changed, or a committed model's gone)."""
     out = run(smoke["a"], "git", "status", "--porcelain", "--untracked-files=all").stdout.splitlines()
-    assert {line[3:] for line in out} <= {"dvc.lock", "data/evaluate/metrics.json"}, out
+    changed = {line[3:] for line in out}
+    per_model = {p for p in changed if p.startswith("data/evaluate/metrics/") and p.endswith(".json")}
+    assert changed - per_model <= {"dvc.lock", "data/evaluate/metrics.json"}, out
 
 
 def test_run_records_beside_the_outputs(smoke):
@@ -172,10 +176,22 @@ def test_report_numbers_equal_metrics_json(smoke):
 
 
 def test_dvc_metrics_show_the_compact_summary(smoke):
-    shown = json.loads(run(smoke["a"], "dvc", "metrics", "show", "--json").stdout)
-    data = next(iter(shown.values()))["data"]["data/evaluate/metrics.json"]["data"]
-    n_values = sum(len(m) for m in data["models"].values()) + len(data["noise_ceiling"]) + 1
-    assert n_values == len(data["models"]) * (len(COMPACT_KEYS) + 1) + 4  # a few numbers per model, no breakdowns
+    """``dvc metrics show`` reads per model: one row per model (``data/evaluate/metrics/<model>.json``), the same
+    few columns each, the numbers of metrics.json (no longer a dvc metric), within 200 columns."""
+    from anavi.evaluation.dvc_metrics import MODEL_METRIC_KEYS
+
+    a = smoke["a"]
+    shown = json.loads(run(a, "dvc", "metrics", "show", "--json").stdout)
+    files = next(iter(shown.values()))["data"]
+    compact = json.loads((a / "data/evaluate/metrics.json").read_text())["models"]
+    assert sorted(files) == sorted(f"data/evaluate/metrics/{m}.json" for m in compact)
+    for path, f in files.items():
+        model = path.rsplit("/", 1)[1].removesuffix(".json")
+        assert set(f["data"]) <= set(MODEL_METRIC_KEYS) and {*COMPACT_KEYS} <= set(f["data"])  # None: not shown
+        shown_compact = {k: v for k, v in f["data"].items() if k in compact[model]}
+        assert shown_compact == {k: v for k, v in compact[model].items() if v is not None}
+    table = run(a, "dvc", "metrics", "show", env=tool_env(a, COLUMNS="200")).stdout.splitlines()
+    assert len(table) == 1 + len(compact) and max(map(len, table)) <= 200, table
 
 
 def test_report_says_what_the_recordings_and_the_planning_judge_are(smoke):
@@ -184,6 +200,8 @@ def test_report_says_what_the_recordings_and_the_planning_judge_are(smoke):
     assert "15 of them are synthetic" in md
     assert "judged by the simulator on an independent realisation of its maps" in md
     assert "In sample vs out of sample" in md
+    assert "**Exposure** is the listener's sound exposure level over the whole path" in md  # defined where used
+    assert "At lambda" not in md and "loud agreement" not in md.lower()
 
 
 def test_maps_rerun_comes_from_the_cache_with_the_same_bytes(smoke):

@@ -21,7 +21,8 @@ import pyarrow.parquet as pq
 import torch
 from PIL import Image
 
-from tests.integration.conftest import TINY_MODELS, run_cli
+from tests.support.params import TINY_MODELS
+from tests.support.projects import run_cli
 
 #: one model of each kind of fit (the closed forms, the MLP, the paper's image model, a direction-aware one)
 GUARDED = ("dislinreg", "distance_law", "oracle_geometry", "dirdismlp", "pano", "look_rgb")

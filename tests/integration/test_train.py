@@ -17,7 +17,8 @@ from anavi.io.runs import read_run_record
 from anavi.models.predict import load_checkpoint, predict_grid, predict_one
 from anavi.schemas import VIEWS, labels_schema
 from anavi.vision import decode_panorama
-from tests.integration.conftest import TINY_MODELS, run_cli
+from tests.support.params import TINY_MODELS
+from tests.support.projects import run_cli
 
 LABELS = labels_schema(PARAMETER_KEYS)
 

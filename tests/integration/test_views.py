@@ -14,8 +14,7 @@ from anavi.config import load_params
 from anavi.io import read_dataset, write_partition
 from anavi.schemas import POSES, VIEWS
 from anavi.vision import decode_panorama, ego_crop
-
-from .conftest import run_cli
+from tests.support.projects import run_cli
 
 
 def test_one_panorama_per_robot_position(pipeline):

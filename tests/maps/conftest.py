@@ -1,4 +1,5 @@
-"""A tiny project for the maps tests: box scenes (scenes table, meshes, layouts) and their grids."""
+"""A tiny project for the maps tests: box scenes (scenes table, meshes, layouts) and their grids, on the
+``maps`` variant of the tiny params (tests/support/params.py)."""
 
 from __future__ import annotations
 
@@ -8,27 +9,12 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
-from anavi.config import parse_params
 from anavi.io import write_table
 from anavi.scenes.boxes import shoebox, two_rooms
 from anavi.scenes.layout import SceneLayout
 from anavi.scenes.navigability import compute_navigability
 from anavi.schemas import SCENES
-
-#: Tiny settings: 300 rays and 0.3 s IRs, 16 x 64 px panoramas, about a dozen cells per scene.
-TINY = {
-    "rir": {"rlr": {"indirect_ray_count": 300, "max_ir_length_s": 0.3}},
-    "views": {"width_px": 16, "height_px": 16},
-    "maps": {"spacing_m": 1.0, "max_cells_per_scene": 14, "listeners_per_scene": 2, "robots_per_scene": 1,
-             "indirect_ray_count": 300, "reciprocity_checks": 2, "chunk_cells": 8,
-             "task_runner": {"kind": "sequential"}},
-}
-
-
-def tiny_params(**maps):
-    data = {k: dict(v) for k, v in TINY.items()}
-    data["maps"].update(maps)
-    return parse_params(data, "tiny")
+from tests.support.params import maps_params
 
 
 def _scene_row(sid: str, split: str, mesh, out: Path) -> dict:
@@ -51,7 +37,7 @@ def project(tmp_path_factory) -> Path:
     """``scenes/`` (two_rooms with a doorway: test; a shoebox: train) and ``poses/grids/``."""
     root = tmp_path_factory.mktemp("maps-project")
     scenes, poses = root / "scenes", root / "poses"
-    params = tiny_params()
+    params = maps_params()
     meshes = {"rooms_test": ("test", two_rooms(8.0, 4.0, 2.8, door=(1.0, 2.0))), "box_train": ("train", shoebox())}
     rows = []
     for sid, (split, mesh) in meshes.items():
@@ -66,7 +52,7 @@ def maps_dir(project) -> Path:
     """The maps stage run unit by unit (no Prefect) on the tiny project; returns its output folder."""
     from anavi import stages
 
-    params = tiny_params()
+    params = maps_params()
     settings = stages.MapsSettings.from_params(params)
     out = project / "maps"
     scenes = stages.plan_maps(params, project / "scenes", project / "poses")

@@ -25,7 +25,7 @@ from anavi.models.baselines import heuristic_db
 from anavi.models.predict import predict_one
 from anavi.models.train import ModelSpec, build_model
 from anavi.schemas import SCENES
-from tests.maps.conftest import tiny_params
+from tests.support.params import maps_params
 
 
 def test_stage_writes_maps_of_test_scenes_only(maps_dir, project):
@@ -120,7 +120,7 @@ def test_map_pictures(maps_dir, project):
 
 
 def test_given_anchors_are_used(project):
-    params = tiny_params(anchors=[{"scene_id": "rooms_test", "kind": "fixed_robot", "x": 6.0, "y": 3.0}])
+    params = maps_params(anchors=[{"scene_id": "rooms_test", "kind": "fixed_robot", "x": 6.0, "y": 3.0}])
     (scene,) = stages.plan_maps(params, project / "scenes", project / "poses")
     grid = load_grid(project / "poses", "rooms_test")
     robots = [scene.cells_ij[k] for kind, k in scene.anchors if kind == "fixed_robot"]
@@ -131,13 +131,13 @@ def test_given_anchors_are_used(project):
 def test_bad_input_is_a_clear_error(project, tmp_path):
     scenes, poses = project / "scenes", project / "poses"
     with pytest.raises(ValueError, match=r"maps\.scenes: scene 'box_train' is in split 'train'"):
-        stages.plan_maps(tiny_params(scenes=["box_train"]), scenes, poses)
+        stages.plan_maps(maps_params(scenes=["box_train"]), scenes, poses)
     with pytest.raises(ValueError, match=r"maps\.scenes: unknown scene 'nowhere'"):
-        stages.plan_maps(tiny_params(scenes=["nowhere"]), scenes, poses)
-    outside = tiny_params(anchors=[{"scene_id": "rooms_test", "kind": "fixed_listener", "x": 50.0, "y": 1.0}])
+        stages.plan_maps(maps_params(scenes=["nowhere"]), scenes, poses)
+    outside = maps_params(anchors=[{"scene_id": "rooms_test", "kind": "fixed_listener", "x": 50.0, "y": 1.0}])
     with pytest.raises(ValueError, match=r"maps\.anchors\[0\] \(rooms_test, fixed_listener\): .* outside the map"):
         stages.plan_maps(outside, scenes, poses)
-    other = tiny_params(anchors=[{"scene_id": "box_train", "kind": "fixed_robot", "x": 1.0, "y": 1.0}])
+    other = maps_params(anchors=[{"scene_id": "box_train", "kind": "fixed_robot", "x": 1.0, "y": 1.0}])
     with pytest.raises(ValueError, match=r"maps\.anchors\[0\]: scene 'box_train' is not among the maps' scenes"):
         stages.plan_maps(other, scenes, poses)
     only_train = tmp_path / "scenes"
@@ -146,11 +146,11 @@ def test_bad_input_is_a_clear_error(project, tmp_path):
     rows = [r for r in table.to_pylist() if r["split"] == "train"]
     write_table(pa.Table.from_pylist(rows, schema=SCENES), only_train / "scenes.parquet", SCENES)
     with pytest.raises(ValueError, match="no test scene"):
-        stages.plan_maps(tiny_params(), only_train, poses)
+        stages.plan_maps(maps_params(), only_train, poses)
 
 
 def test_simulate_level_map_for_any_anchor(project):
-    params = tiny_params()
+    params = maps_params()
     cells = np.array([[20, 20], [20, 40], [20, 60]])
     lm = stages.simulate_level_map(params, project / "scenes", project / "poses", "rooms_test", "fixed_listener",
                                    (2.0, 2.0), cells_ij=cells)

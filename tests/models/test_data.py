@@ -10,7 +10,7 @@ from anavi.io import write_partition
 from anavi.models.data import IMAGENET_MEAN, IMAGENET_STD, AnpDataset, DataError, load_split
 from anavi.models.train import ModelSpec
 from anavi.schemas import VIEWS
-from tests.models import LABELS, make_tables
+from tests.support.tables import LABELS, make_tables
 
 
 def spec(name, **kw):

@@ -11,7 +11,7 @@ import torch
 from anavi.models.data import AnpDataset
 from anavi.models.features import CACHE_ENV, dataset_features
 from anavi.models.train import ModelSpec, build_model
-from tests.models import make_tables
+from tests.support.tables import make_tables
 
 
 def _pair(name_anp: str, name_look: str):

@@ -9,7 +9,7 @@ from anavi.models.data import AnpDataset
 from anavi.models.predict import load_checkpoint, predict_gains_of, predict_one_gains
 from anavi.models.train import ModelSpec, train_model
 from anavi.vision import decode_panorama
-from tests.models import make_tables
+from tests.support.tables import make_tables
 
 KEYS = gain_keys(GAIN_BANDS_HZ)
 SLOPES = np.linspace(-22.0, -16.0, len(KEYS))  # dB per decade of distance, per band

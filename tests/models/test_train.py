@@ -9,7 +9,7 @@ import torch
 from anavi.models.data import AnpDataset
 from anavi.models.predict import load_checkpoint, predict, predict_one
 from anavi.models.train import CheckpointError, ModelSpec, train_model
-from tests.models import make_tables
+from tests.support.tables import make_tables
 
 
 def spec(name, **kw):

@@ -20,7 +20,7 @@ from anavi.planning import (
     field_from_rasters,
     plan_path,
 )
-from tests.planning.conftest import ACTIONS, make_grid
+from tests.support.planning import ACTIONS, make_grid
 
 
 def corridor(length_cells: int = 52):

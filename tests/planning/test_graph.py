@@ -9,7 +9,7 @@ from scipy.sparse.csgraph import connected_components
 
 from anavi.planning import PlanningError, build_graph
 from anavi.scenes.navigability import nav_graph
-from tests.planning.conftest import make_grid, two_route_scene
+from tests.support.planning import make_grid, two_route_scene
 
 
 def test_stride_one_is_the_grid_graph():

@@ -23,7 +23,7 @@ from anavi.planning import (
     get_preset,
     plan_path,
 )
-from tests.planning.conftest import ACTIONS, make_grid, two_route_scene
+from tests.support.planning import ACTIONS, make_grid, two_route_scene
 
 VMAX = max(a.speed_m_s for a in ACTIONS)
 

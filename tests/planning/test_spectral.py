@@ -19,7 +19,7 @@ from anavi.planning import (
     plan_path,
 )
 from anavi.planning.actions import with_spectra
-from tests.planning.conftest import ACTIONS, make_grid
+from tests.support.planning import ACTIONS, make_grid
 
 BANDS = len(GAIN_BANDS_HZ)
 

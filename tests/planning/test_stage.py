@@ -23,7 +23,7 @@ from anavi.config import PlanParams
 from anavi.maps import LevelMap
 from anavi.planning.graph import PlanningError
 from anavi.stages.plan import finish_plan, load_actions, path_planning_units, plan_scene
-from tests.planning.conftest import two_route_scene
+from tests.support.planning import two_route_scene
 
 SCENE = "tworoute_0000"
 
@@ -179,7 +179,7 @@ def test_maps_without_a_realisation_are_judged_in_sample(two_routes):
     from anavi.planning.cost import Listener, field_from_rasters
     from anavi.planning.evaluate import Triple, evaluate_triple
     from anavi.planning.graph import build_graph
-    from tests.planning.conftest import ACTIONS
+    from tests.support.planning import ACTIONS
 
     grid, max_db, lxy, start, goal = two_routes
     graph = build_graph(grid, 0.2, 0.2)

@@ -32,9 +32,9 @@ from anavi.schemas import (
     SPECTRUM_BAND_TAGS,
 )
 from anavi.stages.recordings import calibrate_recordings, calibration_for, plan_recordings, process_recording
+from tests.support.projects import DEMO
 
 from . import synth
-from .conftest import DEMO
 
 FS = 16000
 TAGS = tuple(band_tag(fc) for fc in GAIN_BANDS_HZ)

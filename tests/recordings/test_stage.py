@@ -13,9 +13,9 @@ import soundfile as sf
 
 from anavi.io import read_table
 from anavi.schemas import ACTION_PROFILES, MANIFEST_REQUIRED_COLUMNS, RECORDINGS, RECORDINGS_COMPARISON
+from tests.support.projects import run_cli, write_params
 
 from . import synth
-from .conftest import run_cli, write_params
 
 
 def test_demo_session(demo_project, prefect_server, capsys):
@@ -99,8 +99,8 @@ def test_bad_input_rows_are_reported_and_the_others_processed(tmp_path, prefect_
         f"good.wav,{common},tone,calmissing,cal_gone.wav,94",        # 11
     ]
     (d / "manifest.csv").write_text(",".join(cols) + "\n" + "\n".join(lines) + "\n")
-    write_params(tmp_path, {"manifest": "data/rec/manifest.csv", "compare": {"model": "none"},
-                            "task_runner": {"kind": "threads", "workers": 2}})
+    write_params(tmp_path, {"recordings": {"manifest": "data/rec/manifest.csv", "compare": {"model": "none"},
+                                           "task_runner": {"kind": "threads", "workers": 2}}})
     assert run_cli(tmp_path, "recordings") == 0
     out = tmp_path / "data" / "recordings"
     rec = read_table(out / "recordings.parquet", RECORDINGS).to_pandas().set_index("recording_id")
@@ -133,7 +133,7 @@ def test_empty_manifest_gives_empty_valid_outputs(tmp_path, prefect_server):
     d = tmp_path / "data" / "rec"
     d.mkdir(parents=True)
     (d / "manifest.csv").write_text(",".join(MANIFEST_REQUIRED_COLUMNS) + "\n")
-    write_params(tmp_path, {"manifest": "data/rec/manifest.csv", "task_runner": {"kind": "sequential"}})
+    write_params(tmp_path, {"recordings": {"manifest": "data/rec/manifest.csv", "task_runner": {"kind": "sequential"}}})
     assert run_cli(tmp_path, "recordings") == 0
     out = tmp_path / "data" / "recordings"
     assert read_table(out / "recordings.parquet", RECORDINGS).num_rows == 0
@@ -146,13 +146,13 @@ def test_missing_column_is_a_stage_error_naming_it(tmp_path, capsys):
     d = tmp_path / "data" / "rec"
     d.mkdir(parents=True)
     (d / "manifest.csv").write_text(",".join(c for c in MANIFEST_REQUIRED_COLUMNS if c != "direction") + "\n")
-    write_params(tmp_path, {"manifest": "data/rec/manifest.csv"})
+    write_params(tmp_path, {"recordings": {"manifest": "data/rec/manifest.csv"}})
     assert run_cli(tmp_path, "recordings") == 2
     err = capsys.readouterr().err
     assert "anavi recordings: error:" in err and "missing column 'direction'" in err and "manifest.csv" in err
     assert not (tmp_path / "data" / "recordings").exists()
-    write_params(tmp_path, {"manifest": "data/rec/manifest.csv", "compare": {"model": "checkpoint",
-                                                                            "checkpoint": "data/train/x/best.pt"}})
+    write_params(tmp_path, {"recordings": {"manifest": "data/rec/manifest.csv",
+                                           "compare": {"model": "checkpoint", "checkpoint": "data/train/x/best.pt"}}})
     (d / "manifest.csv").write_text(",".join(MANIFEST_REQUIRED_COLUMNS) + "\n")
     assert run_cli(tmp_path, "recordings") == 2
     assert "data/train/x/best.pt not found" in capsys.readouterr().err

@@ -21,29 +21,9 @@ from anavi.semantics.materials import MATERIAL_NAMES, SURFACE_ID_BASE, material
 from anavi.semantics.mesh import SceneMesh
 from anavi.stages.rir import RirChunk, rir_unit_key
 from anavi.stages.scenes import SceneSpec, build_scene
+from tests.support.acoustics import write_room_obj
 
 PANEL = [0.3, 0.6, 0.9, 0.9, 0.8, 0.7]
-
-
-def write_room_obj(path: Path, groups: dict[str, str]) -> Path:
-    """A 6 x 5 x 3 m shoebox of solid slabs as an OBJ with one ``g`` group per category name given
-    (``{"wall": "Walls", ...}``); the wall slabs at x = 0 and x = 6 (boxes 3 and 4 of
-    :func:`~anavi.scenes.boxes.shell_boxes`, 24 triangles) form their own group ``Panel``."""
-    mesh = shoebox(6, 5, 3)
-    cats = np.asarray(MPCAT40)[mesh.category_id]
-    box = np.arange(len(mesh.faces)) // 12
-    lines = [f"v {float(v[0])!r} {float(v[1])!r} {float(v[2])!r}" for v in mesh.vertices]
-    for cat, name in groups.items():
-        sel = cats == cat
-        if cat == "wall":
-            panel = sel & ((box == 2) | (box == 3))
-            lines.append("g Panel")
-            lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in mesh.faces[panel]]
-            sel = sel & ~panel
-        lines.append(f"g {name}")
-        lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in mesh.faces[sel]]
-    path.write_text("\n".join(lines) + "\n")
-    return path
 
 
 MAPPING = f"""names:
