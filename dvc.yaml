@@ -26,6 +26,7 @@ stages:
       - anavi/png.py
       - anavi/quantise.py
       - anavi/stages/__init__.py
+      - anavi/stages/registry.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
@@ -74,6 +75,7 @@ stages:
       - anavi/png.py
       - anavi/quantise.py
       - anavi/stages/__init__.py
+      - anavi/stages/registry.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
@@ -122,6 +124,7 @@ stages:
       - anavi/png.py
       - anavi/quantise.py
       - anavi/stages/__init__.py
+      - anavi/stages/registry.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
@@ -131,7 +134,7 @@ stages:
       - anavi/acoustics/backends
       - anavi/acoustics/label_quality.py
       - anavi/acoustics/material_assignment.py
-      - anavi/acoustics/storage.py
+      - anavi/acoustics/ir_codec.py
       - anavi/stages/rir.py
       - flows/rir.py
       - anavi/acoustics/ir.py
@@ -139,7 +142,7 @@ stages:
       - anavi/acoustics/transfer.py
       - anavi/acoustics/weighting.py
       - anavi/scenes/__init__.py
-      - anavi/scenes/boxes.py
+      - anavi/scenes/analytic_boxes.py
     params:
       - rir.backend
       - rir.rlr
@@ -168,6 +171,7 @@ stages:
       - anavi/png.py
       - anavi/quantise.py
       - anavi/stages/__init__.py
+      - anavi/stages/registry.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
@@ -180,7 +184,7 @@ stages:
       - anavi/acoustics/label_quality.py
       - anavi/acoustics/labels.py
       - anavi/acoustics/levels.py
-      - anavi/acoustics/storage.py
+      - anavi/acoustics/ir_codec.py
       - anavi/acoustics/weighting.py
       - anavi/stages/labels.py
       - flows/labels.py
@@ -215,6 +219,7 @@ stages:
       - anavi/png.py
       - anavi/quantise.py
       - anavi/stages/__init__.py
+      - anavi/stages/registry.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
@@ -257,6 +262,7 @@ stages:
       - anavi/png.py
       - anavi/quantise.py
       - anavi/stages/__init__.py
+      - anavi/stages/registry.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
@@ -307,6 +313,7 @@ stages:
       - anavi/png.py
       - anavi/quantise.py
       - anavi/stages/__init__.py
+      - anavi/stages/registry.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
@@ -327,13 +334,13 @@ stages:
       - anavi/acoustics/labels.py
       - anavi/acoustics/levels.py
       - anavi/acoustics/material_assignment.py
-      - anavi/acoustics/storage.py
+      - anavi/acoustics/ir_codec.py
       - anavi/acoustics/weighting.py
       - anavi/stages/maps.py
       - flows/maps.py
       - anavi/acoustics/transfer.py
       - anavi/acoustics/label_quality.py
-      - anavi/scenes/boxes.py
+      - anavi/scenes/analytic_boxes.py
       - anavi/stages/rir.py
     params:
       - maps.scenes
@@ -392,6 +399,7 @@ stages:
       - anavi/plotting.py
       - anavi/png.py
       - anavi/stages/__init__.py
+      - anavi/stages/registry.py
       - flows/__init__.py
       - flows/runner.py
       - flows/api.py
@@ -451,6 +459,7 @@ stages:
         - anavi/acoustics/levels.py
         - anavi/acoustics/weighting.py
         - anavi/stages/__init__.py
+        - anavi/stages/registry.py
         - anavi/stages/train.py
         - flows/__init__.py
         - flows/runner.py
@@ -481,6 +490,7 @@ stages:
       - anavi/png.py
       - anavi/quantise.py
       - anavi/stages/__init__.py
+      - anavi/stages/registry.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
@@ -501,7 +511,7 @@ stages:
       - anavi/acoustics/ir.py
       - anavi/acoustics/labels.py
       - anavi/acoustics/levels.py
-      - anavi/acoustics/storage.py
+      - anavi/acoustics/ir_codec.py
       - anavi/acoustics/weighting.py
       - anavi/stages/plan.py
       - flows/plan.py
@@ -552,6 +562,7 @@ stages:
       - anavi/png.py
       - anavi/quantise.py
       - anavi/stages/__init__.py
+      - anavi/stages/registry.py
       - anavi/stages/common.py
       - flows/__init__.py
       - flows/runner.py
@@ -573,7 +584,7 @@ stages:
       - anavi/acoustics/label_histogram.py
       - anavi/acoustics/labels.py
       - anavi/acoustics/levels.py
-      - anavi/acoustics/storage.py
+      - anavi/acoustics/ir_codec.py
       - anavi/acoustics/weighting.py
       - anavi/stages/evaluate.py
       - anavi/stages/train.py

@@ -35,8 +35,8 @@ sys.path.insert(0, str(ROOT))
 
 from _results import machine, update_section  # noqa: E402
 
+from anavi.acoustics.ir_codec import decode_ir  # noqa: E402
 from anavi.acoustics.labels import max_db, parameter_keys  # noqa: E402
-from anavi.acoustics.storage import decode_ir  # noqa: E402
 from anavi.config import load_params  # noqa: E402
 from anavi.evaluation.claims import _log_ratio_se, pair_errors, scene_sums, vision_claims  # noqa: E402
 from anavi.io import read_dataset, read_table, samples_dir  # noqa: E402

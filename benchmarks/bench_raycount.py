@@ -1,6 +1,6 @@
 """Ray-count study of the RLR backend: label bias, label noise and cost per labelled sample.
 
-Scene: :func:`anavi.scenes.boxes.three_rooms` (13 x 8.5 m flat, 4 rooms joined by
+Scene: :func:`anavi.scenes.analytic_boxes.three_rooms` (13 x 8.5 m flat, 4 rooms joined by
 doorways, 5 furniture boxes; 240 triangles, database materials).  13 robot-listener pairs (robot
 0.3 m, listener 1.5 m above the floor) from 2 robot positions (all listeners of a robot share one
 engine context, as in the pipeline): 4 in the same room, 4 in another room with line of sight through
@@ -43,7 +43,7 @@ from anavi.acoustics.backends.pra import PyroomacousticsBackend, wall_polygons
 from anavi.acoustics.backends.rlr import RlrBackend
 from anavi.acoustics.material_assignment import MaterialTable
 from anavi.config import PyroomacousticsParams, RlrParams
-from anavi.scenes.boxes import three_rooms
+from anavi.scenes.analytic_boxes import three_rooms
 
 try:
     from anavi.acoustics.labels import max_db as _max_db

@@ -1,6 +1,6 @@
 """RIR and labels: throughput of the rir/labels stage code and bytes per sample of their shards.
 
-Two multi-room scenes: :func:`anavi.scenes.boxes.three_rooms` (13 x 8.5 m flat, 4 rooms, 240
+Two multi-room scenes: :func:`anavi.scenes.analytic_boxes.three_rooms` (13 x 8.5 m flat, 4 rooms, 240
 triangles) and a procedural home (``generate_scene(ScenesParams(), "home", "home_bench", 3)``).
 Robot/listener pairs come from the ``poses`` library code (``compute_navigability`` +
 ``sample_poses``, default ``PosesParams``): 3 robot positions x 10 listeners per scene.  Each backend
@@ -63,7 +63,7 @@ from anavi.acoustics.backends.rlr import RlrBackend, material_database
 from anavi.acoustics.labels import PARAMETER_KEYS, parameter_keys
 from anavi.acoustics.material_assignment import MaterialTable
 from anavi.config import LabelsParams, PosesParams, PyroomacousticsParams, RirParams, RlrParams, ScenesParams
-from anavi.scenes.boxes import three_rooms
+from anavi.scenes.analytic_boxes import three_rooms
 from anavi.scenes.navigability import compute_navigability
 from anavi.scenes.procedural import generate_scene
 from anavi.scenes.sampling import sample_poses

@@ -14,14 +14,17 @@ from prefect import flow
 
 from anavi.config import load_params
 from anavi.stages.ablations import ABLATIONS_FILE, prepare_ablations
+from anavi.stages.registry import STAGES
 from anavi.stages.train import train_run
 from flows.evaluate import evaluate
 
+STAGE = STAGES["ablations"]
+
 
 @flow(name="ablations")
-def ablations(params_path: str = "params.yaml", overlay_path: str = ABLATIONS_FILE, labels_dir: str = "data/labels",
-              views_dir: str = "data/views", poses_dir: str = "data/poses", train_dir: str = "data/train",
-              out_dir: str = "data/ablations", progress: bool = False) -> dict[str, Any]:
+def ablations(params_path: str = "params.yaml", overlay_path: str = ABLATIONS_FILE, labels_dir: str = STAGE.path("labels"),
+              views_dir: str = STAGE.path("views"), poses_dir: str = STAGE.path("poses"), train_dir: str = STAGE.path("train"),
+              out_dir: str = STAGE.out, progress: bool = False) -> dict[str, Any]:
     """Train every model of ``overlay_path`` into ``out_dir/train/<key>`` and evaluate them with the reference
     candidates (copied from ``train_dir``) into ``out_dir/evaluate``.
 

@@ -19,7 +19,10 @@ from prefect.cache_policies import NO_CACHE
 
 from anavi import stages
 from anavi.config import EvaluateParams
+from anavi.stages.registry import STAGES
 from flows.runner import map_with_progress, retrying, stage_flow, stage_params, stage_run
+
+STAGE = STAGES["evaluate"]
 
 log = logging.getLogger("anavi")
 
@@ -38,10 +41,10 @@ def maps_task(scene_id: str, cfg: EvaluateParams, checkpoints: dict, maps_dir: s
 
 @flow(name="evaluate")
 @stage_flow("evaluate")
-def evaluate(params_path: str = "params.yaml", labels_dir: str = "data/labels", views_dir: str = "data/views",
-             poses_dir: str = "data/poses", train_dir: str = "data/train", maps_dir: str = "data/maps",
-             scenes_dir: str = "data/scenes", rir_dir: str = "data/rir", recordings_dir: str = "data/recordings",
-             out_dir: str = "data/evaluate",
+def evaluate(params_path: str = "params.yaml", labels_dir: str = STAGE.path("labels"), views_dir: str = STAGE.path("views"),
+             poses_dir: str = STAGE.path("poses"), train_dir: str = STAGE.path("train"), maps_dir: str = STAGE.path("maps"),
+             scenes_dir: str = STAGE.path("scenes"), rir_dir: str = STAGE.path("rir"), recordings_dir: str = STAGE.path("recordings"),
+             out_dir: str = STAGE.out,
              overrides: dict[str, Any] | None = None) -> dict:
     """Every trained model on the held-out split: metrics, tables, figures and acoustic maps.
 

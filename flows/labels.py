@@ -13,7 +13,10 @@ from prefect import flow, task
 
 from anavi import stages
 from anavi.config import LabelsParams, TaskRunnerParams
-from flows.runner import map_with_progress, stage_flow, stage_params, stage_run
+from anavi.stages.registry import STAGES
+from flows.runner import run_stage, stage_flow
+
+STAGE = STAGES["labels"]
 
 
 @task(name="label-partition", task_run_name="label-partition-{part[0]}-{part[1]}")
@@ -24,8 +27,8 @@ def label_partition_task(part: tuple[str, str], cfg: LabelsParams, rir_dir: str,
 
 @flow(name="labels")
 @stage_flow("labels")
-def labels(params_path: str = "params.yaml", rir_dir: str = "data/rir", poses_dir: str = "data/poses",
-           out_dir: str = "data/labels", overrides: dict[str, Any] | None = None) -> list[dict]:
+def labels(params_path: str = "params.yaml", rir_dir: str = STAGE.path("rir"), poses_dir: str = STAGE.path("poses"),
+           out_dir: str = STAGE.out, overrides: dict[str, Any] | None = None) -> list[dict]:
     """Max-dB labels and acoustic parameters of every IR of the ``rir`` stage (one task per scene).
 
     Parameters
@@ -46,19 +49,22 @@ def labels(params_path: str = "params.yaml", rir_dir: str = "data/rir", poses_di
     list of dict
         One summary per (split, scene) partition: samples, rejected IRs.
     """
-    params, ptag = stage_params(params_path, "labels", overrides)
-    cfg = params.labels
     # absolute paths: a task may run in another process or on another machine
-    rir_path, poses_path, out = Path(rir_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
-    parts = stages.plan_labels(rir_path)
-    checks = stages.label_checks(cfg, rir_path, poses_path)
+    rir_path, poses_path = Path(rir_dir).resolve(), Path(poses_dir).resolve()
+    checks: dict = {}
+
+    def plan(params) -> list[tuple[str, str]]:
+        parts = stages.plan_labels(rir_path)
+        checks.update(stages.label_checks(params.labels, rir_path, poses_path))  # before any partition
+        return parts
+
     threads = TaskRunnerParams(kind="threads", workers=os.cpu_count() or 1)  # labels are cheap; numpy frees the GIL
-    with stage_run("labels", ptag, out, threads) as (tmp, runner):
-        summaries = map_with_progress(runner, label_partition_task, parts, "labels", "scene", key=lambda p: p[1],
-                                      scene=lambda p: p[1], cfg=cfg, rir_dir=str(rir_path), poses_dir=str(poses_path),
-                                      out_dir=str(tmp), corrections=checks["corrections"])
-        stages.finish_labels(summaries, cfg, tmp, checks)
-    return summaries
+    run = run_stage("labels", label_partition_task, params_path, out_dir, overrides, plan=plan,
+                    unit_kwargs=lambda p, tmp: {"cfg": p.labels, "rir_dir": str(rir_path), "poses_dir": str(poses_path),
+                                                "out_dir": str(tmp), "corrections": checks["corrections"]},
+                    finish=lambda rows, p, tmp: stages.finish_labels(rows, p.labels, tmp, checks),
+                    key=lambda p: p[1], scene=lambda p: p[1], task_runner=lambda p: threads, retry=False)
+    return run.rows
 
 
 if __name__ == "__main__":

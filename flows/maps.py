@@ -17,7 +17,10 @@ from prefect import flow, task
 from prefect.cache_policies import CacheKeyFnPolicy
 
 from anavi import stages
+from anavi.stages.registry import STAGES
 from flows.runner import retrying, run_cached_chunks, stage_flow, stage_params, stage_run
+
+STAGE = STAGES["maps"]
 
 log = logging.getLogger("anavi")
 
@@ -34,8 +37,8 @@ def maps_unit_task(unit: stages.MapsUnit, settings: stages.MapsSettings) -> dict
 
 @flow(name="maps")
 @stage_flow("maps")
-def maps(params_path: str = "params.yaml", scenes_dir: str = "data/scenes", poses_dir: str = "data/poses",
-         out_dir: str = "data/maps", overrides: dict[str, Any] | None = None) -> dict:
+def maps(params_path: str = "params.yaml", scenes_dir: str = STAGE.path("scenes"), poses_dir: str = STAGE.path("poses"),
+         out_dir: str = STAGE.out, overrides: dict[str, Any] | None = None) -> dict:
     """Acoustic maps of the chosen test scenes (simulator levels per coarse cell, a panorama per cell).
 
     Parameters

@@ -13,7 +13,10 @@ from prefect import flow, task
 
 from anavi.config import PlanParams
 from anavi.stages import plan as plan_stage
+from anavi.stages.registry import STAGES
 from flows.runner import map_with_progress, stage_flow, stage_params, stage_run
+
+STAGE = STAGES["plan"]
 
 log = logging.getLogger("anavi")
 
@@ -26,9 +29,9 @@ def plan_scene_task(unit: dict, cfg: PlanParams, max_step_m: float, poses_dir: s
 
 @flow(name="plan")
 @stage_flow("plan")
-def plan(params_path: str = "params.yaml", poses_dir: str = "data/poses", maps_dir: str = "data/maps",
-         train_dir: str = "data/train", recordings_dir: str | None = "data/recordings", out_dir: str = "data/plan",
-         overrides: dict[str, Any] | None = None, scenes_dir: str | None = "data/scenes") -> dict:
+def plan(params_path: str = "params.yaml", poses_dir: str = STAGE.path("poses"), maps_dir: str = STAGE.path("maps"),
+         train_dir: str = STAGE.path("train"), recordings_dir: str | None = STAGE.path("recordings"), out_dir: str = STAGE.out,
+         overrides: dict[str, Any] | None = None, scenes_dir: str | None = STAGE.path("scenes")) -> dict:
     """The noise-aware planner on the listeners of the ``maps`` stage, judged by the simulator.
 
     Parameters

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import logging
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +12,10 @@ from prefect import flow, task
 
 from anavi import stages
 from anavi.config import PosesParams
-from flows.runner import map_with_progress, retrying, stage_flow, stage_params, stage_run
+from anavi.stages.registry import STAGES
+from flows.runner import run_stage, stage_flow
+
+STAGE = STAGES["poses"]
 
 log = logging.getLogger("anavi")
 
@@ -25,7 +27,7 @@ def build_poses_task(scene: dict, cfg: PosesParams, scenes_dir: str, out_dir: st
 
 @flow(name="poses")
 @stage_flow("poses")
-def poses(params_path: str = "params.yaml", scenes_dir: str = "data/scenes", out_dir: str = "data/poses",
+def poses(params_path: str = "params.yaml", scenes_dir: str = STAGE.path("scenes"), out_dir: str = STAGE.out,
           overrides: dict[str, Any] | None = None) -> str:
     """Navigability grids and robot/listener samples of every scene of the ``scenes`` stage.
 
@@ -45,20 +47,15 @@ def poses(params_path: str = "params.yaml", scenes_dir: str = "data/scenes", out
     str
         The absolute path of ``out_dir``.
     """
-    params, ptag = stage_params(params_path, "poses", overrides)
-    cfg = params.poses
-    # absolute paths: a task may run in another process or on another machine
-    scenes_path, out = Path(scenes_dir).resolve(), Path(out_dir).resolve()
-    rows_in = stages.plan_poses(scenes_path)
-    t0 = time.perf_counter()
-    with stage_run("poses", ptag, out, cfg.task_runner) as (tmp, runner):
-        rows = map_with_progress(runner, retrying(build_poses_task, cfg.task_runner), rows_in, "poses", "scene",
-                                 key=lambda s: s["scene_id"], scene=lambda s: s["scene_id"], cfg=cfg,
-                                 scenes_dir=str(scenes_path), out_dir=str(tmp))
-        stages.finish_poses(rows, cfg, tmp)
-    n = sum(r["n_samples"] for r in rows)
-    log.info("poses: wrote %d samples of %d scenes to %s in %.1f s", n, len(rows), out, time.perf_counter() - t0)
-    return str(out)
+    scenes_path = Path(scenes_dir).resolve()  # absolute: a task may run in another process or on another machine
+    run = run_stage("poses", build_poses_task, params_path, out_dir, overrides,
+                    plan=lambda p: stages.plan_poses(scenes_path),
+                    unit_kwargs=lambda p, tmp: {"cfg": p.poses, "scenes_dir": str(scenes_path), "out_dir": str(tmp)},
+                    finish=lambda rows, p, tmp: stages.finish_poses(rows, p.poses, tmp),
+                    key=lambda s: s["scene_id"], scene=lambda s: s["scene_id"])
+    n = sum(r["n_samples"] for r in run.rows)
+    log.info("poses: wrote %d samples of %d scenes to %s in %.1f s", n, len(run.rows), run.out, run.seconds)
+    return str(run.out)
 
 
 if __name__ == "__main__":

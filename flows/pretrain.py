@@ -20,7 +20,10 @@ from prefect import flow
 from anavi.config import PretrainParams
 from anavi.io import staged_dir
 from anavi.stages.pretrain import pretrain_run
+from anavi.stages.registry import STAGES
 from flows.runner import stage_flow, stage_params
+
+STAGE = STAGES["pretrain"]
 
 
 def run_pretrain(cfg: PretrainParams, views_dir: str | Path, out_dir: str | Path, progress: bool = True) -> dict:
@@ -31,7 +34,7 @@ def run_pretrain(cfg: PretrainParams, views_dir: str | Path, out_dir: str | Path
 
 @flow(name="pretrain")
 @stage_flow("pretrain")
-def pretrain(params_path: str = "params.yaml", views_dir: str = "data/views", out_dir: str = "data/pretrain",
+def pretrain(params_path: str = "params.yaml", views_dir: str = STAGE.path("views"), out_dir: str = STAGE.out,
              progress: bool = False, overrides: dict[str, Any] | None = None) -> dict:
     """Pretrain the image encoder (per-pixel depth and category from RGB, depth or RGB-D) on the train split's
     panoramas of the ``views`` stage.

@@ -14,7 +14,10 @@ from prefect import flow, task
 from anavi import stages
 from anavi.config import RecordingsParams
 from anavi.recordings.manifest import ManifestRow
+from anavi.stages.registry import STAGES
 from flows.runner import map_with_progress, retrying, stage_flow, stage_params, stage_run
+
+STAGE = STAGES["recordings"]
 
 log = logging.getLogger("anavi")
 
@@ -27,7 +30,7 @@ def recording_task(item: tuple[ManifestRow, dict | None], cfg: RecordingsParams,
 
 @flow(name="recordings")
 @stage_flow("recordings")
-def recordings(params_path: str = "params.yaml", manifest: str | None = None, out_dir: str = "data/recordings",
+def recordings(params_path: str = "params.yaml", manifest: str | None = None, out_dir: str = STAGE.out,
                root: str = ".", overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """Trim, calibrate and level every recording of a manifest; action profiles and the comparison with
     a model.

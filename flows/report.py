@@ -12,15 +12,18 @@ from prefect import flow
 
 from anavi import stages
 from anavi.io import staged_dir
+from anavi.stages.registry import STAGES
 from flows.runner import stage_flow, stage_params
+
+STAGE = STAGES["report"]
 
 
 @flow(name="report")
 @stage_flow("report")
-def report(params_path: str = "params.yaml", evaluate_dir: str = "data/evaluate", train_dir: str | None = "data/train",
-           recordings_dir: str | None = "data/recordings", plan_dir: str | None = "data/plan",
-           labels_dir: str | None = "data/labels", pretrain_dir: str | None = "data/pretrain",
-           ablations_dir: str | None = "data/ablations/evaluate", out_dir: str = "data/report", overrides: dict[str, Any] | None = None) -> dict:
+def report(params_path: str = "params.yaml", evaluate_dir: str = STAGE.path("evaluate"), train_dir: str | None = STAGE.path("train"),
+           recordings_dir: str | None = STAGE.path("recordings"), plan_dir: str | None = STAGE.path("plan"),
+           labels_dir: str | None = STAGE.path("labels"), pretrain_dir: str | None = STAGE.path("pretrain"),
+           ablations_dir: str | None = STAGE.path("ablations"), out_dir: str = STAGE.out, overrides: dict[str, Any] | None = None) -> dict:
     """``report.md``, a self-contained ``report.html`` and ``figures/`` from the pipeline's outputs.
 
     Parameters

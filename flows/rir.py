@@ -25,7 +25,10 @@ from prefect.cache_policies import CacheKeyFnPolicy
 
 from anavi import stages
 from anavi.config import RirParams
+from anavi.stages.registry import STAGES
 from flows.runner import retrying, run_cached_chunks, stage_flow, stage_params, stage_run
+
+STAGE = STAGES["rir"]
 
 log = logging.getLogger("anavi")
 
@@ -55,8 +58,8 @@ def simulate_chunk_task(chunk: stages.RirChunk, cfg: RirParams):
 
 @flow(name="rir")
 @stage_flow("rir")
-def rir(params_path: str = "params.yaml", poses_dir: str = "data/poses", scenes_dir: str = "data/scenes",
-        out_dir: str = "data/rir", overrides: dict[str, Any] | None = None) -> dict:
+def rir(params_path: str = "params.yaml", poses_dir: str = STAGE.path("poses"), scenes_dir: str = STAGE.path("scenes"),
+        out_dir: str = STAGE.out, overrides: dict[str, Any] | None = None) -> dict:
     """Room impulse responses of every robot/listener pair of the ``poses`` stage.
 
     Parameters

@@ -16,6 +16,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Self
 
@@ -27,6 +28,7 @@ from tqdm.auto import tqdm
 
 from anavi.config import Params, TaskRunnerParams, block_hash, load_params
 from anavi.io import staged_dir
+from anavi.stages.registry import STAGES
 from flows import cluster
 from flows.api import ApiWatchdog, one_line
 
@@ -97,6 +99,56 @@ def stage_run(stage: str, params_tag: str, out_dir: Path,
     with tags(f"stage:{stage}", params_tag), ApiWatchdog(stage, PREFECT_API_URL.value()), \
             staged_dir(out_dir) as tmp, fan_out(task_runner) as runner:
         yield tmp, runner
+
+
+# ------------------------------------------------------------------------------------ the shared body
+@dataclass(frozen=True)
+class StageRun:
+    """What :func:`run_stage` did: the validated params, the output folder (absolute), the units' results in
+    the plan's order, what the finish function returned and the seconds from the end of the plan to the end
+    of the finish."""
+
+    params: Params
+    out: Path
+    rows: list[Any]
+    finished: Any
+    seconds: float
+
+
+def run_stage(name: str, task: Task, params_path: str, out_dir: str, overrides: dict[str, Any] | None, *,
+              plan: Callable[[Params], Sequence[Any]], unit_kwargs: Callable[[Params, Path], dict[str, Any]],
+              finish: Callable[[list[Any], Params, Path], Any], key: Callable[[Any], str] = str,
+              scene: Callable[[Any], str | None] | None = None,
+              task_runner: Callable[[Params], TaskRunnerParams] | None = None, retry: bool = True) -> StageRun:
+    """The body of a stage flow that fans one task out per unit: params -> plan -> run -> map -> finish.
+
+    The stage's registry entry (:data:`anavi.stages.registry.STAGES`) names the progress bar's unit and the
+    params field of the task runner (``task_runner`` overrides it); ``plan(params)`` lists the units,
+    ``task(unit, **unit_kwargs(params, staging folder))`` does one (with the runner's retries on transient
+    errors unless ``retry`` is False) and ``finish(results, params, staging folder)`` writes the stage's
+    tables; the staging folder replaces ``out_dir`` when every unit and the finish succeeded.
+    """
+    entry = STAGES[name]
+    params, ptag = stage_params(params_path, name, overrides)
+    # absolute paths: a task may run in another process or on another machine
+    out = Path(out_dir).resolve()
+    units = plan(params)
+    t0 = time.perf_counter()
+    runner_cfg = task_runner(params) if task_runner is not None else _field(params, entry.task_runner)
+    with stage_run(name, ptag, out, runner_cfg) as (tmp, runner):
+        rows = map_with_progress(runner, retrying(task, runner_cfg) if retry else task, units, name,
+                                 entry.unit_label, key=key, scene=scene, **unit_kwargs(params, tmp))
+        finished = finish(rows, params, tmp)
+    return StageRun(params, out, rows, finished, time.perf_counter() - t0)
+
+
+def _field(params: Params, dotted: str | None) -> TaskRunnerParams:
+    if dotted is None:
+        raise ValueError("the stage has no task_runner field in the registry: pass task_runner")
+    value: Any = params
+    for part in dotted.split("."):
+        value = getattr(value, part)
+    return value
 
 
 # ------------------------------------------------------------------------------------ task runners

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import logging
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +12,10 @@ from prefect import flow, task
 
 from anavi import stages
 from anavi.config import ScenesParams
-from flows.runner import map_with_progress, retrying, stage_flow, stage_params, stage_run
+from anavi.stages.registry import STAGES
+from flows.runner import run_stage, stage_flow
+
+STAGE = STAGES["scenes"]
 
 log = logging.getLogger("anavi")
 
@@ -25,7 +27,7 @@ def build_scene_task(spec: stages.SceneSpec, cfg: ScenesParams, out_dir: str, ro
 
 @flow(name="scenes")
 @stage_flow("scenes")
-def scenes(params_path: str = "params.yaml", out_dir: str = "data/scenes", root: str = ".",
+def scenes(params_path: str = "params.yaml", out_dir: str = STAGE.out, root: str = ".",
            overrides: dict[str, Any] | None = None) -> str:
     """Build every scene of the ``scenes`` block (procedural and imported) into ``out_dir``.
 
@@ -45,19 +47,14 @@ def scenes(params_path: str = "params.yaml", out_dir: str = "data/scenes", root:
     str
         The absolute path of ``out_dir``.
     """
-    params, ptag = stage_params(params_path, "scenes", overrides)
-    cfg = params.scenes
-    # absolute paths: a task may run in another process or on another machine
-    out, root_dir = Path(out_dir).resolve(), Path(root).resolve()
-    specs = stages.plan_scenes(cfg)
-    t0 = time.perf_counter()
-    with stage_run("scenes", ptag, out, cfg.task_runner) as (tmp, runner):
-        rows = map_with_progress(runner, retrying(build_scene_task, cfg.task_runner), specs, "scenes", "scene",
-                                 key=lambda s: s.scene_id, scene=lambda s: s.scene_id, cfg=cfg, out_dir=str(tmp),
-                                 root=str(root_dir))
-        stages.finish_scenes(rows, cfg, tmp)
-    log.info("scenes: wrote %d scenes to %s in %.1f s", len(rows), out, time.perf_counter() - t0)
-    return str(out)
+    root_dir = Path(root).resolve()  # absolute: a task may run in another process or on another machine
+    run = run_stage("scenes", build_scene_task, params_path, out_dir, overrides,
+                    plan=lambda p: stages.plan_scenes(p.scenes),
+                    unit_kwargs=lambda p, tmp: {"cfg": p.scenes, "out_dir": str(tmp), "root": str(root_dir)},
+                    finish=lambda rows, p, tmp: stages.finish_scenes(rows, p.scenes, tmp),
+                    key=lambda s: s.scene_id, scene=lambda s: s.scene_id)
+    log.info("scenes: wrote %d scenes to %s in %.1f s", len(run.rows), run.out, run.seconds)
+    return str(run.out)
 
 
 if __name__ == "__main__":

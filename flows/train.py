@@ -16,13 +16,16 @@ from typing import Any
 
 from prefect import flow
 
+from anavi.stages.registry import STAGES
 from anavi.stages.train import train_run
 from flows.runner import stage_flow, stage_params
+
+STAGE = STAGES["train"]
 
 
 @flow(name="train", flow_run_name="train-{model}")
 @stage_flow("train")
-def train(model: str, params_path: str = "params.yaml", labels_dir: str = "data/labels", views_dir: str = "data/views",
+def train(model: str, params_path: str = "params.yaml", labels_dir: str = STAGE.path("labels"), views_dir: str = STAGE.path("views"),
           out_dir: str | None = None, device: str | None = None, progress: bool = False,
           overrides: dict[str, Any] | None = None) -> dict:
     """Train model ``model`` of ``train.models`` into ``out_dir`` (default ``data/train/<model>``).
@@ -50,7 +53,7 @@ def train(model: str, params_path: str = "params.yaml", labels_dir: str = "data/
         The ``summary.json`` it writes (best epoch, validation MAE).
     """
     params, _ = stage_params(params_path, "train", overrides)
-    out = Path(out_dir or f"data/train/{model}").resolve()
+    out = Path(out_dir or f"{STAGE.out}/{model}").resolve()
     return train_run(model, params.train, Path(labels_dir).resolve(), Path(views_dir).resolve(), out,
                      device=device, progress=progress)
 

@@ -17,7 +17,10 @@ from prefect.cache_policies import CacheKeyFnPolicy
 
 from anavi import stages
 from anavi.config import ViewsParams
+from anavi.stages.registry import STAGES
 from flows.runner import retrying, run_cached_chunks, stage_flow, stage_params, stage_run
+
+STAGE = STAGES["views"]
 
 log = logging.getLogger("anavi")
 
@@ -34,8 +37,8 @@ def render_chunk_task(chunk: stages.ViewsChunk, cfg: ViewsParams):
 
 @flow(name="views")
 @stage_flow("views")
-def views(params_path: str = "params.yaml", scenes_dir: str = "data/scenes", poses_dir: str = "data/poses",
-          out_dir: str = "data/views", overrides: dict[str, Any] | None = None) -> dict:
+def views(params_path: str = "params.yaml", scenes_dir: str = STAGE.path("scenes"), poses_dir: str = STAGE.path("poses"),
+          out_dir: str = STAGE.out, overrides: dict[str, Any] | None = None) -> dict:
     """RGB, depth and id panoramas at every robot position of the ``poses`` stage.
 
     Parameters

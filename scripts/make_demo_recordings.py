@@ -234,7 +234,7 @@ def render_panorama(out: Path) -> None:
     from PIL import Image
 
     from anavi.config import ViewsParams
-    from anavi.scenes.boxes import boxes_mesh, shell_boxes
+    from anavi.scenes.analytic_boxes import boxes_mesh, shell_boxes
     from anavi.vision.render import Renderer
 
     lx, ly, h = ROOM

@@ -99,3 +99,50 @@ def test_report_depends_on_every_result_key():
     keys = set(_dvc_params()["report"])
     for block, f in Params.model_fields.items():
         assert {f"{block}.{k}" for k in result_keys(f.annotation)} <= keys, block
+
+
+def _dvc_data() -> dict[str, tuple[str, list[str], list[str]]]:
+    """stage name (``train`` for the foreach) -> (cmd, data deps, outs) as ``dvc.yaml`` writes them."""
+    import yaml
+
+    out = {}
+    for name, st in yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"].items():
+        st = st.get("do") or st
+        outs = [o if isinstance(o, str) else next(iter(o)) for o in st.get("outs") or []]
+        out[name] = (st["cmd"], [d for d in st.get("deps") or [] if d.startswith("data/")], outs)
+    return out
+
+
+def test_dvc_stages_are_the_registry_stages():
+    """``anavi.stages.registry`` is the one table of the stages: each of its DVC stages is a ``dvc.yaml`` stage of
+    the same name that runs ``anavi <name>``, reads (as data deps) the folders the registry says it reads and
+    writes its folder; every stage folder ``dvc.yaml`` lists as a dep is an input of the registry entry."""
+    from anavi.stages.registry import DATA, STAGES
+
+    dvc = _dvc_data()
+    assert sorted(dvc) == sorted(name for name, st in STAGES.items() if st.dvc)
+    folders = {st.out: name for name, st in STAGES.items()}
+    for name, (cmd, deps, outs) in dvc.items():
+        st = STAGES[name]
+        assert cmd.split()[:2] == ["anavi", name], f"dvc.yaml stage {name!r}: cmd {cmd!r}"
+        assert outs and all(o == st.out or o.startswith(f"{st.out}/") for o in outs), (name, outs, st.out)
+        listed = {i.path for i in st.inputs if i.dvc}
+        assert listed <= set(deps), f"dvc.yaml stage {name!r} misses the data deps {sorted(listed - set(deps))}"
+        unlisted = sorted(d for d in deps if d in folders and d not in listed)
+        assert not unlisted, f"dvc.yaml stage {name!r} reads stage folders the registry does not list: {unlisted}"
+        assert all(d.startswith(f"{DATA}/") for d in deps)
+
+
+def test_registry_names_functions_that_exist():
+    """The plan / unit / finish functions of every registry entry and its flow object exist."""
+    import importlib
+
+    from anavi.stages.registry import STAGES
+
+    for name, st in STAGES.items():
+        module, obj = st.flow.split(":")
+        assert getattr(importlib.import_module(module), obj).name == name
+        for dotted in (st.plan, st.unit, st.finish):
+            if dotted is not None:
+                mod, fn = dotted.rsplit(".", 1)
+                assert callable(getattr(importlib.import_module(mod), fn)), f"registry {name!r}: {dotted}"

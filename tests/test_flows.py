@@ -211,3 +211,27 @@ def test_clusters_started_here_are_quiet_unless_the_user_says_otherwise(monkeypa
         assert dask.config.get("distributed.worker.profile.enabled") is False
         assert os.environ["DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL"] == "20ms"
         assert dask.config.get("distributed.admin.tick.interval") == "20ms"
+
+
+def test_flow_folder_defaults_and_cli_options_come_from_the_registry():
+    """Every stage of :data:`anavi.stages.registry.STAGES` has its flow's ``<option>_dir`` defaults and
+    ``out_dir`` from the entry, and its subcommand an option per folder it reads with the same default."""
+    import importlib
+    import inspect
+
+    from anavi.cli.parser import build_parser
+    from anavi.stages.registry import STAGES
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    for name, st in STAGES.items():
+        module, obj = st.flow.split(":")
+        params = inspect.signature(getattr(importlib.import_module(module), obj).fn).parameters
+        if name != "train":  # train writes data/train/MODEL (out_dir default None)
+            assert params["out_dir"].default == st.out, name
+        options = {a.dest: a.default for a in sub.choices[name]._actions}
+        for inp in st.inputs:
+            if inp.flow:
+                assert params[inp.param].default == inp.path, (name, inp.param)
+            if inp.cli:
+                assert options[inp.option] == inp.path, (name, inp.option)
+    assert '"data/' not in (ROOT / "anavi" / "cli" / "parser.py").read_text()

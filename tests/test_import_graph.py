@@ -3,6 +3,10 @@
 * the top-level packages of ``anavi/`` (``anavi.scenes``, ``anavi.acoustics``, ``anavi.semantics``,
   ``anavi.config``, ...; the single modules ``anavi.schemas``, ``anavi.seeds``, ...) import each other without
   a cycle;
+* the modules of ``anavi/`` import each other without a cycle either: every import counts, at module level,
+  inside functions and under ``TYPE_CHECKING`` (a circle there is one a refactor turns into an import error);
+  inference and maps (``anavi.models.predict``, ``anavi.maps.model_maps``) reach the checkpoint format without
+  the trainer (``anavi.models.train``);
 * the library (everything of ``anavi/`` but ``anavi/stages/`` and ``anavi/cli/``) never imports
   ``anavi.stages``, ``anavi.cli`` or ``flows``.
 """
@@ -14,7 +18,7 @@ from pathlib import Path
 
 import networkx as nx
 
-from tests.code_deps import ROOT, _absolute
+from tests.code_deps import ROOT, _absolute, module_file
 
 GLUE = ("anavi.stages", "anavi.cli")
 
@@ -70,6 +74,63 @@ def test_the_packages_of_anavi_import_each_other_without_a_cycle():
         f"{a}->{b}: {', '.join(sorted(graph.edges[a, b]['files']))}" for a, b in zip(c, [*c[1:], c[0]])) + ")"
         for c in cycles]
     assert not cycles, "import cycles between packages of anavi/: " + " | ".join(described)
+
+
+def _anavi_module(name: str) -> str | None:
+    """The module of ``anavi/`` a dotted import name denotes (``anavi.models.nets.AnpNet`` -> ``anavi.models.nets``,
+    ``anavi.models.nets`` itself, a package's ``__init__``), None outside ``anavi/``."""
+    while name:
+        if name.split(".")[0] == "anavi" and module_file(name) is not None:
+            return name
+        name = name.rpartition(".")[0]
+    return None
+
+
+def module_edges(name: str, text: str) -> set[str]:
+    """The modules of ``anavi/`` that module ``name`` (source ``text``) imports, itself left out."""
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            mod = _absolute(name, node)
+            targets = [f"{mod}.{a.name}" for a in node.names]
+        else:
+            continue
+        out |= {m for m in map(_anavi_module, targets) if m is not None and m != name}
+    return out
+
+
+def module_graph() -> nx.DiGraph:
+    """Edges between the modules of ``anavi/``: every import (module level, in functions, under TYPE_CHECKING)."""
+    graph = nx.DiGraph()
+    for f in sorted((ROOT / "anavi").rglob("*.py")):
+        src = _module_name(f)
+        graph.add_node(src)
+        graph.add_edges_from((src, dst) for dst in module_edges(src, f.read_text()))
+    return graph
+
+
+def test_the_modules_of_anavi_import_each_other_without_a_cycle():
+    graph = module_graph()
+    assert {"anavi.models.train", "anavi.models.data", "anavi.models.checkpoint"} <= set(graph)
+    cycles = sorted(" -> ".join([*c, c[0]]) for c in nx.simple_cycles(graph))
+    assert not cycles, f"{len(cycles)} import cycles between modules of anavi/: " + " | ".join(cycles)
+
+
+def test_inference_and_maps_reach_the_checkpoints_without_the_trainer():
+    graph = module_graph()
+    for user in ("anavi.models.predict", "anavi.maps.model_maps", "anavi.models.data"):
+        assert "anavi.models.train" not in nx.descendants(graph, user), (
+            f"{user} imports the trainer: " + " -> ".join(nx.shortest_path(graph, user, "anavi.models.train")))
+    assert graph.has_edge("anavi.models.predict", "anavi.models.checkpoint")
+
+
+def test_the_module_graph_sees_circles_through_type_checking_and_functions():
+    """The cycle check rests on :func:`module_edges`: a TYPE_CHECKING import and a function-local one are edges."""
+    text = ("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from anavi.models.train import ModelSpec\n\n"
+            "def f():\n    from .nets import AnpNet\n    from anavi import schemas\n")
+    assert module_edges("anavi.models.data", text) == {"anavi.models.train", "anavi.models.nets", "anavi.schemas"}
 
 
 def test_scenes_and_acoustics_share_only_the_ground_floor():

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from anavi.cli import runtime
 from anavi.cli.runtime import _facts, _params, _run
+from anavi.stages.registry import STAGES
 
 
 # A stage command returns (its output folder, the facts of this run): main writes the run record.
@@ -41,7 +42,7 @@ def cmd_scenes_import(args) -> None:
 def cmd_materials_fit(args) -> None:
     import math
 
-    from anavi.stages.materials import fit_scene_materials
+    from anavi.cli.materials import fit_scene_materials
 
     params = _params(args)
     r = fit_scene_materials(args.scene, args.source, args.receiver, args.measured, args.out, params.scenes.imports,
@@ -146,7 +147,7 @@ def cmd_pretrain(args) -> tuple[str, dict]:
 
 
 def cmd_train(args) -> tuple[str, dict]:
-    out = args.out or f"data/train/{args.model}"
+    out = args.out or f"{STAGES['train'].out}/{args.model}"
     if runtime._API is not None:  # a configured Prefect API: the train flow, seen in the UI
         from flows.train import train
 
@@ -190,7 +191,7 @@ def cmd_plan(args) -> tuple[str, dict] | None:
             raise ValueError("--start, --goal and --listener plan one query: give --scene too")
         from flows.plan import plan
 
-        out = args.out or "data/plan"
+        out = args.out or STAGES["plan"].out
         s = _run(plan, params_path=args.params, poses_dir=args.poses, maps_dir=args.maps, train_dir=args.train,
                  recordings_dir=args.recordings, out_dir=out)
         parts = [f"{k} {v['d_exposure_db_mean']:+.1f} dB exposure, {v['time_overhead_pct_mean']:+.0f}% time"

@@ -29,24 +29,40 @@ from anavi.cli.commands import (
     cmd_views_export,
 )
 from anavi.cli.predict import cmd_predict
+from anavi.stages import registry
+from anavi.stages.registry import DATA, STAGES, folder
 
-SCENES_HELP = "the scenes stage's folder (default: data/scenes)"
-POSES_HELP = "the poses stage's folder (default: data/poses)"
-LABELS_HELP = "the labels stage's folder (default: data/labels)"
-VIEWS_HELP = "the views stage's folder of panoramas (default: data/views)"
-MAPS_HELP = "the maps stage's folder (default: data/maps)"
-TRAIN_HELP = "folder of the trained models, one subfolder per key (default: data/train)"
+LABELS_HELP = registry.LABELS.format(path=folder("labels"))
+VIEWS_HELP = registry.VIEWS.format(path=folder("views"))
 
 
-DESCRIPTION = """anavi: robot noise awareness from what the robot sees.
+DESCRIPTION = f"""anavi: robot noise awareness from what the robot sees.
 
 One subcommand per pipeline stage (scenes, poses, rir, labels, views, recordings, maps, pretrain,
-train, evaluate, plan, report), each writing its folder data/STAGE as a Prefect flow; dvc repro runs them
+train, evaluate, plan, report), each writing its folder {DATA}/STAGE as a Prefect flow; dvc repro runs them
 in order, pipeline runs dvc repro as one Prefect flow, run-deployment starts a Prefect deployment.
 Also: predict (a trained model's max dB at a listener), plan --scene (one noise-aware path),
 scenes import (real meshes), views export (one stored panorama as files) and schema (the columns
 of a data table with their units and meanings).
 Errors in the input are one line naming the file, row or field (exit status 2)."""
+
+
+def stage_parser(sub, name: str, out: bool = True) -> argparse.ArgumentParser:
+    """The subcommand of stage ``name`` (:data:`anavi.stages.registry.STAGES`): its help, an option per folder it
+    reads and, with ``out``, ``--out`` (the folder it writes), with their default paths."""
+    st = STAGES[name]
+    p = sub.add_parser(name, help=st.help_text)
+    add_inputs(p, name)
+    if out:
+        p.add_argument("--out", default=st.out, help=f"output folder (default: {st.out})")
+    return p
+
+
+def add_inputs(p: argparse.ArgumentParser, name: str) -> None:
+    """An option per folder stage ``name`` reads (``--scenes``, default: the scenes stage's folder)."""
+    for inp in STAGES[name].inputs:
+        if inp.cli:
+            p.add_argument(f"--{inp.option}", default=inp.path, help=inp.help_text)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -57,13 +73,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--traceback", action="store_true", help="show tracebacks of errors")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("scenes", help="build procedural scenes and imported meshes into data/scenes")
-    p.add_argument("--out", default="data/scenes", help="output folder (default: data/scenes)")
+    p = stage_parser(sub, "scenes")
     p.set_defaults(func=cmd_scenes)
     ssub = p.add_subparsers(dest="scenes_command")
     imp = ssub.add_parser(
         "import",
-        help="check real meshes (OBJ/PLY/GLB/STL), copy them under data/imports and list them in "
+        help=f"check real meshes (OBJ/PLY/GLB/STL), copy them under {DATA}/imports and list them in "
         "params.yaml scenes.imports so that dvc repro builds them",
     )
     imp.add_argument("paths", nargs="+", metavar="PATH", help="mesh files (OBJ, PLY, GLB/GLTF, STL)")
@@ -78,7 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     imp.add_argument("--default-category", default="auto",
                      help="category of unmapped names; 'auto' classifies floor/ceiling/wall by normals")
     imp.add_argument("--scene-id", default=None, help="scene id of a single PATH (default: from the file name)")
-    imp.add_argument("--copy-to", default="data/imports", help="folder the meshes are copied into")
+    imp.add_argument("--copy-to", default=f"{DATA}/imports", help="folder the meshes are copied into")
     imp.add_argument("--dry-run", action="store_true", help="check and report only; change nothing")
     imp.set_defaults(func=cmd_scenes_import)
 
@@ -106,29 +121,16 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--tolerance", type=float, default=0.03, help="relative T30 deviation to stop at (default 0.03)")
     fit.set_defaults(func=cmd_materials_fit)
 
-    p = sub.add_parser("poses", help="navigability grids and robot/listener samples into data/poses")
-    p.add_argument("--scenes", default="data/scenes", help=SCENES_HELP)
-    p.add_argument("--out", default="data/poses", help="output folder (default: data/poses)")
+    p = stage_parser(sub, "poses")
     p.set_defaults(func=cmd_poses)
 
-    p = sub.add_parser("rir", help="room impulse responses of every robot/listener pair into data/rir")
-    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
-    p.add_argument("--scenes", default="data/scenes", help=SCENES_HELP)
-    p.add_argument("--out", default="data/rir", help="output folder (default: data/rir)")
+    p = stage_parser(sub, "rir")
     p.set_defaults(func=cmd_rir)
 
-    p = sub.add_parser("labels", help="max-dB labels and acoustic parameters of every IR into data/labels")
-    p.add_argument("--rir", default="data/rir", help="the rir stage's folder of IRs (default: data/rir)")
-    p.add_argument("--poses", default="data/poses", help="the poses stage's folder: path types and geodesic distances "
-                   "(default: data/poses)")
-    p.add_argument("--out", default="data/labels", help="output folder (default: data/labels)")
+    p = stage_parser(sub, "labels")
     p.set_defaults(func=cmd_labels)
 
-    p = sub.add_parser("views", help="RGB/depth/id panoramas at every robot position into data/views "
-                       "(or views export: one of them as files)")
-    p.add_argument("--scenes", default="data/scenes", help=SCENES_HELP)
-    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
-    p.add_argument("--out", default="data/views", help="output folder (default: data/views)")
+    p = stage_parser(sub, "views")
     p.set_defaults(func=cmd_views)
     vsub = p.add_subparsers(dest="views_command")
     exp = vsub.add_parser("export", help="write one stored panorama as files: RGB PNG, depth .npy (m, inf: no hit), "
@@ -137,33 +139,25 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("pose_id", metavar="POSE_ID", help="robot position, a pose_id of the views table "
                      "(e.g. home_0000-p00000)")
     exp.add_argument("--out", required=True, metavar="DIR", help="folder the files go into (other files there are kept)")
-    exp.add_argument("--views", default="data/views", help=VIEWS_HELP)
+    exp.add_argument("--views", default=folder("views"), help=VIEWS_HELP)
     exp.set_defaults(func=cmd_views_export)
 
-    p = sub.add_parser("recordings", help="trim, calibrate and level the real recordings of a manifest into "
-                       "data/recordings (levels, action profiles, comparison with a model)")
+    p = stage_parser(sub, "recordings", out=False)
     p.add_argument("--manifest", default=None, help="manifest CSV (default: params recordings.manifest)")
-    p.add_argument("--out", default="data/recordings", help="output folder (default: data/recordings)")
+    p.add_argument("--out", default=STAGES["recordings"].out, help=f"output folder (default: {STAGES['recordings'].out})")
     p.set_defaults(func=cmd_recordings)
 
-    p = sub.add_parser("maps", help="acoustic maps of test scenes (simulator) with a panorama per cell into data/maps")
-    p.add_argument("--scenes", default="data/scenes", help=SCENES_HELP)
-    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
-    p.add_argument("--out", default="data/maps", help="output folder (default: data/maps)")
+    p = stage_parser(sub, "maps")
     p.set_defaults(func=cmd_maps)
 
-    p = sub.add_parser("pretrain", help="pretrain the image encoder on the train split's renders (per-pixel depth "
-                       "and category) into data/pretrain, for models with weights: sim")
-    p.add_argument("--views", default="data/views", help=VIEWS_HELP)
-    p.add_argument("--out", default="data/pretrain", help="output folder (default: data/pretrain)")
+    p = stage_parser(sub, "pretrain")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_pretrain)
 
-    p = sub.add_parser("train", help="train one model of params train.models into data/train/MODEL")
+    p = sub.add_parser("train", help=STAGES["train"].help_text)
     p.add_argument("model", metavar="MODEL", help="key in params.yaml train.models")
-    p.add_argument("--labels", default="data/labels", help=LABELS_HELP)
-    p.add_argument("--views", default="data/views", help=VIEWS_HELP)
-    p.add_argument("--out", default=None, help="output folder (default: data/train/MODEL)")
+    add_inputs(p, "train")
+    p.add_argument("--out", default=None, help=f"output folder (default: {STAGES['train'].out}/MODEL)")
     p.add_argument("--device", default=None, choices=["cpu", "cuda"], help="default: CUDA when available")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)
@@ -171,8 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("predict", help="predicted max dB at a listener from a robot panorama (or a --grid heatmap, "
                        "or a --sample-id of the dataset next to its label)")
     p.add_argument("model", metavar="MODEL", nargs="?", default=None,
-                   help="key in params train.models (checkpoint data/train/MODEL/best.pt)")
-    p.add_argument("--checkpoint", default=None, help="checkpoint file (default: data/train/MODEL/best.pt)")
+                   help=f"key in params train.models (checkpoint {STAGES['train'].out}/MODEL/best.pt)")
+    p.add_argument("--checkpoint", default=None, help=f"checkpoint file (default: {STAGES['train'].out}/MODEL/best.pt)")
     p.add_argument("--panorama", default=None, metavar="IMAGE",
                    help="RGB panorama: four 90-degree views side by side, width 4 x height (any resolution)")
     p.add_argument("--depth", default=None, metavar="FILE",
@@ -184,8 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="robot -> listener floor distance, m (>= 0)")
     p.add_argument("--sample-id", default=None, metavar="ID",
                    help="predict a sample of the dataset (its panorama, direction and distance) and print its label")
-    p.add_argument("--labels", default="data/labels", help=LABELS_HELP + "; read by --sample-id")
-    p.add_argument("--views", default="data/views", help=VIEWS_HELP + "; read by --sample-id")
+    p.add_argument("--labels", default=folder("labels"), help=LABELS_HELP + "; read by --sample-id")
+    p.add_argument("--views", default=folder("views"), help=VIEWS_HELP + "; read by --sample-id")
     p.add_argument("--grid", default=None, metavar="PNG",
                    help="save the prediction over all directions x distances as a heatmap under the panorama")
     p.add_argument("--grid-directions", type=int, default=128, metavar="N",
@@ -199,17 +193,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--action", action="append", default=[], metavar="NAME",
                    help="also print the listener's LAeq/LAFmax in dB(A) of this recorded action (robot/action/speed, "
                    "see `anavi actions`); repeatable; needs a model with a gain head")
-    p.add_argument("--recordings", default="data/recordings",
-                   help="the recordings stage's folder (action profiles; default: data/recordings)")
+    p.add_argument("--recordings", default=folder("recordings"),
+                   help=registry.RECORDINGS_PROFILES.format(path=folder("recordings")))
     p.set_defaults(func=cmd_predict)
 
-    p = sub.add_parser("actions", help="the recorded robot actions (data/recordings action profiles) with their "
+    p = sub.add_parser("actions", help=f"the recorded robot actions ({folder('recordings')} action profiles) with their "
                        "levels and octave spectra at 1 m")
-    p.add_argument("--recordings", default="data/recordings",
-                   help="the recordings stage's folder (default: data/recordings)")
+    p.add_argument("--recordings", default=folder("recordings"),
+                   help=registry.RECORDINGS.format(path=folder("recordings")))
     p.set_defaults(func=cmd_actions)
 
-    p = sub.add_parser("plan", help="noise-aware paths: the plan stage into data/plan, or one query with --scene")
+    p = sub.add_parser("plan", help=STAGES["plan"].help_text)
     p.add_argument("--scene", default=None, help="plan one query in this scene (else: run the plan stage)")
     p.add_argument("--start", default=None, metavar="X,Y", help="start point, m")
     p.add_argument("--goal", default=None, metavar="X,Y", help="goal point, m")
@@ -220,52 +214,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--limit", default=None, metavar="DB", help="hard limit at every listener, dB (overrides the preset's)")
     p.add_argument("--cost", default="simulator", help="cost source: simulator (maps stage), anp (trained model) or distance")
     p.add_argument("--out", default=None,
-                   help="query: the picture (default plan-SCENE.png); stage: the output folder (default data/plan)")
-    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
-    p.add_argument("--maps", default="data/maps", help=MAPS_HELP)
-    p.add_argument("--train", default="data/train", help=TRAIN_HELP)
-    p.add_argument("--recordings", default="data/recordings",
-                   help="the recordings stage's folder (action profiles; default: data/recordings)")
+                   help=f"query: the picture (default plan-SCENE.png); stage: the output folder (default {STAGES['plan'].out})")
+    add_inputs(p, "plan")
     p.set_defaults(func=cmd_plan)
 
-    p = sub.add_parser("evaluate", help="metrics, tables, figures and acoustic maps of every trained model on the "
-                       "held-out split into data/evaluate")
-    p.add_argument("--labels", default="data/labels", help=LABELS_HELP)
-    p.add_argument("--views", default="data/views", help=VIEWS_HELP)
-    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
-    p.add_argument("--train", default="data/train", help=TRAIN_HELP)
-    p.add_argument("--maps", default="data/maps", help="simulator maps of the maps stage (skipped when absent)")
-    p.add_argument("--scenes", default="data/scenes", help="scene meshes (walls of the map pictures)")
-    p.add_argument("--rir", default="data/rir", help="IRs of the rir stage (the listener's dB(A); skipped when absent)")
-    p.add_argument("--recordings", default="data/recordings",
-                   help="action profiles and source takes of the recordings stage (skipped when absent)")
-    p.add_argument("--out", default="data/evaluate", help="output folder (default: data/evaluate)")
+    p = stage_parser(sub, "evaluate")
     p.set_defaults(func=cmd_evaluate)
 
-    p = sub.add_parser("ablations", help="train the models of params/ablations.yaml and evaluate them against the "
-                       "claims' reference into data/ablations (make ablations; the report shows them)")
+    p = sub.add_parser("ablations", help=STAGES["ablations"].help_text)
     p.add_argument("--overlay", default="params/ablations.yaml", help="the ablations overlay of the params file "
                    "(default: params/ablations.yaml)")
-    p.add_argument("--labels", default="data/labels", help=LABELS_HELP)
-    p.add_argument("--views", default="data/views", help=VIEWS_HELP)
-    p.add_argument("--poses", default="data/poses", help=POSES_HELP)
-    p.add_argument("--train", default="data/train", help="the default pipeline's trained models (the reference)")
-    p.add_argument("--out", default="data/ablations", help="output folder (default: data/ablations)")
+    add_inputs(p, "ablations")
+    p.add_argument("--out", default=STAGES["ablations"].out, help=f"output folder (default: {STAGES['ablations'].out})")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_ablations)
 
-    p = sub.add_parser("report", help="data/report/report.md and a self-contained report.html from the outputs")
-    p.add_argument("--evaluate", default="data/evaluate", help="the evaluate stage's folder (default: data/evaluate)")
-    p.add_argument("--train", default="data/train", help=TRAIN_HELP)
-    p.add_argument("--recordings", default="data/recordings",
-                   help="the recordings stage's folder (default: data/recordings)")
-    p.add_argument("--plan", default="data/plan", help="the plan stage's folder (default: data/plan)")
-    p.add_argument("--labels", default="data/labels", help="the labels stage's folder: label fidelity, calibration "
-                   "and measured noise (default: data/labels)")
-    p.add_argument("--pretrain", default="data/pretrain", help="the pretrain stage's folder (default: data/pretrain)")
-    p.add_argument("--ablations", default="data/ablations/evaluate", help="the ablations' evaluation "
-                   "(make ablations; shown when present; default: data/ablations/evaluate)")
-    p.add_argument("--out", default="data/report", help="output folder (default: data/report)")
+    p = stage_parser(sub, "report")
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("pipeline", help="the DVC pipeline as one Prefect flow: dvc repro of each stage in turn, "

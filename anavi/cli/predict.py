@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from anavi.cli.runtime import _params
+from anavi.stages.registry import STAGES
 
 
 def _read_panorama(path: str):
@@ -105,7 +106,7 @@ def cmd_predict(args) -> None:
 
     expect = _params(args).train.spec(args.model).name if args.model else None
     actions = _read_actions(args.action, args.recordings) if args.action else []
-    path = args.checkpoint or f"data/train/{args.model}/best.pt"
+    path = args.checkpoint or f"{STAGES['train'].out}/{args.model}/best.pt"
     model, spec = load_checkpoint(path, expect_name=expect)
     if actions and getattr(model, "gain_head", None) is None:
         from anavi.models.gains import GAIN_HEAD_MODELS

@@ -58,6 +58,7 @@ __all__ = [
     "epsilon_accuracy",
     "evaluate_models",
     "fmt",
+    "geometry_recovered",
     "jsonable",
     "label_distribution",
     "label_distribution_summary",
@@ -577,3 +578,18 @@ def label_distribution(db: Any, loud_db: float = 96.0) -> dict[str, float]:
 def label_distribution_summary(db_by_split: Mapping[str, Any]) -> dict[str, dict[str, float]]:
     """:func:`label_distribution` of each series (``all``, ``train``, ...), JSON-able (NaN -> None)."""
     return jsonable({k: label_distribution(v) for k, v in db_by_split.items()})
+
+
+def geometry_recovered(metrics: dict) -> dict[str, float | None]:
+    """Per model, the share of the geometry's information it recovers: (MAE(DisLinReg) - MAE(model)) /
+    (MAE(DisLinReg) - MAE(oracle_geometry)) -- 0 at the distance fit, 1 at the map's knowledge; None when
+    either reference is not evaluated (or the oracle is no better than the distance fit)."""
+    models = metrics["models"]
+    ref = next((r for r, m in models.items() if m["network"] == "dislinreg"), None)
+    oracle = next((r for r, m in models.items() if m["network"] == "oracle_geometry"), None)
+    if ref is None or oracle is None:
+        return {r: None for r in models}
+    span = models[ref]["mae_db"] - models[oracle]["mae_db"]
+    if not span or span <= 0:
+        return {r: None for r in models}
+    return {r: (models[ref]["mae_db"] - m["mae_db"]) / span for r, m in models.items()}

@@ -4,7 +4,7 @@
 * :mod:`anavi.maps.cells` -- coarse cells and anchors of a scene, :class:`MapCells` (stored cells with
   panoramas), :func:`load_cells`, :func:`load_grid`.
 * :mod:`anavi.maps.simulate` -- the simulator's maps (one engine context per map, by reciprocity).
-* :mod:`anavi.maps.model` -- a model's or the heuristic's map on the cells of a simulator map.
+* :mod:`anavi.maps.model_maps` -- a model's or the heuristic's map on the cells of a simulator map.
 * :mod:`anavi.maps.pictures` -- maps and error maps over the bird's-eye view (PNG).
 * :mod:`anavi.maps.index` -- ``maps.json``, the index of a ``maps`` folder: :func:`load_index`, :func:`load_maps`.
 
@@ -37,7 +37,7 @@ _EXPORTS: dict[str, str] = {
     "error_png": "anavi.maps.pictures",
     "farthest_anchors": "anavi.maps.cells",
     "fill_nearest": "anavi.maps.levelmap",
-    "heuristic_map": "anavi.maps.model",
+    "heuristic_map": "anavi.maps.model_maps",
     "ir_label_db": "anavi.maps.simulate",
     "load_cells": "anavi.maps.cells",
     "load_grid": "anavi.maps.cells",
@@ -47,7 +47,7 @@ _EXPORTS: dict[str, str] = {
     "map_figure": "anavi.maps.pictures",
     "map_png": "anavi.maps.pictures",
     "map_rir_params": "anavi.maps.simulate",
-    "model_map": "anavi.maps.model",
+    "model_map": "anavi.maps.model_maps",
     "polar": "anavi.maps.levelmap",
     "simulate_map": "anavi.maps.simulate",
     "simulate_pairs": "anavi.maps.simulate",

@@ -26,8 +26,8 @@ import warnings
 import numpy as np
 
 from anavi.acoustics.ir import IRError
+from anavi.acoustics.ir_codec import decode_ir, encode_ir
 from anavi.acoustics.labels import max_db
-from anavi.acoustics.storage import decode_ir, encode_ir
 from anavi.acoustics.transfer import octave_gains_db
 from anavi.config import LabelsParams, RirParams
 from anavi.maps.levelmap import KINDS, LevelMap, MapError

@@ -34,7 +34,7 @@ from anavi.schemas import VIEWS, labels_schema
 if TYPE_CHECKING:  # pyarrow (1 s with its dataset module) is imported where tables are read: not by predict
     import pyarrow as pa
 
-    from anavi.models.train import ModelSpec
+    from anavi.config import ModelSpec
 
 __all__ = ["IMAGENET_MEAN", "IMAGENET_STD", "MAX_DEPTH_M", "AnpDataset", "DataError", "load_sample", "load_split",
            "prepare_image"]
@@ -144,7 +144,7 @@ class AnpDataset(Dataset):
     labels : ``labels`` table (``anavi.schemas.labels_schema``) of the samples
     views : ``views`` table (``anavi.schemas.VIEWS``) holding (at least) every ``pose_id`` of ``labels``;
         may be None for the non-visual models
-    spec : :class:`anavi.models.train.ModelSpec`
+    spec : :class:`anavi.config.ModelSpec`
 
     Attributes
     ----------

@@ -7,8 +7,8 @@
 
 Checkpoints store the training samples' distance and direction range
 (:class:`anavi.models.inputs.TrainRange`); a query outside it gets an ``OutOfRangeWarning``.  The model is
-built by :func:`anavi.models.train.build_model` and its outputs turned into dB by
-:func:`anavi.models.train.outputs_to_db`, as in training.
+built by :func:`anavi.models.checkpoint.build_model` and its outputs turned into dB by
+:func:`anavi.models.batches.outputs_to_db`, as in training.
 """
 
 from __future__ import annotations
@@ -22,21 +22,19 @@ import torch
 from torch import nn
 
 from anavi.config import ModelSpec
+from anavi.models.batches import (
+    FeatureBatches,
+    cached_features,
+    evaluate,
+    outputs_to_db,
+    pick_device,
+    to_device,
+)
+from anavi.models.checkpoint import CheckpointError, build_model, read_checkpoint
 from anavi.models.data import AnpDataset, normalise_images, prepare_image
 from anavi.models.gains import GAIN_HEAD_MODELS, GainHead, gain_features, predict_gains
 from anavi.models.inputs import TrainRange, check_depth, check_panorama, warn_outside
 from anavi.models.nets import DEPTH_MODELS, IMAGE_MODELS, AnpNet, LookNet, encode_images, image_channels
-from anavi.models.train import (
-    CheckpointError,
-    _cache_features,
-    _device,
-    _evaluate,
-    _Features,
-    _read,
-    _to,
-    build_model,
-    outputs_to_db,
-)
 
 __all__ = ["load_checkpoint", "predict", "predict_gains_of", "predict_grid", "predict_one", "predict_one_gains"]
 
@@ -61,7 +59,7 @@ def load_checkpoint(path: str | Path, expect_name: str | None = None) -> tuple[n
         Corrupt or missing file, another model name, or weights that do not fit the spec's model.
     """
     path = Path(path)
-    ck = _read(path)
+    ck = read_checkpoint(path)
     try:
         spec = ModelSpec(**ck["spec"])
     except Exception as err:  # noqa: BLE001 -- pydantic ValidationError and TypeError
@@ -94,11 +92,11 @@ def predict(model: nn.Module, ds: AnpDataset, device: str | torch.device | None 
     Image models run their encoder once per stored image (one panorama serves all its listeners), in
     eval mode, which gives the same numbers as a forward pass per sample.
     """
-    dev = _device(device)
+    dev = pick_device(device)
     model = model.to(dev).eval()
     m = getattr(model, "n_bins", 0)
-    data = _Features(ds, _cache_features(model, ds, dev)) if isinstance(model, (AnpNet, LookNet)) else ds
-    _, pred = _evaluate(model, data, m, 0.1, dev, batch_size)
+    data = FeatureBatches(ds, cached_features(model, ds, dev)) if isinstance(model, (AnpNet, LookNet)) else ds
+    _, pred = evaluate(model, data, m, 0.1, dev, batch_size)
     return pred
 
 
@@ -108,9 +106,9 @@ def predict_gains_of(model: nn.Module, ds: AnpDataset, device: str | torch.devic
     head = getattr(model, "gain_head", None)
     if head is None:
         return None
-    dev = _device(device)
+    dev = pick_device(device)
     model = model.to(dev).eval()
-    data = _Features(ds, _cache_features(model, ds, dev)) if isinstance(model, (AnpNet, LookNet)) else ds
+    data = FeatureBatches(ds, cached_features(model, ds, dev)) if isinstance(model, (AnpNet, LookNet)) else ds
     return predict_gains(model, head, data, dev)
 
 
@@ -139,7 +137,7 @@ def predict_one_gains(checkpoint: str | Path | tuple[nn.Module, ModelSpec], pano
         rgb, dep = prepare_image(spec.name, (spec.image_height, spec.image_width), rgb=panorama_rgb,
                                  depth_m=depth_m, direction_deg=d)
         img = normalise_images(None if rgb is None else rgb[None], None if dep is None else dep[None])
-        batch["features"] = _to(encode_batches(model, lambda idx: img, 1, dev), dev)
+        batch["features"] = to_device(encode_batches(model, lambda idx: img, 1, dev), dev)
     x = gain_features(model, head.kind, batch, dev)
     return head.predict_features(x, dirdis)[0]
 
@@ -226,7 +224,7 @@ def predict_one(checkpoint: str | Path | tuple[nn.Module, ModelSpec], panorama_r
             if isinstance(model, LookNet):
                 from anavi.models.features import encode_batches
 
-                out = model.head(_to(encode_batches(model, lambda idx: img, 1, dev), dev), dirdis.to(dev))
+                out = model.head(to_device(encode_batches(model, lambda idx: img, 1, dev), dev), dirdis.to(dev))
             else:
                 out = model(dirdis.to(dev), img.to(dev))
         else:

@@ -3,7 +3,7 @@
 * :mod:`anavi.report.inputs` -- :class:`ReportInputs` (pipeline outputs, already read).
 * :mod:`anavi.report.build` -- :class:`ReportInputs` -> blocks (:func:`build_report`): the summary and the
   order of the sections; the sections themselves in :mod:`anavi.report.sections` (models, baselines,
-  breakdowns, ablations, labels, maps, training, provenance), :mod:`anavi.report.science`,
+  breakdowns, ablations, labels, maps, training, provenance), :mod:`anavi.report.quality_section`,
   :mod:`anavi.report.recordings_section` and :mod:`anavi.report.planning_section`; the block types in
   :mod:`anavi.report.blocks`.
 * :mod:`anavi.report.render` -- blocks -> markdown (:func:`render_markdown`) and HTML (:func:`render_html`).

@@ -11,14 +11,14 @@ hosts), so the same outputs give the same bytes.
 Where the parts live: :mod:`anavi.report.inputs` (:class:`~anavi.report.inputs.ReportInputs`),
 :mod:`anavi.report.blocks` (headings, paragraphs, tables, figures), this module (the summary and the order of
 the sections), :mod:`anavi.report.sections` (models, baselines, breakdowns, ablations, labels, maps, training,
-provenance), :mod:`anavi.report.science` (vision against distance, label fidelity, the pretrained encoder, how
+provenance), :mod:`anavi.report.quality_section` (vision against distance, label fidelity, the pretrained encoder, how
 to read the numbers), :mod:`anavi.report.recordings_section`, :mod:`anavi.report.listener_section`, :mod:`anavi.report.planning_section`, and
 :mod:`anavi.report.render` (markdown and HTML).
 """
 
 from __future__ import annotations
 
-from anavi.report import science
+from anavi.report import quality_section
 from anavi.report.blocks import Appendix, Block, Bullets, Heading, Para
 from anavi.report.claims_section import claim_summary, claims_section, lead_summary
 from anavi.report.inputs import ReportInputs
@@ -56,8 +56,8 @@ def _reading_notes(inp: ReportInputs) -> list[Block]:
     """What a reader could misread in the numbers below, in plain sentences: each image model's encoder
     (weights, frozen or not), each distance baseline's bias and its cause, and the split difference."""
     specs = {r: inp.spec(r) for r in inp.metrics["models"]}
-    notes = [science.encoders_paragraph(inp.metrics, specs), *science.bias_sentences(inp.metrics),
-             science.split_sentence(inp.metrics)]
+    notes = [quality_section.encoders_paragraph(inp.metrics, specs), *quality_section.bias_sentences(inp.metrics),
+             quality_section.split_sentence(inp.metrics)]
     notes = [n for n in notes if n]
     return [Heading(3, "How to read these numbers"), Bullets(tuple(notes))] if notes else []
 
@@ -71,10 +71,10 @@ def build_report(inp: ReportInputs, title: str) -> list[Block]:
     blocks: list[Block] = [Heading(1, title)]
     for section in (_summary_section, lambda i: claims_section(
                         i.metrics, {r: {**i.train.get(r, {}), "spec": i.spec(r)} for r in i.metrics["models"]},
-                        science.encoder_sentence), _models_section,
+                        quality_section.encoder_sentence), _models_section,
                     _baselines_section, _breakdown_section, _ablations_section,
-                    lambda i: science.labels_section(i.labels, i.params.get("rir")), _labels_section,
-                    lambda i: science.pretrain_section(i.pretrain, i.pretrain_picture), _maps_section,
+                    lambda i: quality_section.labels_section(i.labels, i.params.get("rir")), _labels_section,
+                    lambda i: quality_section.pretrain_section(i.pretrain, i.pretrain_picture), _maps_section,
                     _recordings_section, listener_section, _plan_section, _training_section, _provenance_section):
         blocks += section(inp)
     return _with_appendix(blocks)

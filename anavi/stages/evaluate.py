@@ -54,6 +54,7 @@ from anavi.evaluation.metrics import (
     eps_rows,
     evaluate_models,
     fmt,
+    geometry_recovered,
     jsonable,
     label_distribution_summary,
     model_rows,
@@ -72,7 +73,7 @@ from anavi.evaluation.plots import (
 )
 from anavi.io import atomic_write_bytes, read_dataset, samples_dir, write_table
 from anavi.schemas import POSES, PREDICTIONS, labels_schema
-from anavi.stages.listener import evaluate_listener
+from anavi.stages.listener import evaluate_listener, scene_mesh
 from anavi.stages.train import seed_checkpoints
 
 log = logging.getLogger("anavi")
@@ -187,7 +188,7 @@ def predict_run(run: str, checkpoint: str | Path, labels_dir: str | Path, views_
 
     Raises
     ------
-    anavi.models.train.CheckpointError, anavi.models.data.DataError
+    anavi.models.checkpoint.CheckpointError, anavi.models.data.DataError
         Unreadable checkpoint, or views missing for a sample (names the file or pose).
     """
     from anavi.models.data import AnpDataset, load_split
@@ -242,21 +243,6 @@ def torch_from(x: np.ndarray):
     import torch
 
     return torch.from_numpy(np.asarray(x, dtype=np.float32))
-
-
-def geometry_recovered(metrics: dict) -> dict[str, float | None]:
-    """Per model, the share of the geometry's information it recovers: (MAE(DisLinReg) - MAE(model)) /
-    (MAE(DisLinReg) - MAE(oracle_geometry)) -- 0 at the distance fit, 1 at the map's knowledge; None when
-    either reference is not evaluated (or the oracle is no better than the distance fit)."""
-    models = metrics["models"]
-    ref = next((r for r, m in models.items() if m["network"] == "dislinreg"), None)
-    oracle = next((r for r, m in models.items() if m["network"] == "oracle_geometry"), None)
-    if ref is None or oracle is None:
-        return {r: None for r in models}
-    span = models[ref]["mae_db"] - models[oracle]["mae_db"]
-    if not span or span <= 0:
-        return {r: None for r in models}
-    return {r: (models[ref]["mae_db"] - m["mae_db"]) / span for r, m in models.items()}
 
 
 def _align_values(samples, result: dict, values: list[float]) -> np.ndarray:
@@ -488,13 +474,13 @@ def map_scene(scene_id: str, cfg: EvaluateParams, checkpoints: dict[str, str], m
     from anavi.maps.cells import load_grid
     from anavi.maps.index import load_index, load_maps
     from anavi.maps.levelmap import difference
-    from anavi.maps.model import model_map
+    from anavi.maps.model_maps import model_map
     from anavi.maps.pictures import map_png
     from anavi.models.predict import load_checkpoint
 
     t0 = time.perf_counter()
     grid = load_grid(poses_dir, scene_id)
-    mesh = _scene_mesh(scenes_dir, scene_id)
+    mesh = scene_mesh(scenes_dir, scene_id)
     models = {run: load_checkpoint(checkpoints[run]) for run in cfg.map_models}
     rows = []
     out = Path(out_dir)
@@ -513,15 +499,3 @@ def map_scene(scene_id: str, cfg: EvaluateParams, checkpoints: dict[str, str], m
     log.info("evaluate maps %s: %d maps x %d models in %.1f s", scene_id, len(rows) // max(len(models), 1),
              len(models), time.perf_counter() - t0)
     return rows
-
-
-def _scene_mesh(scenes_dir: str | Path | None, scene_id: str):
-    """The scene's mesh for the walls of the map pictures, or None when the scenes folder is not given."""
-    if scenes_dir is None:
-        return None
-    from anavi.stages.common import load_scene_mesh, read_scenes
-
-    for s in read_scenes(scenes_dir).to_pylist():
-        if s["scene_id"] == scene_id:
-            return load_scene_mesh(Path(scenes_dir) / s["mesh_path"], s["mesh_sha256"], scene_id)
-    return None

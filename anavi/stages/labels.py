@@ -11,10 +11,10 @@ import numpy as np
 import pyarrow as pa
 
 from anavi.acoustics.ir import IRError
+from anavi.acoustics.ir_codec import decode_ir
 from anavi.acoustics.label_histogram import label_histogram_png
 from anavi.acoustics.label_quality import calibrate, measure_noise, path_type
 from anavi.acoustics.labels import acoustic_parameters, combine_decay_status, normalised_label, parameter_keys
-from anavi.acoustics.storage import decode_ir
 from anavi.acoustics.transfer import FREE_FIELD_FILE, band_energy
 from anavi.config import (
     LabelsParams,

@@ -26,7 +26,7 @@ import pyarrow as pa
 import pyarrow.dataset as pads
 from tqdm.auto import tqdm
 
-from anavi.acoustics.storage import decode_ir
+from anavi.acoustics.ir_codec import decode_ir
 from anavi.acoustics.transfer import FREE_FIELD_FILE, band_energy
 from anavi.config import EvaluateParams
 from anavi.evaluation.claims import choose_reference
@@ -119,7 +119,6 @@ def action_maps_png(maps_dir: str | Path | None, poses_dir: str | Path | None, s
     from anavi.maps.cells import load_grid
     from anavi.maps.index import load_maps
     from anavi.maps.pictures import map_png
-    from anavi.stages.evaluate import _scene_mesh
 
     sims = [m for m in load_maps(maps_dir, kind="fixed_listener") if m.gains_db is not None]
     if not sims:
@@ -127,7 +126,7 @@ def action_maps_png(maps_dir: str | Path | None, poses_dir: str | Path | None, s
     sim = sims[0]
     maps = [sim.with_values(sim.dba(s.band_la_db), s.name, gains_db=sim.gains_db) for s in sources]
     titles = [f"{s.name} ({s.laeq_db:.1f} dB(A) at 1 m)" for s in sources]
-    png = map_png(load_grid(poses_dir, sim.scene_id), maps, titles, mesh=_scene_mesh(scenes_dir, sim.scene_id),
+    png = map_png(load_grid(poses_dir, sim.scene_id), maps, titles, mesh=scene_mesh(scenes_dir, sim.scene_id),
                   mark_db=None, level_label="LAeq at the listener, dB(A)",
                   suptitle=f"{sim.map_id}: what the listener (star) hears of each action with the robot at each cell "
                            "(simulator, octave gains)")
@@ -220,3 +219,15 @@ def evaluate_listener(cfg: EvaluateParams, results: list[dict], labels, rir_dir:
                                                          "duration_s": s.duration_s, "sample_rate": s.sample_rate}
                                                 for s in sources}}
     return jsonable(entry), files
+
+
+def scene_mesh(scenes_dir: str | Path | None, scene_id: str):
+    """The scene's mesh for the walls of the map pictures, or None when the scenes folder is not given."""
+    if scenes_dir is None:
+        return None
+    from anavi.stages.common import load_scene_mesh, read_scenes
+
+    for s in read_scenes(scenes_dir).to_pylist():
+        if s["scene_id"] == scene_id:
+            return load_scene_mesh(Path(scenes_dir) / s["mesh_path"], s["mesh_sha256"], scene_id)
+    return None

@@ -20,7 +20,6 @@ else from ``plan.actions``.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import logging
 import math
@@ -158,39 +157,6 @@ def path_planning_units(cfg: PlanParams, maps_dir: str | Path) -> list[dict]:
     return units
 
 
-def _memo_encoder(model) -> None:
-    """Let ``model`` encode each distinct input image once (in place; models without an encoder are left).
-
-    The fixed-listener maps of a scene share their cells, so :func:`anavi.maps.model_map` feeds the same
-    panoramas once per listener; an ``AnpNet`` computes ``head(encoder(image), dirdis)``, and in eval mode
-    the encoder's output depends on the image alone, so it is memoised by the image's bytes.
-    """
-    import torch
-    from torch import nn
-
-    enc = getattr(model, "encoder", None)
-    if not isinstance(enc, nn.Module) or getattr(enc, "memoised", False) or hasattr(model, "encode"):
-        return  # LookNet reads the encoder's maps, not its forward: model_map encodes each panorama once
-
-    class MemoEncoder(nn.Module):
-        memoised = True
-
-        def __init__(self, inner: nn.Module) -> None:
-            super().__init__()
-            self.inner = inner
-            self.memo: dict[bytes, torch.Tensor] = {}
-
-        def forward(self, x: torch.Tensor) -> torch.Tensor:
-            keys = [hashlib.sha1(xi.detach().cpu().numpy().tobytes()).digest() for xi in x]
-            todo = [i for i, k in enumerate(keys) if k not in self.memo]
-            if todo:
-                for i, f in zip(todo, self.inner(x[todo])):
-                    self.memo[keys[i]] = f
-            return torch.stack([self.memo[k] for k in keys])
-
-    model.encoder = MemoEncoder(enc)
-
-
 def _gain_rasters(level_map, grid) -> list | None:
     g = level_map.gain_raster(grid)
     return None if g is None else [g]
@@ -203,7 +169,9 @@ def _n_bands(level_map) -> int:
 def scene_fields(cfg: PlanParams, graph, grid, maps: list, maps_dir: str | Path, model=None) -> list[dict]:
     """Per fixed-listener map: source name -> :class:`~anavi.planning.cost.NoiseField` (one listener, weight 1)."""
     if model is not None:
-        _memo_encoder(model[0])
+        from anavi.models.memo import memoise_encoder
+
+        memoise_encoder(model[0])
     out = []
     for m in maps:
         li = [Listener((float(m.anchor_xyz[0]), float(m.anchor_xyz[1])), 1.0, None, m.map_id)]
@@ -212,7 +180,7 @@ def scene_fields(cfg: PlanParams, graph, grid, maps: list, maps_dir: str | Path,
             if src == "simulator":
                 fields[src] = field_from_rasters(graph, li, [m.raster(grid)], "simulator", _gain_rasters(m, grid))
             elif src == "anp":
-                from anavi.maps.model import model_map
+                from anavi.maps.model_maps import model_map
 
                 pred = model_map(model[0], model[1], maps_dir, m)
                 fields[src] = field_from_rasters(graph, li, [pred.raster(grid)], "anp", _gain_rasters(pred, grid))
@@ -411,7 +379,7 @@ def _query_fields(cost: str, cfg: PlanParams, graph, grid, listeners: list, scen
         gains = [m.gain_raster(grid) for m in rasters]
         return field_from_rasters(graph, listeners, [m.raster(grid) for m in rasters], "simulator",
                                   None if any(g is None for g in gains) else gains)
-    from anavi.maps.model import model_map
+    from anavi.maps.model_maps import model_map
 
     model, spec = load_model(cfg, train_dir)
     rasters = []

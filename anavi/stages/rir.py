@@ -14,16 +14,16 @@ import pyarrow as pa
 
 from anavi import __version__
 from anavi.acoustics.backends import make_backend
+from anavi.acoustics.ir_codec import encode_ir
 from anavi.acoustics.label_quality import path_type, select_check_poses
 from anavi.acoustics.material_assignment import MaterialTable, scene_acoustics
-from anavi.acoustics.storage import encode_ir
 from anavi.acoustics.transfer import FREE_FIELD_FILE, REFERENCE_DISTANCE_M, band_energy, reference_amplitude
 from anavi.config import (
     RirParams,
     block_dict,
 )
 from anavi.io import atomic_write_bytes, conform, read_dataset, write_partition
-from anavi.scenes.boxes import shoebox
+from anavi.scenes.analytic_boxes import shoebox
 from anavi.schemas import POSES, RIR
 from anavi.semantics.materials import database_hash
 from anavi.stages.common import (

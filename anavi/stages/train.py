@@ -117,9 +117,10 @@ def train_run(key: str, params: TrainParams, labels_dir: str | Path, views_dir: 
     """
     import torch
 
+    from anavi.models.checkpoint import build_model
     from anavi.models.data import AnpDataset, load_split
     from anavi.models.nets import IMAGE_MODELS
-    from anavi.models.train import build_model, deterministic_torch, train_model
+    from anavi.models.train import deterministic_torch, train_model
 
     deterministic_torch()  # fixed CPU threads, deterministic kernels: the same data give the same checkpoint
     spec: ModelSpec = params.spec(key)

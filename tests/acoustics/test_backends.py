@@ -14,7 +14,7 @@ from anavi.acoustics.backends.pra import PyroomacousticsBackend, air_volume, wal
 from anavi.acoustics.backends.rlr import RlrBackend, material_database, material_label
 from anavi.acoustics.material_assignment import MaterialTable, assign_materials
 from anavi.config import MaterialRandomisation, PyroomacousticsParams, RirParams, RlrParams
-from anavi.scenes.boxes import boxes_mesh, shell_boxes, shoebox, solid_box
+from anavi.scenes.analytic_boxes import boxes_mesh, shell_boxes, shoebox, solid_box
 from anavi.semantics.categories import MPCAT40
 from anavi.semantics.materials import MATERIAL_NAMES, MaterialError, candidates, material, material_id
 from anavi.semantics.mesh import SceneMesh

@@ -220,7 +220,7 @@ def test_silent_or_short_recordings_are_rejected(tmp_path):
 
 
 def test_room_geometry_and_scaling():
-    from anavi.scenes.boxes import shoebox
+    from anavi.scenes.analytic_boxes import shoebox
 
     mesh = shoebox(6, 5, 3)
     geo = room_geometry(mesh, SOURCE)
@@ -235,7 +235,7 @@ def test_room_geometry_and_scaling():
 
 def test_file_frame_positions_follow_the_import_transform():
     """``--frame file``: a point in the mesh file's units and axes lands where the import put it."""
-    from anavi.stages.materials import to_scene_frame
+    from anavi.cli.materials import to_scene_frame
 
     stl = Path(__file__).resolve().parents[1] / "data" / "meshes" / "pra_INRIA_MUSIS.stl"
     import trimesh

@@ -3,7 +3,7 @@
 Scenes are built from solid boxes (floor slab, ceiling slab, wall slabs, optionally an interior wall
 with a doorway): outward box normals face the air, as anavi's SceneMesh wants.  The builders
 (``solid_box``, ``boxes_mesh``, ``shoebox``, ``two_rooms``, ``three_rooms``) live in
-:mod:`anavi.scenes.boxes`, shared with ``test_backends.py`` and the benchmarks.
+:mod:`anavi.scenes.analytic_boxes`, shared with ``test_backends.py`` and the benchmarks.
 
 Tests on RLR's stochastic output take K engine calls and state their claim at 3 standard errors of
 the calls' spread (``tests/engine_noise.py``); an allowance is the engine's systematic error, named
@@ -30,7 +30,7 @@ from anavi.acoustics.backends.rlr import RlrBackend
 from anavi.acoustics.labels import max_db
 from anavi.acoustics.material_assignment import MaterialTable
 from anavi.config import PyroomacousticsParams, RirParams, RlrParams
-from anavi.scenes.boxes import boxes_mesh, shell_boxes, shoebox, two_rooms
+from anavi.scenes.analytic_boxes import boxes_mesh, shell_boxes, shoebox, two_rooms
 from tests.engine_noise import assert_consistent, assert_exceeds, diff_se, labels_per_call, mean_se
 from tests.support.acoustics import eyring, sabine, schroeder_t20
 

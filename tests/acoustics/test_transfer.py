@@ -61,7 +61,7 @@ from anavi.acoustics.transfer import (
     shortcut_level_db,
 )
 from anavi.config import PyroomacousticsParams, RlrParams
-from anavi.scenes.boxes import shoebox
+from anavi.scenes.analytic_boxes import shoebox
 from anavi.stages.rir import free_field_ir
 from tests.engine_noise import assert_consistent, assert_exceeds, mean_se
 

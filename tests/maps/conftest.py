@@ -10,7 +10,7 @@ import pyarrow as pa
 import pytest
 
 from anavi.io import write_table
-from anavi.scenes.boxes import shoebox, two_rooms
+from anavi.scenes.analytic_boxes import shoebox, two_rooms
 from anavi.scenes.layout import SceneLayout
 from anavi.scenes.navigability import compute_navigability
 from anavi.schemas import SCENES

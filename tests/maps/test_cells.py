@@ -7,7 +7,7 @@ import pytest
 
 from anavi.config import PosesParams
 from anavi.maps import MapError, cell_points, coarse_cells, farthest_anchors, locate_anchor, solid_free
-from anavi.scenes.boxes import boxes_mesh, shell_boxes
+from anavi.scenes.analytic_boxes import boxes_mesh, shell_boxes
 from anavi.scenes.navigability import compute_navigability
 
 

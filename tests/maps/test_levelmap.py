@@ -7,7 +7,7 @@ import pytest
 
 from anavi.config import PosesParams
 from anavi.maps import LevelMap, MapError, cell_points, coarse_cells, difference, polar
-from anavi.scenes.boxes import two_rooms
+from anavi.scenes.analytic_boxes import two_rooms
 from anavi.scenes.navigability import compute_navigability
 
 

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 
 from anavi.acoustics.backends import make_backend
+from anavi.acoustics.ir_codec import decode_ir, encode_ir
 from anavi.acoustics.labels import max_db
 from anavi.acoustics.material_assignment import MaterialTable, assign_materials
-from anavi.acoustics.storage import decode_ir, encode_ir
 from anavi.config import LabelsParams, MaterialRandomisation, PosesParams, RirParams, RlrParams
 from anavi.maps import MapError, cell_points, coarse_cells, map_rir_params, simulate_map, simulate_pairs
 from anavi.maps.simulate import ir_label_db
-from anavi.scenes.boxes import shoebox
+from anavi.scenes.analytic_boxes import shoebox
 from anavi.scenes.navigability import compute_navigability
 from tests.engine_noise import assert_consistent, assert_exceeds, diff_se, labels_per_call, mean_se
 

@@ -9,6 +9,7 @@ import pyarrow as pa
 import pytest
 
 from anavi import stages
+from anavi.config import ModelSpec
 from anavi.io import read_table, write_table
 from anavi.maps import (
     LevelMap,
@@ -22,8 +23,8 @@ from anavi.maps import (
     model_map,
 )
 from anavi.models.baselines import heuristic_db
+from anavi.models.checkpoint import build_model
 from anavi.models.predict import predict_one
-from anavi.models.train import ModelSpec, build_model
 from anavi.schemas import SCENES
 from tests.support.params import maps_params
 

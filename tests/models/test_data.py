@@ -6,9 +6,9 @@ import pytest
 import torch
 
 from anavi import vision
+from anavi.config import ModelSpec
 from anavi.io import write_partition
 from anavi.models.data import IMAGENET_MEAN, IMAGENET_STD, AnpDataset, DataError, load_split
-from anavi.models.train import ModelSpec
 from anavi.schemas import VIEWS
 from tests.support.tables import LABELS, make_tables
 

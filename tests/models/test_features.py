@@ -8,9 +8,10 @@ import logging
 import pytest
 import torch
 
+from anavi.config import ModelSpec
+from anavi.models.checkpoint import build_model
 from anavi.models.data import AnpDataset
 from anavi.models.features import CACHE_ENV, dataset_features
-from anavi.models.train import ModelSpec, build_model
 from tests.support.tables import make_tables
 
 

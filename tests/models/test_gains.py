@@ -5,9 +5,10 @@ import pyarrow as pa
 import pytest
 
 from anavi.acoustics.transfer import GAIN_BANDS_HZ, gain_keys
+from anavi.config import ModelSpec
 from anavi.models.data import AnpDataset
 from anavi.models.predict import load_checkpoint, predict_gains_of, predict_one_gains
-from anavi.models.train import ModelSpec, train_model
+from anavi.models.train import train_model
 from anavi.vision import decode_panorama
 from tests.support.tables import make_tables
 

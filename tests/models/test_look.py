@@ -8,9 +8,10 @@ import torch
 
 from anavi.config import ModelSpec
 from anavi.models.baselines import OracleGeometry
+from anavi.models.batches import batch_loss as _loss
 from anavi.models.bearing import bearing_fraction, depth_profile, profile_at, read_columns
+from anavi.models.checkpoint import build_model
 from anavi.models.nets import AnpNet, LookNet
-from anavi.models.train import _loss, build_model
 from anavi.vision.camera import azimuth_to_column, column_azimuth_deg
 
 

@@ -5,8 +5,10 @@ import pytest
 import torch
 from torchvision.models import resnet18
 
+from anavi.config import ModelSpec
 from anavi.models.baselines import DirDisMlp, DisLinReg, Heuristic, heuristic_db
 from anavi.models.bins import bin_centroid, db_to_bin
+from anavi.models.checkpoint import build_model
 from anavi.models.nets import (
     MODEL_NAMES,
     AnpNet,
@@ -17,7 +19,6 @@ from anavi.models.nets import (
     load_imagenet_weights,
     n_bins,
 )
-from anavi.models.train import ModelSpec, build_model
 
 
 @pytest.mark.parametrize("name", MODEL_NAMES)

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from anavi.config import ModelSpec, PretrainParams
+from anavi.models.checkpoint import build_model
 from anavi.models.nets import ImageEncoder, WeightsError
 from anavi.models.pretrain import (
     FORMAT,
@@ -15,7 +16,6 @@ from anavi.models.pretrain import (
     pretrain,
     pretrain_targets,
 )
-from anavi.models.train import build_model
 
 
 def test_targets_average_depth_and_take_the_most_frequent_category():

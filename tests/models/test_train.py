@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 import torch
 
+from anavi.config import ModelSpec
+from anavi.models.checkpoint import CheckpointError
 from anavi.models.data import AnpDataset
 from anavi.models.predict import load_checkpoint, predict, predict_one
-from anavi.models.train import CheckpointError, ModelSpec, train_model
+from anavi.models.train import train_model
 from tests.support.tables import make_tables
 
 
@@ -54,7 +56,7 @@ def test_other_image_models_train_end_to_end(tmp_path, name):
     s = spec(name, epochs=2, batch_size=16, lr=0.003, image_height=16, image_width=64)
     labels, views = make_tables(n_poses=8, per_pose=4, h=16, w4=64)
     ds = AnpDataset(labels, views, s)
-    from anavi.models.train import build_model
+    from anavi.models.checkpoint import build_model
 
     torch.manual_seed(s.seed)
     start = {k: v.clone() for k, v in build_model(s).encoder.state_dict().items()}  # the seeded initialisation

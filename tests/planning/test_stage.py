@@ -52,7 +52,8 @@ def _project(root: Path) -> Path:
         lm.save_npz(root / "maps" / rel, grid)
         index["maps"].append({"map_id": lm.map_id, "scene_id": SCENE, "kind": lm.kind, "file": rel})
     (root / "maps" / "maps.json").write_text(json.dumps(index))
-    from anavi.models.train import ModelSpec, build_model
+    from anavi.config import ModelSpec
+    from anavi.models.checkpoint import build_model
 
     torch.manual_seed(0)
     spec = ModelSpec(name="dirdismlp")
@@ -194,18 +195,19 @@ def test_maps_without_a_realisation_are_judged_in_sample(two_routes):
 
 
 def test_memoised_encoder_gives_the_same_predictions():
-    from anavi.models.train import ModelSpec, build_model
-    from anavi.stages.plan import _memo_encoder
+    from anavi.config import ModelSpec
+    from anavi.models.checkpoint import build_model
+    from anavi.models.memo import memoise_encoder
 
     torch.manual_seed(0)
     model = build_model(ModelSpec(name="pano", image_height=32, image_width=128), load_weights=False).eval()
     images, dirdis = torch.randn(4, 3, 32, 128), torch.rand(4, 2)
     with torch.no_grad():
         plain = model(dirdis, images)
-        _memo_encoder(model)
+        memoise_encoder(model)
         memo = model(dirdis, images)
         other = model(dirdis.flip(0), images)  # same images, other listeners: features from the memo
-        _memo_encoder(model)  # idempotent
+        memoise_encoder(model)  # idempotent
     assert torch.allclose(plain, memo)
     assert len(model.encoder.memo) == 4 and other.shape == plain.shape
 

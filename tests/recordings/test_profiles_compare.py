@@ -52,8 +52,9 @@ def test_paper_formulas():
 
 
 def test_heuristic_predictor_is_the_models_heuristic():
+    from anavi.config import ModelSpec
+    from anavi.models.checkpoint import build_model
     from anavi.models.predict import predict_one
-    from anavi.models.train import ModelSpec, build_model
 
     spec = ModelSpec(name="heuristic")
     net = build_model(spec)
@@ -64,8 +65,9 @@ def test_heuristic_predictor_is_the_models_heuristic():
 
 
 def test_compare_with_the_heuristic_model(tmp_path):
+    from anavi.config import ModelSpec
+    from anavi.models.checkpoint import build_model
     from anavi.models.predict import predict_one
-    from anavi.models.train import ModelSpec, build_model
 
     Image.fromarray(np.full((32, 128, 3), 128, np.uint8)).save(tmp_path / "pano.png")
     df = pd.DataFrame([

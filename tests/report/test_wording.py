@@ -13,7 +13,7 @@ from anavi.config import EvaluateParams, Params
 from anavi.evaluation.metrics import fmt
 from anavi.models.data import load_split
 from anavi.planning.evaluate import at_budget, budget_comparisons, pareto_points, summarise
-from anavi.report import science
+from anavi.report import quality_section
 from anavi.report.build import build_report
 from anavi.report.inputs import ReportInputs
 from anavi.report.recordings_section import comparison_sentence
@@ -75,8 +75,8 @@ def test_baseline_biases_equal_the_predictions_and_name_their_cause(project, bui
         assert f"over {len(p)} samples" in sentence
         share = abs(bias) / float((p["pred_db"] - p["true_db"]).abs().mean())
         assert (f"|bias| is {share:.3f} of its MAE, so its error is mostly this constant offset" in sentence) == (
-            share >= science.OFFSET_SHARE)
-        assert science.BASELINE_CAUSES[network] in sentence
+            share >= quality_section.OFFSET_SHARE)
+        assert quality_section.BASELINE_CAUSES[network] in sentence
     heur = next(x for x in md.splitlines() if x.startswith("- `heuristic` predicts"))
     assert "free-field 1/r law" in heur and "reverberant field" in heur
 
@@ -102,12 +102,12 @@ def test_split_sentence_when_every_model_is_too_loud_on_quieter_test_scenes():
               "b": {"network": "dislinreg", "bias_db": 5.0}}
     metrics = {"split": "test", "models": models,
                "labels": {"train": {"mean_db": 82.0}, "val": {"mean_db": 88.0}, "test": {"mean_db": 79.5}}}
-    text = science.split_sentence(metrics)
+    text = quality_section.split_sentence(metrics)
     assert text.startswith("**Every fitted model is biased the same way on `test`:** all 2 predict too loud "
                            "(bias +2.00 to +5.00 dB), in line with the split: the `test` scenes are quieter")
     assert "(test − val -8.50 dB; `train` 82.00 dB)" in text
     models["a"]["bias_db"] = -1.0
-    assert science.split_sentence(metrics).startswith("**Bias on `test`.** The fitted models' biases range from "
+    assert quality_section.split_sentence(metrics).startswith("**Bias on `test`.** The fitted models' biases range from "
                                                       "-1.00 to +5.00 dB (1 of 2 too loud)")
 
 

@@ -14,7 +14,7 @@ import trimesh
 from anavi.acoustics.backends.rlr import material_database, material_label
 from anavi.acoustics.material_assignment import MaterialTable, assign_materials, scene_acoustics
 from anavi.config import ImportSpec, MaterialRandomisation, RirParams, ScenesParams
-from anavi.scenes.boxes import shoebox
+from anavi.scenes.analytic_boxes import shoebox
 from anavi.scenes.importer import MeshImportError, import_mesh, load_mapping
 from anavi.semantics.categories import MPCAT40, category_id
 from anavi.semantics.materials import MATERIAL_NAMES, SURFACE_ID_BASE, material

@@ -11,7 +11,7 @@ import pytest
 
 from anavi.config import PosesParams
 from anavi.quantise import ANGLE_RESOLUTION_DEG, LENGTH_RESOLUTION_M
-from anavi.scenes.boxes import boxes_mesh
+from anavi.scenes.analytic_boxes import boxes_mesh
 from anavi.scenes.layout import Room, SceneLayout
 from anavi.scenes.navigability import compute_navigability
 from anavi.scenes.pose_preview import render_poses, render_poses_png

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from scipy import signal
 
-from anavi.scenes.boxes import shoebox
+from anavi.scenes.analytic_boxes import shoebox
 from anavi.semantics.categories import MPCAT40
 
 
@@ -37,7 +37,7 @@ def schroeder_t20(ir, fs, band_hz=None):
 def write_room_obj(path: Path, groups: dict[str, str]) -> Path:
     """A 6 x 5 x 3 m shoebox of solid slabs as an OBJ with one ``g`` group per category name given
     (``{"wall": "Walls", ...}``); the wall slabs at x = 0 and x = 6 (boxes 3 and 4 of
-    :func:`~anavi.scenes.boxes.shell_boxes`, 24 triangles) form their own group ``Panel``."""
+    :func:`~anavi.scenes.analytic_boxes.shell_boxes`, 24 triangles) form their own group ``Panel``."""
     mesh = shoebox(6, 5, 3)
     cats = np.asarray(MPCAT40)[mesh.category_id]
     box = np.arange(len(mesh.faces)) // 12

@@ -142,7 +142,7 @@ def make_maps(root: Path) -> dict[str, Path]:
 
     from anavi import stages
     from anavi.io import write_table
-    from anavi.scenes.boxes import two_rooms
+    from anavi.scenes.analytic_boxes import two_rooms
     from anavi.scenes.layout import SceneLayout
     from anavi.scenes.navigability import compute_navigability
     from anavi.schemas import SCENES

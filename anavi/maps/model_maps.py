@@ -28,12 +28,12 @@ import torch
 from anavi.maps.cells import load_cells
 from anavi.maps.levelmap import LevelMap, MapError
 from anavi.models.baselines import heuristic_db
+from anavi.models.batches import outputs_to_db
 from anavi.models.bins import DB_RANGE
 from anavi.models.data import normalise_images, prepare_image
 from anavi.models.gains import gain_features
 from anavi.models.nets import IMAGE_MODELS
 from anavi.models.predict import load_checkpoint
-from anavi.models.train import outputs_to_db
 
 __all__ = ["heuristic_map", "model_map"]
 
@@ -106,7 +106,7 @@ def model_map(model, spec, maps_dir: str | Path | None, level_map: LevelMap, bat
     ----------
     model : torch ``nn.Module`` from :func:`anavi.models.predict.load_checkpoint` (or built by
         ``build_model``), or the path of a checkpoint (then ``spec`` may be None)
-    spec : its :class:`~anavi.models.train.ModelSpec` (name and image size)
+    spec : its :class:`~anavi.config.ModelSpec` (name and image size)
     maps_dir : the ``maps`` stage folder holding the cells' panoramas; None for non-visual models
     level_map : the map whose cells, anchor and kind to predict
     batch_size : panoramas per encoder batch

@@ -1,4 +1,4 @@
-"""The report's sections on what the data and the models are worth: the labels' fidelity, bias and
+"""The report's sections on the quality of the data and the models (what they are worth): the labels' fidelity, bias and
 noise; the pretrained encoder; how to read the models' numbers (their encoders, the baselines' biases, the
 split's difference).  The claim itself is :mod:`anavi.report.claims_section`.
 
