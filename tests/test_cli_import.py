@@ -165,3 +165,12 @@ def test_import_into_an_empty_list_and_into_no_params(tmp_path):
     (tmp_path / "params.yaml").unlink()
     assert _run(tmp_path, "room.stl", "--units", "mm") == 0
     assert load_params(tmp_path / "params.yaml").scenes.imports[0].scene_id == "room"
+
+
+def test_import_never_replaces_a_params_path_that_is_no_file(tmp_path, capsys):
+    """``--params`` naming a device (a link to /dev/null here) is an error, and the device stays a device."""
+    shutil.copy(DATA / "pra_INRIA_MUSIS.stl", tmp_path / "room.stl")
+    (tmp_path / "params.yaml").symlink_to(os.devnull)
+    assert _run(tmp_path, "room.stl", "--units", "mm") != 0
+    assert (tmp_path / "params.yaml").is_symlink() and Path(os.devnull).is_char_device()
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1

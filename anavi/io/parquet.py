@@ -417,14 +417,22 @@ def _staged(final: Path) -> Iterator[Path]:
 
 
 def atomic_write_bytes(path: str | Path, payload: bytes) -> Path:
-    """Write bytes to ``path`` through a temporary file and ``os.replace``.
+    """Write bytes to ``path`` through a temporary file and ``os.replace``; a ``path`` that exists and is no
+    regular file or folder (``/dev/null``, a pipe) is written into as it is, never replaced.
 
     Raises
     ------
     WriteError
-        When the file cannot be written (disk full, read-only file system), naming ``path``.
+        When the file cannot be written (disk full, read-only file system, a folder), naming ``path``.
     """
     path = Path(path)
+    if path.exists() and not path.is_file() and not path.is_dir():
+        try:
+            with path.open("wb") as f:
+                f.write(payload)
+        except OSError as err:
+            raise write_error(path, err) from None
+        return path
     tmp = path.parent / f".{path.name}.{uuid.uuid4().hex[:8]}.tmp"
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

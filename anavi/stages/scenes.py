@@ -233,6 +233,8 @@ def import_meshes(specs: list[ImportSpec], params_path: str | Path = "params.yam
             "path": str(dest / src.name), "scene_id": sid, "mapping": mapping_rel}))
 
     params_path = Path(params_path)
+    if params_path.exists() and not params_path.is_file():  # never os.replace a device (/dev/null) or a folder
+        raise ValueError(f"{params_path}: not a regular file: cannot register imports in it (give --params FILE)")
     text = params_path.read_text() if params_path.exists() else ""
     entries = [{k: v for k, v in spec.model_dump().items() if v is not None and
                 v != ImportSpec.model_fields[k].default or k in ("path", "scene_id", "split")}

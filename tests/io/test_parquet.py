@@ -1,6 +1,8 @@
 """The Parquet writer/reader: schema validation, atomic writes, metadata, hive partitions."""
 
 import json
+import os
+from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -210,3 +212,15 @@ def test_umask_is_read_without_proc(tmp_path, umask, monkeypatch):
     monkeypatch.setattr(parquet, "Path", no_proc)
     assert parquet.current_umask() == 0o027
     assert os.umask(0o027) == 0o027  # left as it was
+
+
+def test_atomic_write_into_a_device_writes_into_it_and_never_replaces_it(tmp_path):
+    """``--out /dev/null``: the bytes go to the device; running as root, ``os.replace`` would have put a regular
+    file in place of /dev/null for every process of the machine.  A link to it stands in for the device here."""
+    from anavi.io import atomic_write_bytes
+
+    null = tmp_path / "null"
+    null.symlink_to(os.devnull)
+    atomic_write_bytes(null, b"picture")
+    assert null.is_symlink() and Path(os.devnull).is_char_device()
+    assert not list(tmp_path.glob(".null.*"))  # no temporary file left behind
