@@ -87,7 +87,7 @@ stages:
       - anavi/scenes/pose_preview.py
       - anavi/scenes/sampling.py
       - anavi/stages/poses.py
-      - flows/poses.py
+      - flows/uniform.py
     params:
       - poses.seed
       - poses.cell_size_m

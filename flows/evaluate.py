@@ -20,7 +20,7 @@ from prefect.cache_policies import NO_CACHE
 from anavi import stages
 from anavi.config import EvaluateParams
 from anavi.stages.registry import STAGES
-from flows.runner import map_with_progress, retrying, stage_flow, stage_params, stage_run
+from flows.runner import map_with_progress, retrying, run_stage, stage_flow
 
 STAGE = STAGES["evaluate"]
 
@@ -71,36 +71,47 @@ def evaluate(params_path: str = "params.yaml", labels_dir: str = STAGE.path("lab
     dict
         ``metrics.json``'s content, plus ``run``: this run's timings (not written; the run record's).
     """
-    params, ptag = stage_params(params_path, "evaluate", overrides)
-    cfg = params.evaluate
     # absolute paths: a task may run in another process or on another machine
-    labels, views, poses, train, out = (Path(p).resolve() for p in (labels_dir, views_dir, poses_dir, train_dir, out_dir))
+    labels, views, poses, train = (Path(p).resolve() for p in (labels_dir, views_dir, poses_dir, train_dir))
     maps_path = Path(maps_dir).resolve() if Path(maps_dir).is_dir() else None
     scenes_path = str(Path(scenes_dir).resolve()) if Path(scenes_dir).is_dir() else None
-    t0 = time.perf_counter()
-    units = stages.plan_evaluate(cfg, params.train, train)
-    scenes = stages.plan_map_scenes(cfg, units, maps_path) if maps_path is not None and cfg.map_models else []
-    with stage_run("evaluate", ptag, out, cfg.task_runner) as (tmp, runner):
-        results = map_with_progress(runner, retrying(predict_task, cfg.task_runner), units, "evaluate", "model",
-                                    key=lambda u: u[0], labels_dir=str(labels), views_dir=str(views),
-                                    split=cfg.split, device=cfg.device, batch_size=cfg.batch_size)
+    rir_path = Path(rir_dir).resolve() if Path(rir_dir).is_dir() else None
+    rec_path = Path(recordings_dir).resolve() if Path(recordings_dir).is_dir() else None
+    seconds: dict[str, float] = {}
+
+    def plan(cfg, units: list) -> tuple[list, list]:
+        """The models to predict with and the test scenes of the maps stage to map them on."""
+        return units, stages.plan_map_scenes(cfg, units, maps_path) if maps_path is not None and cfg.map_models else []
+
+    def finish(done) -> dict:
+        cfg, units, scenes = done.params.evaluate, done.units, done.planned[1]
         t1 = time.perf_counter()
         maps = None
-        if scenes:
-            rows = map_with_progress(runner, retrying(maps_task, cfg.task_runner), scenes, "evaluate maps", "scene",
-                                     scene=lambda s: s, cfg=cfg, checkpoints=dict(units), maps_dir=str(maps_path),
-                                     poses_dir=str(poses), scenes_dir=scenes_path, out_dir=str(tmp))
+        if scenes:  # the second fan-out: one acoustic-maps task per test scene of the maps stage
+            rows = map_with_progress(done.runner, retrying(maps_task, cfg.task_runner), scenes, "evaluate maps",
+                                     "scene", scene=lambda s: s, cfg=cfg, checkpoints=dict(units),
+                                     maps_dir=str(maps_path), poses_dir=str(poses), scenes_dir=scenes_path,
+                                     out_dir=str(done.tmp))
             maps = stages.maps_metrics(cfg, [r for scene_rows in rows for r in scene_rows])
         t2 = time.perf_counter()
-        rir_path = Path(rir_dir).resolve() if Path(rir_dir).is_dir() else None
-        rec_path = Path(recordings_dir).resolve() if Path(recordings_dir).is_dir() else None
-        metrics = stages.finish_evaluate(cfg, results, labels, poses, tmp, maps, rir_path, rec_path, maps_path,
+        metrics = stages.finish_evaluate(cfg, done.rows, labels, poses, done.tmp, maps, rir_path, rec_path, maps_path,
                                          scenes_path)
+        seconds.update(predict=t1 - done.t0, maps=t2 - t1, finish=time.perf_counter() - t2, n_scenes=len(scenes))
+        return metrics
+
+    run = run_stage("evaluate", predict_task, params_path, out_dir, overrides,
+                    plan=lambda p: plan(p.evaluate, stages.plan_evaluate(p.evaluate, p.train, train)),
+                    units=lambda planned, p: planned[0],
+                    unit_kwargs=lambda p, tmp, _: {"labels_dir": str(labels), "views_dir": str(views),
+                                                   "split": p.evaluate.split, "device": p.evaluate.device,
+                                                   "batch_size": p.evaluate.batch_size},
+                    key=lambda u: u[0], finish=finish)
+    metrics = run.finished
     log.info("evaluate: predictions %.1f s, maps %.1f s (%d scenes), metrics/tables/figures %.1f s",
-             t1 - t0, t2 - t1, len(scenes), time.perf_counter() - t2)
+             seconds["predict"], seconds["maps"], seconds["n_scenes"], seconds["finish"])
     # timings are facts of this run (not written into out_dir): returned for the run record
-    metrics["run"] = {"predict_seconds": {r["model"]: round(r["seconds"], 3) for r in results},
-                      "maps_seconds": round(t2 - t1, 2), "finish_seconds": round(time.perf_counter() - t2, 2)}
+    metrics["run"] = {"predict_seconds": {r["model"]: round(r["seconds"], 3) for r in run.rows},
+                      "maps_seconds": round(seconds["maps"], 2), "finish_seconds": round(seconds["finish"], 2)}
     return metrics
 
 

@@ -51,18 +51,15 @@ def labels(params_path: str = "params.yaml", rir_dir: str = STAGE.path("rir"), p
     """
     # absolute paths: a task may run in another process or on another machine
     rir_path, poses_path = Path(rir_dir).resolve(), Path(poses_dir).resolve()
-    checks: dict = {}
-
-    def plan(params) -> list[tuple[str, str]]:
-        parts = stages.plan_labels(rir_path)
-        checks.update(stages.label_checks(params.labels, rir_path, poses_path))  # before any partition
-        return parts
-
     threads = TaskRunnerParams(kind="threads", workers=os.cpu_count() or 1)  # labels are cheap; numpy frees the GIL
-    run = run_stage("labels", label_partition_task, params_path, out_dir, overrides, plan=plan,
-                    unit_kwargs=lambda p, tmp: {"cfg": p.labels, "rir_dir": str(rir_path), "poses_dir": str(poses_path),
-                                                "out_dir": str(tmp), "corrections": checks["corrections"]},
-                    finish=lambda rows, p, tmp: stages.finish_labels(rows, p.labels, tmp, checks),
+    run = run_stage("labels", label_partition_task, params_path, out_dir, overrides,
+                    # the label checks (bias calibration, measured noise) come before any partition
+                    plan=lambda p: (stages.plan_labels(rir_path), stages.label_checks(p.labels, rir_path, poses_path)),
+                    units=lambda planned, p: planned[0],
+                    unit_kwargs=lambda p, tmp, planned: {"cfg": p.labels, "rir_dir": str(rir_path),
+                                                         "poses_dir": str(poses_path), "out_dir": str(tmp),
+                                                         "corrections": planned[1]["corrections"]},
+                    finish=lambda done: stages.finish_labels(done.rows, done.params.labels, done.tmp, done.planned[1]),
                     key=lambda p: p[1], scene=lambda p: p[1], task_runner=lambda p: threads, retry=False)
     return run.rows
 

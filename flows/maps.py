@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +17,7 @@ from prefect.cache_policies import CacheKeyFnPolicy
 
 from anavi import stages
 from anavi.stages.registry import STAGES
-from flows.runner import retrying, run_cached_chunks, stage_flow, stage_params, stage_run
+from flows.runner import run_stage, stage_flow
 
 STAGE = STAGES["maps"]
 
@@ -58,29 +57,29 @@ def maps(params_path: str = "params.yaml", scenes_dir: str = STAGE.path("scenes"
     dict
         The ``summary.json`` it writes.
     """
-    params, ptag = stage_params(params_path, "maps", overrides)
     # absolute paths: a task may run in another process or on another machine
-    scenes_path, poses_path, out = Path(scenes_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
-    settings = stages.MapsSettings.from_params(params)
-    t0 = time.perf_counter()
-    scenes = stages.plan_maps(params, scenes_path, poses_path)
-    units = stages.maps_units(scenes, params.maps)
-    plan_s = time.perf_counter() - t0
-    with stage_run("maps", ptag, out, params.maps.task_runner) as (tmp, runner):
-        results: dict[str, dict] = {}
+    scenes_path, poses_path = Path(scenes_dir).resolve(), Path(poses_dir).resolve()
+    results: dict[str, dict] = {}
 
-        def write(result: dict, unit: stages.MapsUnit) -> int:
-            results[unit.name] = stages.write_maps_unit(result, unit, settings, tmp)
-            return 1
+    def write(result: dict, unit: stages.MapsUnit, params, tmp: Path) -> int:
+        results[unit.name] = stages.write_maps_unit(result, unit, stages.MapsSettings.from_params(params), tmp)
+        return 1
 
-        counts = run_cached_chunks(runner, retrying(maps_unit_task, params.maps.task_runner), units, write, "maps",
-                                   "job", size=lambda u: u.size, scene=lambda u: u.scene.scene_id, settings=settings)
-        counts = {"n_units": counts["n_chunks"], "n_units_cached": counts["n_chunks_cached"],
-                  "n_units_computed": counts["n_chunks_computed"]}
-        summary = stages.finish_maps(scenes, results, settings, tmp, counts, plan_s, t0)
+    def finish(done) -> dict:
+        counts = {"n_units": done.rows["n_chunks"], "n_units_cached": done.rows["n_chunks_cached"],
+                  "n_units_computed": done.rows["n_chunks_computed"]}
+        return stages.finish_maps(done.planned, results, stages.MapsSettings.from_params(done.params), done.tmp,
+                                  counts, done.plan_s, done.t0)
+
+    run = run_stage("maps", maps_unit_task, params_path, out_dir, overrides,
+                    plan=lambda p: stages.plan_maps(p, scenes_path, poses_path),
+                    units=lambda scenes, p: stages.maps_units(scenes, p.maps),
+                    unit_kwargs=lambda p, tmp, _: {"settings": stages.MapsSettings.from_params(p)}, write=write,
+                    size=lambda u, p: u.size, scene=lambda u: u.scene.scene_id, finish=finish)
+    summary = run.finished
     log.info("maps: %d maps of %d scenes (%d cells) in %.1f s (%d of %d units cached)", summary["n_maps"],
-             summary["n_scenes"], summary["n_cells"], summary["seconds"], counts["n_units_cached"],
-             counts["n_units"])
+             summary["n_scenes"], summary["n_cells"], summary["seconds"], summary["n_units_cached"],
+             summary["n_units"])
     return summary
 
 

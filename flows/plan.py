@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import logging
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +13,7 @@ from prefect import flow, task
 from anavi.config import PlanParams
 from anavi.stages import plan as plan_stage
 from anavi.stages.registry import STAGES
-from flows.runner import map_with_progress, stage_flow, stage_params, stage_run
+from flows.runner import run_stage, stage_flow
 
 STAGE = STAGES["plan"]
 
@@ -54,25 +53,21 @@ def plan(params_path: str = "params.yaml", poses_dir: str = STAGE.path("poses"),
     dict
         ``summary.json``'s content, plus this run's ``seconds`` and per-scene ``timings`` (not written).
     """
-    params, ptag = stage_params(params_path, "plan", overrides)
-    cfg = params.plan
     # absolute paths: a task may run in another process or on another machine
-    poses, maps, train, out = (Path(p).resolve() for p in (poses_dir, maps_dir, train_dir, out_dir))
+    poses, maps, train = (Path(p).resolve() for p in (poses_dir, maps_dir, train_dir))
     scenes = str(Path(scenes_dir).resolve()) if scenes_dir is not None and Path(scenes_dir).is_dir() else None
-    t0 = time.perf_counter()
-    actions, origin = plan_stage.load_actions(cfg, recordings_dir)
-    units = plan_stage.path_planning_units(cfg, maps)
-    with stage_run("plan", ptag, out, cfg.task_runner) as (tmp, runner):
-        results = map_with_progress(
-            runner, plan_scene_task, units, "plan", "scene", key=lambda u: u["scene_id"],
-            scene=lambda u: u["scene_id"], cfg=cfg, max_step_m=params.poses.max_step_m, poses_dir=str(poses),
-            maps_dir=str(maps), train_dir=str(train), actions=actions, out_dir=str(tmp), scenes_dir=scenes,
-        )
-        summary = plan_stage.finish_plan(results, cfg, actions, origin, tmp)
-    seconds = round(time.perf_counter() - t0, 2)  # timings are facts of this run: returned, not written
+    run = run_stage("plan", plan_scene_task, params_path, out_dir, overrides,
+                    plan=lambda p: plan_stage.load_actions(p.plan, recordings_dir),  # (actions, their origin)
+                    units=lambda _, p: plan_stage.path_planning_units(p.plan, maps),
+                    unit_kwargs=lambda p, tmp, planned: {
+                        "cfg": p.plan, "max_step_m": p.poses.max_step_m, "poses_dir": str(poses), "maps_dir": str(maps),
+                        "train_dir": str(train), "actions": planned[0], "out_dir": str(tmp), "scenes_dir": scenes},
+                    finish=lambda done: plan_stage.finish_plan(done.rows, done.params.plan, *done.planned, done.tmp),
+                    key=lambda u: u["scene_id"], scene=lambda u: u["scene_id"], retry=False)
+    summary, seconds = run.finished, round(run.seconds, 2)  # timings are facts of this run: returned, not written
     log.info("plan: %d triples over %d scenes judged by the simulator, wrote %s in %.1f s",
-             summary["n_triples"], len(units), out, seconds)
-    return {**summary, "seconds": seconds, "timings": [r["timing"] for r in results]}
+             summary["n_triples"], len(run.rows), run.out, seconds)
+    return {**summary, "seconds": seconds, "timings": [r["timing"] for r in run.rows]}
 
 
 if __name__ == "__main__":

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import logging
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +14,7 @@ from anavi import stages
 from anavi.config import RecordingsParams
 from anavi.recordings.manifest import ManifestRow
 from anavi.stages.registry import STAGES
-from flows.runner import map_with_progress, retrying, stage_flow, stage_params, stage_run
+from flows.runner import run_stage, stage_flow
 
 STAGE = STAGES["recordings"]
 
@@ -56,22 +55,31 @@ def recordings(params_path: str = "params.yaml", manifest: str | None = None, ou
     dict
         The ``summary.json`` it writes, plus this run's ``seconds`` (not written).
     """
-    params, ptag = stage_params(params_path, "recordings", overrides)
-    cfg = params.recordings
     # absolute paths: a task may run in another thread or process
-    manifest_path, out, root_dir = Path(manifest or cfg.manifest).resolve(), Path(out_dir).resolve(), Path(root).resolve()
-    plan = stages.plan_recordings(manifest_path)
-    predictor = stages.make_predictor(cfg.compare, root_dir)  # a missing checkpoint fails now, before any task
-    t0 = time.perf_counter()
-    cals = stages.calibrate_recordings(plan, cfg)
-    items = [(row, stages.calibration_for(row, cfg, cals)) for row in plan.rows]
-    with stage_run("recordings", ptag, out, cfg.task_runner) as (tmp, runner):
-        rows = map_with_progress(runner, retrying(recording_task, cfg.task_runner), items, "recordings", "recording",
-                                 key=lambda it: it[0].recording_id, cfg=cfg, root=plan.root, out_dir=str(tmp))
-        summary = stages.finish_recordings(plan, rows, cfg, tmp, predictor)
-    seconds = round(time.perf_counter() - t0, 2)  # a fact of this run: returned, not written into out_dir
-    log.info("recordings: read %s (%d rows), wrote %s: %d ok, %d errors in %.1f s", manifest_path, summary["n_rows"],
-             out, summary["n_ok"], summary["n_errors"], seconds)
+    root_dir = Path(root).resolve()
+
+    def plan(params) -> tuple:
+        """The manifest (read before any task: a missing file or column fails at once) and the predictor."""
+        cfg = params.recordings
+        manifest_path = Path(manifest or cfg.manifest).resolve()
+        # a missing checkpoint fails now, before any task
+        return manifest_path, stages.plan_recordings(manifest_path), stages.make_predictor(cfg.compare, root_dir)
+
+    def units(planned, params) -> list:
+        _, rec_plan, _ = planned
+        cals = stages.calibrate_recordings(rec_plan, params.recordings)
+        return [(row, stages.calibration_for(row, params.recordings, cals)) for row in rec_plan.rows]
+
+    run = run_stage("recordings", recording_task, params_path, out_dir, overrides, plan=plan, units=units,
+                    unit_kwargs=lambda p, tmp, planned: {"cfg": p.recordings, "root": planned[1].root,
+                                                         "out_dir": str(tmp)},
+                    finish=lambda done: stages.finish_recordings(done.planned[1], done.rows, done.params.recordings,
+                                                                 done.tmp, done.planned[2]),
+                    key=lambda it: it[0].recording_id)
+    summary, seconds = run.finished, round(run.seconds, 2)  # a fact of this run: returned, not written into out_dir
+    log.info("recordings: read %s (%d rows), wrote %s: %d ok, %d errors in %.1f s", run.planned[0],
+             summary["n_rows"], run.out,
+             summary["n_ok"], summary["n_errors"], seconds)
     return {**summary, "seconds": seconds}
 
 

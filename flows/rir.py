@@ -16,7 +16,6 @@ from __future__ import annotations
 import logging
 import os
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +25,7 @@ from prefect.cache_policies import CacheKeyFnPolicy
 from anavi import stages
 from anavi.config import RirParams
 from anavi.stages.registry import STAGES
-from flows.runner import retrying, run_cached_chunks, stage_flow, stage_params, stage_run
+from flows.runner import run_stage, stage_flow
 
 STAGE = STAGES["rir"]
 
@@ -80,32 +79,33 @@ def rir(params_path: str = "params.yaml", poses_dir: str = STAGE.path("poses"), 
         The ``summary.json`` it writes (chunks, IR rows, fidelities per split), plus this run's cache hits
         and seconds (not written: the run record's).
     """
-    params, ptag = stage_params(params_path, "rir", overrides)
-    cfg = params.rir
     # absolute paths: a task may run in another process or on another machine
-    poses, scenes, out = Path(poses_dir).resolve(), Path(scenes_dir).resolve(), Path(out_dir).resolve()
-    t0 = time.perf_counter()
-    chunks = stages.plan_rir(cfg, poses, scenes)
-    with stage_run("rir", ptag, out, cfg.task_runner) as (tmp, runner):
+    poses, scenes = Path(poses_dir).resolve(), Path(scenes_dir).resolve()
 
-        def write(result: stages.SimulatedChunk, chunk) -> int:
-            stages.write_rir_chunk(result.table, chunk, cfg, tmp)
-            return result.table.num_rows
+    def write(result: stages.SimulatedChunk, chunk: stages.RirChunk, params, tmp: Path) -> int:
+        stages.write_rir_chunk(result.table, chunk, params.rir, tmp)
+        return result.table.num_rows
 
-        counts = run_cached_chunks(runner, retrying(simulate_chunk_task, cfg.task_runner), chunks, write,
-                                   "rir", "IR", size=lambda c: c.n_irs(cfg), scene=lambda c: c.scene_id,
-                                   computed_facts=lambda r: {"engine_s": r.engine_s, "unit_s": r.unit_s}, cfg=cfg)
-        summary = {"n_chunks": counts["n_chunks"], "n_rows": counts["n_rows"], **stages.rir_summary(chunks, cfg),
+    def finish(done) -> dict:
+        cfg, chunks = done.params.rir, done.units
+        summary = {"n_chunks": done.rows["n_chunks"], "n_rows": done.rows["n_rows"], **stages.rir_summary(chunks, cfg),
                    "n_samples": sum(c.n_samples for c in chunks if c.purpose == "label")}
-        stages.finish_rir(summary, tmp, cfg)
+        stages.finish_rir(summary, done.tmp, cfg)
+        return summary
+
+    run = run_stage("rir", simulate_chunk_task, params_path, out_dir, overrides,
+                    plan=lambda p: stages.plan_rir(p.rir, poses, scenes), unit_kwargs=lambda p, tmp, _: {"cfg": p.rir},
+                    write=write, size=lambda c, p: c.n_irs(p.rir), scene=lambda c: c.scene_id,
+                    computed_facts=lambda r: {"engine_s": r.engine_s, "unit_s": r.unit_s}, finish=finish)
+    summary, counts = run.finished, run.rows
     # cache hits and timings are facts of this run, not of the data: returned, not written into out_dir
-    run = {"n_chunks_cached": counts["n_chunks_cached"], "n_chunks_computed": counts["n_chunks_computed"],
-           "seconds": round(time.perf_counter() - t0, 2), **engine_time(counts, cfg.task_runner.workers)}
+    facts = {"n_chunks_cached": counts["n_chunks_cached"], "n_chunks_computed": counts["n_chunks_computed"],
+             "seconds": round(run.seconds, 2), **engine_time(counts, run.params.rir.task_runner.workers)}
     log.info("rir: %d chunks (%d cached, %d computed), %d IR rows in %.1f s; engine %.1f s on %d workers, "
-             "fan-out %.1f s (%.2f x engine / workers)", len(chunks), run["n_chunks_cached"],
-             run["n_chunks_computed"], summary["n_rows"], run["seconds"], run["engine_s"], run["workers"],
-             run["fan_out_s"], run["fan_out_vs_engine"])
-    return {**summary, **run}
+             "fan-out %.1f s (%.2f x engine / workers)", counts["n_chunks"], facts["n_chunks_cached"],
+             facts["n_chunks_computed"], summary["n_rows"], facts["seconds"], facts["engine_s"], facts["workers"],
+             facts["fan_out_s"], facts["fan_out_vs_engine"])
+    return {**summary, **facts}
 
 
 def engine_time(counts: dict, workers: int) -> dict:

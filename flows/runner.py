@@ -103,43 +103,169 @@ def stage_run(stage: str, params_tag: str, out_dir: Path,
 
 # ------------------------------------------------------------------------------------ the shared body
 @dataclass(frozen=True)
+class Fanned:
+    """What a stage's finish function gets (:func:`run_stage`).
+
+    Attributes
+    ----------
+    params
+        The validated params of the run.
+    planned
+        What the plan function returned (the units, or what they are made of).
+    units
+        The units that were fanned out, in the plan's order.
+    rows
+        The units' results in that order; for a stage that writes each result as it arrives (``write``), the
+        counts of :func:`run_cached_chunks` instead (chunks, cached, computed, rows, ``fan_out_s``).
+    tmp
+        The staging folder (absolute) that replaces the output folder when the finish succeeds.
+    runner
+        The started task runner (for a second fan-out, as ``evaluate``'s maps).
+    t0
+        ``time.perf_counter()`` before the plan; ``plan_s``: seconds the plan took.
+    """
+
+    params: Params
+    planned: Any
+    units: Sequence[Any]
+    rows: Any
+    tmp: Path
+    runner: Any
+    t0: float
+    plan_s: float
+
+
+@dataclass(frozen=True)
 class StageRun:
-    """What :func:`run_stage` did: the validated params, the output folder (absolute), the units' results in
-    the plan's order, what the finish function returned and the seconds from the end of the plan to the end
-    of the finish."""
+    """What :func:`run_stage` did: the validated params, the output folder (absolute), what the plan returned,
+    the units' results (:attr:`Fanned.rows`), what the finish function returned and the seconds from the start
+    of the plan to the end of the finish."""
 
     params: Params
     out: Path
-    rows: list[Any]
+    planned: Any
+    rows: Any
     finished: Any
     seconds: float
 
 
 def run_stage(name: str, task: Task, params_path: str, out_dir: str, overrides: dict[str, Any] | None, *,
-              plan: Callable[[Params], Sequence[Any]], unit_kwargs: Callable[[Params, Path], dict[str, Any]],
-              finish: Callable[[list[Any], Params, Path], Any], key: Callable[[Any], str] = str,
-              scene: Callable[[Any], str | None] | None = None,
-              task_runner: Callable[[Params], TaskRunnerParams] | None = None, retry: bool = True) -> StageRun:
-    """The body of a stage flow that fans one task out per unit: params -> plan -> run -> map -> finish.
+              plan: Callable[[Params], Any], unit_kwargs: Callable[[Params, Path, Any], dict[str, Any]],
+              finish: Callable[[Fanned], Any], units: Callable[[Any, Params], Sequence[Any]] | None = None,
+              key: Callable[[Any], str] = str, scene: Callable[[Any], str | None] | None = None,
+              task_runner: Callable[[Params], TaskRunnerParams] | None = None, retry: bool = True,
+              write: Callable[[Any, Any, Params, Path], int] | None = None, size: Callable[[Any, Params], int] | None = None,
+              computed_facts: Callable[[Any], dict[str, float]] | None = None) -> StageRun:
+    """The body of every stage flow that fans tasks out: params -> plan -> run -> map -> finish.
 
     The stage's registry entry (:data:`anavi.stages.registry.STAGES`) names the progress bar's unit and the
-    params field of the task runner (``task_runner`` overrides it); ``plan(params)`` lists the units,
-    ``task(unit, **unit_kwargs(params, staging folder))`` does one (with the runner's retries on transient
-    errors unless ``retry`` is False) and ``finish(results, params, staging folder)`` writes the stage's
-    tables; the staging folder replaces ``out_dir`` when every unit and the finish succeeded.
+    params field of the task runner (``task_runner`` overrides it).  ``plan(params)`` says what there is to do
+    (before the staging folder exists: bad input fails here, before any task) and ``units(planned, params)``
+    lists the units (default: the plan itself); ``task(unit, **unit_kwargs(params, staging folder, planned))``
+    does one, with the runner's retries on transient errors unless ``retry`` is False.  Results come back in the
+    plan's order (:func:`map_with_progress`); with ``write``, each is handed to ``write(result, unit, params,
+    staging folder)`` as it arrives instead, counting Prefect cache hits, with a bar over ``size(unit, params)``
+    (:func:`run_cached_chunks`).  ``finish(Fanned)`` writes the stage's tables; the staging folder replaces
+    ``out_dir`` when every unit and the finish succeeded.
     """
     entry = STAGES[name]
     params, ptag = stage_params(params_path, name, overrides)
     # absolute paths: a task may run in another process or on another machine
     out = Path(out_dir).resolve()
-    units = plan(params)
     t0 = time.perf_counter()
+    planned = plan(params)
+    todo = list(units(planned, params) if units is not None else planned)
+    plan_s = time.perf_counter() - t0
     runner_cfg = task_runner(params) if task_runner is not None else _field(params, entry.task_runner)
     with stage_run(name, ptag, out, runner_cfg) as (tmp, runner):
-        rows = map_with_progress(runner, retrying(task, runner_cfg) if retry else task, units, name,
-                                 entry.unit_label, key=key, scene=scene, **unit_kwargs(params, tmp))
-        finished = finish(rows, params, tmp)
-    return StageRun(params, out, rows, finished, time.perf_counter() - t0)
+        fn = retrying(task, runner_cfg) if retry else task
+        if write is None:
+            rows = map_with_progress(runner, fn, todo, name, entry.unit_label, key=key, scene=scene,
+                                     **unit_kwargs(params, tmp, planned))
+        else:
+            rows = run_cached_chunks(runner, fn, todo, lambda result, unit: write(result, unit, params, tmp), name,
+                                     entry.unit_label, size=(lambda u: size(u, params)) if size is not None else (lambda _: 1), scene=scene,
+                                     computed_facts=computed_facts, **unit_kwargs(params, tmp, planned))
+        finished = finish(Fanned(params, planned, todo, rows, tmp, runner, t0, plan_s))
+    return StageRun(params, out, planned, rows, finished, time.perf_counter() - t0)
+
+
+# ------------------------------------------------------------------------------------ a flow from the registry
+def import_dotted(dotted: str) -> Any:
+    """The object of a dotted name ``package.module.name`` (or ``package.module:name``)."""
+    import importlib
+
+    module, _, name = dotted.replace(":", ".").rpartition(".")
+    return getattr(importlib.import_module(module), name)
+
+
+def _unit_scene(unit: Any) -> str | None:
+    """The scene a unit belongs to (its ``scene_id`` key or attribute), for its tag and its task run's name."""
+    return unit.get("scene_id") if isinstance(unit, dict) else getattr(unit, "scene_id", None)
+
+
+def uniform_flow(name: str) -> Any:
+    """The Prefect flow of a stage whose registry entry names its plan / unit / finish functions and which
+    follows their plain form (``flows/uniform.py`` holds these flows; a new stage needs no flow code):
+
+    * ``plan(cfg, **dirs) -> list of units`` -- ``cfg`` the stage's params block, ``dirs`` the absolute paths
+      of the folders it reads, by flow parameter (``scenes_dir=...``);
+    * ``unit(unit, cfg=cfg, out_dir=staging folder, **dirs) -> row`` -- one unit (a task, with retries);
+    * ``finish(rows, cfg, staging folder) -> summary`` -- the stage's tables.
+
+    The flow's parameters are ``params_path``, one ``<input>_dir`` per input of the entry (default: its
+    folder), ``out_dir`` (default: the entry's output folder) and ``overrides``; it returns what ``finish``
+    returned.  The task is named after the unit function (``build-poses``), its runs after the unit's scene.
+    """
+    import inspect
+
+    from prefect import flow, task
+
+    entry = STAGES[name]
+    if not (entry.plan and entry.unit and entry.finish):
+        raise ValueError(f"stage {name!r} names no plan/unit/finish functions in the registry")
+    unit_fn = import_dotted(entry.unit)
+    task_name = unit_fn.__name__.replace("_", "-")
+
+    def run_name() -> str:
+        from prefect.runtime import task_run
+
+        first = next(iter(task_run.parameters.values()), None)
+        scene_id = _unit_scene(first)
+        return f"{task_name}-{scene_id}" if scene_id else task_name
+
+    unit_task = task(unit_fn, name=task_name, task_run_name=run_name)
+    inputs = [inp for inp in entry.inputs if inp.flow]
+
+    def body(params_path: str = "params.yaml", out_dir: str = entry.out, overrides: dict[str, Any] | None = None,
+             **dirs: str) -> Any:
+        # absolute paths: a task may run in another process or on another machine
+        folders = {inp.param: str(Path(dirs.get(inp.param, inp.path)).resolve()) for inp in inputs}
+        run = run_stage(name, unit_task, params_path, out_dir, overrides,
+                        plan=lambda p: import_dotted(entry.plan)(getattr(p, name), **folders),
+                        unit_kwargs=lambda p, tmp, _: {"cfg": getattr(p, name), "out_dir": str(tmp), **folders},
+                        finish=lambda done: import_dotted(entry.finish)(done.rows, getattr(done.params, name),
+                                                                        done.tmp),
+                        key=lambda u: _unit_scene(u) or str(u), scene=_unit_scene)
+        log.info("%s: %d %ss into %s in %.1f s", name, len(run.rows), entry.unit_label or "unit", run.out,
+                 run.seconds)
+        return run.finished
+
+    P = inspect.Parameter
+    body.__signature__ = inspect.Signature(
+        [P("params_path", P.POSITIONAL_OR_KEYWORD, default="params.yaml", annotation=str),
+         # keyword-only: Prefect passes them by name, into ``**dirs`` where they are folders
+         *(P(inp.param, P.KEYWORD_ONLY, default=inp.path, annotation=str) for inp in inputs),
+         P("out_dir", P.KEYWORD_ONLY, default=entry.out, annotation=str),
+         P("overrides", P.KEYWORD_ONLY, default=None, annotation=dict[str, Any] | None)],
+        return_annotation=Any)
+    body.__name__ = body.__qualname__ = name
+    body.__module__ = "flows.uniform"
+    body.__doc__ = (f"The ``{name}`` stage: {entry.help_text}.\n\nParameters: ``params_path`` (its ``{name}`` "
+                    f"block), {', '.join(f'``{i.param}``' for i in inputs) or 'no input folders'}, ``out_dir`` "
+                    f"(default {entry.out}; replaced only when every unit succeeded) and ``overrides`` (keys of the "
+                    f"``{name}`` block for this run).")
+    return flow(name=name)(stage_flow(name)(body))
 
 
 def _field(params: Params, dotted: str | None) -> TaskRunnerParams:

@@ -50,8 +50,8 @@ def scenes(params_path: str = "params.yaml", out_dir: str = STAGE.out, root: str
     root_dir = Path(root).resolve()  # absolute: a task may run in another process or on another machine
     run = run_stage("scenes", build_scene_task, params_path, out_dir, overrides,
                     plan=lambda p: stages.plan_scenes(p.scenes),
-                    unit_kwargs=lambda p, tmp: {"cfg": p.scenes, "out_dir": str(tmp), "root": str(root_dir)},
-                    finish=lambda rows, p, tmp: stages.finish_scenes(rows, p.scenes, tmp),
+                    unit_kwargs=lambda p, tmp, _: {"cfg": p.scenes, "out_dir": str(tmp), "root": str(root_dir)},
+                    finish=lambda done: stages.finish_scenes(done.rows, done.params.scenes, done.tmp),
                     key=lambda s: s.scene_id, scene=lambda s: s.scene_id)
     log.info("scenes: wrote %d scenes to %s in %.1f s", len(run.rows), run.out, run.seconds)
     return str(run.out)

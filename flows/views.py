@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import logging
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +17,7 @@ from prefect.cache_policies import CacheKeyFnPolicy
 from anavi import stages
 from anavi.config import ViewsParams
 from anavi.stages.registry import STAGES
-from flows.runner import retrying, run_cached_chunks, stage_flow, stage_params, stage_run
+from flows.runner import run_stage, stage_flow
 
 STAGE = STAGES["views"]
 
@@ -60,29 +59,31 @@ def views(params_path: str = "params.yaml", scenes_dir: str = STAGE.path("scenes
         The ``summary.json`` it writes (panoramas, chunks, scenes), plus this run's cache hits and seconds
         (not written: the run record's).
     """
-    params, ptag = stage_params(params_path, "views", overrides)
-    cfg = params.views
     # absolute paths: a task may run in another process or on another machine
-    scenes_path, poses_path, out = Path(scenes_dir).resolve(), Path(poses_dir).resolve(), Path(out_dir).resolve()
-    t0 = time.perf_counter()
-    chunks = stages.plan_views(cfg, params.poses, params.labels.reciprocity, poses_path, scenes_path)
-    with stage_run("views", ptag, out, cfg.task_runner) as (tmp, runner):
+    scenes_path, poses_path = Path(scenes_dir).resolve(), Path(poses_dir).resolve()
 
-        def write(table, chunk) -> int:
-            stages.write_views_chunk(table, chunk, cfg, tmp)
-            return table.num_rows
+    def write(table, chunk: stages.ViewsChunk, params, tmp: Path) -> int:
+        stages.write_views_chunk(table, chunk, params.views, tmp)
+        return table.num_rows
 
-        counts = run_cached_chunks(runner, retrying(render_chunk_task, cfg.task_runner), chunks, write, "views",
-                                   "panorama", size=lambda c: len(c.cameras), scene=lambda c: c.scene_id, cfg=cfg)
+    def finish(done) -> dict:
+        counts = done.rows
         summary = {"n_chunks": counts["n_chunks"], "n_rows": counts["n_rows"], "n_views": counts["n_rows"],
-                   "scenes": sorted({c.scene_id for c in chunks})}
-        stages.finish_views(summary, cfg, poses_path, tmp)
+                   "scenes": sorted({c.scene_id for c in done.units})}
+        stages.finish_views(summary, done.params.views, poses_path, done.tmp)
+        return summary
+
+    run = run_stage("views", render_chunk_task, params_path, out_dir, overrides,
+                    plan=lambda p: stages.plan_views(p.views, p.poses, p.labels.reciprocity, poses_path, scenes_path),
+                    unit_kwargs=lambda p, tmp, _: {"cfg": p.views}, write=write, size=lambda c, p: len(c.cameras),
+                    scene=lambda c: c.scene_id, finish=finish)
+    summary, counts = run.finished, run.rows
     # cache hits and timings are facts of this run, not of the data: returned, not written into out_dir
-    run = {"n_chunks_cached": counts["n_chunks_cached"], "n_chunks_computed": counts["n_chunks_computed"],
-           "seconds": round(time.perf_counter() - t0, 2)}
-    log.info("views: %d panoramas in %d chunks (%d cached) in %.1f s", summary["n_views"], len(chunks),
-             run["n_chunks_cached"], run["seconds"])
-    return {**summary, **run}
+    facts = {"n_chunks_cached": counts["n_chunks_cached"], "n_chunks_computed": counts["n_chunks_computed"],
+             "seconds": round(run.seconds, 2)}
+    log.info("views: %d panoramas in %d chunks (%d cached) in %.1f s", summary["n_views"], counts["n_chunks"],
+             facts["n_chunks_cached"], facts["seconds"])
+    return {**summary, **facts}
 
 
 if __name__ == "__main__":

@@ -181,14 +181,29 @@ def cli_modules() -> list[str]:
 
 
 def command_entry(command: str) -> list[tuple[str, str]]:
-    """(module, name) pairs imported inside ``cmd_<command>`` of the ``anavi/cli/`` package (its stage's code)."""
-    for module in cli_modules():
-        fn = next((n for n in _tree(module).body if isinstance(n, ast.FunctionDef) and n.name == f"cmd_{command}"),
-                  None)
-        if fn is not None:
-            return [(_absolute(module, node), a.name) for node in ast.walk(fn) if isinstance(node, ast.ImportFrom)
-                    for a in node.names]
-    raise KeyError(f"anavi/cli/ has no cmd_{command} for the stage command `anavi {command}`")
+    """(module, name) pairs of the code ``anavi <command>`` runs: what its ``cmd_<command>`` function of the
+    ``anavi/cli/`` package imports inside it (its stage's code) or, for a stage with no such function (the CLI's
+    ``cmd_stage`` runs it), what ``cmd_stage`` imports plus the flow, plan, unit and finish functions its registry
+    entry names by dotted path (``anavi.stages.registry``)."""
+
+    def imports(name: str) -> list[tuple[str, str]] | None:
+        for module in cli_modules():
+            fn = next((n for n in _tree(module).body if isinstance(n, ast.FunctionDef) and n.name == name), None)
+            if fn is not None:
+                return [(_absolute(module, node), a.name) for node in ast.walk(fn)
+                        if isinstance(node, ast.ImportFrom) for a in node.names]
+        return None
+
+    own = imports(f"cmd_{command}")
+    if own is not None:
+        return own
+    from anavi.stages.registry import STAGES
+
+    if command not in STAGES:
+        raise KeyError(f"anavi/cli/ has no cmd_{command} and the registry no stage {command!r} (`anavi {command}`)")
+    st = STAGES[command]
+    dotted = [st.flow.replace(":", "."), *(d for d in (st.plan, st.unit, st.finish) if d)]
+    return [*(imports("cmd_stage") or []), *(tuple(d.rsplit(".", 1)) for d in dotted)]
 
 
 def stage_code(cmd: str) -> set[Path]:

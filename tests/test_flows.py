@@ -39,13 +39,28 @@ def _api_run(flow_run_id):
 
 
 def test_every_stage_has_a_module_level_flow():
+    """Each registry stage's flow is a module-level Prefect flow object (deployable by its entrypoint)."""
     import importlib
 
-    for stage in ("scenes", "poses", "rir", "labels", "views", "recordings", "maps", "pretrain", "train", "evaluate",
-                  "plan", "report", "pipeline"):
-        obj = getattr(importlib.import_module(f"flows.{stage}"), stage)
+    from anavi.stages.registry import STAGES
+
+    entrypoints = {name: st.flow for name, st in STAGES.items()} | {"pipeline": "flows.pipeline:pipeline"}
+    for stage, entrypoint in entrypoints.items():
+        module, _, name = entrypoint.partition(":")
+        obj = getattr(importlib.import_module(module), name)
         assert obj.name == stage and obj.description, stage
         assert "params_path" in obj.parameters.properties or stage == "pipeline", stage
+
+
+def test_a_uniform_flow_has_the_registry_entrys_folders_as_parameters():
+    """``flows/uniform.py`` builds the flow of a stage from its registry entry alone (poses: no flow code)."""
+    from anavi.stages.registry import STAGES
+    from flows.uniform import FLOWS, poses
+
+    assert "poses" in FLOWS and STAGES["poses"].flow == "flows.uniform:poses"
+    props = poses.parameters.properties
+    assert list(props) == ["params_path", "scenes_dir", "out_dir", "overrides"]
+    assert props["scenes_dir"]["default"] == "data/scenes" and props["out_dir"]["default"] == "data/poses"
 
 
 @pytest.mark.parametrize("case", ["missing params", "unknown override"])

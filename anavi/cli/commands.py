@@ -1,4 +1,5 @@
-"""The ``cmd_<command>`` functions of ``anavi``: one per pipeline stage (its Prefect flow), and ``scenes import``,
+"""The ``cmd_<command>`` functions of ``anavi``: one per pipeline stage that prints more than where it wrote
+(:func:`cmd_stage` runs the others: their registry entry's flow), and ``scenes import``,
 ``materials fit``, ``views export``, ``plan`` (the stage or one ``--scene`` query), ``pipeline`` and
 ``run-deployment`` (``predict`` is :mod:`anavi.cli.predict`).
 
@@ -16,6 +17,18 @@ from anavi.stages.registry import STAGES
 
 
 # A stage command returns (its output folder, the facts of this run): main writes the run record.
+def cmd_stage(args) -> tuple[str, dict]:
+    """``anavi <stage>`` of a stage with no ``cmd_<stage>`` of its own: its registry entry's flow, with the folders
+    of its options (:data:`anavi.stages.registry.STAGES`)."""
+    from flows.runner import import_dotted
+
+    st = STAGES[args.command]
+    folders = {inp.param: getattr(args, inp.option) for inp in st.inputs if inp.cli and inp.flow}
+    _run(import_dotted(st.flow), params_path=args.params, out_dir=args.out, **folders)
+    print(f"anavi {st.name}: wrote {args.out}")
+    return args.out, {}
+
+
 def cmd_scenes(args) -> tuple[str, dict]:
     from flows.scenes import scenes
 
@@ -67,14 +80,6 @@ def cmd_materials_fit(args) -> None:
         print(f"  bands {', '.join(f'{b:g}' for b in r['unreachable'])} Hz: the materials cannot absorb enough "
               "(the factor hit its bound)")
     print(f"  wrote {r['out']} (the mapping with fitted coefficients) and {r['table']}")
-
-
-def cmd_poses(args) -> tuple[str, dict]:
-    from flows.poses import poses
-
-    _run(poses, params_path=args.params, scenes_dir=args.scenes, out_dir=args.out)
-    print(f"anavi poses: wrote {args.out}")
-    return args.out, {}
 
 
 def cmd_rir(args) -> tuple[str, dict]:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 
+from anavi.cli import commands
 from anavi.cli.commands import (
     cmd_ablations,
     cmd_actions,
@@ -15,7 +16,6 @@ from anavi.cli.commands import (
     cmd_materials_fit,
     cmd_pipeline,
     cmd_plan,
-    cmd_poses,
     cmd_pretrain,
     cmd_recordings,
     cmd_report,
@@ -24,6 +24,7 @@ from anavi.cli.commands import (
     cmd_scenes,
     cmd_scenes_import,
     cmd_schema,
+    cmd_stage,
     cmd_train,
     cmd_views,
     cmd_views_export,
@@ -121,8 +122,9 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--tolerance", type=float, default=0.03, help="relative T30 deviation to stop at (default 0.03)")
     fit.set_defaults(func=cmd_materials_fit)
 
-    p = stage_parser(sub, "poses")
-    p.set_defaults(func=cmd_poses)
+    for st in STAGES.values():  # the stages whose command only runs their flow (no cmd_<stage> of their own)
+        if not hasattr(commands, f"cmd_{st.name}"):
+            stage_parser(sub, st.name).set_defaults(func=cmd_stage)
 
     p = stage_parser(sub, "rir")
     p.set_defaults(func=cmd_rir)

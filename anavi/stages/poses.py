@@ -27,8 +27,9 @@ from anavi.stages.common import (
 )
 
 
-def plan_poses(scenes_dir: str | Path) -> list[dict]:
-    """One unit per scene of the ``scenes`` table: its row (scene_id, split, paths...)."""
+def plan_poses(cfg: PosesParams, scenes_dir: str | Path) -> list[dict]:
+    """One unit per scene of the ``scenes`` table of ``scenes_dir``: its row (scene_id, split, paths...); ``cfg``
+    does not change the plan."""
     return read_scenes(scenes_dir).to_pylist()
 
 

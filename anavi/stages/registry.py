@@ -7,11 +7,14 @@ Derived from it: the default paths and folder options of the ``anavi`` subcomman
 the defaults of the flows' folder parameters (``flows/<stage>.py``), the shared body of the uniform flows, and
 the check of ``dvc.yaml``'s data deps and outs (``tests/test_dvc_deps.py``).
 
-Adding a stage: an entry here, its params block (:mod:`anavi.config`), its glue ``anavi/stages/<stage>.py``
-(plan, unit, finish; its public names in the package's ``_EXPORTS``) and its ``dvc.yaml`` stage (cmd, deps,
-params, outs); then the few lines that stay per stage because they are code, not data: ``flows/<stage>.py`` (the
-Prefect task and the flow object, its body :func:`flows.runner.run_stage`), ``cmd_<stage>`` (what the command
-prints) and its ``stage_parser(sub, "<stage>")`` line in :mod:`anavi.cli.parser` (options from this entry).
+Adding a stage touches four places: an entry here (with ``flow="flows.uniform:<stage>"``), its params block
+(:mod:`anavi.config`), its module ``anavi/stages/<stage>.py`` with the plain ``plan(cfg, **dirs)``,
+``unit(unit, cfg, out_dir, **dirs)`` and ``finish(rows, cfg, out_dir)`` functions (:func:`flows.runner.uniform_flow`)
+and its ``dvc.yaml`` stage (cmd ``anavi <stage>``, deps, params, outs).  Its Prefect flow (``flows/uniform.py``),
+its ``anavi <stage>`` subcommand with an option per input folder (:func:`anavi.cli.commands.cmd_stage`) and the
+check of its DVC deps follow from the entry.  A stage that needs more (a second fan-out, results written as they
+arrive, a summary line of its own) writes ``flows/<stage>.py`` on :func:`flows.runner.run_stage` and a
+``cmd_<stage>``.
 
 Pure data: importing this module imports no stage's code (functions are named by dotted path).
 """
@@ -152,7 +155,7 @@ _STAGES: tuple[Stage, ...] = (
           plan="anavi.stages.scenes.plan_scenes", unit="anavi.stages.scenes.build_scene",
           finish="anavi.stages.scenes.finish_scenes", unit_label="scene", task_runner="scenes.task_runner"),
     Stage("poses", "navigability grids and robot/listener samples into {out}",
-          inputs=(Input("scenes", SCENES),),
+          inputs=(Input("scenes", SCENES),), flow="flows.uniform:poses",
           plan="anavi.stages.poses.plan_poses", unit="anavi.stages.poses.build_poses",
           finish="anavi.stages.poses.finish_poses", unit_label="scene", task_runner="poses.task_runner"),
     Stage("rir", "room impulse responses of every robot/listener pair into {out}",

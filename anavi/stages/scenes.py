@@ -259,6 +259,17 @@ def _replaces(old: object, entry: dict) -> bool:
     return isinstance(old, dict) and (old.get("scene_id") == entry["scene_id"] or old.get("path") == entry["path"])
 
 
+def _place(imports: list, entries: list[dict]) -> None:
+    """Put each entry into the list ``imports`` (in place): over the item it replaces (:func:`_replaces`), else
+    at the end."""
+    for entry in entries:
+        k = next((k for k, old in enumerate(imports) if _replaces(old, entry)), None)
+        if k is None:
+            imports.append(entry)
+        else:
+            imports[k] = entry
+
+
 def _with_imports(text: str, entries: list[dict]) -> str:
     """``params.yaml`` text with ``entries`` in ``scenes.imports``, every other line kept as it was.
 
@@ -273,12 +284,7 @@ def _with_imports(text: str, entries: list[dict]) -> str:
     scenes = data.setdefault("scenes", None) or {}
     data["scenes"] = scenes
     imports = list(scenes.get("imports") or [])
-    for entry in entries:
-        k = next((k for k, old in enumerate(imports) if _replaces(old, entry)), None)
-        if k is None:
-            imports.append(entry)
-        else:
-            imports[k] = entry
+    _place(imports, entries)
     scenes["imports"] = imports
     try:
         edited = _insert_imports(text, entries)
@@ -296,12 +302,7 @@ def _with_imports(text: str, entries: list[dict]) -> str:
     rt_imports = rt_scenes.setdefault("imports", [])
     if rt_imports is None:
         rt_scenes["imports"] = rt_imports = []
-    for entry in entries:
-        k = next((k for k, old in enumerate(rt_imports) if _replaces(old, entry)), None)
-        if k is None:
-            rt_imports.append(entry)
-        else:
-            rt_imports[k] = entry
+    _place(rt_imports, entries)
     buf = io.StringIO()
     yaml.dump(rt, buf)
     return buf.getvalue()
