@@ -12,8 +12,10 @@ import sys
 from anavi.stages.registry import STAGES
 from flows.runner import uniform_flow
 
+#: This module's name (also when it runs as ``__main__``): a registry entry's ``flow`` names it.
+MODULE = "flows.uniform"
 #: stage name -> its flow
-FLOWS = {s.name: uniform_flow(s.name) for s in STAGES.values() if s.flow == f"{__name__}:{s.name}"}
+FLOWS = {s.name: uniform_flow(s.name) for s in STAGES.values() if s.flow == f"{MODULE}:{s.name}"}
 globals().update(FLOWS)
 
 if __name__ == "__main__":
@@ -22,4 +24,4 @@ if __name__ == "__main__":
     if len(sys.argv) < 2 or sys.argv[1] not in FLOWS:
         sys.exit(f"usage: python -m flows.uniform STAGE [options] (STAGE: {', '.join(FLOWS)})")
     stage = sys.argv.pop(1)
-    sys.exit(script(f"flows.uniform:{stage}"))
+    sys.exit(script(f"{MODULE}:{stage}"))  # the module's own flow object, not __main__'s
